@@ -1,0 +1,151 @@
+"""Build a simulation-ready MjModel from a robot's MJCF and its :class:`RobotSpec`.
+
+The loader adds, from the spec:
+
+* one native MuJoCo ``dcmotor`` actuator per actuated joint. With ``input="pos"``, controller
+  gains (kp, kd) in torque space, nominal (V, tau_s, omega_0), Vmax = V and saturation tau_c,
+  MuJoCo's DC motor delivers ``clip(clip(kp (q* - q) - kd qdot, tau_s(-1 - qdot/omega_0),
+  tau_s(1 - qdot/omega_0)), -tau_c, tau_c)``, which equals Isaac Lab's ``DCMotor`` at every
+  (q, qdot) (:func:`throwlab.sim.actuators.dc_motor_torque` is the reference; the tests compare
+  the two). It is evaluated inside every physics step, at the physics rate.
+* a ``home`` keyframe: the home joint targets, the base lifted so the feet touch the floor,
+  then settled for ``settle_s`` seconds under PD at zero action, so that a reset starts at rest
+  rather than dropping onto the floor. The ball is placed at the hand site and the weld is on.
+
+It checks every name the spec uses against the compiled model.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import mujoco
+import numpy as np
+
+from throwlab.robots.specs import RobotSpec, get_robot_spec
+
+# Any positive terminal voltage gives the same torque-speed line; only K = V/omega_0 and
+# R = K V / tau_s enter, and the controller's Vmax clamp is set to the same V.
+_NOMINAL_VOLTAGE = 48.0
+# dcmotor input signature "pos" (mjtDCMotorInput bit for the position setpoint).
+_DCMOTOR_INPUT_POS = 1
+
+
+def _add_actuators(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
+    for joint in robot.actuated_joints:
+        drive = robot.drives[joint]
+        motor = drive.motor
+        act = spec.add_actuator()
+        act.name = joint
+        act.target = joint
+        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        act.set_to_dcmotor(
+            motorconst=[0.0, 0.0],
+            resistance=0.0,
+            nominal=[_NOMINAL_VOLTAGE, motor.stall_torque_nm, motor.no_load_speed_rad_s],
+            saturation=[motor.continuous_torque_nm, 0.0, 0.0],
+            controller=[drive.kp_nm_per_rad, 0.0, drive.kd_nms_per_rad, 0.0, 0.0, _NOMINAL_VOLTAGE],
+            ctrlspec=_DCMOTOR_INPUT_POS,
+        )
+
+
+def check_names(model: mujoco.MjModel, robot: RobotSpec) -> None:
+    """Raise a clear error if a name in the spec is missing from the model."""
+    wanted = [
+        (mujoco.mjtObj.mjOBJ_BODY, [robot.base_body, robot.hand_body, robot.ball_body]),
+        (mujoco.mjtObj.mjOBJ_SITE, [robot.hand_site, robot.imu_site]),
+        (mujoco.mjtObj.mjOBJ_GEOM, [*robot.foot_geoms, robot.floor_geom]),
+        (mujoco.mjtObj.mjOBJ_JOINT, [*robot.actuated_joints, robot.ball_joint]),
+        (mujoco.mjtObj.mjOBJ_EQUALITY, [robot.ball_weld]),
+    ]
+    for obj, names in wanted:
+        for name in names:
+            if mujoco.mj_name2id(model, obj, name) < 0:
+                kind = mujoco.mju_type2Str(obj)
+                raise ValueError(f"{robot.name}: {kind} {name!r} named in the RobotSpec is not in {robot.mjcf_file}")
+
+
+def _joint_qpos_addr(model: mujoco.MjModel, name: str) -> int:
+    return int(model.jnt_qposadr[model.joint(name).id])
+
+
+def _place_ball(model: mujoco.MjModel, data: mujoco.MjData, robot: RobotSpec) -> None:
+    """Put the ball at the hand site, at rest, with the weld's orientation (identity in the hand)."""
+    mujoco.mj_kinematics(model, data)
+    adr = _joint_qpos_addr(model, robot.ball_joint)
+    data.qpos[adr : adr + 3] = data.site(robot.hand_site).xpos
+    hand_quat = np.empty(4)
+    mujoco.mju_mat2Quat(hand_quat, data.body(robot.hand_body).xmat)
+    data.qpos[adr + 3 : adr + 7] = hand_quat
+    vadr = int(model.jnt_dofadr[model.joint(robot.ball_joint).id])
+    data.qvel[vadr : vadr + 6] = 0.0
+
+
+def _home_state(model: mujoco.MjModel, robot: RobotSpec, settle_s: float) -> np.ndarray:
+    data = mujoco.MjData(model)
+    mujoco.mj_resetData(model, data)
+    root = _joint_qpos_addr(model, "root")
+    data.qpos[root : root + 7] = [0, 0, 1.0, 1, 0, 0, 0]
+    for joint, value in robot.home_joint_pos.items():
+        data.qpos[_joint_qpos_addr(model, joint)] = value
+    # Coupled fingers follow the actuated one (their joint equalities are exact at rest).
+    for j in range(model.njnt):
+        name = model.joint(j).name
+        if name.startswith("finger_") and name not in robot.home_joint_pos:
+            data.qpos[model.jnt_qposadr[j]] = robot.home_joint_pos["finger_1"]
+    mujoco.mj_kinematics(model, data)
+    # Lift the base so that the lowest point of the feet is at z = 0.
+    lowest = min(_geom_bottom_z(model, data, model.geom(g).id) for g in robot.foot_geoms)
+    data.qpos[root + 2] -= lowest
+    _place_ball(model, data, robot)
+    data.ctrl[:] = [robot.home_joint_pos[j] for j in robot.actuated_joints]
+    data.eq_active[model.equality(robot.ball_weld).id] = 1
+    for _ in range(int(round(settle_s / model.opt.timestep))):
+        mujoco.mj_step(model, data)
+    data.qvel[:] = 0.0
+    # Start every episode with the base above the origin, facing +x (targets are in this frame).
+    data.qpos[root : root + 2] = 0.0
+    yaw = 2.0 * np.arctan2(data.qpos[root + 6], data.qpos[root + 3])
+    unyaw = np.array([np.cos(-yaw / 2), 0.0, 0.0, np.sin(-yaw / 2)])
+    quat = np.empty(4)
+    mujoco.mju_mulQuat(quat, unyaw, data.qpos[root + 3 : root + 7])
+    data.qpos[root + 3 : root + 7] = quat
+    _place_ball(model, data, robot)
+    return data.qpos.copy()
+
+
+def _geom_bottom_z(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> float:
+    """Lowest world z of a sphere or box geom."""
+    size = model.geom_size[geom]
+    if model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return float(data.geom_xpos[geom][2] - size[0])
+    if model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_BOX:
+        rot = data.geom_xmat[geom].reshape(3, 3)
+        return float(data.geom_xpos[geom][2] - np.abs(rot[2]) @ size)
+    raise ValueError(f"foot geom {model.geom(geom).name!r} must be a sphere or a box")
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled_spec_xml(robot_name: str, settle_s: float) -> str:
+    robot = get_robot_spec(robot_name)
+    spec = mujoco.MjSpec.from_file(robot.mjcf_path)
+    _add_actuators(spec, robot)
+    model = spec.compile()
+    check_names(model, robot)
+    qpos = _home_state(model, robot, settle_s)
+    key = spec.add_key()
+    key.name = "home"
+    key.qpos = qpos
+    key.ctrl = [robot.home_joint_pos[j] for j in robot.actuated_joints]
+    return spec.to_xml()
+
+
+def load_model(robot: RobotSpec | str, *, settle_s: float = 5.0) -> mujoco.MjModel:
+    """Compile the robot's MJCF with its actuators and ``home`` keyframe (weld active)."""
+    name = robot if isinstance(robot, str) else robot.name
+    robot = get_robot_spec(name)
+    model = mujoco.MjModel.from_xml_string(_compiled_spec_xml(name, float(settle_s)))
+    check_names(model, robot)
+    # The weld is active in the model defaults and in the keyframe: the ball starts in the hand.
+    model.eq_active0[model.equality(robot.ball_weld).id] = 1
+    return model
