@@ -18,7 +18,7 @@
   Joint axes: every pitch joint turns about +y (positive pitch moves the distal link backwards),
   shoulder roll about +x. Ranges are mechanical stops a frame of this kind allows.
 
-  Ball: a tennis ball, 58 g and 67 mm diameter, welded to the right hand by "ball_hold" until release.
+  Ball: a tennis ball, 58 g and 67 mm diameter, held at the right hand by the point constraint "ball_hold" until release.
   Actuators and the home keyframe are added by throwlab from the RobotSpec.
 
   Collision filtering: floor contype 1 conaffinity 0; body contype 2 conaffinity 5; arms contype 4
@@ -152,11 +152,15 @@
       <freejoint name="ball"/>
       <geom name="ball" type="sphere" size="0.0335" mass="0.058" contype="8" conaffinity="1" condim="3"
         rgba="0.80 0.95 0.20 1"/>
+      <site name="ball_center" size="0.005"/>
     </body>
   </worldbody>
 
   <equality>
-    <weld name="ball_hold" body1="right_hand" body2="ball" relpose="0 0 -0.07 1 0 0 0" solref="0.02 1"/>
+    <!-- The ball's centre is held at the hand site until release (a point constraint: the ball's
+         spin is free, and a rotational weld on its tiny inertia, 2.6e-5 kg m^2, can go unstable).
+         solref time constant 0.02 s >= 2 physics steps. -->
+    <connect name="ball_hold" site1="hand" site2="ball_center" solref="0.02 1"/>
     <joint joint1="finger_2" joint2="finger_1" polycoef="0 1 0 0 0"/>
     <joint joint1="finger_3" joint2="finger_1" polycoef="0 1 0 0 0"/>
   </equality>

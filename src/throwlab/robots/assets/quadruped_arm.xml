@@ -11,7 +11,7 @@
   - Gripper: a Kinova KG-3-like three-finger gripper, 0.73 kg in all (KG-3 datasheet mass);
     one actuated finger joint, the other two fingers coupled to it by joint equalities.
   - Ball: a tennis ball, 58 g and 67 mm diameter (ITF rules: 56.0-59.4 g, 65.4-68.6 mm), held in
-    the hand by the weld "ball_hold" until the simulator deactivates it.
+    the hand by the point constraint "ball_hold" until the simulator deactivates it.
 
   Actuators (DC motors with PD) and the home keyframe are not in this file: throwlab adds them
   from the RobotSpec (throwlab.robots.specs) when it loads the model, so that the gains and motor
@@ -25,7 +25,7 @@
 -->
 <mujoco model="quadruped_arm">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.005" integrator="implicitfast" cone="pyramidal" impratio="100" solver="Newton" iterations="4" noslip_iterations="2"
+  <option timestep="0.005" integrator="implicitfast" cone="pyramidal" impratio="100" solver="Newton" iterations="20" noslip_iterations="2"
     ls_iterations="8"/>
 
   <visual>
@@ -216,12 +216,15 @@
       <freejoint name="ball"/>
       <geom name="ball" type="sphere" size="0.0335" mass="0.058" contype="8" conaffinity="1" condim="3"
         rgba="0.80 0.95 0.20 1"/>
+      <site name="ball_center" size="0.005"/>
     </body>
   </worldbody>
 
   <equality>
-    <!-- The ball sits at the hand site until release; solref time constant 0.02 s >= 2 physics steps. -->
-    <weld name="ball_hold" body1="gripper" body2="ball" relpose="0 0 0.095 1 0 0 0" solref="0.02 1"/>
+    <!-- The ball's centre is held at the hand site until release (a point constraint: the ball's
+         spin is free, and a rotational weld on its tiny inertia, 2.6e-5 kg m^2, can go unstable).
+         solref time constant 0.02 s >= 2 physics steps. -->
+    <connect name="ball_hold" site1="hand" site2="ball_center" solref="0.02 1"/>
     <joint joint1="finger_2" joint2="finger_1" polycoef="0 1 0 0 0"/>
     <joint joint1="finger_3" joint2="finger_1" polycoef="0 1 0 0 0"/>
   </equality>

@@ -1,0 +1,203 @@
+"""Ball flight and the paper's throwing error E, batched in torch (no simulator).
+
+E (paper Eq. 1) is the minimum distance between the ball and the target A over the flight, from
+the ball's state now until it reaches the ground plane z = 0. Without drag the flight is a
+parabola and E is exact: ``‖p(t) − A‖²`` is a quartic in t whose minimum on [0, t_ground] lies at
+an end point or at a real root of its derivative, a cubic solved in closed form. With Newtonian
+quadratic drag (acceleration ``g − k |v| v``, k in 1/m) the flight is integrated with RK4 and the
+minimum is taken over the chords between steps (chord error ≈ |a| dt²/8, 30 µm at dt = 5 ms).
+
+All computation runs in float64 and the result is cast back to the input dtype.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+GRAVITY_M_S2 = 9.81
+
+
+def _as64(*xs: torch.Tensor) -> list[torch.Tensor]:
+    return [torch.as_tensor(x).to(torch.float64) for x in xs]
+
+
+def ground_time(pos_z: torch.Tensor, vel_z: torch.Tensor, g: float) -> torch.Tensor:
+    """Time (s) until z = pos_z + vel_z t − g t²/2 reaches 0; 0 for a ball on or below the ground."""
+    disc = vel_z**2 + 2.0 * g * torch.clamp(pos_z, min=0.0)
+    t = (vel_z + torch.sqrt(disc)) / g
+    return torch.where(pos_z > 0, torch.clamp(t, min=0.0), torch.zeros_like(t))
+
+
+def _cubic_real_roots(a2: torch.Tensor, a1: torch.Tensor, a0: torch.Tensor) -> torch.Tensor:
+    """(N, 3) real roots of t³ + a2 t² + a1 t + a0 (a repeated root where fewer are real)."""
+    shift = a2 / 3.0
+    p = a1 - a2 * shift
+    q = 2.0 * shift**3 - shift * a1 + a0
+    disc = (q / 2.0) ** 2 + (p / 3.0) ** 3
+    # One real root (disc >= 0): Cardano.
+    sq = torch.sqrt(torch.clamp(disc, min=0.0))
+    u, v = -q / 2.0 + sq, -q / 2.0 - sq
+    cbrt = lambda x: torch.sign(x) * torch.abs(x) ** (1.0 / 3.0)  # noqa: E731
+    one = cbrt(u) + cbrt(v)
+    # Three real roots (disc < 0, so p < 0): trigonometric form.
+    m = 2.0 * torch.sqrt(torch.clamp(-p / 3.0, min=0.0))
+    safe_p = torch.where(p < 0, p, -torch.ones_like(p))
+    arg = torch.clamp(3.0 * q / (2.0 * safe_p) * torch.sqrt(-3.0 / safe_p), -1.0, 1.0)
+    theta = torch.arccos(arg) / 3.0
+    three = torch.stack([m * torch.cos(theta - 2.0 * math.pi * k / 3.0) for k in range(3)], dim=1)
+    roots = torch.where((disc < 0).unsqueeze(1), three, one.unsqueeze(1).expand(-1, 3)) - shift.unsqueeze(1)
+    # Two Newton steps polish roots that cancellation left a little off.
+    for _ in range(2):
+        f = ((roots + a2[:, None]) * roots + a1[:, None]) * roots + a0[:, None]
+        df = (3.0 * roots + 2.0 * a2[:, None]) * roots + a1[:, None]
+        step = torch.where(df.abs() > 1e-12, f / torch.where(df.abs() > 1e-12, df, torch.ones_like(df)), 0.0)
+        roots = roots - step
+    return roots
+
+
+def _min_distance_no_drag(pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, g: float) -> torch.Tensor:
+    accel = torch.zeros_like(pos)
+    accel[:, 2] = -g
+    delta = pos - target
+    t_end = ground_time(pos[:, 2], vel[:, 2], g)
+    # d/dt ‖Δ + v t + a t²/2‖² / 2 = (a·a/2) t³ + (3/2)(v·a) t² + (v·v + Δ·a) t + Δ·v
+    c3 = 0.5 * g * g
+    a2 = 1.5 * (vel * accel).sum(1) / c3
+    a1 = ((vel * vel).sum(1) + (delta * accel).sum(1)) / c3
+    a0 = (delta * vel).sum(1) / c3
+    roots = _cubic_real_roots(a2, a1, a0)
+    roots = torch.where(torch.isfinite(roots), roots, torch.zeros_like(roots))
+    candidates = torch.cat([torch.zeros_like(t_end)[:, None], t_end[:, None], torch.minimum(roots.clamp(min=0.0), t_end[:, None])], dim=1)
+    t = candidates.unsqueeze(-1)  # (N, 5, 1)
+    points = pos[:, None] + vel[:, None] * t + 0.5 * accel[:, None] * t**2
+    return torch.linalg.vector_norm(points - target[:, None], dim=-1).amin(dim=1)
+
+
+def _drag_accel(vel: torch.Tensor, drag: float, g: float) -> torch.Tensor:
+    acc = -drag * torch.linalg.vector_norm(vel, dim=1, keepdim=True) * vel
+    acc[:, 2] -= g
+    return acc
+
+
+def _rk4(pos: torch.Tensor, vel: torch.Tensor, drag: float, g: float, dt: float) -> tuple[torch.Tensor, torch.Tensor]:
+    k1v, k1p = _drag_accel(vel, drag, g), vel
+    k2v, k2p = _drag_accel(vel + 0.5 * dt * k1v, drag, g), vel + 0.5 * dt * k1v
+    k3v, k3p = _drag_accel(vel + 0.5 * dt * k2v, drag, g), vel + 0.5 * dt * k2v
+    k4v, k4p = _drag_accel(vel + dt * k3v, drag, g), vel + dt * k3v
+    new_vel = vel + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    new_pos = pos + dt / 6.0 * (k1p + 2 * k2p + 2 * k3p + k4p)
+    return new_pos, new_vel
+
+
+def _segment_distance(a: torch.Tensor, b: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Distance from target to the segment a→b, per row."""
+    ab = b - a
+    denom = (ab * ab).sum(1)
+    s = torch.where(denom > 0, ((target - a) * ab).sum(1) / torch.where(denom > 0, denom, torch.ones_like(denom)), 0.0)
+    closest = a + s.clamp(0.0, 1.0)[:, None] * ab
+    return torch.linalg.vector_norm(closest - target, dim=1)
+
+
+def _min_distance_drag(
+    pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, drag: float, g: float, dt: float, max_time_s: float
+) -> torch.Tensor:
+    best = torch.linalg.vector_norm(pos - target, dim=1)
+    flying = pos[:, 2] > 0
+    p, v = pos.clone(), vel.clone()
+    for _ in range(int(math.ceil(max_time_s / dt))):
+        if not bool(flying.any()):
+            break
+        p_new, v_new = _rk4(p, v, drag, g, dt)
+        # Cut the last step where it crosses z = 0 (linear on the chord).
+        crossed = flying & (p_new[:, 2] <= 0)
+        frac = torch.where(crossed, p[:, 2] / torch.clamp(p[:, 2] - p_new[:, 2], min=1e-12), torch.ones_like(p[:, 2]))
+        end = p + frac.clamp(0.0, 1.0)[:, None] * (p_new - p)
+        d = _segment_distance(p, end, target)
+        best = torch.where(flying, torch.minimum(best, d), best)
+        flying = flying & ~crossed
+        p, v = p_new, v_new
+    return best
+
+
+def _prepare(pos: torch.Tensor, vel: torch.Tensor, g: float) -> tuple[torch.Tensor, torch.Tensor, tuple[int, ...]]:
+    pos, vel = _as64(pos, vel)
+    if pos.shape[-1] != 3 or vel.shape != pos.shape:
+        raise ValueError(f"pos and vel must both be (..., 3), got {tuple(pos.shape)} and {tuple(vel.shape)}")
+    if not g > 0:
+        raise ValueError(f"g must be positive, got {g}")
+    batch = pos.shape[:-1]
+    return pos.reshape(-1, 3), vel.reshape(-1, 3), batch
+
+
+def min_distance(
+    pos: torch.Tensor,
+    vel: torch.Tensor,
+    target: torch.Tensor,
+    *,
+    drag: float = 0.0,
+    g: float = GRAVITY_M_S2,
+    dt: float = 0.005,
+    max_time_s: float = 30.0,
+) -> torch.Tensor:
+    """E (m): min over the flight from (pos, vel) until z = 0 of ‖p(t) − target‖ (paper Eq. 1).
+
+    ``pos``, ``vel``, ``target`` are (..., 3) in one frame with z up and the ground at z = 0;
+    the result has shape (...). ``drag`` is the Newtonian coefficient k (1/m) of the acceleration
+    −k|v|v; 0 gives the exact drag-free answer. A ball on or below the ground gives its current
+    distance. ``dt`` and ``max_time_s`` only matter with drag.
+    """
+    out_dtype = pos.dtype if torch.is_floating_point(torch.as_tensor(pos)) else torch.float32
+    pos64, vel64, batch = _prepare(pos, vel, g)
+    (target64,) = _as64(target)
+    target64 = torch.broadcast_to(target64, (*batch, 3)).reshape(-1, 3)
+    if drag < 0:
+        raise ValueError(f"drag must be >= 0, got {drag}")
+    if drag == 0.0:
+        e = _min_distance_no_drag(pos64, vel64, target64, g)
+    else:
+        e = _min_distance_drag(pos64, vel64, target64, drag, g, dt, max_time_s)
+    return e.reshape(batch).to(out_dtype)
+
+
+def trajectory(
+    pos: torch.Tensor,
+    vel: torch.Tensor,
+    *,
+    drag: float = 0.0,
+    g: float = GRAVITY_M_S2,
+    dt: float = 0.01,
+    max_time_s: float = 30.0,
+) -> torch.Tensor:
+    """(..., T, 3) ball positions every ``dt`` seconds from now until it lands (z clipped at 0).
+
+    T is the longest flight's sample count (+1 for the landing point); a shorter flight repeats
+    its landing point. Drag-free flights are sampled from the exact parabola.
+    """
+    out_dtype = pos.dtype if torch.is_floating_point(torch.as_tensor(pos)) else torch.float32
+    pos64, vel64, batch = _prepare(pos, vel, g)
+    if drag == 0.0:
+        t_end = ground_time(pos64[:, 2], vel64[:, 2], g)
+        n = int(math.ceil(min(float(t_end.max()) if t_end.numel() else 0.0, max_time_s) / dt)) + 1
+        t = torch.minimum(torch.arange(n, dtype=torch.float64)[None] * dt, t_end[:, None]).unsqueeze(-1)
+        acc = torch.tensor([0.0, 0.0, -g], dtype=torch.float64)
+        points = pos64[:, None] + vel64[:, None] * t + 0.5 * acc * t**2
+    else:
+        p, v = pos64.clone(), vel64.clone()
+        samples = [p.clone()]
+        flying = p[:, 2] > 0
+        for _ in range(int(math.ceil(max_time_s / dt))):
+            if not bool(flying.any()):
+                break
+            p_new, v_new = _rk4(p, v, drag, g, dt)
+            crossed = flying & (p_new[:, 2] <= 0)
+            frac = torch.where(crossed, p[:, 2] / torch.clamp(p[:, 2] - p_new[:, 2], min=1e-12), torch.ones_like(p[:, 2]))
+            landed = p + frac.clamp(0.0, 1.0)[:, None] * (p_new - p)
+            p = torch.where(flying[:, None], torch.where(crossed[:, None], landed, p_new), p)
+            v = torch.where(flying[:, None], v_new, v)
+            flying = flying & ~crossed
+            samples.append(p.clone())
+        points = torch.stack(samples, dim=1)
+    points[..., 2] = points[..., 2].clamp(min=0.0)
+    return points.reshape(*batch, points.shape[1], 3).to(out_dtype)

@@ -1,0 +1,80 @@
+"""Benchmarks. Each prints figures measured in one run and their ratios; nothing is asserted."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import mujoco
+import mujoco.batch
+import numpy as np
+import torch
+
+from throwlab.robots.loader import load_model
+from throwlab.sim.mujoco_cpu import MujocoBatchSim
+
+
+@dataclass(frozen=True)
+class SimBenchResult:
+    robot: str
+    num_envs: int
+    num_threads: int
+    decimation: int
+    raw_steps_per_s: float
+    layer_steps_per_s: float
+
+    @property
+    def ratio(self) -> float:
+        return self.layer_steps_per_s / self.raw_steps_per_s
+
+    def report(self) -> str:
+        return (
+            f"robot={self.robot} envs={self.num_envs} threads={self.num_threads} decimation={self.decimation}\n"
+            f"  raw mujoco.batch      {self.raw_steps_per_s:12,.0f} physics steps/s\n"
+            f"  throwlab simulator    {self.layer_steps_per_s:12,.0f} physics steps/s "
+            f"(DC motors, targets, state views, divergence checks)\n"
+            f"  ratio simulator/raw   {self.ratio:12.3f}"
+        )
+
+
+def bench_sim(
+    robot: str, num_envs: int, *, num_threads: int = 0, decimation: int = 4, rounds: int = 5, calls_per_round: int = 20
+) -> SimBenchResult:
+    """Physics steps/s of raw ``mujoco.batch`` and of :class:`MujocoBatchSim` on the same model.
+
+    Both run the same compiled model (native DC motors included) on the same number of threads
+    from the home keyframe with targets at home; the two are timed in alternating rounds so that
+    machine noise hits both alike, and the best round of each is kept.
+    """
+    sim = MujocoBatchSim(robot, num_envs, num_threads=num_threads)
+    model = load_model(robot)
+    raw = mujoco.batch.Batch(model, num_envs, nthread=num_threads)
+    raw.reset(keyframe=0)
+    raw_ctrl = raw.bind("ctrl")
+    # The same targets for both: home plus a fixed small perturbation, so both move alike.
+    generator = torch.Generator().manual_seed(0)
+    noise = 0.05 * torch.randn(num_envs, sim.num_actuators, generator=generator, dtype=torch.float64)
+    targets = sim.home_joint_pos.expand(num_envs, -1) + noise
+    targets_np = targets.numpy()
+
+    def run_raw() -> float:
+        t0 = time.perf_counter()
+        for _ in range(calls_per_round):
+            raw_ctrl[:] = targets_np
+            raw.step(nstep=decimation)
+        return time.perf_counter() - t0
+
+    def run_layer() -> float:
+        t0 = time.perf_counter()
+        for _ in range(calls_per_round):
+            sim.set_joint_targets(targets)
+            sim.step(decimation)
+        return time.perf_counter() - t0
+
+    run_raw(), run_layer()  # warm up: thread pools, caches
+    raw_best, layer_best = np.inf, np.inf
+    for _ in range(rounds):
+        raw_best = min(raw_best, run_raw())
+        layer_best = min(layer_best, run_layer())
+    steps = num_envs * decimation * calls_per_round
+    return SimBenchResult(robot, num_envs, sim.batch.nthread, decimation, steps / raw_best, steps / layer_best)

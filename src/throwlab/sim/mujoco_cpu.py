@@ -1,0 +1,237 @@
+"""CPU backend: N MuJoCo simulations on C threads through ``mujoco.batch.Batch``.
+
+The actuator model (Isaac Lab's DC motor with PD, see :mod:`throwlab.sim.actuators`) is the
+native MuJoCo ``dcmotor`` actuator the loader adds, so ``step(decimation)`` is one call into C
+that runs ``decimation`` physics steps for every env with the motor model evaluated at each;
+Python only writes targets before and reads state after. State tensors are zero-copy views of
+the batch's float64 arrays.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+
+import mujoco
+import mujoco.batch
+import numpy as np
+import torch
+
+from throwlab.robots.loader import load_model
+from throwlab.robots.specs import RobotSpec, get_robot_spec
+from throwlab.sim.protocol import SimState
+
+log = logging.getLogger(__name__)
+
+# MuJoCo warnings that mean the simulation blew up (mj_step resets such a simulation itself).
+_DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+
+
+def _tensor(array: np.ndarray) -> torch.Tensor:
+    """Zero-copy tensor over a batch array (outputs are read-only arrays; so are their tensors)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="The given NumPy array is not writable")
+        return torch.from_numpy(array)
+
+
+def _ids(env_ids: torch.Tensor | np.ndarray) -> np.ndarray:
+    ids = np.asarray(env_ids.cpu() if isinstance(env_ids, torch.Tensor) else env_ids)
+    if ids.dtype == bool:
+        ids = np.flatnonzero(ids)
+    return np.unique(ids).astype(np.int32)
+
+
+class MujocoBatchSim:
+    """:class:`~throwlab.sim.protocol.Simulator` on ``mujoco.batch.Batch`` (CPU)."""
+
+    def __init__(
+        self,
+        robot: RobotSpec | str,
+        num_envs: int,
+        *,
+        num_threads: int = 0,
+        device: str | torch.device = "cpu",
+    ) -> None:
+        self.robot = get_robot_spec(robot) if isinstance(robot, str) else robot
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        self.device = torch.device(device)
+        if self.device.type != "cpu":
+            raise ValueError(f"the mujoco CPU backend runs on device 'cpu', not {self.device}")
+        self.model = load_model(self.robot)
+        m = self.model
+        self.num_envs = num_envs
+        self.num_actuators = m.nu
+        self.physics_dt_s = float(m.opt.timestep)
+        # persistent: one MjData per env, so that the VEL stage computed after each step (which
+        # makes sensors current at the new state) is reused by the next step at no extra cost.
+        self.batch = mujoco.batch.Batch(m, num_envs, nthread=num_threads, persistent=True)
+        b = self.batch
+
+        self._qpos = b.bind("qpos")
+        self._qvel = b.bind("qvel")
+        self._ctrl = b.bind("ctrl")
+        self._eq_active = b.bind("eq_active")
+        self._time = b.bind("time")
+        # Derived fields must be bound before the first call to be filled by it.
+        self._sensordata = b.bind("sensordata")
+        self._site_xpos = b.bind("site_xpos")
+        self._xquat = b.bind("xquat")
+        self._mass = b.expand("body_mass")
+
+        joints = self.robot.actuated_joints
+        self._qpos_adr = np.array([m.jnt_qposadr[m.joint(j).id] for j in joints])
+        self._dof_adr = np.array([m.jnt_dofadr[m.joint(j).id] for j in joints])
+        self._limits = np.array([m.jnt_range[m.joint(j).id] for j in joints])
+        for a, j in enumerate(joints):
+            if m.actuator(a).trnid[0] != m.joint(j).id:
+                raise ValueError(f"actuator {a} does not drive joint {j}: actuator order must match the spec")
+        # Joints coupled to an actuated one by a joint equality (the fingers) follow it at reset.
+        self._coupled = [
+            (int(m.jnt_qposadr[m.eq_obj1id[e]]), int(m.jnt_qposadr[m.eq_obj2id[e]]))
+            for e in range(m.neq)
+            if m.eq_type[e] == mujoco.mjtEq.mjEQ_JOINT
+        ]
+        self._weld = m.equality(self.robot.ball_weld).id
+        self._hand_site = m.site(self.robot.hand_site).id
+        self._hand_body = m.body(self.robot.hand_body).id
+        self._base_body = m.body(self.robot.base_body).id
+        ball_joint = m.joint(self.robot.ball_joint).id
+        self._ball_qpos = int(m.jnt_qposadr[ball_joint])
+        self._ball_dof = int(m.jnt_dofadr[ball_joint])
+        root = m.joint("root").id
+        if m.jnt_type[root] != mujoco.mjtJoint.mjJNT_FREE or m.jnt_qposadr[root] != 0:
+            raise ValueError("the robot's root joint must be the model's first (free) joint")
+        self._home_qpos = m.key("home").qpos.copy()
+        self._home_ctrl = m.key("home").ctrl.copy()
+        self.nominal_base_mass_kg = float(m.body_mass[self._base_body])
+
+        self._warnings = b.warning
+        self._warning_count = self._divergence_warnings()
+        self.divergences_total = 0
+
+        self.batch.reset(keyframe=0)
+        self._state = self._make_state()
+
+    # --- views ------------------------------------------------------------------------------
+
+    def _sensor(self, name: str) -> np.ndarray:
+        s = self.model.sensor(name)
+        adr, dim = int(s.adr[0]), int(s.dim[0])
+        return self._sensordata[:, adr : adr + dim]
+
+    def _joint_view(self, array: np.ndarray, adr: np.ndarray) -> torch.Tensor:
+        if np.all(np.diff(adr) == 1):
+            return _tensor(array[:, adr[0] : adr[-1] + 1])
+        raise ValueError(f"{self.robot.name}: actuated joints and foot sensors must be contiguous in the model")
+
+    def _make_state(self) -> SimState:
+        qpos, qvel = _tensor(self._qpos), _tensor(self._qvel)
+        b, d = self._ball_qpos, self._ball_dof
+        # One "found" sensor per foot, declared one after another in the MJCF.
+        feet_adr = np.array([self.model.sensor(f"{g}_contacts").adr[0] for g in self.robot.foot_geoms])
+        return SimState(
+            base_pos_w=qpos[:, 0:3],
+            base_quat_w=qpos[:, 3:7],
+            base_lin_vel_w=qvel[:, 0:3],
+            base_ang_vel_b=qvel[:, 3:6],
+            base_lin_vel_b=_tensor(self._sensor("base_lin_vel_b")),
+            joint_pos=self._joint_view(self._qpos, self._qpos_adr),
+            joint_vel=self._joint_view(self._qvel, self._dof_adr),
+            hand_pos_w=_tensor(self._sensor("hand_pos_w")),
+            hand_quat_w=_tensor(self._sensor("hand_quat_w")),
+            hand_lin_vel_w=_tensor(self._sensor("hand_lin_vel_w")),
+            ball_pos_w=qpos[:, b : b + 3],
+            ball_lin_vel_w=qvel[:, d : d + 3],
+            ball_held=_tensor(self._eq_active[:, self._weld]),
+            robot_floor_contacts=_tensor(self._sensor("robot_floor_contacts")[:, 0]),
+            foot_floor_contacts=self._joint_view(self._sensordata, feet_adr),
+            time_s=_tensor(self._time),
+        )
+
+    @property
+    def state(self) -> SimState:
+        return self._state
+
+    @property
+    def home_joint_pos(self) -> torch.Tensor:
+        return torch.as_tensor(self._home_ctrl)
+
+    @property
+    def joint_pos_limits(self) -> torch.Tensor:
+        return torch.as_tensor(self._limits)
+
+    # --- commands ---------------------------------------------------------------------------
+
+    def set_joint_targets(self, targets: torch.Tensor) -> None:
+        if targets.shape != (self.num_envs, self.num_actuators):
+            raise ValueError(f"targets must be ({self.num_envs}, {self.num_actuators}), got {tuple(targets.shape)}")
+        self._ctrl[:] = targets.detach().cpu().numpy()
+
+    def release_ball(self, env_ids: torch.Tensor) -> None:
+        ids = _ids(env_ids)
+        self._eq_active[ids, self._weld] = 0.0
+
+    def set_base_mass(self, env_ids: torch.Tensor, mass_kg: torch.Tensor) -> None:
+        ids = _ids(env_ids)
+        mass = np.asarray(mass_kg.detach().cpu(), dtype=np.float64).reshape(-1)
+        if mass.shape != ids.shape or not np.all(mass > 0):
+            raise ValueError("set_base_mass needs one positive mass per env id")
+        self._mass[ids, self._base_body] = mass
+        # Subtree masses and the other constants that follow from body_mass.
+        self.batch.set_const(ids)
+
+    def reset(
+        self,
+        env_ids: torch.Tensor,
+        joint_pos_offset: torch.Tensor | None = None,
+        base_lin_vel_w: torch.Tensor | None = None,
+    ) -> None:
+        ids = _ids(env_ids)
+        if ids.size == 0:
+            return
+        b = self.batch
+        b.reset(ids, keyframe=0, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        if joint_pos_offset is not None:
+            offset = np.asarray(joint_pos_offset.detach().cpu(), dtype=np.float64)
+            q = self._home_qpos[self._qpos_adr] + offset
+            self._qpos[np.ix_(ids, self._qpos_adr)] = np.clip(q, self._limits[:, 0], self._limits[:, 1])
+            for follower, leader in self._coupled:
+                self._qpos[ids, follower] = self._qpos[ids, leader]
+        if base_lin_vel_w is not None:
+            self._qvel[ids, 0:3] = np.asarray(base_lin_vel_w.detach().cpu(), dtype=np.float64)
+        self._eq_active[ids, self._weld] = 1.0
+        self._ctrl[ids] = self._home_ctrl
+        # The ball goes where the (perturbed) hand now is: kinematics first, then the ball.
+        b.forward(ids, stage=mujoco.mjtStage.mjSTAGE_POS)
+        self._qpos[ids, self._ball_qpos : self._ball_qpos + 3] = self._site_xpos[ids, self._hand_site]
+        self._qpos[ids, self._ball_qpos + 3 : self._ball_qpos + 7] = self._xquat[ids, self._hand_body]
+        self._qvel[ids, self._ball_dof : self._ball_dof + 6] = 0.0
+        b.forward(ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    # --- stepping ---------------------------------------------------------------------------
+
+    def _divergence_warnings(self) -> np.ndarray:
+        return self._warnings[:, [int(w) for w in _DIVERGENCE_WARNINGS], 1].sum(axis=1)
+
+    def step(self, decimation: int) -> torch.Tensor:
+        if decimation < 1:
+            raise ValueError(f"decimation must be >= 1, got {decimation}")
+        failed = np.zeros(self.num_envs, dtype=bool)
+        try:
+            self.batch.step(nstep=decimation, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        except mujoco.batch.SimulationError as err:
+            failed[err.ids] = True
+            log.warning("MuJoCo raised in %d envs: %s", len(err.ids), err)
+        count = self._divergence_warnings()
+        diverged = failed | (count > self._warning_count) | ~np.isfinite(self._qpos).all(axis=1)
+        self._warning_count = count
+        n = int(diverged.sum())
+        if n:
+            self.divergences_total += n
+            log.warning("%d envs diverged in this step (%d in all); reset them", n, self.divergences_total)
+        return torch.from_numpy(diverged)
