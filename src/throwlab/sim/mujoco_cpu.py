@@ -162,6 +162,11 @@ class MujocoBatchSim:
         return torch.as_tensor(self._home_ctrl)
 
     @property
+    def rest_joint_pos(self) -> torch.Tensor:
+        """(num_actuators,) joint positions of the settled home keyframe (rad): home under gravity."""
+        return torch.as_tensor(self._home_qpos[self._qpos_adr])
+
+    @property
     def joint_pos_limits(self) -> torch.Tensor:
         return torch.as_tensor(self._limits)
 

@@ -84,6 +84,11 @@ class Simulator(Protocol):
         ...
 
     @property
+    def rest_joint_pos(self) -> torch.Tensor:
+        """(num_actuators,) joint positions (rad) a reset starts from: home, settled under gravity."""
+        ...
+
+    @property
     def joint_pos_limits(self) -> torch.Tensor:
         """(num_actuators, 2) lower and upper joint limits (rad)."""
         ...
@@ -96,7 +101,7 @@ class Simulator(Protocol):
     ) -> None:
         """Reset envs to the home keyframe, ball in hand and targets at home.
 
-        ``joint_pos_offset`` (n, num_actuators) is added to the home joint positions (clipped to
+        ``joint_pos_offset`` (n, num_actuators) is added to ``rest_joint_pos`` (clipped to
         the joint limits); ``base_lin_vel_w`` (n, 3) sets the initial base velocity.
         """
         ...

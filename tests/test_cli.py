@@ -1,0 +1,37 @@
+"""The command line, run as a user would (in-process)."""
+
+import pytest
+
+from throwlab.cli import main
+
+
+def test_render_writes_a_png(tmp_path):
+    out = tmp_path / "quad.png"
+    assert main(["render", "--robot", "quadruped_arm", "--out", str(out), "--width", "160", "--height", "120"]) == 0
+    import imageio.v3 as iio
+
+    image = iio.imread(out)
+    assert image.shape == (120, 160, 3)
+    assert image.std() > 5  # not a blank frame
+
+
+def test_bench_sim_prints_both_rates_and_ratio(capsys):
+    assert main(["bench", "sim", "--robot", "humanoid", "--num-envs", "8", "--rounds", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "raw mujoco.batch" in out and "throwlab simulator" in out and "ratio simulator/raw" in out
+
+
+def test_unknown_command_is_a_one_line_error(capsys):
+    assert main(["jump"]) == 2
+    assert "unknown command 'jump'" in capsys.readouterr().err
+    assert main(["bench"]) == 2
+
+
+def test_bad_value_is_a_one_line_error(capsys):
+    assert main(["bench", "sim", "--num-envs", "0"]) == 2
+    assert "error: num-envs" in capsys.readouterr().err
+
+
+def test_unknown_robot_is_rejected_by_the_parser():
+    with pytest.raises(SystemExit):
+        main(["render", "--robot", "spot"])

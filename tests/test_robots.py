@@ -1,0 +1,83 @@
+"""Robot models: actuator counts and groups, masses, joints, names, and the 10 s stand."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from throwlab.robots.loader import load_model
+from throwlab.robots.specs import ROBOTS, get_robot_spec
+
+
+def test_quadruped_has_19_actuators_in_groups():
+    spec = get_robot_spec("quadruped_arm")
+    assert (len(spec.body_joints), len(spec.arm_joints), len(spec.hand_joints)) == (12, 6, 1)
+    model = load_model(spec)
+    assert model.nu == 19
+    assert [model.actuator(i).name for i in range(model.nu)] == list(spec.actuated_joints)
+
+
+def test_humanoid_has_13_actuators_and_no_hip_abduction():
+    spec = get_robot_spec("humanoid")
+    model = load_model(spec)
+    assert model.nu == 13
+    assert len(spec.arm_joints) == 3 and len(spec.hand_joints) == 1
+    # 12 DoF besides the hand: per leg hip pitch, knee, ankle pitch; per arm shoulder pitch+roll, elbow.
+    legs = [j for j in spec.body_joints if "hip" in j or "knee" in j or "ankle" in j]
+    assert sorted(legs) == sorted(f"{s}_{j}" for s in ("left", "right") for j in ("hip_pitch", "knee", "ankle_pitch"))
+    names = [model.joint(i).name for i in range(model.njnt)]
+    assert not [n for n in names if "abd" in n or "hip_roll" in n or "hip_yaw" in n]
+    for side in ("left", "right"):
+        axis = model.joint(f"{side}_hip_pitch").axis
+        np.testing.assert_allclose(axis, [0, 1, 0])
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_total_mass_and_ball(name):
+    model = load_model(name)
+    robot_mass = model.body_subtreemass[model.body(get_robot_spec(name).base_body).id]
+    ball = model.body("ball")
+    assert ball.mass[0] == pytest.approx(0.058)
+    assert model.geom("ball").size[0] == pytest.approx(0.0335)
+    if name == "quadruped_arm":
+        assert 50.0 <= robot_mass <= 55.0
+    else:
+        assert 9.0 <= robot_mass <= 14.0
+
+
+def test_unknown_robot_is_a_clear_error():
+    with pytest.raises(ValueError, match="unknown robot 'spot'.*quadruped_arm"):
+        get_robot_spec("spot")
+
+
+def test_every_link_has_collision_geometry():
+    for name in ROBOTS:
+        model = load_model(name)
+        spec = get_robot_spec(name)
+        base = model.body(spec.base_body).id
+        for b in range(model.nbody):
+            in_robot = b == base or model.body_rootid[b] == model.body_rootid[base] and b != 0
+            if not in_robot or model.body_mass[b] == 0:
+                continue
+            colliding = [g for g in range(model.ngeom) if model.geom_bodyid[g] == b and model.geom_contype[g]]
+            assert colliding, f"{name}: body {model.body(b).name} has no collision geom"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_stands_still_for_10_s_at_home(name):
+    spec = get_robot_spec(name)
+    model = load_model(spec)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    total = model.sensor_adr[model.sensor("robot_floor_contacts").id]
+    feet = [model.sensor_adr[model.sensor(f"{g}_contacts").id] for g in spec.foot_geoms]
+    h0 = data.qpos[2]
+    heights, nonfoot = [], 0
+    for _ in range(int(10.0 / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+        heights.append(data.qpos[2])
+        nonfoot += (data.sensordata[total] - data.sensordata[feet].sum()) > 0
+    assert max(abs(h - h0) for h in heights) < 0.02
+    assert nonfoot == 0
+    assert np.linalg.norm(data.qpos[:2]) < 0.02  # did not walk away
+    assert sum(w.number for w in data.warning) == 0
