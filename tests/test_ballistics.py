@@ -49,7 +49,11 @@ def test_exact_minimum_is_the_true_minimum_of_the_flight():
     target = (torch.rand(n, 3, generator=g, dtype=torch.float64) - 0.5) * torch.tensor([20.0, 20.0, 4.0])
     e = min_distance(pos, vel, target)
     times = torch.linspace(0, 1, 20001, dtype=torch.float64)[None] * ground_time(pos[:, 2], vel[:, 2], G)[:, None]
-    points = pos[:, None] + vel[:, None] * times[..., None] + 0.5 * torch.tensor([0, 0, -G], dtype=torch.float64) * times[..., None] ** 2
+    points = (
+        pos[:, None]
+        + vel[:, None] * times[..., None]
+        + 0.5 * torch.tensor([0, 0, -G], dtype=torch.float64) * times[..., None] ** 2
+    )
     brute = torch.linalg.vector_norm(points - target[:, None], dim=-1).amin(dim=1)
     assert torch.all(e <= brute + 1e-9)
     assert torch.allclose(e, brute, atol=1e-4)
@@ -94,8 +98,16 @@ def test_spherical_round_trip_and_conventions():
     p = spherical_to_cartesian(torch.tensor([0.0]), torch.tensor([0.0]), torch.tensor([4.0]))
     assert torch.allclose(p, torch.tensor([[4.0, 0.0, 0.0]]))
     # theta_tilde = 1: straight up; phi = pi/2: to the left (+y).
-    assert torch.allclose(spherical_to_cartesian(torch.tensor([1.0]), torch.tensor([0.3]), torch.tensor([2.0])), torch.tensor([[0.0, 0.0, 2.0]]), atol=1e-6)
-    assert torch.allclose(spherical_to_cartesian(torch.tensor([0.0]), torch.tensor([math.pi / 2]), torch.tensor([3.0])), torch.tensor([[0.0, 3.0, 0.0]]), atol=1e-6)
+    assert torch.allclose(
+        spherical_to_cartesian(torch.tensor([1.0]), torch.tensor([0.3]), torch.tensor([2.0])),
+        torch.tensor([[0.0, 0.0, 2.0]]),
+        atol=1e-6,
+    )
+    assert torch.allclose(
+        spherical_to_cartesian(torch.tensor([0.0]), torch.tensor([math.pi / 2]), torch.tensor([3.0])),
+        torch.tensor([[0.0, 3.0, 0.0]]),
+        atol=1e-6,
+    )
     cmd = sample_general_targets(1000, (1.0, 5.0), generator=torch.Generator().manual_seed(0), dtype=torch.float64)
     theta, phi, r = cartesian_to_spherical(spherical_to_cartesian(cmd[:, 0], cmd[:, 1], cmd[:, 2]))
     assert torch.allclose(theta, cmd[:, 0], atol=1e-9)

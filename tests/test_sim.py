@@ -72,7 +72,9 @@ def test_reset_perturbs_selected_envs_and_moves_ball_with_hand(sim):
     sim.reset(ids, joint_pos_offset=offset, base_lin_vel_w=torch.full((2, 3), 0.05, dtype=torch.float64))
     s = sim.state
     rest = sim.rest_joint_pos
-    assert torch.allclose(s.joint_pos[1, arm], torch.clamp(rest[arm] + 0.3, max=sim.joint_pos_limits[arm, 1]), atol=1e-9)
+    assert torch.allclose(
+        s.joint_pos[1, arm], torch.clamp(rest[arm] + 0.3, max=sim.joint_pos_limits[arm, 1]), atol=1e-9
+    )
     assert torch.allclose(s.joint_pos[0], s.joint_pos[2])  # untouched envs equal
     assert torch.allclose(s.base_lin_vel_w[3], torch.full((3,), 0.05, dtype=torch.float64))
     assert torch.linalg.vector_norm(s.ball_pos_w[1] - s.hand_pos_w[1]) < 1e-6

@@ -69,7 +69,9 @@ def _min_distance_no_drag(pos: torch.Tensor, vel: torch.Tensor, target: torch.Te
     a0 = (delta * vel).sum(1) / c3
     roots = _cubic_real_roots(a2, a1, a0)
     roots = torch.where(torch.isfinite(roots), roots, torch.zeros_like(roots))
-    candidates = torch.cat([torch.zeros_like(t_end)[:, None], t_end[:, None], torch.minimum(roots.clamp(min=0.0), t_end[:, None])], dim=1)
+    candidates = torch.cat(
+        [torch.zeros_like(t_end)[:, None], t_end[:, None], torch.minimum(roots.clamp(min=0.0), t_end[:, None])], dim=1
+    )
     t = candidates.unsqueeze(-1)  # (N, 5, 1)
     points = pos[:, None] + vel[:, None] * t + 0.5 * accel[:, None] * t**2
     return torch.linalg.vector_norm(points - target[:, None], dim=-1).amin(dim=1)
@@ -192,7 +194,9 @@ def trajectory(
                 break
             p_new, v_new = _rk4(p, v, drag, g, dt)
             crossed = flying & (p_new[:, 2] <= 0)
-            frac = torch.where(crossed, p[:, 2] / torch.clamp(p[:, 2] - p_new[:, 2], min=1e-12), torch.ones_like(p[:, 2]))
+            frac = torch.where(
+                crossed, p[:, 2] / torch.clamp(p[:, 2] - p_new[:, 2], min=1e-12), torch.ones_like(p[:, 2])
+            )
             landed = p + frac.clamp(0.0, 1.0)[:, None] * (p_new - p)
             p = torch.where(flying[:, None], torch.where(crossed[:, None], landed, p_new), p)
             v = torch.where(flying[:, None], v_new, v)

@@ -36,7 +36,11 @@ class BenchSim:
 
         if self.num_envs < 1 or self.decimation < 1 or self.rounds < 1:
             raise ValueError("num-envs, decimation and rounds must be >= 1")
-        print(bench_sim(self.robot, self.num_envs, num_threads=self.num_threads, decimation=self.decimation, rounds=self.rounds).report())
+        print(
+            bench_sim(
+                self.robot, self.num_envs, num_threads=self.num_threads, decimation=self.decimation, rounds=self.rounds
+            ).report()
+        )
 
 
 @dataclass(kw_only=True)

@@ -39,7 +39,11 @@ def _uniform(n: int, lo: float, hi: float, generator: torch.Generator | None, dt
 
 
 def sample_distance_targets(
-    n: int, r_range_m: tuple[float, float], *, generator: torch.Generator | None = None, dtype: torch.dtype = torch.float32
+    n: int,
+    r_range_m: tuple[float, float],
+    *,
+    generator: torch.Generator | None = None,
+    dtype: torch.dtype = torch.float32,
 ) -> torch.Tensor:
     """(n, 3) commands (θ̃, φ, r) of the distance task: θ̃ = φ = 0, r ~ U(r_range)."""
     _check_range("r", *r_range_m, 1e-9, math.inf)

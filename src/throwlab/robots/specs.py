@@ -143,8 +143,14 @@ _QUAD_ARM = tuple(f"joint_{i}" for i in range(1, 7))
 _QUAD_HOME = {
     # Isaac Lab ANYMAL_C_CFG init_state: HAA 0, front HFE 0.4 / KFE -0.8, hind HFE -0.4 / KFE 0.8.
     **{f"{leg}_HAA": 0.0 for leg in ("LF", "RF", "LH", "RH")},
-    "LF_HFE": 0.4, "RF_HFE": 0.4, "LH_HFE": -0.4, "RH_HFE": -0.4,
-    "LF_KFE": -0.8, "RF_KFE": -0.8, "LH_KFE": 0.8, "RH_KFE": 0.8,
+    "LF_HFE": 0.4,
+    "RF_HFE": 0.4,
+    "LH_HFE": -0.4,
+    "RH_HFE": -0.4,
+    "LF_KFE": -0.8,
+    "RF_KFE": -0.8,
+    "LH_KFE": 0.8,
+    "RH_KFE": 0.8,
     # A folded, retract-like arm pose (elbow folded back over the shoulder, hand ahead of the
     # mount) so that gravity loads on the soft 20/1 PD-held arm stay under 6 N*m.
     "joint_1": 0.0,
@@ -213,10 +219,18 @@ _HUM_RIGHT_ARM = ("right_shoulder_pitch", "right_shoulder_roll", "right_elbow")
 # sags by ~0.25 rad and tips the torso back by as much, so the hip target is flexed 0.25 rad more
 # (-1.15 instead of -0.9): the settled torso is upright to within ~0.04 rad (see the stand test).
 _HUM_HOME = {
-    "left_hip_pitch": -1.15, "left_knee": 1.8, "left_ankle_pitch": -0.9,
-    "right_hip_pitch": -1.15, "right_knee": 1.8, "right_ankle_pitch": -0.9,
-    "left_shoulder_pitch": 0.0, "left_shoulder_roll": 0.1, "left_elbow": -0.2,
-    "right_shoulder_pitch": 0.0, "right_shoulder_roll": -0.1, "right_elbow": -0.2,
+    "left_hip_pitch": -1.15,
+    "left_knee": 1.8,
+    "left_ankle_pitch": -0.9,
+    "right_hip_pitch": -1.15,
+    "right_knee": 1.8,
+    "right_ankle_pitch": -0.9,
+    "left_shoulder_pitch": 0.0,
+    "left_shoulder_roll": 0.1,
+    "left_elbow": -0.2,
+    "right_shoulder_pitch": 0.0,
+    "right_shoulder_roll": -0.1,
+    "right_elbow": -0.2,
     "finger_1": 0.5,  # closed around the ball
 }
 

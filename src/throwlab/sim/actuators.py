@@ -11,7 +11,9 @@ from __future__ import annotations
 import torch
 
 
-def corner_velocity(stall_torque_nm: torch.Tensor, continuous_torque_nm: torch.Tensor, no_load_speed_rad_s: torch.Tensor) -> torch.Tensor:
+def corner_velocity(
+    stall_torque_nm: torch.Tensor, continuous_torque_nm: torch.Tensor, no_load_speed_rad_s: torch.Tensor
+) -> torch.Tensor:
     """q̇_corner = ω0 (1 + τc/τs) (rad/s): where the torque-speed line reaches -τc (or +τc below zero)."""
     return no_load_speed_rad_s * (1.0 + continuous_torque_nm / stall_torque_nm)
 

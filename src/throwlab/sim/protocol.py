@@ -119,8 +119,7 @@ class Simulator(Protocol):
         ...
 
     @property
-    def nominal_base_mass_kg(self) -> float:
-        ...
+    def nominal_base_mass_kg(self) -> float: ...
 
     def step(self, decimation: int) -> torch.Tensor:
         """Advance every env by ``decimation`` physics steps, the actuator model applied at each.
