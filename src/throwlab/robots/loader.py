@@ -10,7 +10,7 @@ The loader adds, from the spec:
   the two). It is evaluated inside every physics step, at the physics rate.
 * a ``home`` keyframe: the home joint targets, the base lifted so the feet touch the floor,
   then settled for ``settle_s`` seconds under PD at zero action, so that a reset starts at rest
-  rather than dropping onto the floor. The ball is placed at the hand site and the weld is on.
+  rather than dropping onto the floor. The ball is placed at the hand site and its hold constraint is on.
 
 It checks every name the spec uses against the compiled model.
 """
@@ -56,7 +56,7 @@ def check_names(model: mujoco.MjModel, robot: RobotSpec) -> None:
         (mujoco.mjtObj.mjOBJ_SITE, [robot.hand_site, robot.imu_site]),
         (mujoco.mjtObj.mjOBJ_GEOM, [*robot.foot_geoms, robot.floor_geom]),
         (mujoco.mjtObj.mjOBJ_JOINT, [*robot.actuated_joints, robot.ball_joint]),
-        (mujoco.mjtObj.mjOBJ_EQUALITY, [robot.ball_weld]),
+        (mujoco.mjtObj.mjOBJ_EQUALITY, [robot.ball_hold]),
     ]
     for obj, names in wanted:
         for name in names:
@@ -70,7 +70,7 @@ def _joint_qpos_addr(model: mujoco.MjModel, name: str) -> int:
 
 
 def _place_ball(model: mujoco.MjModel, data: mujoco.MjData, robot: RobotSpec) -> None:
-    """Put the ball at the hand site, at rest, with the weld's orientation (identity in the hand)."""
+    """Put the ball at the hand site, at rest, oriented like the hand (its spin is free)."""
     mujoco.mj_kinematics(model, data)
     adr = _joint_qpos_addr(model, robot.ball_joint)
     data.qpos[adr : adr + 3] = data.site(robot.hand_site).xpos
@@ -99,7 +99,7 @@ def _home_state(model: mujoco.MjModel, robot: RobotSpec, settle_s: float) -> np.
     data.qpos[root + 2] -= lowest
     _place_ball(model, data, robot)
     data.ctrl[:] = [robot.home_joint_pos[j] for j in robot.actuated_joints]
-    data.eq_active[model.equality(robot.ball_weld).id] = 1
+    data.eq_active[model.equality(robot.ball_hold).id] = 1
     for _ in range(int(round(settle_s / model.opt.timestep))):
         mujoco.mj_step(model, data)
     data.qvel[:] = 0.0
@@ -141,11 +141,11 @@ def _compiled_spec_xml(robot_name: str, settle_s: float) -> str:
 
 
 def load_model(robot: RobotSpec | str, *, settle_s: float = 5.0) -> mujoco.MjModel:
-    """Compile the robot's MJCF with its actuators and ``home`` keyframe (weld active)."""
+    """Compile the robot's MJCF with its actuators and ``home`` keyframe (ball hold active)."""
     name = robot if isinstance(robot, str) else robot.name
     robot = get_robot_spec(name)
     model = mujoco.MjModel.from_xml_string(_compiled_spec_xml(name, float(settle_s)))
     check_names(model, robot)
-    # The weld is active in the model defaults and in the keyframe: the ball starts in the hand.
-    model.eq_active0[model.equality(robot.ball_weld).id] = 1
+    # The hold is active in the model defaults and in the keyframe: the ball starts in the hand.
+    model.eq_active0[model.equality(robot.ball_hold).id] = 1
     return model

@@ -64,7 +64,7 @@ class RobotSpec:
     hand_site: str
     """Site at the centre of the held ball; the ball's flight starts 25 cm from it."""
     hand_body: str
-    """Body the ball is welded to."""
+    """Body whose site holds the ball until release."""
     foot_geoms: tuple[str, ...]
     """Geoms allowed to touch the ground."""
     throwing_arm_joints: tuple[str, ...]
@@ -73,7 +73,8 @@ class RobotSpec:
     """Base heights (m) outside which the robot counts as fallen."""
     ball_body: str = "ball"
     ball_joint: str = "ball"
-    ball_weld: str = "ball_hold"
+    ball_hold: str = "ball_hold"
+    """Equality (a connect between hand site and ball centre) that holds the ball until release."""
     floor_geom: str = "floor"
     imu_site: str = "imu"
     notes: str = field(default="", compare=False)

@@ -96,7 +96,7 @@ class MujocoBatchSim:
             for e in range(m.neq)
             if m.eq_type[e] == mujoco.mjtEq.mjEQ_JOINT
         ]
-        self._weld = m.equality(self.robot.ball_weld).id
+        self._hold = m.equality(self.robot.ball_hold).id
         self._hand_site = m.site(self.robot.hand_site).id
         self._hand_body = m.body(self.robot.hand_body).id
         self._base_body = m.body(self.robot.base_body).id
@@ -147,7 +147,7 @@ class MujocoBatchSim:
             hand_lin_vel_w=_tensor(self._sensor("hand_lin_vel_w")),
             ball_pos_w=qpos[:, b : b + 3],
             ball_lin_vel_w=qvel[:, d : d + 3],
-            ball_held=_tensor(self._eq_active[:, self._weld]),
+            ball_held=_tensor(self._eq_active[:, self._hold]),
             robot_floor_contacts=_tensor(self._sensor("robot_floor_contacts")[:, 0]),
             foot_floor_contacts=self._joint_view(self._sensordata, feet_adr),
             time_s=_tensor(self._time),
@@ -179,7 +179,7 @@ class MujocoBatchSim:
 
     def release_ball(self, env_ids: torch.Tensor) -> None:
         ids = _ids(env_ids)
-        self._eq_active[ids, self._weld] = 0.0
+        self._eq_active[ids, self._hold] = 0.0
 
     def set_base_mass(self, env_ids: torch.Tensor, mass_kg: torch.Tensor) -> None:
         ids = _ids(env_ids)
@@ -209,7 +209,7 @@ class MujocoBatchSim:
                 self._qpos[ids, follower] = self._qpos[ids, leader]
         if base_lin_vel_w is not None:
             self._qvel[ids, 0:3] = np.asarray(base_lin_vel_w.detach().cpu(), dtype=np.float64)
-        self._eq_active[ids, self._weld] = 1.0
+        self._eq_active[ids, self._hold] = 1.0
         self._ctrl[ids] = self._home_ctrl
         # The ball goes where the (perturbed) hand now is: kinematics first, then the ball.
         b.forward(ids, stage=mujoco.mjtStage.mjSTAGE_POS)

@@ -49,7 +49,7 @@ class SimState:
     ball_lin_vel_w: torch.Tensor
     """(N, 3) ball linear velocity (m/s)."""
     ball_held: torch.Tensor
-    """(N,) float, 1 while the ball is welded to the hand."""
+    """(N,) float, 1 while the ball is held at the hand (point constraint active)."""
     robot_floor_contacts: torch.Tensor
     """(N,) number of contacts between the floor and any robot geom."""
     foot_floor_contacts: torch.Tensor
@@ -111,7 +111,7 @@ class Simulator(Protocol):
         ...
 
     def release_ball(self, env_ids: torch.Tensor) -> None:
-        """Open the weld: from the next physics step the ball flies free."""
+        """Release the hold constraint: from the next physics step the ball flies free."""
         ...
 
     def set_base_mass(self, env_ids: torch.Tensor, mass_kg: torch.Tensor) -> None:
