@@ -81,3 +81,18 @@ def test_stands_still_for_10_s_at_home(name):
     assert nonfoot == 0
     assert np.linalg.norm(data.qpos[:2]) < 0.02  # did not walk away
     assert sum(w.number for w in data.warning) == 0
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_home_pose_is_inside_joint_ranges(name):
+    from throwlab.robots.loader import joint_ranges
+
+    spec = get_robot_spec(name)
+    ranges = joint_ranges(spec)
+    assert list(ranges) == list(spec.actuated_joints)
+    for joint, (lo, hi) in ranges.items():
+        assert lo < hi
+        assert lo <= spec.home_joint_pos[joint] <= hi, joint
+    assert ranges["joint_2" if name == "quadruped_arm" else "right_elbow"] == pytest.approx(
+        (-2.24, 2.24) if name == "quadruped_arm" else (-2.5, 0.0)
+    )

@@ -102,24 +102,33 @@ def _segment_distance(a: torch.Tensor, b: torch.Tensor, target: torch.Tensor) ->
     return torch.linalg.vector_norm(closest - target, dim=1)
 
 
+def _drag_flight(pos: torch.Tensor, vel: torch.Tensor, drag: float, g: float, dt: float, max_time_s: float):
+    """Yield (start, end, flying) chords of the RK4 flight, one per step, until every ball lands.
+
+    The step that crosses z = 0 is cut where its chord does (linear); a ball that has landed
+    stays at its landing point with ``flying`` False.
+    """
+    p, v = pos.clone(), vel.clone()
+    flying = p[:, 2] > 0
+    for _ in range(int(math.ceil(max_time_s / dt))):
+        if not bool(flying.any()):
+            return
+        p_new, v_new = _rk4(p, v, drag, g, dt)
+        crossed = flying & (p_new[:, 2] <= 0)
+        frac = torch.where(crossed, p[:, 2] / torch.clamp(p[:, 2] - p_new[:, 2], min=1e-12), torch.ones_like(p[:, 2]))
+        end = torch.where(flying[:, None], p + frac.clamp(0.0, 1.0)[:, None] * (p_new - p), p)
+        yield p, end, flying
+        p = end
+        v = torch.where(flying[:, None], v_new, v)
+        flying = flying & ~crossed
+
+
 def _min_distance_drag(
     pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, drag: float, g: float, dt: float, max_time_s: float
 ) -> torch.Tensor:
     best = torch.linalg.vector_norm(pos - target, dim=1)
-    flying = pos[:, 2] > 0
-    p, v = pos.clone(), vel.clone()
-    for _ in range(int(math.ceil(max_time_s / dt))):
-        if not bool(flying.any()):
-            break
-        p_new, v_new = _rk4(p, v, drag, g, dt)
-        # Cut the last step where it crosses z = 0 (linear on the chord).
-        crossed = flying & (p_new[:, 2] <= 0)
-        frac = torch.where(crossed, p[:, 2] / torch.clamp(p[:, 2] - p_new[:, 2], min=1e-12), torch.ones_like(p[:, 2]))
-        end = p + frac.clamp(0.0, 1.0)[:, None] * (p_new - p)
-        d = _segment_distance(p, end, target)
-        best = torch.where(flying, torch.minimum(best, d), best)
-        flying = flying & ~crossed
-        p, v = p_new, v_new
+    for start, end, flying in _drag_flight(pos, vel, drag, g, dt, max_time_s):
+        best = torch.where(flying, torch.minimum(best, _segment_distance(start, end, target)), best)
     return best
 
 
@@ -186,22 +195,7 @@ def trajectory(
         acc = torch.tensor([0.0, 0.0, -g], dtype=torch.float64)
         points = pos64[:, None] + vel64[:, None] * t + 0.5 * acc * t**2
     else:
-        p, v = pos64.clone(), vel64.clone()
-        samples = [p.clone()]
-        flying = p[:, 2] > 0
-        for _ in range(int(math.ceil(max_time_s / dt))):
-            if not bool(flying.any()):
-                break
-            p_new, v_new = _rk4(p, v, drag, g, dt)
-            crossed = flying & (p_new[:, 2] <= 0)
-            frac = torch.where(
-                crossed, p[:, 2] / torch.clamp(p[:, 2] - p_new[:, 2], min=1e-12), torch.ones_like(p[:, 2])
-            )
-            landed = p + frac.clamp(0.0, 1.0)[:, None] * (p_new - p)
-            p = torch.where(flying[:, None], torch.where(crossed[:, None], landed, p_new), p)
-            v = torch.where(flying[:, None], v_new, v)
-            flying = flying & ~crossed
-            samples.append(p.clone())
-        points = torch.stack(samples, dim=1)
+        ends = [end for _, end, _ in _drag_flight(pos64, vel64, drag, g, dt, max_time_s)]
+        points = torch.stack([pos64, *ends], dim=1)
     points[..., 2] = points[..., 2].clamp(min=0.0)
     return points.reshape(*batch, points.shape[1], 3).to(out_dtype)

@@ -149,3 +149,10 @@ def load_model(robot: RobotSpec | str, *, settle_s: float = 5.0) -> mujoco.MjMod
     # The hold is active in the model defaults and in the keyframe: the ball starts in the hand.
     model.eq_active0[model.equality(robot.ball_hold).id] = 1
     return model
+
+
+def joint_ranges(robot: RobotSpec | str) -> dict[str, tuple[float, float]]:
+    """Joint range (rad) of every actuated joint, read from the MJCF (where the ranges live)."""
+    model = load_model(robot)
+    spec = get_robot_spec(robot) if isinstance(robot, str) else robot
+    return {j: (float(model.joint(j).range[0]), float(model.joint(j).range[1])) for j in spec.actuated_joints}
