@@ -156,7 +156,7 @@ _QUAD_HOME = {
     # mount) so that gravity loads on the soft 20/1 PD-held arm stay under 6 N*m.
     "joint_1": 0.0,
     "joint_2": math.radians(-10.0),
-    "joint_3": math.radians(-150.0),
+    "joint_3": math.radians(-145.0),  # the URDF limit is -2.57 rad (-147 deg)
     "joint_4": 0.0,
     "joint_5": math.radians(-20.0),
     "joint_6": math.radians(90.0),
