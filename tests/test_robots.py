@@ -96,3 +96,14 @@ def test_home_pose_is_inside_joint_ranges(name):
     assert ranges["joint_2" if name == "quadruped_arm" else "right_elbow"] == pytest.approx(
         (-2.24, 2.24) if name == "quadruped_arm" else (-2.5, 0.0)
     )
+
+
+def test_a_modified_spec_is_compiled_with_its_own_numbers():
+    import dataclasses
+
+    spec = get_robot_spec("humanoid")
+    drives = {j: dataclasses.replace(d, kp_nm_per_rad=2 * d.kp_nm_per_rad) for j, d in spec.drives.items()}
+    stiff = load_model(dataclasses.replace(spec, drives=drives))
+    default = load_model(spec)
+    kp = lambda m: m.actuator_gainprm[0, 4]  # noqa: E731  dcmotor controller kp
+    assert kp(default) == pytest.approx(40.0) and kp(stiff) == pytest.approx(80.0)

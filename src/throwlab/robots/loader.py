@@ -22,7 +22,7 @@ import functools
 import mujoco
 import numpy as np
 
-from throwlab.robots.specs import RobotSpec, get_robot_spec
+from throwlab.robots.specs import ROBOTS, RobotSpec, get_robot_spec
 
 # Any positive terminal voltage gives the same torque-speed line; only K = V/omega_0 and
 # R = K V / tau_s enter, and the controller's Vmax clamp is set to the same V.
@@ -125,9 +125,7 @@ def _geom_bottom_z(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> flo
     raise ValueError(f"foot geom {model.geom(geom).name!r} must be a sphere or a box")
 
 
-@functools.lru_cache(maxsize=8)
-def _compiled_spec_xml(robot_name: str, settle_s: float) -> str:
-    robot = get_robot_spec(robot_name)
+def _build_xml(robot: RobotSpec, settle_s: float) -> str:
     spec = mujoco.MjSpec.from_file(robot.mjcf_path)
     _add_actuators(spec, robot)
     model = spec.compile()
@@ -140,11 +138,23 @@ def _compiled_spec_xml(robot_name: str, settle_s: float) -> str:
     return spec.to_xml()
 
 
+@functools.lru_cache(maxsize=8)
+def _registered_xml(robot_name: str, settle_s: float) -> str:
+    return _build_xml(get_robot_spec(robot_name), settle_s)
+
+
 def load_model(robot: RobotSpec | str, *, settle_s: float = 5.0) -> mujoco.MjModel:
-    """Compile the robot's MJCF with its actuators and ``home`` keyframe (ball hold active)."""
-    name = robot if isinstance(robot, str) else robot.name
-    robot = get_robot_spec(name)
-    model = mujoco.MjModel.from_xml_string(_compiled_spec_xml(name, float(settle_s)))
+    """Compile the robot's MJCF with its actuators and ``home`` keyframe (ball hold active).
+
+    Registered specs are compiled (and settled) once per process; a modified spec, e.g. from
+    ``dataclasses.replace``, is compiled afresh.
+    """
+    robot = get_robot_spec(robot) if isinstance(robot, str) else robot
+    if robot == ROBOTS.get(robot.name):
+        xml = _registered_xml(robot.name, float(settle_s))
+    else:
+        xml = _build_xml(robot, float(settle_s))
+    model = mujoco.MjModel.from_xml_string(xml)
     check_names(model, robot)
     # The hold is active in the model defaults and in the keyframe: the ball starts in the hand.
     model.eq_active0[model.equality(robot.ball_hold).id] = 1
