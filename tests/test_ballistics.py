@@ -89,8 +89,10 @@ def test_degenerate_inputs_are_finite(dtype):
         assert float(e[0]) == pytest.approx(1.0) and float(e[1]) == pytest.approx(math.sqrt(2.0), rel=1e-6)
         # Dropped from 1 m with no velocity: lands below the start, 1 m from the target.
         assert float(e[2]) == pytest.approx(1.0, abs=1e-3)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="drag"):
         min_distance(pos, vel, target, drag=-1.0)
+    with pytest.raises(ValueError, match="drag"):
+        trajectory(pos, vel, drag=-1.0)
 
 
 def test_spherical_round_trip_and_conventions():

@@ -132,14 +132,20 @@ def _min_distance_drag(
     return best
 
 
-def _prepare(pos: torch.Tensor, vel: torch.Tensor, g: float) -> tuple[torch.Tensor, torch.Tensor, tuple[int, ...]]:
+def _prepare(
+    pos: torch.Tensor, vel: torch.Tensor, g: float, drag: float
+) -> tuple[torch.Tensor, torch.Tensor, tuple[int, ...], torch.dtype]:
+    """Flattened float64 (pos, vel), the batch shape, and the dtype to return; checks arguments."""
+    out_dtype = pos.dtype if torch.is_floating_point(torch.as_tensor(pos)) else torch.float32
     pos, vel = _as64(pos, vel)
     if pos.shape[-1] != 3 or vel.shape != pos.shape:
         raise ValueError(f"pos and vel must both be (..., 3), got {tuple(pos.shape)} and {tuple(vel.shape)}")
     if not g > 0:
         raise ValueError(f"g must be positive, got {g}")
+    if not drag >= 0:
+        raise ValueError(f"drag must be >= 0, got {drag}")
     batch = pos.shape[:-1]
-    return pos.reshape(-1, 3), vel.reshape(-1, 3), batch
+    return pos.reshape(-1, 3), vel.reshape(-1, 3), batch, out_dtype
 
 
 def min_distance(
@@ -159,12 +165,9 @@ def min_distance(
     −k|v|v; 0 gives the exact drag-free answer. A ball on or below the ground gives its current
     distance. ``dt`` and ``max_time_s`` only matter with drag.
     """
-    out_dtype = pos.dtype if torch.is_floating_point(torch.as_tensor(pos)) else torch.float32
-    pos64, vel64, batch = _prepare(pos, vel, g)
+    pos64, vel64, batch, out_dtype = _prepare(pos, vel, g, drag)
     (target64,) = _as64(target)
     target64 = torch.broadcast_to(target64, (*batch, 3)).reshape(-1, 3)
-    if drag < 0:
-        raise ValueError(f"drag must be >= 0, got {drag}")
     if drag == 0.0:
         e = _min_distance_no_drag(pos64, vel64, target64, g)
     else:
@@ -186,8 +189,7 @@ def trajectory(
     T is the longest flight's sample count (+1 for the landing point); a shorter flight repeats
     its landing point. Drag-free flights are sampled from the exact parabola.
     """
-    out_dtype = pos.dtype if torch.is_floating_point(torch.as_tensor(pos)) else torch.float32
-    pos64, vel64, batch = _prepare(pos, vel, g)
+    pos64, vel64, batch, out_dtype = _prepare(pos, vel, g, drag)
     if drag == 0.0:
         t_end = ground_time(pos64[:, 2], vel64[:, 2], g)
         n = int(math.ceil(min(float(t_end.max()) if t_end.numel() else 0.0, max_time_s) / dt)) + 1

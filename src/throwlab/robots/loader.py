@@ -65,6 +65,18 @@ def check_names(model: mujoco.MjModel, robot: RobotSpec) -> None:
                 raise ValueError(f"{robot.name}: {kind} {name!r} named in the RobotSpec is not in {robot.mjcf_file}")
 
 
+def coupled_joint_qpos(model: mujoco.MjModel) -> list[tuple[int, int]]:
+    """(follower, leader) qpos addresses of joints tied by a joint equality (the coupled fingers).
+
+    At rest the equality (polycoef 0 1) makes the follower equal to its leader.
+    """
+    return [
+        (int(model.jnt_qposadr[model.eq_obj1id[e]]), int(model.jnt_qposadr[model.eq_obj2id[e]]))
+        for e in range(model.neq)
+        if model.eq_type[e] == mujoco.mjtEq.mjEQ_JOINT
+    ]
+
+
 def _joint_qpos_addr(model: mujoco.MjModel, name: str) -> int:
     return int(model.jnt_qposadr[model.joint(name).id])
 
@@ -88,11 +100,8 @@ def _home_state(model: mujoco.MjModel, robot: RobotSpec, settle_s: float) -> np.
     data.qpos[root : root + 7] = [0, 0, 1.0, 1, 0, 0, 0]
     for joint, value in robot.home_joint_pos.items():
         data.qpos[_joint_qpos_addr(model, joint)] = value
-    # Coupled fingers follow the actuated one (their joint equalities are exact at rest).
-    for j in range(model.njnt):
-        name = model.joint(j).name
-        if name.startswith("finger_") and name not in robot.home_joint_pos:
-            data.qpos[model.jnt_qposadr[j]] = robot.home_joint_pos["finger_1"]
+    for follower, leader in coupled_joint_qpos(model):
+        data.qpos[follower] = data.qpos[leader]
     mujoco.mj_kinematics(model, data)
     # Lift the base so that the lowest point of the feet is at z = 0.
     lowest = min(_geom_bottom_z(model, data, model.geom(g).id) for g in robot.foot_geoms)
@@ -154,8 +163,7 @@ def load_model(robot: RobotSpec | str, *, settle_s: float = 5.0) -> mujoco.MjMod
         xml = _registered_xml(robot.name, float(settle_s))
     else:
         xml = _build_xml(robot, float(settle_s))
-    model = mujoco.MjModel.from_xml_string(xml)
-    check_names(model, robot)
+    model = mujoco.MjModel.from_xml_string(xml)  # names were checked by _build_xml
     # The hold is active in the model defaults and in the keyframe: the ball starts in the hand.
     model.eq_active0[model.equality(robot.ball_hold).id] = 1
     return model

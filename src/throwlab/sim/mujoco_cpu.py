@@ -17,7 +17,7 @@ import mujoco.batch
 import numpy as np
 import torch
 
-from throwlab.robots.loader import load_model
+from throwlab.robots.loader import coupled_joint_qpos, load_model
 from throwlab.robots.specs import RobotSpec, get_robot_spec
 from throwlab.sim.protocol import SimState
 
@@ -91,11 +91,7 @@ class MujocoBatchSim:
             if m.actuator(a).trnid[0] != m.joint(j).id:
                 raise ValueError(f"actuator {a} does not drive joint {j}: actuator order must match the spec")
         # Joints coupled to an actuated one by a joint equality (the fingers) follow it at reset.
-        self._coupled = [
-            (int(m.jnt_qposadr[m.eq_obj1id[e]]), int(m.jnt_qposadr[m.eq_obj2id[e]]))
-            for e in range(m.neq)
-            if m.eq_type[e] == mujoco.mjtEq.mjEQ_JOINT
-        ]
+        self._coupled = coupled_joint_qpos(m)
         self._hold = m.equality(self.robot.ball_hold).id
         self._hand_site = m.site(self.robot.hand_site).id
         self._hand_body = m.body(self.robot.hand_body).id
