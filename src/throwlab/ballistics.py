@@ -39,8 +39,8 @@ def _cubic_real_roots(a2: torch.Tensor, a1: torch.Tensor, a0: torch.Tensor) -> t
     # One real root (disc >= 0): Cardano.
     sq = torch.sqrt(torch.clamp(disc, min=0.0))
     u, v = -q / 2.0 + sq, -q / 2.0 - sq
-    cbrt = lambda x: torch.sign(x) * torch.abs(x) ** (1.0 / 3.0)  # noqa: E731
-    one = cbrt(u) + cbrt(v)
+    cbrt = torch.pow(torch.abs(torch.stack((u, v))), 1.0 / 3.0) * torch.sign(torch.stack((u, v)))
+    one = cbrt[0] + cbrt[1]
     # Three real roots (disc < 0, so p < 0): trigonometric form.
     m = 2.0 * torch.sqrt(torch.clamp(-p / 3.0, min=0.0))
     safe_p = torch.where(p < 0, p, -torch.ones_like(p))
@@ -48,8 +48,9 @@ def _cubic_real_roots(a2: torch.Tensor, a1: torch.Tensor, a0: torch.Tensor) -> t
     theta = torch.arccos(arg) / 3.0
     three = torch.stack([m * torch.cos(theta - 2.0 * math.pi * k / 3.0) for k in range(3)], dim=1)
     roots = torch.where((disc < 0).unsqueeze(1), three, one.unsqueeze(1).expand(-1, 3)) - shift.unsqueeze(1)
-    # Two Newton steps polish roots that cancellation left a little off.
-    for _ in range(2):
+    # A Newton step polishes roots that cancellation left a little off (a second changes E by
+    # < 1e-9 m on random throws).
+    for _ in range(1):
         f = ((roots + a2[:, None]) * roots + a1[:, None]) * roots + a0[:, None]
         df = (3.0 * roots + 2.0 * a2[:, None]) * roots + a1[:, None]
         step = torch.where(df.abs() > 1e-12, f / torch.where(df.abs() > 1e-12, df, torch.ones_like(df)), 0.0)
@@ -58,23 +59,22 @@ def _cubic_real_roots(a2: torch.Tensor, a1: torch.Tensor, a0: torch.Tensor) -> t
 
 
 def _min_distance_no_drag(pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, g: float) -> torch.Tensor:
-    accel = torch.zeros_like(pos)
-    accel[:, 2] = -g
     delta = pos - target
     t_end = ground_time(pos[:, 2], vel[:, 2], g)
-    # d/dt ‖Δ + v t + a t²/2‖² / 2 = (a·a/2) t³ + (3/2)(v·a) t² + (v·v + Δ·a) t + Δ·v
+    # With a = (0, 0, −g): d/dt ‖Δ + v t + a t²/2‖² / 2 = (g²/2) t³ − (3/2) g v_z t² + (v·v − g Δ_z) t + Δ·v
     c3 = 0.5 * g * g
-    a2 = 1.5 * (vel * accel).sum(1) / c3
-    a1 = ((vel * vel).sum(1) + (delta * accel).sum(1)) / c3
+    a2 = (-1.5 * g / c3) * vel[:, 2]
+    a1 = ((vel * vel).sum(1) - g * delta[:, 2]) / c3
     a0 = (delta * vel).sum(1) / c3
     roots = _cubic_real_roots(a2, a1, a0)
     roots = torch.where(torch.isfinite(roots), roots, torch.zeros_like(roots))
-    candidates = torch.cat(
+    t = torch.cat(
         [torch.zeros_like(t_end)[:, None], t_end[:, None], torch.minimum(roots.clamp(min=0.0), t_end[:, None])], dim=1
     )
-    t = candidates.unsqueeze(-1)  # (N, 5, 1)
-    points = pos[:, None] + vel[:, None] * t + 0.5 * accel[:, None] * t**2
-    return torch.linalg.vector_norm(points - target[:, None], dim=-1).amin(dim=1)
+    dx = delta[:, 0:1] + vel[:, 0:1] * t
+    dy = delta[:, 1:2] + vel[:, 1:2] * t
+    dz = delta[:, 2:3] + (vel[:, 2:3] - 0.5 * g * t) * t
+    return torch.sqrt((dx * dx + dy * dy + dz * dz).amin(dim=1))
 
 
 def _drag_accel(vel: torch.Tensor, drag: float, g: float) -> torch.Tensor:
@@ -93,7 +93,7 @@ def _rk4(pos: torch.Tensor, vel: torch.Tensor, drag: float, g: float, dt: float)
     return new_pos, new_vel
 
 
-def _segment_distance(a: torch.Tensor, b: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+def segment_distance(a: torch.Tensor, b: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     """Distance from target to the segment a→b, per row."""
     ab = b - a
     denom = (ab * ab).sum(1)
@@ -128,7 +128,7 @@ def _min_distance_drag(
 ) -> torch.Tensor:
     best = torch.linalg.vector_norm(pos - target, dim=1)
     for start, end, flying in _drag_flight(pos, vel, drag, g, dt, max_time_s):
-        best = torch.where(flying, torch.minimum(best, _segment_distance(start, end, target)), best)
+        best = torch.where(flying, torch.minimum(best, segment_distance(start, end, target)), best)
     return best
 
 

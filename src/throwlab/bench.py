@@ -78,3 +78,110 @@ def bench_sim(
         layer_best = min(layer_best, run_layer())
     steps = num_envs * decimation * calls_per_round
     return SimBenchResult(robot, num_envs, sim.batch.nthread, decimation, steps / raw_best, steps / layer_best)
+
+
+@dataclass(frozen=True)
+class EnvBenchResult:
+    robot: str
+    num_envs: int
+    num_threads: int
+    decimation: int
+    raw_env_steps_per_s: float
+    env_steps_per_s: float
+    physics_share: float
+    episodes: int
+    divergences: int
+
+    @property
+    def ratio(self) -> float:
+        return self.env_steps_per_s / self.raw_env_steps_per_s
+
+    def report(self) -> str:
+        return (
+            f"robot={self.robot} envs={self.num_envs} threads={self.num_threads} decimation={self.decimation} "
+            f"(random actions, no policy)\n"
+            f"  raw mujoco.batch      {self.raw_env_steps_per_s:12,.0f} env steps/s "
+            f"({self.raw_env_steps_per_s * self.decimation:,.0f} physics steps/s)\n"
+            f"  ThrowEnv.step         {self.env_steps_per_s:12,.0f} env steps/s "
+            f"(actions, release, scoring, rewards, resets, observations)\n"
+            f"  ratio env/raw         {self.ratio:12.3f}\n"
+            f"  physics share of env  {self.physics_share:12.3f}   "
+            f"({self.episodes} episodes ended, {self.divergences} divergences)"
+        )
+
+
+def bench_env(
+    robot: str,
+    num_envs: int,
+    *,
+    num_threads: int = 0,
+    rounds: int = 5,
+    steps_per_round: int = 20,
+    action_std: float = 0.5,
+    seed: int = 0,
+) -> EnvBenchResult:
+    """Env steps/s of :class:`ThrowEnv` under random actions vs raw ``mujoco.batch`` stepping.
+
+    The raw side runs the same compiled model at the same decimation with the same joint targets
+    the env would send for the same random actions (home + scaled action), without resets, so
+    the ratio is the cost of everything the task adds around physics. Rounds alternate and the
+    best of each side is kept. Actions ~ N(0, action_std²), PPO's initial exploration noise.
+    """
+    from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
+
+    env = ThrowEnv(ThrowEnvCfg(robot=robot, num_envs=num_envs, num_threads=num_threads, seed=seed))
+    model = load_model(robot)
+    raw = mujoco.batch.Batch(model, num_envs, nthread=num_threads)
+    raw.reset(keyframe=0)
+    raw_ctrl = raw.bind("ctrl")
+    generator = torch.Generator().manual_seed(seed)
+    actions = [action_std * torch.randn(num_envs, env.num_actions, generator=generator) for _ in range(steps_per_round)]
+    release_off = torch.zeros(num_envs, dtype=torch.bool)
+    raw_targets = [env._joint_targets(a, release_off).numpy() for a in actions]
+
+    physics_s = [0.0]
+    sim_step = env.sim.step
+
+    def timed_sim_step(decimation: int) -> torch.Tensor:
+        t = time.perf_counter()
+        out = sim_step(decimation)
+        physics_s[0] += time.perf_counter() - t
+        return out
+
+    env.sim.step = timed_sim_step  # type: ignore[method-assign]
+
+    def run_raw() -> float:
+        t0 = time.perf_counter()
+        for targets in raw_targets:
+            raw_ctrl[:] = targets
+            raw.step(nstep=env.decimation)
+        return time.perf_counter() - t0
+
+    def run_env() -> tuple[float, float]:
+        physics_s[0] = 0.0
+        t0 = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        return time.perf_counter() - t0, physics_s[0]
+
+    run_raw(), run_env()  # warm up
+    env.pop_stats()
+    raw_best, env_best, share = np.inf, np.inf, 0.0
+    for _ in range(rounds):
+        raw_best = min(raw_best, run_raw())
+        elapsed, physics = run_env()
+        if elapsed < env_best:
+            env_best, share = elapsed, physics / elapsed
+    stats = env.pop_stats()
+    steps = num_envs * steps_per_round
+    return EnvBenchResult(
+        robot,
+        num_envs,
+        raw.nthread,
+        env.decimation,
+        steps / raw_best,
+        steps / env_best,
+        share,
+        stats.episodes,
+        env.divergences_total,
+    )

@@ -1,4 +1,4 @@
-"""``throwlab`` command line: ``throwlab bench sim`` and ``throwlab render``."""
+"""``throwlab`` command line: ``throwlab bench sim|env`` and ``throwlab render``."""
 
 from __future__ import annotations
 
@@ -44,6 +44,36 @@ class BenchSim:
 
 
 @dataclass(kw_only=True)
+class BenchEnv:
+    """Env steps/s of ThrowEnv under random actions vs raw mujoco.batch stepping, measured in one run."""
+
+    robot: RobotName = "quadruped_arm"
+    """Robot to simulate."""
+    num_envs: int = 1024
+    """Number of parallel envs."""
+    num_threads: int = 0
+    """Worker threads (0: all CPUs)."""
+    rounds: int = 5
+    """Alternating timing rounds; the best of each side is kept."""
+    steps_per_round: int = 20
+    """50 Hz env steps per round."""
+
+    def run(self) -> None:
+        from throwlab.bench import bench_env
+
+        if self.num_envs < 1 or self.rounds < 1 or self.steps_per_round < 1:
+            raise ValueError("num-envs, rounds and steps-per-round must be >= 1")
+        result = bench_env(
+            self.robot,
+            self.num_envs,
+            num_threads=self.num_threads,
+            rounds=self.rounds,
+            steps_per_round=self.steps_per_round,
+        )
+        print(result.report())
+
+
+@dataclass(kw_only=True)
 class Render:
     """Render a robot in its home pose holding the ball to a PNG (headless)."""
 
@@ -63,7 +93,7 @@ class Render:
 
 # Command groups: `throwlab GROUP SUBCOMMAND` or `throwlab COMMAND`.
 COMMANDS: dict[str, type | dict[str, type]] = {
-    "bench": {"sim": BenchSim},
+    "bench": {"sim": BenchSim, "env": BenchEnv},
     "render": Render,
 }
 

@@ -105,6 +105,10 @@ class MujocoBatchSim:
         self._home_qpos = m.key("home").qpos.copy()
         self._home_ctrl = m.key("home").ctrl.copy()
         self.nominal_base_mass_kg = float(m.body_mass[self._base_body])
+        ball_geoms = np.flatnonzero(m.geom_bodyid == m.body(self.robot.ball_body).id)
+        if ball_geoms.size != 1 or m.geom_type[ball_geoms[0]] != mujoco.mjtGeom.mjGEOM_SPHERE:
+            raise ValueError(f"{self.robot.name}: the ball body must have exactly one sphere geom")
+        self.ball_radius_m = float(m.geom_size[ball_geoms[0], 0])
 
         self._warnings = b.warning
         self._warning_count = self._divergence_warnings()

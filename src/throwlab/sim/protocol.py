@@ -72,6 +72,7 @@ class Simulator(Protocol):
     num_actuators: int
     physics_dt_s: float
     device: torch.device
+    ball_radius_m: float
 
     @property
     def state(self) -> SimState:

@@ -1,0 +1,1 @@
+"""Task environments built on the :class:`~throwlab.sim.protocol.Simulator` protocol."""

@@ -1,0 +1,229 @@
+"""Typed configuration of the throwing task. Every number carries its unit; bad values fail here.
+
+Variants are built with :func:`dataclasses.replace` (or the presets of ``throwlab.train``), never
+by mutating a shared instance. The config is what a run writes to disk: ``to_dict`` /
+``from_dict`` round-trip it through JSON.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from throwlab.robots.specs import ROBOTS
+from throwlab.sim import BACKENDS
+
+Task = Literal["distance", "general"]
+BodyMode = Literal["full", "arm"]
+ThrowEval = Literal["predicted", "simulated"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class RewardWeights:
+    """r = λ1 r_throw + λ2 r_stab + λ3 r_roll (paper §III-C)."""
+
+    throw: float
+    """λ1: weight of the once-per-throw r_throw ∈ [0, 1]."""
+    stability: float
+    """λ2: weight of the sparse r_stab ∈ {0, 1} on the episode's last step."""
+    roll: float
+    """λ3: weight of r_roll, paid every 50 Hz step."""
+
+    def __post_init__(self) -> None:
+        for name in ("throw", "stability", "roll"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"reward weight {name} must be finite and >= 0, got {value}")
+
+
+def default_reward_weights(robot: str) -> RewardWeights:
+    """The paper's weights: quadruped λ = (1, 0.1, 0); humanoid from its top tuning trial.
+
+    The humanoid's tuned parameters are shares of a scaled total (stability 2 %, roll 17 %,
+    reward scale 2.54, paper Table III), so λ = 2.54 · (1 − 0.02 − 0.17, 0.02, 0.17).
+    """
+    if robot == "humanoid":
+        scale, stab, roll = 2.54, 0.02, 0.17
+        return RewardWeights(throw=scale * (1 - stab - roll), stability=scale * stab, roll=scale * roll)
+    return RewardWeights(throw=1.0, stability=0.1, roll=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DomainRandomizationCfg:
+    """The paper's Table II. Uniform ranges are ± half-widths around zero (or the nominal)."""
+
+    enabled: bool = True
+    """Off for evaluation of the nominal system (every entry below is then ignored)."""
+    throwing_arm_init_rad: float = 0.3
+    """Initial offset of each throwing-arm joint from its rest position, U(±·) (rad)."""
+    other_joint_init_rad: float = 0.025
+    """Initial offset of every other actuated joint, U(±·) (rad)."""
+    base_lin_vel_noise_mps: float = 0.05
+    """Observation noise on the IMU's base linear velocity, U(±·) (m/s)."""
+    joint_pos_noise_rad: float = 0.01
+    """Observation noise on joint positions, U(±·) (rad)."""
+    joint_vel_noise_rad_s: float = 0.05
+    """Observation noise on joint velocities, U(±·) (rad/s)."""
+    base_mass_kg: float = 0.5
+    """Base mass offset per env, drawn once when the env is built, U(±·) (kg)."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name != "enabled" and not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"domain randomisation {f.name} must be finite and >= 0, got {value}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ThrowEnvCfg:
+    """Configuration of :class:`throwlab.tasks.throw.ThrowEnv`."""
+
+    robot: str = "quadruped_arm"
+    """Robot (``quadruped_arm`` | ``humanoid``)."""
+    task: Task = "distance"
+    """``distance``: targets on the ground straight ahead (θ̃ = φ = 0); ``general``: anywhere in the
+    hemisphere, θ̃ ∈ ``theta_tilde_range``, φ ∈ ``phi_range_rad``."""
+    body_mode: BodyMode = "full"
+    """``full``: the policy drives body and arm; ``arm``: only the throwing arm (body joints hold home)."""
+    num_envs: int = 512
+    """Parallel simulations."""
+    seed: int = 0
+    """Seeds the env's one random generator (targets, randomisation, noise)."""
+    num_threads: int = 0
+    """Physics worker threads (0: all CPUs)."""
+    sim_backend: str = "mujoco_cpu"
+    """Physics backend (:data:`throwlab.sim.BACKENDS`)."""
+
+    target_r_range_m: tuple[float, float] = (4.0, 4.0)
+    """Initial range (m) of the target distance r, sampled uniformly; the curriculum moves it."""
+    theta_tilde_range: tuple[float, float] = (0.0, 1.0)
+    """General task: range of θ̃ = cos(polar angle); 0 is the ground plane, 1 straight up."""
+    phi_range_rad: tuple[float, float] = (0.0, 2 * math.pi)
+    """General task: range of the azimuth φ (rad), 0 straight ahead, towards +y (left)."""
+
+    control_dt_s: float = 0.02
+    """Policy period (s): 50 Hz; a multiple of the model's physics step (5 ms)."""
+    episode_length_s: float = 5.0
+    """Time limit (s). An episode ends earlier once the throw is scored and the stability wait has
+    passed, or when the robot falls."""
+    action_scale_arm_rad: float = 0.5
+    """Joint-target offset (rad) from home per unit of an arm action."""
+    action_scale_body_rad: float = 0.25
+    """Joint-target offset (rad) from home per unit of a body action (before the body-action scale)."""
+    release_threshold: float = 1.0
+    """The release action commands the release when it exceeds this value."""
+    release_delay_s: float = 0.1
+    """The ball leaves the hand this long (s) after the release command (the real hand's opening)."""
+    zero_actions_after_s: float = 0.25
+    """Actions are zeroed (targets return to home) this long (s) after the ball leaves the hand; takes
+    effect at the first 50 Hz step at or after it."""
+    flight_start_distance_m: float = 0.25
+    """The flight (and the throw's score) starts once the ball is this far (m) from the hand."""
+    throw_eval: ThrowEval = "predicted"
+    """``predicted``: E from projectile equations as soon as the flight starts (the paper's method);
+    ``simulated``: E measured along the simulated flight until the ball reaches the ground."""
+    drag_per_m: float = 0.0
+    """Newtonian drag k (1/m) of the predicted flight, acceleration −k|v|v (0: no drag). The
+    privileged observation always uses the drag-free closed form (integration every step is slow)."""
+    drag_dt_s: float = 0.02
+    """RK4 step (s) of the drag model."""
+
+    rewards: RewardWeights | None = None
+    """Reward weights; None: the robot's paper defaults (:func:`default_reward_weights`)."""
+    roll_reward_every_step: bool = True
+    """Pay r_roll every step (the paper's humanoid); its weight decides whether it matters."""
+    terminate_on_fall: bool = True
+    """End the episode when a non-foot link touches the ground or the base height leaves range."""
+    base_height_range_m: tuple[float, float] | None = None
+    """Base heights (m) counted as standing; None: the robot's spec."""
+
+    body_action_scale: float = 1.0
+    """Initial factor in [0, 1] on body actions (the quadruped curriculum ramps it 0 → 1); arm-only
+    mode has no body actions, so it is ignored there."""
+    stability_wait_s: float = 0.0
+    """Initial time (s) the robot must stay up after release for r_stab (curriculum: 0 → 2 s)."""
+    privileged_noise_blend: float = 0.0
+    """Initial share in [0, 1] of envs whose displacement observation is replaced by noise."""
+    domain_randomization: DomainRandomizationCfg = field(default_factory=DomainRandomizationCfg)
+    """The paper's Table II."""
+
+    def __post_init__(self) -> None:
+        if self.robot not in ROBOTS:
+            raise ValueError(f"unknown robot {self.robot!r}; choose one of: {', '.join(ROBOTS)}")
+        if self.task not in ("distance", "general"):
+            raise ValueError(f"unknown task {self.task!r}; choose 'distance' or 'general'")
+        if self.body_mode not in ("full", "arm"):
+            raise ValueError(f"unknown body_mode {self.body_mode!r}; choose 'full' or 'arm'")
+        if self.throw_eval not in ("predicted", "simulated"):
+            raise ValueError(f"unknown throw_eval {self.throw_eval!r}; choose 'predicted' or 'simulated'")
+        if self.sim_backend not in BACKENDS:
+            raise ValueError(f"unknown sim_backend {self.sim_backend!r}; choose one of: {', '.join(BACKENDS)}")
+        if self.num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
+        check_r_range(self.target_r_range_m)
+        lo, hi = self.theta_tilde_range
+        if not (0.0 <= lo <= hi <= 1.0):
+            raise ValueError(f"theta_tilde_range must lie in [0, 1] with low <= high, got {self.theta_tilde_range}")
+        lo, hi = self.phi_range_rad
+        if not (0.0 <= lo <= hi <= 2 * math.pi + 1e-9):
+            raise ValueError(f"phi_range_rad must lie in [0, 2π] with low <= high, got {self.phi_range_rad}")
+        positive = ("control_dt_s", "episode_length_s", "action_scale_arm_rad", "action_scale_body_rad", "drag_dt_s")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("release_delay_s", "zero_actions_after_s", "flight_start_distance_m", "drag_per_m"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        check_unit_interval("body_action_scale", self.body_action_scale)
+        check_unit_interval("privileged_noise_blend", self.privileged_noise_blend)
+        check_wait(self.stability_wait_s)
+        if self.base_height_range_m is not None and not (
+            0 <= self.base_height_range_m[0] < self.base_height_range_m[1]
+        ):
+            raise ValueError(
+                f"base_height_range_m must be (low, high) with 0 <= low < high, got {self.base_height_range_m}"
+            )
+
+    @property
+    def resolved_rewards(self) -> RewardWeights:
+        return self.rewards if self.rewards is not None else default_reward_weights(self.robot)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict with the defaults that depend on the robot filled in."""
+        out = dataclasses.asdict(dataclasses.replace(self, rewards=self.resolved_rewards))
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ThrowEnvCfg:
+        """Inverse of :meth:`to_dict`; unknown keys are an error (a typo must not pass silently)."""
+        data = dict(data)
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown ThrowEnvCfg keys: {', '.join(unknown)}")
+        if isinstance(data.get("rewards"), dict):
+            data["rewards"] = RewardWeights(**data["rewards"])
+        if isinstance(data.get("domain_randomization"), dict):
+            data["domain_randomization"] = DomainRandomizationCfg(**data["domain_randomization"])
+        for key in ("target_r_range_m", "theta_tilde_range", "phi_range_rad", "base_height_range_m"):
+            if isinstance(data.get(key), list):
+                data[key] = tuple(data[key])
+        return cls(**data)
+
+
+def check_r_range(r_range_m: tuple[float, float]) -> None:
+    lo, hi = r_range_m
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
+        raise ValueError(f"target distance range must satisfy 0 < low <= high (m), got {tuple(r_range_m)}")
+
+
+def check_unit_interval(name: str, value: float) -> None:
+    if not 0.0 <= value <= 1.0:
+        raise ValueError(f"{name} must lie in [0, 1], got {value}")
+
+
+def check_wait(wait_s: float) -> None:
+    if not 0.0 <= wait_s <= 2.0 + 1e-9:
+        raise ValueError(f"stability wait must lie in [0, 2] s, got {wait_s}")

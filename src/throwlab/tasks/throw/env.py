@@ -1,0 +1,512 @@
+"""``ThrowEnv``: the paper's throwing task (§III) as a batched rsl_rl ``VecEnv``.
+
+One 50 Hz step:
+
+1. Actions: relative joint targets around home, ``a · scale`` (body columns also times the
+   curriculum's body-action scale), clipped to the joint ranges; the last action is the release,
+   commanded when it exceeds 1. 250 ms after the ball left the hand every action is zeroed, so
+   the targets return to home. The hand's fingers open when the release is commanded.
+2. The ball leaves the hand exactly ``release_delay_s`` (100 ms) after the command: the hold
+   constraint is switched off before the physics steps of the control step that begins then.
+3. Physics: ``decimation`` steps with the DC motors in the loop (the simulator).
+4. Throw score: once the ball is 25 cm from the hand (or reaches the ground first), E is
+   predicted with :func:`throwlab.ballistics.min_distance` and r_throw = 1 − min(E/r, 1) is paid
+   once. In ``simulated`` mode the ball's simulated positions are followed instead (the minimum
+   over the chords between control steps, whose sag is g·dt²/8 = 0.5 mm) until it touches the
+   ground; the final partial step, where the floor contact would bend the path, is the free
+   parabola from the last airborne sample.
+5. Falls (a non-foot link on the ground, base height out of range) terminate; an episode whose
+   throw is scored and whose stability wait after release has passed ends with r_stab = 1 unless
+   it fell; the time limit is reported in ``extras["time_outs"]``.
+6. Envs that finished, fell, timed out or whose simulation diverged are reset; observations are
+   those after the reset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from throwlab import ballistics
+from throwlab.robots.specs import get_robot_spec
+from throwlab.sim import Simulator, make_simulator
+from throwlab.targets import sample_distance_targets, sample_general_targets, spherical_to_cartesian
+from throwlab.tasks.throw import observations as obs_terms
+from throwlab.tasks.throw import randomization
+from throwlab.tasks.throw.cfg import ThrowEnvCfg, check_r_range, check_unit_interval, check_wait
+from throwlab.tasks.throw.rewards import base_roll_rad, fallen, roll_reward, stability_reward, throw_reward
+from throwlab.tasks.throw.state import ThrowState
+
+# A ball centre this close to its resting height counts as on the ground (m).
+_GROUND_TOLERANCE_M = 2e-3
+_JOINT_VEL_SCALE = 0.1
+
+
+@dataclass(kw_only=True)
+class Difficulty:
+    """The knobs a curriculum turns between iterations (validated by :meth:`ThrowEnv.set_difficulty`)."""
+
+    target_r_range_m: tuple[float, float]
+    """Range (m) new targets' distance is sampled from."""
+    body_action_scale: float
+    """Factor in [0, 1] on body actions."""
+    stability_wait_s: float
+    """Time (s) after release the robot must stay up for r_stab, in [0, 2]."""
+    privileged_noise_blend: float
+    """Share in [0, 1] of envs whose displacement observation is replaced by noise."""
+
+
+@dataclass
+class EpisodeStats:
+    """Sums since the last :meth:`ThrowEnv.pop_stats` (what a curriculum decides on)."""
+
+    episodes: int = 0
+    """Episodes that ended (diverged ones excluded)."""
+    throws: int = 0
+    """Throws scored."""
+    throw_reward_sum: float = 0.0
+    """Σ r_throw over ended episodes (0 for an episode without a throw)."""
+    throw_error_sum_m: float = 0.0
+    """Σ E over scored throws (m)."""
+    stable: int = 0
+    """Ended episodes with r_stab = 1."""
+    falls: int = 0
+    timeouts: int = 0
+    divergences: int = 0
+
+    @property
+    def accuracy(self) -> float:
+        """Mean r_throw per ended episode, in [0, 1]."""
+        return self.throw_reward_sum / self.episodes if self.episodes else 0.0
+
+    @property
+    def stability(self) -> float:
+        """Share of ended episodes with r_stab = 1."""
+        return self.stable / self.episodes if self.episodes else 0.0
+
+    @property
+    def mean_throw_error_m(self) -> float:
+        return self.throw_error_sum_m / self.throws if self.throws else math.nan
+
+
+def _steps(duration_s: float, dt_s: float, name: str, *, exact: bool) -> int:
+    n = duration_s / dt_s
+    if exact:
+        if abs(n - round(n)) > 1e-6:
+            raise ValueError(f"{name} ({duration_s} s) must be a multiple of the control step ({dt_s} s)")
+        return int(round(n))
+    return int(math.ceil(n - 1e-6))
+
+
+class ThrowEnv(VecEnv):
+    """N throwing episodes of one robot, stepped together at 50 Hz (see the module docstring)."""
+
+    def __init__(self, cfg: ThrowEnvCfg, sim: Simulator | None = None) -> None:
+        self.cfg = cfg
+        self.robot = get_robot_spec(cfg.robot)
+        self.sim = (
+            sim
+            if sim is not None
+            else make_simulator(cfg.sim_backend, self.robot, cfg.num_envs, num_threads=cfg.num_threads)
+        )
+        if self.sim.num_envs != cfg.num_envs or self.sim.robot.name != cfg.robot:
+            raise ValueError("the simulator's robot and number of envs must match the config")
+        self.num_envs = cfg.num_envs
+        self.device = self.sim.device
+        self.generator = torch.Generator(device="cpu").manual_seed(cfg.seed)
+
+        # Timing, all in whole control steps.
+        self.control_dt_s = cfg.control_dt_s
+        self.decimation = _steps(cfg.control_dt_s, self.sim.physics_dt_s, "control_dt_s", exact=True)
+        self.max_episode_length = _steps(cfg.episode_length_s, cfg.control_dt_s, "episode_length_s", exact=False)
+        self.release_delay_steps = _steps(cfg.release_delay_s, cfg.control_dt_s, "release_delay_s", exact=True)
+        self.zero_actions_after_steps = _steps(cfg.zero_actions_after_s, cfg.control_dt_s, "", exact=False)
+
+        # Action map: one column per driven joint (body joints first in full mode), then release.
+        spec = self.robot
+        joints = list(spec.actuated_joints)
+        driven = (spec.body_joints if cfg.body_mode == "full" else ()) + spec.arm_joints
+        self.action_joint_names = driven
+        self.action_joint_ids = torch.tensor([joints.index(j) for j in driven], dtype=torch.long)
+        self.is_body_action = torch.tensor([j in spec.body_joints for j in driven])
+        self.action_scale_rad = torch.where(self.is_body_action, cfg.action_scale_body_rad, cfg.action_scale_arm_rad)
+        self.action_scale_rad = self.action_scale_rad.to(torch.float64)
+        self.hand_joint_ids = torch.tensor([joints.index(j) for j in spec.hand_joints], dtype=torch.long)
+        self.num_actions = len(driven) + 1
+        self.home_joint_pos = self.sim.home_joint_pos.to(torch.float64)
+        self.joint_limits = self.sim.joint_pos_limits.to(torch.float64)
+        # Open hand: the fingers' lower limit.
+        self.hand_open_pos = self.joint_limits[self.hand_joint_ids, 0]
+        self.throwing_arm_mask = torch.tensor([j in spec.throwing_arm_joints for j in joints])
+        self.height_range_m = cfg.base_height_range_m or spec.base_height_range_m
+        self.weights = cfg.resolved_rewards
+
+        self.difficulty = Difficulty(
+            target_r_range_m=tuple(cfg.target_r_range_m),
+            body_action_scale=cfg.body_action_scale if cfg.body_mode == "full" else 0.0,
+            stability_wait_s=cfg.stability_wait_s,
+            privileged_noise_blend=cfg.privileged_noise_blend,
+        )
+        self.stats = EpisodeStats()
+        self.divergences_total = 0
+        self.state = ThrowState.zeros(self.num_envs, self.num_actions, self.device)
+        num_joints = len(joints)
+        dr = cfg.domain_randomization
+        self.layouts = {
+            "policy": obs_terms.build_layout(
+                "policy",
+                [
+                    ("base_lin_vel_b", 3, 1.0, dr.base_lin_vel_noise_mps if dr.enabled else 0.0, "m/s"),
+                    ("command", 4, 1.0, 0.0, "(θ̃, cos φ, sin φ, r m)"),
+                    ("joint_pos_rel", num_joints, 1.0, dr.joint_pos_noise_rad if dr.enabled else 0.0, "rad"),
+                    (
+                        "joint_vel",
+                        num_joints,
+                        _JOINT_VEL_SCALE,
+                        dr.joint_vel_noise_rad_s if dr.enabled else 0.0,
+                        "rad/s",
+                    ),
+                    ("prev_action", self.num_actions, 1.0, 0.0, "1"),
+                    ("ball_released", 1, 1.0, 0.0, "1"),
+                    ("displacement_if_released", 1, 1.0, 0.0, "m"),
+                ],
+            ),
+            "critic": obs_terms.build_layout(
+                "critic",
+                [
+                    ("base_lin_vel_b", 3, 1.0, 0.0, "m/s"),
+                    ("command", 4, 1.0, 0.0, "(θ̃, cos φ, sin φ, r m)"),
+                    ("joint_pos_rel", num_joints, 1.0, 0.0, "rad"),
+                    ("joint_vel", num_joints, _JOINT_VEL_SCALE, 0.0, "rad/s"),
+                    ("prev_action", self.num_actions, 1.0, 0.0, "1"),
+                    ("ball_released", 1, 1.0, 0.0, "1"),
+                    ("displacement_if_released", 1, 1.0, 0.0, "m"),
+                    ("base_height", 1, 1.0, 0.0, "m"),
+                    ("projected_gravity_b", 3, 1.0, 0.0, "1"),
+                    ("base_ang_vel_b", 3, 1.0, 0.0, "rad/s"),
+                    ("ball_pos_rel_hand_w", 3, 1.0, 0.0, "m"),
+                    ("ball_lin_vel_w", 3, 1.0, 0.0, "m/s"),
+                    ("time_since_reset", 1, 1.0, 0.0, "s"),
+                    ("time_since_release", 1, 1.0, 0.0, "s"),
+                    ("body_action_scale", 1, 1.0, 0.0, "1"),
+                    ("stability_wait", 1, 1.0, 0.0, "s"),
+                ],
+            ),
+        }
+        pol = self.layouts["policy"]
+        # Observation noise: (column slice, half-width · scale) per noisy term, one draw per step.
+        self._noise_terms = [
+            (slice(t.start, t.stop), t.noise * t.scale)
+            for t in (pol.term(n) for n in ("base_lin_vel_b", "joint_pos_rel", "joint_vel"))
+            if t.noise > 0
+        ]
+        self._noise_rng = randomization.NoiseSource(self.generator, self.device)
+        self._displacement_column = pol.term("displacement_if_released").start
+        critic = self.layouts["critic"]
+        if [t.name for t in critic.terms[: len(pol.terms)]] != [t.name for t in pol.terms]:
+            raise AssertionError("the critic group must start with the policy group's terms")
+        if dr.enabled and dr.base_mass_kg > 0:
+            # Drawn once per env, as legged_gym and Isaac Lab's startup events do: the batch then
+            # spans the distribution, and resets stay cheap (a mass change needs set_const).
+            masses = randomization.base_masses(
+                self.num_envs, self.sim.nominal_base_mass_kg, dr.base_mass_kg, self.generator
+            )
+            self.sim.set_base_mass(torch.arange(self.num_envs), masses)
+        self._reset_envs(torch.arange(self.num_envs))
+        self._obs = self._compute_observations()
+
+    # --- rsl_rl VecEnv ----------------------------------------------------------------------
+
+    @property
+    def episode_length_buf(self) -> torch.Tensor:
+        return self.state.step
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value: torch.Tensor) -> None:
+        # rsl_rl may randomise episode lengths at the start of training.
+        self.state.step[:] = value.to(self.state.step)
+
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    @torch.inference_mode()
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        """One 50 Hz step of every env (see the module docstring).
+
+        Runs in ``torch.inference_mode`` (as rsl_rl's rollout does): the returned tensors are
+        inference tensors, to be copied, not modified in place, outside that mode.
+        """
+        if actions.shape != (self.num_envs, self.num_actions):
+            raise ValueError(f"actions must be ({self.num_envs}, {self.num_actions}), got {tuple(actions.shape)}")
+        action = actions.detach().to(self.device, torch.float32)
+        if not bool(torch.isfinite(action).all()):
+            raise ValueError("the policy produced non-finite actions (NaN/Inf); the policy or its inputs are broken")
+        st, sim = self.state, self.sim
+
+        # 1. Actions, zeroed 250 ms after the ball left the hand; the release command.
+        zeroed = st.released & (st.step - st.release_step >= self.zero_actions_after_steps)
+        action = torch.where(zeroed[:, None], 0.0, action)
+        st.action[:] = action
+        commanded = (action[:, -1] > self.cfg.release_threshold) & (st.release_cmd_step < 0)
+        st.release_cmd_step[:] = torch.where(commanded, st.step, st.release_cmd_step)
+
+        # 2. The ball leaves the hand release_delay_s after the command.
+        due = (st.release_cmd_step >= 0) & ~st.released & (st.step - st.release_cmd_step >= self.release_delay_steps)
+        if bool(due.any()):
+            sim.release_ball(due.nonzero().squeeze(1))
+            st.released |= due
+            st.release_step[:] = torch.where(due, st.step, st.release_step)
+            speed = torch.linalg.vector_norm(sim.state.ball_lin_vel_w, dim=1).to(torch.float32)
+            st.release_speed_mps[:] = torch.where(due, speed, st.release_speed_mps)
+
+        # 3. Joint targets and physics.
+        sim.set_joint_targets(self._joint_targets(action, st.release_cmd_step >= 0))
+        diverged = sim.step(self.decimation).to(self.device)
+        st.step += 1
+
+        # 4.-5. Throw score, falls, stability, reward.
+        r_throw, scored_now = self._score_throws()
+        scored_now &= ~diverged
+        s = sim.state
+        st.fell |= fallen(s.nonfoot_contact, s.base_pos_w[:, 2], self.height_range_m)
+        wait_steps = _steps(self.difficulty.stability_wait_s, self.control_dt_s, "", exact=False)
+        finished = st.throw_scored & (st.step - st.release_step >= wait_steps)
+        terminated = finished | (st.fell & self.cfg.terminate_on_fall)
+        timeout = (st.step >= self.max_episode_length) & ~terminated
+        r_stab = stability_reward(finished, st.throw_scored, st.fell)
+        w = self.weights
+        reward = w.throw * r_throw + w.stability * r_stab
+        if w.roll > 0 and self.cfg.roll_reward_every_step:
+            reward = reward + w.roll * roll_reward(base_roll_rad(s.base_quat_w)).to(torch.float32)
+        reward = torch.where(diverged, 0.0, reward)
+        dones = terminated | timeout | diverged
+
+        extras = {"time_outs": timeout | diverged, "log": self._log(dones, diverged, timeout, r_stab, scored_now)}
+
+        # 6. Reset and observe.
+        if bool(dones.any()):
+            self._reset_envs(dones.nonzero().squeeze(1))
+        self._obs = self._compute_observations()
+        return self._obs, reward, dones.to(torch.long), extras
+
+    # --- curriculum interface ----------------------------------------------------------------
+
+    def set_difficulty(
+        self,
+        *,
+        target_r_range_m: tuple[float, float] | None = None,
+        body_action_scale: float | None = None,
+        stability_wait_s: float | None = None,
+        privileged_noise_blend: float | None = None,
+    ) -> None:
+        """Change curriculum knobs; they apply from the next reset (targets) or the next step."""
+        d = self.difficulty
+        if target_r_range_m is not None:
+            check_r_range(target_r_range_m)
+            d.target_r_range_m = (float(target_r_range_m[0]), float(target_r_range_m[1]))
+        if body_action_scale is not None:
+            check_unit_interval("body_action_scale", body_action_scale)
+            if self.cfg.body_mode == "arm" and body_action_scale != 0:
+                raise ValueError("arm-only mode has no body actions; body_action_scale stays 0")
+            d.body_action_scale = float(body_action_scale)
+        if stability_wait_s is not None:
+            check_wait(stability_wait_s)
+            d.stability_wait_s = float(stability_wait_s)
+        if privileged_noise_blend is not None:
+            check_unit_interval("privileged_noise_blend", privileged_noise_blend)
+            d.privileged_noise_blend = float(privileged_noise_blend)
+
+    def pop_stats(self) -> EpisodeStats:
+        """Episode statistics since the last call, and start new sums."""
+        stats, self.stats = self.stats, EpisodeStats()
+        return stats
+
+    def observation_layouts(self) -> dict[str, dict]:
+        """Every group's layout (term name → slice, scale, noise, unit), JSON-ready."""
+        return {name: layout.to_dict() for name, layout in self.layouts.items()}
+
+    # --- internals --------------------------------------------------------------------------
+
+    def _joint_targets(self, action: torch.Tensor, release_commanded: torch.Tensor) -> torch.Tensor:
+        """(N, J) absolute targets (rad): home + scaled actions, fingers open once release is commanded."""
+        scale = torch.where(
+            self.is_body_action, self.action_scale_rad * self.difficulty.body_action_scale, self.action_scale_rad
+        )
+        targets = self.home_joint_pos.expand(self.num_envs, -1).clone()
+        targets[:, self.action_joint_ids] += action[:, :-1].to(torch.float64) * scale
+        targets[:, self.hand_joint_ids] = torch.where(
+            release_commanded[:, None], self.hand_open_pos, self.home_joint_pos[self.hand_joint_ids]
+        )
+        return torch.clamp(targets, self.joint_limits[:, 0], self.joint_limits[:, 1])
+
+    def _score_throws(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Advance the throw score; returns (r_throw (N,), scored this step (N,) bool)."""
+        st, s, cfg = self.state, self.sim.state, self.cfg
+        ball_pos, ball_vel = s.ball_pos_w.to(torch.float32), s.ball_lin_vel_w.to(torch.float32)
+        target = st.target_pos_w
+        on_ground = ball_pos[:, 2] <= self.sim.ball_radius_m + _GROUND_TOLERANCE_M
+        far = torch.linalg.vector_norm(ball_pos - s.hand_pos_w.to(torch.float32), dim=1) >= cfg.flight_start_distance_m
+        starts = st.released & ~st.in_flight & (far | on_ground)
+        scored_now = torch.zeros_like(starts)
+
+        if cfg.throw_eval == "predicted":
+            if bool(starts.any()):
+                e = ballistics.min_distance(
+                    ball_pos[starts], ball_vel[starts], target[starts], drag=cfg.drag_per_m, dt=cfg.drag_dt_s
+                )
+                st.throw_error_m[starts] = e
+                scored_now = starts
+        else:
+            # Follow the simulated flight. Before this step's sample the ball was airborne at
+            # (last_pos, last_vel); it touched the ground during the step if its free parabola
+            # from there reaches the ball's resting height within one control step.
+            following = st.in_flight & ~st.throw_scored
+            r_ball = self.sim.ball_radius_m
+            lands = following & (
+                (
+                    ballistics.ground_time(
+                        st.flight_last_pos_w[:, 2] - r_ball, st.flight_last_vel_w[:, 2], ballistics.GRAVITY_M_S2
+                    )
+                    <= self.control_dt_s
+                )
+                | on_ground
+            )
+            airborne = following & ~lands
+            chord = ballistics.segment_distance(st.flight_last_pos_w, ball_pos, target)
+            st.throw_error_m[:] = torch.where(airborne, torch.minimum(st.throw_error_m, chord), st.throw_error_m)
+            st.throw_error_m[:] = torch.where(
+                starts, torch.linalg.vector_norm(ball_pos - target, dim=1), st.throw_error_m
+            )
+            track = airborne | starts
+            st.flight_last_pos_w[:] = torch.where(track[:, None], ball_pos, st.flight_last_pos_w)
+            st.flight_last_vel_w[:] = torch.where(track[:, None], ball_vel, st.flight_last_vel_w)
+            lands = lands | (starts & on_ground)
+            if bool(lands.any()):
+                tail = ballistics.min_distance(st.flight_last_pos_w[lands], st.flight_last_vel_w[lands], target[lands])
+                st.throw_error_m[lands] = torch.minimum(st.throw_error_m[lands], tail)
+            scored_now = lands
+        st.in_flight |= starts
+        st.throw_scored |= scored_now
+        r = torch.where(scored_now, throw_reward(st.throw_error_m, st.command[:, 2]), 0.0)
+        return r, scored_now
+
+    def _reset_envs(self, env_ids: torch.Tensor) -> None:
+        n = int(env_ids.numel())
+        cfg, g, dr = self.cfg, self.generator, self.cfg.domain_randomization
+        r_range = self.difficulty.target_r_range_m
+        if cfg.task == "distance":
+            command = sample_distance_targets(n, r_range, generator=g)
+        else:
+            command = sample_general_targets(
+                n, r_range, theta_tilde_range=cfg.theta_tilde_range, phi_range_rad=cfg.phi_range_rad, generator=g
+            )
+        offsets = None
+        if dr.enabled:
+            offsets = randomization.joint_init_offsets(
+                n, self.throwing_arm_mask, dr.throwing_arm_init_rad, dr.other_joint_init_rad, g
+            )
+        self.sim.reset(env_ids, joint_pos_offset=offsets)
+        st = self.state
+        st.clear(env_ids)
+        st.command[env_ids] = command.to(self.device)
+        st.command_obs[env_ids] = obs_terms.command_obs(st.command[env_ids])
+        # Start frame: origin on the ground below the base, x along the base's heading.
+        s = self.sim.state
+        base_pos = s.base_pos_w[env_ids].to(torch.float32)
+        w, x, y, z = s.base_quat_w[env_ids].to(torch.float32).unbind(-1)
+        yaw = torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        local = spherical_to_cartesian(*command.to(self.device).unbind(-1))
+        c, sn = torch.cos(yaw), torch.sin(yaw)
+        target = torch.stack(
+            (
+                base_pos[:, 0] + c * local[:, 0] - sn * local[:, 1],
+                base_pos[:, 1] + sn * local[:, 0] + c * local[:, 1],
+                local[:, 2],
+            ),
+            dim=-1,
+        )
+        st.target_pos_w[env_ids] = target
+
+    def _compute_observations(self) -> TensorDict:
+        """Both groups from one concatenation: the policy group is the critic's first terms plus noise."""
+        s, st, g = self.sim.state, self.state, self.generator
+        since_release = torch.where(st.released, (st.step - st.release_step) * self.control_dt_s, 0.0)
+        knobs = torch.tensor([self.difficulty.body_action_scale, self.difficulty.stability_wait_s])
+        critic = torch.cat(
+            (
+                s.base_lin_vel_b,
+                st.command_obs,
+                obs_terms.joint_pos_rel(s.joint_pos, self.home_joint_pos),
+                s.joint_vel * _JOINT_VEL_SCALE,
+                st.action,
+                st.released[:, None],
+                obs_terms.displacement_if_released_m(s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w)[:, None],
+                s.base_pos_w[:, 2:3],
+                obs_terms.projected_gravity_b(s.base_quat_w),
+                s.base_ang_vel_b,
+                s.ball_pos_w - s.hand_pos_w,
+                s.ball_lin_vel_w,
+                st.step[:, None] * self.control_dt_s,
+                since_release[:, None],
+                knobs.expand(self.num_envs, 2),
+            ),
+            dim=1,
+        ).to(torch.float32)
+        policy = critic[:, : self.layouts["policy"].dim].clone()
+        if self._noise_terms:
+            width = sum(cols.stop - cols.start for cols, _ in self._noise_terms)
+            noise, start = self._noise_rng.uniform_pm1((self.num_envs, width)), 0
+            for cols, half_width in self._noise_terms:
+                stop = start + cols.stop - cols.start
+                policy[:, cols] += half_width * noise[:, start:stop]
+                start = stop
+        blend = self.difficulty.privileged_noise_blend
+        if blend > 0:
+            d = self._displacement_column
+            policy[:, d : d + 1] = obs_terms.blend_with_noise(policy[:, d : d + 1], blend, g)
+        return TensorDict({"policy": policy, "critic": critic}, batch_size=[self.num_envs], device=self.device)
+
+    def _log(
+        self,
+        dones: torch.Tensor,
+        diverged: torch.Tensor,
+        timeout: torch.Tensor,
+        r_stab: torch.Tensor,
+        scored_now: torch.Tensor,
+    ) -> dict[str, float | torch.Tensor]:
+        """``extras["log"]`` for this step (rsl_rl averages every key over the iteration) and the sums."""
+        st, stats = self.state, self.stats
+        n_div = int(diverged.sum())
+        self.divergences_total += n_div
+        ended = dones & ~diverged
+        log: dict[str, float | torch.Tensor] = {
+            "/sim/divergences_total": float(self.divergences_total),
+            "/curriculum/target_r_max_m": self.difficulty.target_r_range_m[1],
+            "/curriculum/body_action_scale": self.difficulty.body_action_scale,
+            "/curriculum/stability_wait_s": self.difficulty.stability_wait_s,
+            "/curriculum/privileged_noise_blend": self.difficulty.privileged_noise_blend,
+        }
+        if bool(scored_now.any()):
+            errors = st.throw_error_m[scored_now]
+            log["/throw/error_m"] = errors
+            log["/throw/release_speed_mps"] = st.release_speed_mps[scored_now]
+            stats.throws += int(errors.numel())
+            stats.throw_error_sum_m += float(errors.sum())
+        if bool(ended.any()):
+            episode_r_throw = torch.where(st.throw_scored, throw_reward(st.throw_error_m, st.command[:, 2]), 0.0)[ended]
+            stable, fell, timed_out = r_stab[ended], st.fell[ended].float(), timeout[ended].float()
+            log["/episode/stable"] = stable
+            log["/episode/fell"] = fell
+            log["/episode/timed_out"] = timed_out
+            log["/episode/throw_reward"] = episode_r_throw
+            stats.episodes += int(ended.sum())
+            stats.throw_reward_sum += float(episode_r_throw.sum())
+            stats.stable += int(stable.sum())
+            stats.falls += int(fell.sum())
+            stats.timeouts += int(timed_out.sum())
+        stats.divergences += n_div
+        return log

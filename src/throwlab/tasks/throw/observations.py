@@ -1,0 +1,117 @@
+"""Observation terms (paper §III-D) and the layout saved with every checkpoint and export.
+
+Each term is a pure function of batched state. A group is an ordered list of named terms; its
+:class:`ObsLayout` records every term's slice, scale and noise, so deploy code can rebuild the
+vector from the same names. Observed value = scale · (term + noise).
+
+Groups:
+
+- ``policy`` (actor, the paper's state): base linear velocity from the IMU, the command, joint
+  positions relative to home, joint velocities, the previous action, the ball-released flag and
+  the displacement E the throw would score if the ball left the hand now (privileged; the
+  curriculum replaces it by noise of the same distribution).
+- ``critic``: the policy terms without noise and with the true E, plus privileged terms only a
+  simulator knows: base height, gravity in the base frame, base angular velocity, ball position
+  relative to the hand and ball velocity, times since reset and release, and the curriculum's
+  body-action scale and stability wait.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import torch
+
+from throwlab.ballistics import min_distance
+
+
+def command_obs(command: torch.Tensor) -> torch.Tensor:
+    """(N, 4) (θ̃, cos φ, sin φ, r in m): the command with φ on the unit circle.
+
+    φ ∈ [0, 2π) wraps at straight ahead, where the general task's targets are densest in use; its
+    cosine and sine are continuous there (the paper observes φ itself).
+    """
+    theta, phi, r = command.unbind(-1)
+    return torch.stack((theta, torch.cos(phi), torch.sin(phi), r), dim=-1)
+
+
+def joint_pos_rel(joint_pos: torch.Tensor, home_joint_pos: torch.Tensor) -> torch.Tensor:
+    """(N, J) q − q_home (rad)."""
+    return joint_pos - home_joint_pos
+
+
+def projected_gravity_b(base_quat_w: torch.Tensor) -> torch.Tensor:
+    """(N, 3) unit gravity direction in the base frame: R(q)ᵀ (0, 0, −1), quat (w, x, y, z)."""
+    w, x, y, z = base_quat_w.unbind(-1)
+    return torch.stack((-2.0 * (x * z - w * y), -2.0 * (y * z + w * x), -(1.0 - 2.0 * (x * x + y * y))), dim=-1)
+
+
+def displacement_if_released_m(
+    ball_pos_w: torch.Tensor, ball_vel_w: torch.Tensor, target_w: torch.Tensor
+) -> torch.Tensor:
+    """(N,) E (m) of a drag-free flight from the ball's state now (paper Eq. 1): the throw's error if
+    the ball left the hand at this instant (for a held ball, its velocity is the hand's)."""
+    return min_distance(ball_pos_w, ball_vel_w, target_w)
+
+
+def blend_with_noise(value: torch.Tensor, blend: float, generator: torch.Generator) -> torch.Tensor:
+    """Replace each entry, with probability ``blend``, by the entry of a random env.
+
+    The replacement has exactly the batch's distribution of the value (the paper's "noise of equal
+    distribution") but no relation to the env's own state: at ``blend`` = 1 the observation carries
+    no information.
+    """
+    if blend <= 0.0:
+        return value
+    n = value.shape[0]
+    pick = torch.rand(n, generator=generator) < blend
+    donor = torch.randint(0, n, (n,), generator=generator)
+    return torch.where(pick.view(-1, *([1] * (value.dim() - 1))), value[donor], value)
+
+
+@dataclass(frozen=True)
+class ObsTerm:
+    """One named slice of an observation group."""
+
+    name: str
+    start: int
+    stop: int
+    scale: float
+    noise: float
+    """Half-width of the uniform noise added before scaling (0: none)."""
+    unit: str
+
+
+@dataclass(frozen=True)
+class ObsLayout:
+    """Ordered terms of one group; ``to_dict`` is what checkpoints and exports store."""
+
+    group: str
+    terms: tuple[ObsTerm, ...]
+
+    @property
+    def dim(self) -> int:
+        return self.terms[-1].stop if self.terms else 0
+
+    def term(self, name: str) -> ObsTerm:
+        for t in self.terms:
+            if t.name == name:
+                return t
+        raise KeyError(f"observation group {self.group!r} has no term {name!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"group": self.group, "dim": self.dim, "terms": [asdict(t) for t in self.terms]}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ObsLayout:
+        return cls(group=data["group"], terms=tuple(ObsTerm(**t) for t in data["terms"]))
+
+
+def build_layout(group: str, spec: list[tuple[str, int, float, float, str]]) -> ObsLayout:
+    """Layout from (name, dim, scale, noise, unit) rows, in order."""
+    terms, start = [], 0
+    for name, dim, scale, noise, unit in spec:
+        terms.append(ObsTerm(name, start, start + dim, scale, noise, unit))
+        start += dim
+    return ObsLayout(group, tuple(terms))

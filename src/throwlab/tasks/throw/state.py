@@ -1,0 +1,83 @@
+"""All per-env memory of the throwing task in one explicit object.
+
+:class:`ThrowEnv` updates it in one place per step; reward, termination and observation
+functions read it and never keep state of their own. Step counters count 50 Hz control steps
+since the env's last reset.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import torch
+
+
+@dataclass(kw_only=True)
+class ThrowState:
+    """(N, ...) tensors, one row per env."""
+
+    command: torch.Tensor
+    """(N, 3) target command (θ̃, φ, r): θ̃ = cos(polar), φ azimuth (rad), r distance (m)."""
+    command_obs: torch.Tensor
+    """(N, 4) the command as observed, (θ̃, cos φ, sin φ, r); fixed for the episode."""
+    target_pos_w: torch.Tensor
+    """(N, 3) target point A (m), world frame (the start frame shifted to the base's start position)."""
+    step: torch.Tensor
+    """(N,) long: control steps since reset (rsl_rl's ``episode_length_buf``)."""
+    action: torch.Tensor
+    """(N, num_actions) the policy's last action, as received (unclipped)."""
+    release_cmd_step: torch.Tensor
+    """(N,) long: step at which the release was commanded, −1 before."""
+    released: torch.Tensor
+    """(N,) bool: the ball has left the hand."""
+    release_step: torch.Tensor
+    """(N,) long: step at which the ball left the hand, −1 before."""
+    release_speed_mps: torch.Tensor
+    """(N,) ball speed (m/s) when it left the hand."""
+    in_flight: torch.Tensor
+    """(N,) bool: the ball has been at least ``flight_start_distance_m`` from the hand."""
+    throw_scored: torch.Tensor
+    """(N,) bool: r_throw has been paid (once per episode)."""
+    throw_error_m: torch.Tensor
+    """(N,) E (m) of the scored throw; running minimum along the flight in ``simulated`` mode."""
+    flight_last_pos_w: torch.Tensor
+    """(N, 3) ball position (m) at the previous step of the simulated flight."""
+    flight_last_vel_w: torch.Tensor
+    """(N, 3) ball velocity (m/s) at the previous step of the simulated flight."""
+    fell: torch.Tensor
+    """(N,) bool: a non-foot link touched the ground or the base height left range this episode."""
+
+    @classmethod
+    def zeros(cls, num_envs: int, num_actions: int, device: torch.device) -> ThrowState:
+        def f(*shape: int) -> torch.Tensor:
+            return torch.zeros(num_envs, *shape, device=device)
+
+        def i() -> torch.Tensor:
+            return torch.zeros(num_envs, dtype=torch.long, device=device)
+
+        def b() -> torch.Tensor:
+            return torch.zeros(num_envs, dtype=torch.bool, device=device)
+
+        return cls(
+            command=f(3),
+            command_obs=f(4),
+            target_pos_w=f(3),
+            step=i(),
+            action=f(num_actions),
+            release_cmd_step=i() - 1,
+            released=b(),
+            release_step=i() - 1,
+            release_speed_mps=f(),
+            in_flight=b(),
+            throw_scored=b(),
+            throw_error_m=f(),
+            flight_last_pos_w=f(3),
+            flight_last_vel_w=f(3),
+            fell=b(),
+        )
+
+    def clear(self, env_ids: torch.Tensor) -> None:
+        """Start new episodes in ``env_ids``: every field back to its initial value (commands too)."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            value[env_ids] = -1 if f.name in ("release_cmd_step", "release_step") else 0
