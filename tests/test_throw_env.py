@@ -1,0 +1,390 @@
+"""ThrowEnv on real simulation: the paper's mechanics, one test per claim."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from throwlab.ballistics import min_distance
+from throwlab.tasks.throw import DomainRandomizationCfg, RewardWeights, ThrowEnv, ThrowEnvCfg
+from throwlab.tasks.throw.rewards import roll_reward, throw_reward
+
+NO_DR = DomainRandomizationCfg(enabled=False)
+
+
+def make_env(**overrides) -> ThrowEnv:
+    cfg = dict(num_envs=4, domain_randomization=NO_DR, target_r_range_m=(3.0, 3.0))
+    cfg.update(overrides)
+    return ThrowEnv(ThrowEnvCfg(**cfg))
+
+
+def throw_actions(env: ThrowEnv, release_at: int, steps: int) -> list[torch.Tensor]:
+    """A scripted arm throw: elbow (joint_3 / right_elbow) extended, release commanded at one step."""
+    elbow = [i for i, j in enumerate(env.action_joint_names) if j in ("joint_3", "right_elbow")][0]
+    out = []
+    for k in range(steps):
+        a = torch.zeros(env.num_envs, env.num_actions)
+        a[:, elbow] = 3.0
+        a[:, -1] = 2.0 if k == release_at else 0.0
+        out.append(a)
+    return out
+
+
+def test_ball_held_until_exactly_release_delay_after_command():
+    env = make_env(stability_wait_s=1.0)
+    sim = env.sim
+    held, gap = [], []
+    for a in throw_actions(env, release_at=3, steps=12):
+        env.step(a)
+        held.append(bool(sim.state.ball_held[0]))
+        gap.append(float(torch.linalg.vector_norm(sim.state.ball_pos_w[0] - sim.state.hand_pos_w[0])))
+    st = env.state
+    # Commanded at the step that began at 3 × 20 ms; the hold is off for the step that begins 100 ms later.
+    assert int(st.release_cmd_step[0]) == 3 and int(st.release_step[0]) == 3 + 5
+    assert held == [True] * 8 + [False] * 4
+    # While held, the ball sits at the hand although the arm swings.
+    assert max(gap[:8]) < 5e-3
+    assert gap[-1] > 0.05
+
+
+def test_release_below_threshold_never_releases():
+    env = make_env()
+    a = torch.zeros(env.num_envs, env.num_actions)
+    a[:, -1] = 1.0  # must exceed 1
+    for _ in range(10):
+        env.step(a)
+    assert not bool(env.state.released.any()) and bool(env.sim.state.ball_held.all())
+
+
+def test_throw_reward_paid_once_and_equals_formula():
+    env = make_env(rewards=RewardWeights(throw=1.0, stability=0.0, roll=0.0), stability_wait_s=2.0)
+    sim, rewards, checked = env.sim, [], 0
+    for a in throw_actions(env, release_at=2, steps=60):
+        prev_gap = torch.linalg.vector_norm(sim.state.ball_pos_w - sim.state.hand_pos_w, dim=1).clone()
+        _, r, dones, _ = env.step(a)
+        assert not bool(dones.any())
+        rewards.append(r.clone())
+        paid = r != 0
+        if bool(paid.any()):
+            s, st = sim.state, env.state
+            gap = torch.linalg.vector_norm(s.ball_pos_w - s.hand_pos_w, dim=1)
+            e = min_distance(s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w.double())
+            expected = 1.0 - torch.clamp(e / st.command[:, 2].double(), max=1.0)
+            assert torch.allclose(r[paid].double(), expected[paid], atol=1e-5)
+            assert bool((gap[paid] >= 0.25).all()) and bool((prev_gap[paid] < 0.25).all())
+            checked += int(paid.sum())
+    r = torch.stack(rewards)
+    assert checked == env.num_envs
+    assert torch.equal((r != 0).sum(0), torch.ones(env.num_envs, dtype=torch.long))
+    assert bool((r.sum(0) > 0.3).all())  # the scripted throw lands within 2.1 m of a 3 m target
+
+
+def test_predicted_error_agrees_with_simulated_flight():
+    """Both modes see the same throws; each ball is launched (written into the simulation just after
+    it left the hand) on the parabola through its target at t = 0.6 s."""
+    kwargs = dict(
+        num_envs=6,
+        task="general",
+        target_r_range_m=(1.5, 4.0),
+        theta_tilde_range=(0.0, 0.5),
+        phi_range_rad=(0.0, 0.6),
+        stability_wait_s=2.0,
+    )
+    predicted, simulated = make_env(**kwargs), make_env(throw_eval="simulated", **kwargs)
+    assert torch.equal(predicted.state.target_pos_w, simulated.state.target_pos_w)
+    flight_s, g = 0.6, torch.tensor([0.0, 0.0, -9.81], dtype=torch.float64)
+    for k in range(80):
+        a = torch.zeros(6, predicted.num_actions)
+        a[:, -1] = 2.0 if k == 0 else 0.0
+        for env in (predicted, simulated):
+            env.step(a)
+            if k == 5:  # the step in which the ball left the hand
+                sim = env.sim
+                p0 = sim.state.ball_pos_w.clone()
+                v0 = (env.state.target_pos_w.double() - p0 - 0.5 * g * flight_s**2) / flight_s
+                sim._qvel[:, sim._ball_dof : sim._ball_dof + 3] = v0.numpy()
+        if bool(simulated.state.throw_scored.all()):
+            break
+    assert bool(predicted.state.throw_scored.all()) and bool(simulated.state.throw_scored.all())
+    e_pred, e_sim = predicted.state.throw_error_m, simulated.state.throw_error_m
+    assert float(e_pred.max()) < 2e-3  # aimed through the target: the closed form sees a hit
+    # MuJoCo's semi-implicit Euler lags the parabola by g·dt·t/2 (1.5 cm at 0.6 s, dt = 5 ms).
+    assert float(torch.max(torch.abs(e_pred - e_sim))) < 0.02
+    assert float(e_sim.min()) > 1e-3  # the simulated flight was measured, not predicted
+
+
+def test_arm_only_mode_sends_home_to_every_body_joint():
+    env = make_env(body_mode="arm")
+    spec = env.robot
+    assert env.action_joint_names == spec.arm_joints and env.num_actions == len(spec.arm_joints) + 1
+    body = [spec.actuated_joints.index(j) for j in spec.body_joints]
+    arm = [spec.actuated_joints.index(j) for j in spec.arm_joints]
+    g = torch.Generator().manual_seed(0)
+    for _ in range(10):
+        env.step(torch.randn(env.num_envs, env.num_actions, generator=g))
+        ctrl = torch.from_numpy(env.sim._ctrl.copy())
+        assert torch.equal(ctrl[:, body], env.home_joint_pos[body].expand(env.num_envs, -1))
+        assert not torch.allclose(ctrl[:, arm], env.home_joint_pos[arm].expand(env.num_envs, -1))
+    with pytest.raises(ValueError, match="arm-only"):
+        env.set_difficulty(body_action_scale=0.5)
+
+
+def test_body_action_scale_multiplies_body_actions():
+    env = make_env(body_action_scale=0.5)
+    a = torch.zeros(env.num_envs, env.num_actions)
+    a[:, 0] = 0.4  # first body joint
+    env.step(a)
+    j = env.robot.actuated_joints.index(env.action_joint_names[0])
+    target = float(env.sim._ctrl[0, j])
+    assert target == pytest.approx(float(env.home_joint_pos[j]) + 0.4 * env.cfg.action_scale_body_rad * 0.5, abs=1e-9)
+
+
+def test_actions_zeroed_250_ms_after_release():
+    env = make_env(stability_wait_s=2.0)
+    arm = [env.robot.actuated_joints.index(j) for j in env.robot.arm_joints]
+    home = env.home_joint_pos[arm]
+    at_home = []
+    for a in throw_actions(env, release_at=0, steps=25):
+        env.step(a)
+        at_home.append(bool(torch.allclose(torch.from_numpy(env.sim._ctrl[0, arm].copy()), home)))
+    released_at = int(env.state.release_step[0])
+    assert released_at == 5
+    # 250 ms = 12.5 steps: the first 50 Hz step at or after it is release + 13.
+    zero_from = released_at + 13
+    assert at_home[:zero_from] == [False] * zero_from
+    assert all(at_home[zero_from:])
+
+
+def test_stability_reward_needs_standing_through_the_wait():
+    weights = RewardWeights(throw=0.0, stability=1.0, roll=0.0)
+    standing = make_env(rewards=weights, stability_wait_s=1.0, num_envs=2)
+    pushed = make_env(rewards=weights, stability_wait_s=1.0, num_envs=2)
+    # Kick the pushed robots into a roll of 12 rad/s (written into the simulation's state): they fall over.
+    pushed.sim._qvel[:, 3] = 12.0
+    results = {}
+    for name, env in (("standing", standing), ("pushed", pushed)):
+        total, ended = torch.zeros(2), torch.zeros(2, dtype=torch.bool)
+        for a in throw_actions(env, release_at=0, steps=90):
+            a[:, :-1] = 0.0
+            _, r, dones, _ = env.step(a)
+            live = ~ended
+            total += torch.where(live, r, 0.0)
+            ended |= dones.bool()
+            if bool(ended.all()):
+                break
+        results[name] = (total, ended)
+    total, ended = results["standing"]
+    assert bool(ended.all()) and torch.equal(total, torch.ones(2))
+    total, ended = results["pushed"]
+    assert bool(ended.all()) and torch.equal(total, torch.zeros(2))
+    stats = pushed.pop_stats()
+    assert stats.falls == 2 and stats.stable == 0
+
+
+def test_roll_reward_formula_and_humanoid_pays_it_every_step():
+    assert float(roll_reward(torch.tensor(0.0))) == pytest.approx((math.e - 1) / (1 + math.exp(3.0)))
+    assert float(roll_reward(torch.tensor(0.1))) == pytest.approx(0.0, abs=1e-7)
+    assert float(roll_reward(torch.tensor(-0.3))) == pytest.approx((math.exp(-2.0) - 1) / 2)
+    assert float(throw_reward(torch.tensor(1.0), torch.tensor(4.0))) == pytest.approx(0.75)
+    assert float(throw_reward(torch.tensor(5.0), torch.tensor(4.0))) == 0.0
+    env = make_env(robot="humanoid", num_envs=2)
+    w = env.weights
+    assert w.roll == pytest.approx(2.54 * 0.17) and w.stability == pytest.approx(2.54 * 0.02)
+    _, r, _, _ = env.step(torch.zeros(2, env.num_actions))
+    # Standing upright at home: the roll term alone, near its maximum.
+    assert torch.allclose(r, torch.full((2,), w.roll * (math.e - 1) / (1 + math.exp(3.0))), rtol=0.05)
+
+
+def test_general_targets_cover_the_hemisphere_uniformly():
+    env = make_env(task="general", num_envs=512, target_r_range_m=(1.0, 5.0))
+    commands, targets = [], []
+    for _ in range(8):
+        env._reset_envs(torch.arange(env.num_envs))
+        commands.append(env.state.command.clone())
+        targets.append(env.state.target_pos_w.clone())
+    cmd, tgt = torch.cat(commands), torch.cat(targets)
+    theta, phi, r = cmd.unbind(1)
+    assert float(theta.min()) >= 0 and float(theta.max()) <= 1 and float(phi.max()) < 2 * math.pi
+    # Uniform in (θ̃, φ): every cell of a 4 × 8 grid holds 1/32 of 4096 samples (χ², 31 dof, p ≈ 0.001).
+    counts = torch.histogramdd(torch.stack((theta, phi), 1).double(), bins=[4, 8], range=[0, 1, 0, 2 * math.pi]).hist
+    chi2 = float(((counts - 128.0) ** 2 / 128.0).sum())
+    assert chi2 < 61.1
+    # The target point is at distance r from the origin on the ground below the base, height r θ̃.
+    origin = torch.tensor([0.0, 0.0, 0.0])
+    assert torch.allclose(torch.linalg.vector_norm(tgt - origin, dim=1), r, atol=1e-3)
+    assert torch.allclose(tgt[:, 2], r * theta, atol=1e-5)
+
+
+def test_same_seed_same_rollout_other_seed_differs():
+    def rollout(seed: int) -> tuple[torch.Tensor, torch.Tensor]:
+        env = ThrowEnv(ThrowEnvCfg(num_envs=8, seed=seed, task="general", target_r_range_m=(1.0, 5.0)))
+        g = torch.Generator().manual_seed(123)
+        obs, rew = [], []
+        for _ in range(30):
+            o, r, _, _ = env.step(0.8 * torch.randn(8, env.num_actions, generator=g))
+            obs.append(o["policy"].clone())
+            rew.append(r.clone())
+        return torch.stack(obs), torch.stack(rew)
+
+    a, b, c = rollout(7), rollout(7), rollout(8)
+    assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
+    assert not torch.equal(a[0], c[0])
+
+
+def test_injected_divergence_is_reset_and_counted():
+    env = make_env(num_envs=3)
+    env.step(torch.zeros(3, env.num_actions))
+    env.sim._qvel[1, 6] = 1e12  # a joint spinning at 1e12 rad/s
+    _, r, dones, extras = env.step(torch.zeros(3, env.num_actions))
+    assert dones.tolist() == [0, 1, 0] and extras["time_outs"].tolist() == [False, True, False]
+    assert float(r[1]) == 0.0
+    assert env.divergences_total == 1 and extras["log"]["/sim/divergences_total"] == 1.0
+    s = env.sim.state
+    assert bool(torch.isfinite(s.joint_vel).all()) and int(env.state.step[1]) == 0
+    assert float(s.joint_vel[1].abs().max()) < 1e-6  # back at rest
+    obs, _, dones, _ = env.step(torch.zeros(3, env.num_actions))
+    assert not bool(dones.any()) and bool(torch.isfinite(obs["policy"]).all())
+    assert env.pop_stats().divergences == 1
+
+
+def test_privileged_displacement_blend_replaces_with_batch_noise():
+    env = make_env(num_envs=64, task="general", target_r_range_m=(1.0, 5.0))
+    col = env.layouts["policy"].term("displacement_if_released").start
+    ccol = env.layouts["critic"].term("displacement_if_released").start
+    obs = env.get_observations()
+    assert torch.equal(obs["policy"][:, col], obs["critic"][:, ccol])
+    env.set_difficulty(privileged_noise_blend=1.0)
+    obs, _, _, _ = env.step(torch.zeros(64, env.num_actions))
+    true, shown = obs["critic"][:, ccol], obs["policy"][:, col]
+    # Every shown value is some env's true value (same distribution), but not the env's own.
+    assert all(bool((true == v).any()) for v in shown)
+    assert float((shown == true).float().mean()) < 0.2
+
+
+def test_observation_layout_and_noise():
+    env = ThrowEnv(ThrowEnvCfg(num_envs=256))
+    layout = env.observation_layouts()
+    obs = env.get_observations()
+    assert obs["policy"].shape == (256, layout["policy"]["dim"]) and obs["critic"].shape == (
+        256,
+        layout["critic"]["dim"],
+    )
+    names = [t["name"] for t in layout["policy"]["terms"]]
+    assert names == [
+        "base_lin_vel_b",
+        "command",
+        "joint_pos_rel",
+        "joint_vel",
+        "prev_action",
+        "ball_released",
+        "displacement_if_released",
+    ]
+    jp = env.layouts["policy"].term("joint_pos_rel")
+    diff = obs["policy"][:, jp.start : jp.stop] - obs["critic"][:, jp.start : jp.stop]
+    assert float(diff.abs().max()) <= 0.01 + 1e-6 and float(diff.abs().max()) > 0.009
+    assert abs(float(diff.mean())) < 1e-3  # zero-mean uniform noise
+
+
+def test_domain_randomization_spreads_initial_arm_pose_and_masses():
+    env = ThrowEnv(ThrowEnvCfg(num_envs=64))
+    q = env.sim.state.joint_pos - env.sim.rest_joint_pos
+    arm = [env.robot.actuated_joints.index(j) for j in env.robot.throwing_arm_joints]
+    legs = [env.robot.actuated_joints.index(j) for j in env.robot.body_joints]
+    assert 0.2 < float(q[:, arm].abs().max()) <= 0.3 + 1e-9
+    assert float(q[:, legs].abs().max()) <= 0.025 + 1e-9
+    masses = np.asarray(env.sim._mass[:, env.sim._base_body])
+    nominal = env.sim.nominal_base_mass_kg
+    assert np.all(np.abs(masses - nominal) <= 0.5) and masses.std() > 0.1
+
+
+@pytest.mark.parametrize(
+    "robot,task,mode",
+    [(r, t, m) for r in ("quadruped_arm", "humanoid") for t in ("distance", "general") for m in ("full", "arm")],
+)
+def test_every_preset_builds_and_steps(robot, task, mode):
+    env = ThrowEnv(ThrowEnvCfg(robot=robot, task=task, body_mode=mode, num_envs=8, target_r_range_m=(1.0, 5.0)))
+    g = torch.Generator().manual_seed(0)
+    for _ in range(20):
+        obs, r, dones, extras = env.step(torch.randn(8, env.num_actions, generator=g))
+    assert obs["policy"].shape == (8, env.layouts["policy"].dim)
+    assert bool(torch.isfinite(obs["policy"]).all() and torch.isfinite(obs["critic"]).all())
+    assert r.shape == (8,) and dones.shape == (8,) and extras["time_outs"].shape == (8,)
+    assert bool(torch.isfinite(r).all())
+
+
+@pytest.mark.parametrize(
+    "overrides,message",
+    [
+        ({"robot": "spot"}, "unknown robot"),
+        ({"target_r_range_m": (-1.0, 3.0)}, "0 < low <= high"),
+        ({"target_r_range_m": (0.0, 3.0)}, "0 < low <= high"),
+        ({"target_r_range_m": (4.0, 3.0)}, "0 < low <= high"),
+        ({"theta_tilde_range": (0.0, 1.5)}, "theta_tilde_range"),
+        ({"task": "juggle"}, "unknown task"),
+        ({"body_mode": "legs"}, "unknown body_mode"),
+        ({"num_envs": 0}, "num_envs"),
+        ({"stability_wait_s": 3.0}, "stability wait"),
+        ({"body_action_scale": 1.5}, "body_action_scale"),
+    ],
+)
+def test_invalid_config_fails_at_construction(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        ThrowEnvCfg(**overrides)
+
+
+def test_release_delay_must_be_whole_control_steps():
+    with pytest.raises(ValueError, match="multiple of the control step"):
+        make_env(release_delay_s=0.03)
+
+
+def test_config_round_trips_through_json():
+    import json
+
+    cfg = ThrowEnvCfg(robot="humanoid", task="general", target_r_range_m=(1.0, 5.0))
+    data = json.loads(json.dumps(cfg.to_dict()))
+    back = ThrowEnvCfg.from_dict(data)
+    assert back == dataclasses.replace(cfg, rewards=cfg.resolved_rewards)
+    with pytest.raises(ValueError, match="unknown ThrowEnvCfg keys: nmu_envs"):
+        ThrowEnvCfg.from_dict({**data, "nmu_envs": 3})
+
+
+def test_rsl_rl_runner_collects_and_updates():
+    from rsl_rl.runners import OnPolicyRunner
+
+    env = ThrowEnv(ThrowEnvCfg(num_envs=16))
+    train_cfg = {
+        "num_steps_per_env": 8,
+        "save_interval": 1000,
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "algorithm": {
+            "class_name": "PPO",
+            "num_learning_epochs": 1,
+            "num_mini_batches": 2,
+            "learning_rate": 1e-3,
+            "schedule": "fixed",
+            "gamma": 0.99,
+            "lam": 0.93,
+            "entropy_coef": 0.0,
+            "desired_kl": 0.01,
+            "max_grad_norm": 1.0,
+            "value_loss_coef": 1.0,
+            "use_clipped_value_loss": True,
+            "clip_param": 0.15,
+            "optimizer": "adamw",
+        },
+        "actor": {
+            "class_name": "MLPModel",
+            "hidden_dims": [32, 32],
+            "activation": "elu",
+            "obs_normalization": True,
+            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.5},
+        },
+        "critic": {"class_name": "MLPModel", "hidden_dims": [32, 32], "activation": "elu", "obs_normalization": True},
+    }
+    runner = OnPolicyRunner(env, train_cfg, log_dir=None, device="cpu")
+    runner.learn(num_learning_iterations=2)
+    assert runner.current_learning_iteration >= 1
