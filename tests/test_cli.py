@@ -35,3 +35,12 @@ def test_bad_value_is_a_one_line_error(capsys):
 def test_unknown_robot_is_rejected_by_the_parser():
     with pytest.raises(SystemExit):
         main(["render", "--robot", "spot"])
+
+
+def test_bench_env_prints_both_rates_ratio_and_physics_share(capsys):
+    args = ["bench", "env", "--robot", "quadruped_arm", "--num-envs", "8", "--rounds", "1", "--steps-per-round", "3"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "raw mujoco.batch" in out and "ThrowEnv.step" in out and "ratio env/raw" in out and "physics share" in out
+    assert main(["bench", "env", "--torch-threads", "0"]) == 2
+    assert "torch-threads must be >= 1" in capsys.readouterr().err

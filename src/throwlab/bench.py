@@ -91,6 +91,7 @@ class EnvBenchResult:
     physics_share: float
     episodes: int
     divergences: int
+    torch_threads: int
 
     @property
     def ratio(self) -> float:
@@ -99,7 +100,7 @@ class EnvBenchResult:
     def report(self) -> str:
         return (
             f"robot={self.robot} envs={self.num_envs} threads={self.num_threads} decimation={self.decimation} "
-            f"(random actions, no policy)\n"
+            f"torch_threads={self.torch_threads} (random actions, no policy)\n"
             f"  raw mujoco.batch      {self.raw_env_steps_per_s:12,.0f} env steps/s "
             f"({self.raw_env_steps_per_s * self.decimation:,.0f} physics steps/s)\n"
             f"  ThrowEnv.step         {self.env_steps_per_s:12,.0f} env steps/s "
@@ -119,6 +120,7 @@ def bench_env(
     steps_per_round: int = 20,
     action_std: float = 0.5,
     seed: int = 0,
+    torch_threads: int = 1,
 ) -> EnvBenchResult:
     """Env steps/s of :class:`ThrowEnv` under random actions vs raw ``mujoco.batch`` stepping.
 
@@ -126,7 +128,22 @@ def bench_env(
     the env would send for the same random actions (home + scaled action), without resets, so
     the ratio is the cost of everything the task adds around physics. Rounds alternate and the
     best of each side is kept. Actions ~ N(0, action_std²), PPO's initial exploration noise.
+
+    ``torch_threads`` is torch's intra-op thread count while the env steps (restored after): the
+    env's tensors are small, and with more than one thread torch's OpenMP workers spin on the
+    cores the physics threads need (measured: ratio 0.89–0.91 with 2, ~0.915 with 1).
     """
+    previous_threads = torch.get_num_threads()
+    torch.set_num_threads(torch_threads)
+    try:
+        return _bench_env(robot, num_envs, num_threads, rounds, steps_per_round, action_std, seed)
+    finally:
+        torch.set_num_threads(previous_threads)
+
+
+def _bench_env(
+    robot: str, num_envs: int, num_threads: int, rounds: int, steps_per_round: int, action_std: float, seed: int
+) -> EnvBenchResult:
     from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 
     env = ThrowEnv(ThrowEnvCfg(robot=robot, num_envs=num_envs, num_threads=num_threads, seed=seed))
@@ -184,4 +201,5 @@ def bench_env(
         share,
         stats.episodes,
         env.divergences_total,
+        torch.get_num_threads(),
     )

@@ -57,18 +57,21 @@ class BenchEnv:
     """Alternating timing rounds; the best of each side is kept."""
     steps_per_round: int = 20
     """50 Hz env steps per round."""
+    torch_threads: int = 1
+    """torch intra-op threads while the env steps (1: torch's OpenMP workers leave the cores to physics)."""
 
     def run(self) -> None:
         from throwlab.bench import bench_env
 
-        if self.num_envs < 1 or self.rounds < 1 or self.steps_per_round < 1:
-            raise ValueError("num-envs, rounds and steps-per-round must be >= 1")
+        if self.num_envs < 1 or self.rounds < 1 or self.steps_per_round < 1 or self.torch_threads < 1:
+            raise ValueError("num-envs, rounds, steps-per-round and torch-threads must be >= 1")
         result = bench_env(
             self.robot,
             self.num_envs,
             num_threads=self.num_threads,
             rounds=self.rounds,
             steps_per_round=self.steps_per_round,
+            torch_threads=self.torch_threads,
         )
         print(result.report())
 

@@ -187,6 +187,7 @@ QUADRUPED_ARM = RobotSpec(
     hand_body="gripper",
     foot_geoms=("LF_foot", "RF_foot", "LH_foot", "RH_foot"),
     throwing_arm_joints=_QUAD_ARM,
+    # The trunk rests at 0.50 m; below 0.25 m it is on its belly.
     base_height_range_m=(0.25, 1.0),
     notes="ANYmal C (mujoco_menagerie) + Kinova Gen3 6-DoF (ros_kortex) + KG-3-like gripper; PD 80/1 "
     "legs and 20/1 arm as in the paper.",
@@ -256,7 +257,9 @@ HUMANOID = RobotSpec(
     hand_body="right_hand",
     foot_geoms=("left_foot", "right_foot"),
     throwing_arm_joints=_HUM_RIGHT_ARM,
-    base_height_range_m=(0.25, 1.0),
+    # The torso origin rests at 0.29 m in the crouch (knees fully bent), 0.66 m with straight legs;
+    # below 0.20 m the torso is toppling (a fallen torso lies at ~0.1 m).
+    base_height_range_m=(0.20, 1.0),
     notes='"Chuck"-like 12-DoF humanoid, every number documented in humanoid.xml; PD 40/1 legs and '
     "10/1 arms as in the paper.",
 )
