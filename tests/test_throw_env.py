@@ -195,8 +195,9 @@ def test_roll_reward_formula_and_humanoid_pays_it_every_step():
     w = env.weights
     assert w.roll == pytest.approx(2.54 * 0.17) and w.stability == pytest.approx(2.54 * 0.02)
     _, r, _, _ = env.step(torch.zeros(2, env.num_actions))
-    # Standing upright at home: the roll term alone, near its maximum.
-    assert torch.allclose(r, torch.full((2,), w.roll * (math.e - 1) / (1 + math.exp(3.0))), rtol=0.05)
+    # Standing upright at home: the roll term alone, near its maximum, as a rate per second × 20 ms.
+    expected = w.roll * 0.02 * (math.e - 1) / (1 + math.exp(3.0))
+    assert torch.allclose(r, torch.full((2,), expected), rtol=0.05)
 
 
 def test_general_targets_cover_the_hemisphere_uniformly():

@@ -203,3 +203,54 @@ def _bench_env(
         env.divergences_total,
         torch.get_num_threads(),
     )
+
+
+def bench_train(
+    *,
+    preset: str = "quadruped_arm-distance-full",
+    throw_error_m: float = 0.3,
+    stability: float = 0.9,
+    max_iterations: int = 400,
+    num_envs: int | None = None,
+    seed: int = 0,
+    run_dir: str | None = None,
+    eval_every: int = 10,
+    eval_episodes: int = 256,
+) -> str:
+    """Training minutes and env steps until the default run first reaches ``throw_error_m`` with ``stability``.
+
+    Every ``eval_every`` iterations the deterministic policy is evaluated on ``eval_episodes``
+    held-out targets with domain randomisation on, at the curriculum's current difficulty; the
+    target counts once it is met at the final difficulty (full body, 2 s stability wait).
+    Evaluation time is excluded from the training minutes. Also reports the PPO update's share of
+    each iteration.
+    """
+    import dataclasses
+    import tempfile
+
+    from throwlab import train as tr
+
+    cfg = tr.make_preset(preset, num_envs=num_envs, max_iterations=max_iterations, seed=seed)
+    cfg = dataclasses.replace(
+        cfg,
+        stop=tr.StopCfg(throw_error_m=throw_error_m, stability=stability),
+        eval_every=eval_every,
+        eval_episodes=eval_episodes,
+    )
+    directory = run_dir or tempfile.mkdtemp(prefix="throwlab-bench-train-")
+    metrics = tr.train(cfg, directory)
+    first = metrics["first_target_met"]
+    head = f"bench train: {preset}, {cfg.env.num_envs} envs, target error <= {throw_error_m} m with >= {stability:.0%} stable"
+    if first:
+        result = (
+            f"  reached at iteration {first['iteration']}: {first['elapsed_s'] / 60:.2f} min, "
+            f"{first['env_steps']:,} env steps (held-out error {first['throw_error_m']:.3f} m, "
+            f"stable {first['stability']:.2f})"
+        )
+    else:
+        result = (
+            f"  not reached in {metrics['iterations']} iterations ({metrics['minutes']:.1f} min); last 5 iterations: "
+            f"error {metrics['last5_mean_throw_error_m']:.3f} m, stable {metrics['last5_mean_stability']:.2f}"
+        )
+    share = f"  PPO update: {100 * metrics['mean_ppo_share']:.1f} % of each iteration (mean); run in {directory}"
+    return "\n".join((head, result, share))

@@ -1,4 +1,4 @@
-"""``throwlab`` command line: ``throwlab bench sim|env`` and ``throwlab render``."""
+"""``throwlab`` command line: train, eval, play, bench, render."""
 
 from __future__ import annotations
 
@@ -77,6 +77,168 @@ class BenchEnv:
 
 
 @dataclass(kw_only=True)
+class BenchTrain:
+    """Minutes and env steps until the default run first reaches 0.3 m mean error with >= 90 % stable."""
+
+    preset: str = "quadruped_arm-distance-full"
+    throw_error: float = 0.3
+    """Target mean throw error (m)."""
+    stability: float = 0.9
+    """Target share of stable episodes."""
+    max_iterations: int = 400
+    """Give up after this many iterations."""
+    num_envs: int | None = None
+    seed: int = 0
+    run_dir: str | None = None
+    """Keep the run here (default: a temporary directory)."""
+
+    def run(self) -> None:
+        from throwlab.bench import bench_train
+
+        print(
+            bench_train(
+                preset=self.preset,
+                throw_error_m=self.throw_error,
+                stability=self.stability,
+                max_iterations=self.max_iterations,
+                num_envs=self.num_envs,
+                seed=self.seed,
+                run_dir=self.run_dir,
+            )
+        )
+
+
+@dataclass(kw_only=True)
+class Train:
+    """Train a throwing policy with rsl_rl PPO and the paper's curriculum (default: quadruped, 4 m, full body)."""
+
+    preset: str = "quadruped_arm-distance-full"
+    """ROBOT-TASK-MODE: quadruped_arm|humanoid - distance|general - full|arm."""
+    distance: float | None = None
+    """Distance task: the (maximum) target distance in m (default 4)."""
+    num_envs: int | None = None
+    """Parallel envs (default 512 on the CPU; 4096 with --paper)."""
+    max_iterations: int | None = None
+    """PPO iterations (default 200; 1500 with --paper)."""
+    seed: int = 0
+    paper: bool = False
+    """The paper's GPU-scale settings (4096 envs, 1500 iterations) instead of the CPU preset."""
+    gru: bool = False
+    """GRU actor and critic instead of MLPs."""
+    quick: bool = False
+    """A short run that still visibly learns (the README's main job): 60 iterations, 4 m target held fixed."""
+    runs_dir: str = "runs"
+    """Where run directories are created."""
+    run_dir: str | None = None
+    """Explicit run directory (default: RUNS_DIR/PRESET-TIMESTAMP)."""
+    resume: str | None = None
+    """Continue the run in this directory from its latest checkpoint."""
+    stop_at_error: float | None = None
+    """Stop once the mean throw error <= this (m) with >= 90 % stable episodes at final difficulty."""
+    eval_every: int = 0
+    """Evaluate the deterministic policy on 256 held-out targets every N iterations (0: never)."""
+
+    def run(self) -> None:
+        import dataclasses as dc
+
+        from throwlab import train as tr
+
+        if self.resume is not None:
+            metrics = tr.resume(self.resume, max_iterations=self.max_iterations)
+        else:
+            cfg = tr.make_preset(
+                self.preset,
+                distance_m=self.distance,
+                paper=self.paper,
+                num_envs=self.num_envs,
+                max_iterations=self.max_iterations,
+                seed=self.seed,
+            )
+            if self.gru:
+                cfg = dc.replace(cfg, ppo=dc.replace(cfg.ppo, gru=True))
+            if self.quick:
+                cfg = tr.quick(cfg, max_iterations=self.max_iterations)
+            if self.eval_every:
+                cfg = dc.replace(cfg, eval_every=self.eval_every)
+            if self.stop_at_error is not None:
+                cfg = dc.replace(cfg, stop=dc.replace(cfg.stop, throw_error_m=self.stop_at_error))
+            run_dir = self.run_dir or tr.new_run_dir(self.runs_dir, cfg.preset)
+            print(f"training {cfg.preset}: {cfg.env.num_envs} envs, {cfg.max_iterations} iterations -> {run_dir}")
+            metrics = tr.train(cfg, run_dir)
+        print(tr.summary(metrics))
+
+
+@dataclass(kw_only=True)
+class Play:
+    """Write an MP4 of a policy throwing, target marked (default: the shipped 4 m quadruped policy)."""
+
+    policy: str = "quadruped_arm-distance-4m"
+    """A shipped policy name or a policy.pt path (a training run writes RUN/policy.pt)."""
+    out: str = "throw.mp4"
+    """Output MP4."""
+    seed: int = 0
+    distance: float | None = None
+    """Override the target distance (m)."""
+    target: tuple[float, float, float] | None = None
+    """Override the target: theta_tilde phi_rad r_m."""
+    viewer: bool = False
+    """Open mujoco.viewer instead (needs a display)."""
+    width: int = 640
+    height: int = 480
+
+    def run(self) -> None:
+        from throwlab.play import open_viewer, record_throw
+
+        if self.viewer:
+            open_viewer(self.policy, seed=self.seed, distance_m=self.distance)
+            return
+        out = record_throw(
+            self.policy,
+            self.out,
+            seed=self.seed,
+            distance_m=self.distance,
+            target=self.target,
+            width=self.width,
+            height=self.height,
+        )
+        err = out["throw_error_m"]
+        err_s = f"{err:.3f} m" if err == err else "no throw"
+        print(f"wrote {out['path']} ({out['frames']} frames): throw error {err_s}, stable {out['stable']}")
+
+
+@dataclass(kw_only=True)
+class Eval:
+    """Evaluate a policy on held-out targets: mean/std throw error and stability over N episodes."""
+
+    policy: str = "quadruped_arm-distance-4m"
+    """A shipped policy name or a policy.pt path."""
+    episodes: int = 1000
+    seed: int = 10_000
+    """Seed of the held-out targets (training runs use 0.. by default)."""
+    no_randomization: bool = False
+    """Evaluate the nominal system (domain randomisation off)."""
+    out: str | None = None
+    """Also write the result as JSON here."""
+
+    def run(self) -> None:
+        import json
+
+        from throwlab.evaluate import evaluate_policy
+        from throwlab.policies import load_policy
+
+        result = evaluate_policy(
+            load_policy(self.policy),
+            num_episodes=self.episodes,
+            seed=self.seed,
+            domain_randomization=not self.no_randomization,
+        )
+        print(result.report())
+        if self.out:
+            with open(self.out, "w") as f:
+                json.dump(result.to_dict(), f, indent=2)
+
+
+@dataclass(kw_only=True)
 class Render:
     """Render a robot in its home pose holding the ball to a PNG (headless)."""
 
@@ -96,7 +258,10 @@ class Render:
 
 # Command groups: `throwlab GROUP SUBCOMMAND` or `throwlab COMMAND`.
 COMMANDS: dict[str, type | dict[str, type]] = {
-    "bench": {"sim": BenchSim, "env": BenchEnv},
+    "train": Train,
+    "eval": Eval,
+    "play": Play,
+    "bench": {"sim": BenchSim, "env": BenchEnv, "train": BenchTrain},
     "render": Render,
 }
 

@@ -134,6 +134,11 @@ class ThrowEnvCfg:
     """Reward weights; None: the robot's paper defaults (:func:`default_reward_weights`)."""
     roll_reward_every_step: bool = True
     """Pay r_roll every step (the paper's humanoid); its weight decides whether it matters."""
+    roll_reward_dt_scaled: bool = True
+    """Pay λ3 · r_roll · dt per step (Isaac Lab's reward manager scales every term by the step dt),
+    so the per-step term is a rate per second while the once-paid r_throw and r_stab are paid in
+    full. Unscaled, 250 steps of r_roll (≤ 0.081 each) outweigh the one throw and a policy can
+    earn more by standing than by throwing."""
     terminate_on_fall: bool = True
     """End the episode when a non-foot link touches the ground or the base height leaves range."""
     base_height_range_m: tuple[float, float] | None = None

@@ -59,6 +59,32 @@ class Difficulty:
     privileged_noise_blend: float
     """Share in [0, 1] of envs whose displacement observation is replaced by noise."""
 
+    def as_kwargs(self) -> dict:
+        """Keyword arguments for :meth:`ThrowEnv.set_difficulty` (JSON-ready)."""
+        return {
+            "target_r_range_m": list(self.target_r_range_m),
+            "body_action_scale": self.body_action_scale,
+            "stability_wait_s": self.stability_wait_s,
+            "privileged_noise_blend": self.privileged_noise_blend,
+        }
+
+
+@dataclass(frozen=True)
+class EpisodeOutcomes:
+    """Per-env outcome of the episodes that ended in the last step (read before the reset)."""
+
+    ended: torch.Tensor
+    """(N,) bool: the env's episode ended in the last step (divergences excluded)."""
+    thrown: torch.Tensor
+    """(N,) bool: its throw was scored."""
+    throw_error_m: torch.Tensor
+    """(N,) E (m) of its throw (meaningless where not thrown)."""
+    release_speed_mps: torch.Tensor
+    stable: torch.Tensor
+    """(N,) bool: r_stab = 1."""
+    fell: torch.Tensor
+    target_r_m: torch.Tensor
+
 
 @dataclass
 class EpisodeStats:
@@ -152,6 +178,7 @@ class ThrowEnv(VecEnv):
             privileged_noise_blend=cfg.privileged_noise_blend,
         )
         self.stats = EpisodeStats()
+        self.last_outcomes: EpisodeOutcomes | None = None
         self.divergences_total = 0
         self.state = ThrowState.zeros(self.num_envs, self.num_actions, self.device)
         num_joints = len(joints)
@@ -281,7 +308,8 @@ class ThrowEnv(VecEnv):
         w = self.weights
         reward = w.throw * r_throw + w.stability * r_stab
         if w.roll > 0 and self.cfg.roll_reward_every_step:
-            reward = reward + w.roll * roll_reward(base_roll_rad(s.base_quat_w)).to(torch.float32)
+            roll_scale = w.roll * (self.control_dt_s if self.cfg.roll_reward_dt_scaled else 1.0)
+            reward = reward + roll_scale * roll_reward(base_roll_rad(s.base_quat_w)).to(torch.float32)
         reward = torch.where(diverged, 0.0, reward)
         dones = terminated | timeout | diverged
 
@@ -483,6 +511,15 @@ class ThrowEnv(VecEnv):
         n_div = int(diverged.sum())
         self.divergences_total += n_div
         ended = dones & ~diverged
+        self.last_outcomes = EpisodeOutcomes(
+            ended=ended,
+            thrown=st.throw_scored.clone(),
+            throw_error_m=st.throw_error_m.clone(),
+            release_speed_mps=st.release_speed_mps.clone(),
+            stable=r_stab > 0,
+            fell=st.fell.clone(),
+            target_r_m=st.command[:, 2].clone(),
+        )
         log: dict[str, float | torch.Tensor] = {
             "/sim/divergences_total": float(self.divergences_total),
             "/curriculum/target_r_max_m": self.difficulty.target_r_range_m[1],

@@ -52,3 +52,13 @@ class NoiseSource:
             u = self._np.random(shape, dtype=np.float32)
             return torch.from_numpy(u).mul_(2.0).sub_(1.0)
         return torch.rand(shape, generator=self._torch, device=self.device).mul_(2.0).sub_(1.0)
+
+    def get_state(self):
+        """The generator state (for checkpoints)."""
+        return self._np.bit_generator.state if self.device.type == "cpu" else self._torch.get_state()
+
+    def set_state(self, state) -> None:
+        if self.device.type == "cpu":
+            self._np.bit_generator.state = state
+        else:
+            self._torch.set_state(state)

@@ -1,0 +1,134 @@
+"""Watch a policy throw: an MP4 of one episode with the target marked, or ``mujoco.viewer``."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+
+from throwlab.policies import Policy, load_policy
+from throwlab.tasks.throw import ThrowEnv
+
+_TARGET_RGBA = np.array([0.9, 0.1, 0.1, 0.9], dtype=np.float32)
+_BALL_TRAIL_RGBA = np.array([1.0, 0.85, 0.1, 0.8], dtype=np.float32)
+
+
+def make_play_env(policy: Policy, *, seed: int, distance_m: float | None, target: tuple[float, float, float] | None):
+    """One env, nominal (no randomisation), at the policy's final difficulty, with an optional target."""
+    cfg = dataclasses.replace(
+        policy.env_cfg,
+        num_envs=1,
+        seed=seed,
+        domain_randomization=dataclasses.replace(policy.env_cfg.domain_randomization, enabled=False),
+    )
+    knobs = dict(policy.difficulty)
+    if target is not None:
+        theta, phi, r = target
+        cfg = dataclasses.replace(cfg, theta_tilde_range=(theta, theta), phi_range_rad=(phi, phi))
+        knobs["target_r_range_m"] = (r, r)
+    elif distance_m is not None:
+        knobs["target_r_range_m"] = (distance_m, distance_m)
+    env = ThrowEnv(cfg)
+    env.set_difficulty(**knobs)
+    env._reset_envs(torch.arange(1))
+    return env
+
+
+def _add_sphere(scene: mujoco.MjvScene, pos: np.ndarray, radius: float, rgba: np.ndarray) -> None:
+    if scene.ngeom >= scene.maxgeom:
+        return
+    geom = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(
+        geom, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0, 0]), pos.astype(np.float64), np.eye(3).ravel(), rgba
+    )
+    scene.ngeom += 1
+
+
+@torch.inference_mode()
+def record_throw(
+    policy_name_or_path: str = "quadruped_arm-distance-4m",
+    out: str | Path = "throw.mp4",
+    *,
+    seed: int = 0,
+    distance_m: float | None = None,
+    target: tuple[float, float, float] | None = None,
+    width: int = 640,
+    height: int = 480,
+    extra_s: float = 0.5,
+) -> dict:
+    """Render one episode at 50 frames/s (every control step) and write it as an MP4.
+
+    Returns the episode's outcome (throw error, stability, frames). The episode is nominal: no
+    domain randomisation, deterministic actions.
+    """
+    import imageio.v2 as imageio
+
+    policy = load_policy(policy_name_or_path)
+    env = make_play_env(policy, seed=seed, distance_m=distance_m, target=target)
+    sim = env.sim
+    model = sim.model
+    data = mujoco.MjData(model)
+    target_w = env.state.target_pos_w[0].double().numpy()
+    base = env.sim.state.base_pos_w[0].numpy()
+    span = float(np.linalg.norm(target_w[:2] - base[:2]))
+    camera = mujoco.MjvCamera()
+    camera.lookat[:] = [(base[0] + target_w[0]) / 2, (base[1] + target_w[1]) / 2, 0.5]
+    camera.distance = max(3.0, 1.3 * span + 1.5)
+    camera.azimuth, camera.elevation = 120.0, -15.0
+    frames, trail = [], []
+    obs = env.get_observations()
+    outcome = {"throw_error_m": math.nan, "stable": False, "fell": False}
+    extra_steps, ended = int(round(extra_s / env.control_dt_s)), False
+    with mujoco.Renderer(model, height, width) as renderer:
+        for _ in range(env.max_episode_length + extra_steps):
+            obs, _, dones, _ = env.step(policy(obs) if not ended else torch.zeros(1, env.num_actions))
+            if bool(dones[0]) and not ended:
+                o = env.last_outcomes
+                outcome = {
+                    "throw_error_m": float(o.throw_error_m[0]) if bool(o.thrown[0]) else math.nan,
+                    "stable": bool(o.stable[0]),
+                    "fell": bool(o.fell[0]),
+                    "release_speed_mps": float(o.release_speed_mps[0]),
+                }
+                break  # the env has reset: do not show the reset pose
+            sim.batch.get_data(0, data)
+            if bool(env.state.released[0]):
+                trail.append(data.qpos[sim._ball_qpos : sim._ball_qpos + 3].copy())
+            renderer.update_scene(data, camera)
+            _add_sphere(renderer.scene, target_w, 0.08, _TARGET_RGBA)
+            for p in trail[::2]:
+                _add_sphere(renderer.scene, p, 0.015, _BALL_TRAIL_RGBA)
+            frames.append(renderer.render())
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with imageio.get_writer(out, fps=round(1 / env.control_dt_s), codec="libx264", macro_block_size=1) as writer:
+        for frame in frames:
+            writer.append_data(frame)
+    outcome.update({"frames": len(frames), "path": str(out), "target_w": target_w.tolist()})
+    return outcome
+
+
+def open_viewer(policy_name_or_path: str, *, seed: int = 0, distance_m: float | None = None) -> None:
+    """Interactive ``mujoco.viewer`` of the policy throwing, episode after episode (needs a display)."""
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        raise RuntimeError("--viewer needs a display (DISPLAY is not set); write an MP4 instead (the default)")
+    import time
+
+    import mujoco.viewer
+
+    policy = load_policy(policy_name_or_path)
+    env = make_play_env(policy, seed=seed, distance_m=distance_m, target=None)
+    data = mujoco.MjData(env.sim.model)
+    obs = env.get_observations()
+    with mujoco.viewer.launch_passive(env.sim.model, data) as viewer:
+        while viewer.is_running():
+            t = time.perf_counter()
+            obs, _, _, _ = env.step(policy(obs))
+            env.sim.batch.get_data(0, data)
+            viewer.sync()
+            time.sleep(max(0.0, env.control_dt_s - (time.perf_counter() - t)))

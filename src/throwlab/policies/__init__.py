@@ -1,0 +1,98 @@
+"""Trained policies as small files: the actor, its observation layout and the env it was trained in.
+
+A policy file (``policy.pt``) holds the rsl_rl actor's weights (normaliser included), the rsl_rl
+actor config to rebuild it, the observation layouts, the resolved env config and the final
+curriculum difficulty. Shipped policies live in ``throwlab/policies/shipped/NAME/`` with a
+``metrics.json`` written by :func:`throwlab.evaluate.evaluate_policy`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDict
+
+from throwlab.tasks.throw import ThrowEnvCfg
+
+FORMAT = "throwlab-policy-1"
+SHIPPED = ("quadruped_arm-distance-4m", "quadruped_arm-general-3to8m", "humanoid-distance-4m")
+DEFAULT_SHIPPED = "quadruped_arm-distance-4m"
+
+
+@dataclasses.dataclass
+class Policy:
+    """A deterministic throwing policy: observations (TensorDict) → actions (N, num_actions)."""
+
+    actor: torch.nn.Module
+    env_cfg: ThrowEnvCfg
+    difficulty: dict[str, Any]
+    """The curriculum's final knobs (ThrowEnv.set_difficulty kwargs) the policy was trained to."""
+    observation_layouts: dict[str, Any]
+    meta: dict[str, Any]
+
+    @torch.inference_mode()
+    def __call__(self, obs: TensorDict) -> torch.Tensor:
+        return self.actor(obs)
+
+
+def save_policy(path: str | Path, runner, env, difficulty: dict[str, Any], meta: dict[str, Any]) -> Path:
+    """Write the runner's actor as a policy file (atomically)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    actor = runner.alg.get_policy()
+    data = {
+        "format": FORMAT,
+        "actor_cfg": runner.cfg["actor"],
+        "obs_groups": runner.cfg["obs_groups"],
+        "num_actions": env.num_actions,
+        "actor_state_dict": {k: v.detach().cpu().clone() for k, v in actor.state_dict().items()},
+        "env_cfg": env.cfg.to_dict(),
+        "difficulty": dict(difficulty),
+        "observation_layouts": env.observation_layouts(),
+        "meta": meta,
+    }
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(data, tmp)
+    tmp.replace(path)
+    return path
+
+
+def shipped_path(name: str) -> Path:
+    if name not in SHIPPED:
+        raise ValueError(f"unknown shipped policy {name!r}; choose one of: {', '.join(SHIPPED)}")
+    return Path(str(resources.files("throwlab.policies") / "shipped" / name / "policy.pt"))
+
+
+def load_policy(name_or_path: str | Path) -> Policy:
+    """A shipped policy by name, or a policy file / training checkpoint by path."""
+    from rsl_rl.utils import resolve_callable
+
+    path = shipped_path(str(name_or_path)) if str(name_or_path) in SHIPPED else Path(name_or_path)
+    if not path.exists():
+        raise FileNotFoundError(f"no policy file at {path}")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # a damaged or foreign file
+        raise ValueError(f"cannot read policy file {path}: {err}") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ValueError(f"{path} is not a throwlab policy file (format {FORMAT})")
+    env_cfg = ThrowEnvCfg.from_dict(data["env_cfg"])
+    layouts = data["observation_layouts"]
+    dummy = TensorDict(
+        {group: torch.zeros(1, layout["dim"]) for group, layout in layouts.items()}, batch_size=[1], device="cpu"
+    )
+    actor_cfg = dict(data["actor_cfg"])
+    cls = resolve_callable(actor_cfg.pop("class_name"))
+    actor = cls(dummy, data["obs_groups"], "actor", data["num_actions"], **actor_cfg)
+    actor.load_state_dict(data["actor_state_dict"])
+    actor.eval()
+    return Policy(actor, env_cfg, data["difficulty"], layouts, data["meta"])
+
+
+def shipped_metrics(name: str) -> dict[str, Any]:
+    return json.loads((shipped_path(name).parent / "metrics.json").read_text())

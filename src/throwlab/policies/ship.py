@@ -1,0 +1,58 @@
+"""Ship a trained run's policy with the package: ``python -m throwlab.policies.ship RUN_DIR NAME``.
+
+Copies ``RUN_DIR/policy.pt`` to ``throwlab/policies/shipped/NAME/`` and writes ``metrics.json``
+next to it: the evaluation on held-out targets (1000 episodes, seed 10000, domain
+randomisation on, as in training) and the run's own training metrics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from throwlab.evaluate import evaluate_policy
+from throwlab.policies import SHIPPED, load_policy, shipped_path
+
+
+def ship(run_dir: str | Path, name: str, *, episodes: int = 1000, seed: int = 10_000) -> dict:
+    run_dir = Path(run_dir)
+    source = run_dir / "policy.pt"
+    if not source.exists():
+        raise FileNotFoundError(f"{source} does not exist; train first (throwlab train)")
+    dest = shipped_path(name)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    result = evaluate_policy(load_policy(source), num_episodes=episodes, seed=seed, domain_randomization=True)
+    shutil.copyfile(source, dest)
+    train_metrics = json.loads((run_dir / "metrics.json").read_text())
+    config = json.loads((run_dir / "config.json").read_text())
+    metrics = {
+        "name": name,
+        "eval": result.to_dict(),
+        "eval_command": f"throwlab eval --policy {name} --episodes {episodes} --seed {seed}",
+        "train": train_metrics,
+        "train_config": config,
+    }
+    (dest.parent / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    print(f"shipped {name}: {result.report()}")
+    return metrics
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("run_dir")
+    parser.add_argument("name", choices=SHIPPED)
+    parser.add_argument("--episodes", type=int, default=1000)
+    args = parser.parse_args(argv)
+    try:
+        ship(args.run_dir, args.name, episodes=args.episodes)
+    except (FileNotFoundError, ValueError) as err:
+        print(f"ship: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,713 @@
+"""Training: rsl_rl's ``OnPolicyRunner`` (unmodified) on :class:`ThrowEnv`, with the paper's curriculum.
+
+The runner owns PPO, its TensorBoard logging and the rollout loop. throwlab adds, at each
+iteration boundary (seen by a thin ``VecEnv`` wrapper after every ``num_steps_per_env`` steps):
+the curriculum update from the iteration's episode statistics, a one-line progress report,
+atomic checkpoints that also hold the curriculum and random-generator states, a per-iteration
+CSV, and the torch thread count of each phase (one thread while the env steps, all while PPO
+updates; see ``throwlab bench env``). rsl_rl's own per-iteration console report goes to
+``rsl_rl.log`` in the run directory.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import csv
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+import torch
+from rsl_rl.env import VecEnv
+
+from throwlab import curriculum as cur
+from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
+
+CHECKPOINT_GLOB = "model_*.pt"
+
+
+@dataclass(frozen=True, kw_only=True)
+class PPOCfg:
+    """rsl_rl PPO settings; the defaults are the paper's (§III-E) where it gives them."""
+
+    hidden_dims: tuple[int, ...] = (256, 128, 64)
+    """Actor and critic MLP hidden layers (paper: [256, 128, 64])."""
+    activation: str = "elu"
+    gru: bool = False
+    """Recurrent (GRU) actor and critic instead of MLPs (paper: optional, off in the final setup)."""
+    gru_hidden_dim: int = 256
+    init_noise_std: float = 0.5
+    """Initial action noise std (paper: 0.5)."""
+    clip_param: float = 0.15
+    num_steps_per_env: int = 26
+    """Rollout length per env and iteration (paper: 26)."""
+    entropy_coef: float = 0.0
+    gamma: float = 0.99
+    lam: float = 0.93
+    """GAE λ (paper: 0.93)."""
+    num_mini_batches: int = 6
+    num_learning_epochs: int = 5
+    """rsl_rl's default (the paper keeps legged_gym's 5)."""
+    learning_rate: float = 1e-3
+    schedule: str = "adaptive"
+    desired_kl: float = 0.01
+    value_loss_coef: float = 1.0
+    max_grad_norm: float = 1.0
+    obs_normalization: bool = True
+    """rsl_rl's empirical observation normaliser (saved with the model)."""
+
+    def to_rsl_rl(self, *, save_interval: int) -> dict[str, Any]:
+        """The train config dict of rsl_rl 5.x."""
+        model: dict[str, Any] = {
+            "class_name": "RNNModel" if self.gru else "MLPModel",
+            "hidden_dims": list(self.hidden_dims),
+            "activation": self.activation,
+            "obs_normalization": self.obs_normalization,
+        }
+        if self.gru:
+            model.update({"rnn_type": "gru", "rnn_hidden_dim": self.gru_hidden_dim, "rnn_num_layers": 1})
+        actor = dict(model, distribution_cfg={"class_name": "GaussianDistribution", "init_std": self.init_noise_std})
+        return {
+            "num_steps_per_env": self.num_steps_per_env,
+            "save_interval": save_interval,
+            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+            "algorithm": {
+                "class_name": "PPO",
+                "num_learning_epochs": self.num_learning_epochs,
+                "num_mini_batches": self.num_mini_batches,
+                "learning_rate": self.learning_rate,
+                "schedule": self.schedule,
+                "gamma": self.gamma,
+                "lam": self.lam,
+                "entropy_coef": self.entropy_coef,
+                "desired_kl": self.desired_kl,
+                "max_grad_norm": self.max_grad_norm,
+                "value_loss_coef": self.value_loss_coef,
+                "use_clipped_value_loss": True,
+                "clip_param": self.clip_param,
+                "optimizer": "adamw",
+            },
+            "actor": actor,
+            "critic": model,
+        }
+
+
+@dataclass(frozen=True, kw_only=True)
+class StopCfg:
+    """Optional early stop when the run first meets a target (used by ``throwlab bench train``)."""
+
+    throw_error_m: float | None = None
+    """Stop once the iteration's mean throw error ≤ this (m) ..."""
+    stability: float = 0.9
+    """... with at least this share of stable episodes ..."""
+    require_final_difficulty: bool = True
+    """... and the curriculum at its final difficulty (full body, final wait, full distance range)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrainCfg:
+    """One training run: env, PPO, curriculum and the loop around them."""
+
+    preset: str = "quadruped_arm-distance-full"
+    env: ThrowEnvCfg = field(default_factory=ThrowEnvCfg)
+    ppo: PPOCfg = field(default_factory=PPOCfg)
+    curriculum: cur.CurriculumCfg = field(default_factory=cur.CurriculumCfg)
+    max_iterations: int = 200
+    """PPO iterations."""
+    save_every: int = 25
+    """Checkpoint period (iterations); the last iteration is always saved."""
+    rollout_torch_threads: int = 1
+    """torch intra-op threads while the env steps (small tensors: 1 leaves the cores to physics)."""
+    update_torch_threads: int = 0
+    """torch intra-op threads during the PPO update (0: all CPUs)."""
+    stop: StopCfg = field(default_factory=StopCfg)
+    eval_every: int = 0
+    """Evaluate the deterministic policy on held-out targets every this many iterations (0: never);
+    the evaluation's wall time is excluded from the run's training time."""
+    eval_episodes: int = 256
+    """Episodes (held-out targets, domain randomisation on) per evaluation."""
+    eval_seed: int = 20_000
+    """Seed of the evaluation targets (training uses the env seed)."""
+    notes: str = ""
+    """Where this preset departs from the paper, and why."""
+
+    def __post_init__(self) -> None:
+        if self.max_iterations < 1:
+            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
+        if self.save_every < 1:
+            raise ValueError(f"save_every must be >= 1, got {self.save_every}")
+        if self.rollout_torch_threads < 1 or self.update_torch_threads < 0:
+            raise ValueError("rollout_torch_threads must be >= 1 and update_torch_threads >= 0")
+        if self.eval_every < 0 or self.eval_episodes < 1:
+            raise ValueError("eval_every must be >= 0 and eval_episodes >= 1")
+
+    def to_dict(self) -> dict[str, Any]:
+        data = dataclasses.asdict(self)
+        data["env"] = self.env.to_dict()
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainCfg:
+        data = copy.deepcopy(data)
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown TrainCfg keys: {', '.join(unknown)}")
+        data["env"] = ThrowEnvCfg.from_dict(data["env"])
+        ppo = data.get("ppo", {})
+        ppo["hidden_dims"] = tuple(ppo.get("hidden_dims", PPOCfg.hidden_dims))
+        data["ppo"] = PPOCfg(**ppo)
+        cc = data.get("curriculum", {})
+        for key in ("start_range_m", "final_range_m"):
+            if key in cc:
+                cc[key] = tuple(cc[key])
+        data["curriculum"] = cur.CurriculumCfg(**cc)
+        data["stop"] = StopCfg(**data.get("stop", {}))
+        return cls(**data)
+
+
+# --- presets ----------------------------------------------------------------------------------
+
+PAPER_DISTANCES_M = {"humanoid": (4.0, 8.0, 12.0, 16.0), "quadruped_arm": (3.0, 14.0, 25.0, 35.0)}
+GENERAL_RANGE_M = {"humanoid": (1.0, 5.0), "quadruped_arm": (3.0, 8.0)}
+CPU_NUM_ENVS = 512
+CPU_LEARNING_EPOCHS = 3
+PAPER_NUM_ENVS = 4096
+
+
+def preset_names() -> list[str]:
+    return [
+        f"{r}-{t}-{m}" for r in ("quadruped_arm", "humanoid") for t in ("distance", "general") for m in ("full", "arm")
+    ]
+
+
+def make_preset(
+    name: str = "quadruped_arm-distance-full",
+    *,
+    distance_m: float | None = None,
+    paper: bool = False,
+    num_envs: int | None = None,
+    max_iterations: int | None = None,
+    seed: int = 0,
+) -> TrainCfg:
+    """The paper's experiment ``robot-task-mode``; ``distance_m`` is the distance task's (maximum)
+    target (default 4 m). ``paper=True`` restores the paper's 4096 envs (a GPU-scale setting)."""
+    try:
+        robot, task, mode = name.split("-")
+    except ValueError:
+        raise ValueError(f"unknown preset {name!r}; choose one of: {', '.join(preset_names())}") from None
+    if name not in preset_names():
+        raise ValueError(f"unknown preset {name!r}; choose one of: {', '.join(preset_names())}")
+    envs = num_envs or (PAPER_NUM_ENVS if paper else CPU_NUM_ENVS)
+    epochs = 5 if paper else CPU_LEARNING_EPOCHS
+    notes = (
+        f"{envs} envs (the paper: 4096 on a GPU; 512 keep a 2-core CPU iteration at a few seconds) and "
+        f"{epochs} learning epochs (rsl_rl's and legged_gym's 5 put the PPO update at 39 % of a CPU "
+        "iteration; 3 at ~28 %); `--paper` restores 4096 envs and 5 epochs. PPO update with all CPU "
+        "threads, env stepping with one."
+    )
+    if task == "distance":
+        r_max = 4.0 if distance_m is None else float(distance_m)
+        if robot == "quadruped_arm":
+            cc = cur.CurriculumCfg(
+                kind="quadruped_distance", final_range_m=(r_max, r_max), ramp_body_scale=(mode == "full")
+            )
+        else:
+            start = min(4.0, r_max)
+            cc = cur.CurriculumCfg(kind="humanoid_distance", start_range_m=(start, start), final_range_m=(r_max, r_max))
+        env_range = cur.target_range_m(cur.initial_state(cc), cc)
+    else:
+        if distance_m is not None:
+            raise ValueError("distance_m applies to the distance task only")
+        lo, hi = GENERAL_RANGE_M[robot]
+        # The paper widens the sampled range from [1, 3] m to [1, max]; evaluation uses [lo, hi].
+        cc = cur.CurriculumCfg(kind="general", start_range_m=(1.0, 3.0), final_range_m=(1.0, hi))
+        env_range = (1.0, 3.0)
+    state = cur.initial_state(cc)
+    env = ThrowEnvCfg(
+        robot=robot,
+        task=task,  # type: ignore[arg-type]
+        body_mode=mode,  # type: ignore[arg-type]
+        num_envs=envs,
+        seed=seed,
+        target_r_range_m=env_range,
+        body_action_scale=state.body_action_scale if mode == "full" else 0.0,
+        stability_wait_s=state.stability_wait_s,
+    )
+    iterations = max_iterations or (1500 if paper else 200)
+    ppo = PPOCfg(num_learning_epochs=epochs)
+    # The privileged displacement observation fades to noise over the final 100 iterations, so
+    # the policy learns with it and ends without it (the paper fades it over 100 iterations and
+    # does not say when; fading from the start left our 200-iteration runs without it for half
+    # the run and stalled their accuracy at ~0.4 m).
+    cc = dataclasses.replace(cc, privileged_fade_start_iteration=max(0, iterations - cc.privileged_fade_iterations))
+    return TrainCfg(preset=name, env=env, ppo=ppo, curriculum=cc, max_iterations=iterations, notes=notes)
+
+
+def quick(cfg: TrainCfg, *, max_iterations: int | None = None) -> TrainCfg:
+    """A short variant of a preset that still visibly learns: fewer iterations, curriculum kept."""
+    return dataclasses.replace(cfg, max_iterations=max_iterations or 60, save_every=20)
+
+
+def summary(metrics: dict[str, Any]) -> str:
+    """A few lines for the end of a run."""
+    lines = [
+        f"done: {metrics['iterations']} iterations, {metrics['env_steps']:,} env steps, {metrics['minutes']:.1f} min"
+        + (" (stopped at target)" if metrics.get("stopped_early") else ""),
+        f"  last 5 iterations: mean throw error {metrics['last5_mean_throw_error_m']:.3f} m, "
+        f"stable {metrics['last5_mean_stability']:.2f}; PPO update {100 * metrics['mean_ppo_share']:.0f}% of each iteration",
+    ]
+    first = metrics.get("first_target_met")
+    if first:
+        lines.append(
+            f"  first at <= target error with >= 90% stable: iteration {first['iteration']}, "
+            f"{first['elapsed_s'] / 60:.1f} min, {first['env_steps']:,} env steps"
+        )
+    return "\n".join(lines)
+
+
+# --- the run ----------------------------------------------------------------------------------
+
+
+class StopTraining(Exception):  # noqa: N818 (a signal, not an error)
+    """Raised at an iteration boundary to end a run early (target met)."""
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _fmt_time(seconds: float) -> str:
+    seconds = max(0, int(seconds))
+    return f"{seconds // 60}:{seconds % 60:02d}"
+
+
+class _IterationEnv(VecEnv):
+    """Delegates to a ThrowEnv and calls back at iteration boundaries (rsl_rl sees a plain VecEnv)."""
+
+    def __init__(self, env: ThrowEnv, steps_per_iteration: int, on_start, on_rollout_end) -> None:
+        self.env = env
+        self.num_envs, self.num_actions = env.num_envs, env.num_actions
+        self.max_episode_length, self.device, self.cfg = env.max_episode_length, env.device, env.cfg
+        self._steps, self._k = steps_per_iteration, 0
+        self._on_start, self._on_rollout_end = on_start, on_rollout_end
+
+    @property
+    def episode_length_buf(self) -> torch.Tensor:
+        return self.env.episode_length_buf
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value: torch.Tensor) -> None:
+        self.env.episode_length_buf = value
+
+    def get_observations(self):
+        return self.env.get_observations()
+
+    def step(self, actions: torch.Tensor):
+        if self._k == 0:
+            self._on_start()
+        out = self.env.step(actions)
+        self._k += 1
+        if self._k == self._steps:
+            self._k = 0
+            self._on_rollout_end()
+        return out
+
+
+@dataclass
+class IterationRecord:
+    iteration: int
+    elapsed_s: float
+    env_steps: int
+    steps_per_s: float
+    ppo_share: float
+    throw_error_m: float
+    accuracy: float
+    stability: float
+    episodes: int
+    falls: int
+    divergences: int
+    target_r_max_m: float
+    body_action_scale: float
+    stability_wait_s: float
+    privileged_noise_blend: float
+
+
+@dataclass
+class EvalRecord:
+    iteration: int
+    elapsed_s: float
+    env_steps: int
+    throw_error_m: float
+    throw_error_std_m: float
+    stability: float
+    final_difficulty: bool
+
+
+class Trainer:
+    """Builds env + runner for a :class:`TrainCfg` and runs it in a run directory."""
+
+    def __init__(self, cfg: TrainCfg, run_dir: str | Path, *, out: TextIO | None = None, quiet: bool = False) -> None:
+        from rsl_rl.runners import OnPolicyRunner
+
+        self.cfg = cfg
+        self.run_dir = Path(run_dir)
+        self.ckpt_dir = self.run_dir / "checkpoints"
+        self.ckpt_dir.mkdir(parents=True, exist_ok=True)
+        self.out = out or sys.stdout
+        self.quiet = quiet
+        self._rsl_log = open(self.run_dir / "rsl_rl.log", "a")  # noqa: SIM115 (closed in close())
+        _atomic_write_text(self.run_dir / "config.json", json.dumps(cfg.to_dict(), indent=2))
+
+        self.env = ThrowEnv(cfg.env)
+        self.cur_state = cur.initial_state(cfg.curriculum)
+        self._apply_curriculum()
+        self.wrapped = _IterationEnv(self.env, cfg.ppo.num_steps_per_env, self._iteration_start, self._rollout_end)
+        # rsl_rl's save_interval is never reached by it: throwlab saves (atomically, with infos).
+        train_cfg = cfg.ppo.to_rsl_rl(save_interval=10**9)
+        with contextlib.redirect_stdout(self._rsl_log):
+            self.runner = OnPolicyRunner(
+                self.wrapped, train_cfg, log_dir=str(self.run_dir / "tensorboard"), device="cpu"
+            )
+        self.iteration = 0  # the next iteration to run
+        self.env_steps = 0
+        self.elapsed_before_s = 0.0
+        self.history: list[IterationRecord] = []
+        self.first_target_met: IterationRecord | EvalRecord | None = None
+        self.evals: list[EvalRecord] = []
+        self._eval_s = 0.0
+        self._t_iter_start: float | None = None
+        self._t_rollout_end: float | None = None
+        self._t_run_start = time.perf_counter()
+        self._csv_path = self.run_dir / "progress.csv"
+
+    # --- curriculum and threads ---
+
+    def _apply_curriculum(self) -> None:
+        kwargs = cur.difficulty(self.cur_state, self.cfg.curriculum, full_body=self.cfg.env.body_mode == "full")
+        if self.cfg.curriculum.kind == "none":
+            return
+        self.env.set_difficulty(**kwargs)
+
+    def _threads(self, n: int) -> None:
+        torch.set_num_threads(n if n > 0 else (os.cpu_count() or 1))
+
+    # --- iteration boundaries (called from inside runner.learn) ---
+
+    def _iteration_start(self) -> None:
+        now = time.perf_counter()
+        if self._t_iter_start is not None:
+            self._finish_iteration(now)
+        self._t_iter_start = now
+        self._threads(self.cfg.rollout_torch_threads)
+
+    def _rollout_end(self) -> None:
+        self._t_rollout_end = time.perf_counter()
+        self._threads(self.cfg.update_torch_threads)
+
+    def _finish_iteration(self, now: float) -> None:
+        """Book-keeping after iteration ``self.iteration`` (rollout + PPO update) is complete."""
+        cfg, env = self.cfg, self.env
+        stats = env.pop_stats()
+        collect_s = self._t_rollout_end - self._t_iter_start
+        total_s = now - self._t_iter_start
+        steps = cfg.env.num_envs * cfg.ppo.num_steps_per_env
+        self.env_steps += steps
+        d = env.difficulty
+        at_final = self._at_final_difficulty()
+        rec = IterationRecord(
+            iteration=self.iteration,
+            elapsed_s=self.elapsed_before_s + now - self._t_run_start - self._eval_s,
+            env_steps=self.env_steps,
+            steps_per_s=steps / total_s,
+            ppo_share=(total_s - collect_s) / total_s,
+            throw_error_m=stats.mean_throw_error_m,
+            accuracy=stats.accuracy,
+            stability=stats.stability,
+            episodes=stats.episodes,
+            falls=stats.falls,
+            divergences=stats.divergences,
+            target_r_max_m=d.target_r_range_m[1],
+            body_action_scale=d.body_action_scale,
+            stability_wait_s=d.stability_wait_s,
+            privileged_noise_blend=d.privileged_noise_blend,
+        )
+        self.history.append(rec)
+        self._write_csv(rec, self._csv_path)
+        evaluation = None
+        if cfg.eval_every and (self.iteration + 1) % cfg.eval_every == 0:
+            evaluation = self._evaluate(rec, at_final)
+        writer = self.runner.logger.writer
+        if writer is not None:
+            writer.add_scalar("Perf/ppo_update_share", rec.ppo_share, rec.iteration)
+            writer.add_scalar("Curriculum/accuracy", rec.accuracy, rec.iteration)
+            writer.add_scalar("Curriculum/stability", rec.stability, rec.iteration)
+        # Curriculum for the next iteration.
+        self.cur_state = cur.update(
+            self.cur_state,
+            cfg.curriculum,
+            accuracy=stats.accuracy,
+            stability=stats.stability,
+            iteration=self.iteration,
+            max_iterations=cfg.max_iterations,
+        )
+        self._apply_curriculum()
+        self.iteration += 1
+        self._progress(rec)
+        last = self.iteration >= cfg.max_iterations
+        if last or self.iteration % cfg.save_every == 0:
+            self.save()
+        met = self._eval_met(evaluation) if cfg.eval_every else self._target_met(rec, at_final)
+        if self.first_target_met is None and met:
+            self.first_target_met = evaluation if cfg.eval_every else rec
+            if cfg.stop.throw_error_m is not None:
+                self.save()
+                raise StopTraining
+
+    def _threshold(self) -> float:
+        stop = self.cfg.stop
+        return stop.throw_error_m if stop.throw_error_m is not None else 0.3
+
+    def _target_met(self, rec: IterationRecord, at_final: bool) -> bool:
+        ok = math.isfinite(rec.throw_error_m) and rec.throw_error_m <= self._threshold()
+        return (
+            ok and rec.stability >= self.cfg.stop.stability and (at_final or not self.cfg.stop.require_final_difficulty)
+        )
+
+    def _eval_met(self, ev: EvalRecord | None) -> bool:
+        if ev is None:
+            return False
+        ok = math.isfinite(ev.throw_error_m) and ev.throw_error_m <= self._threshold()
+        final = ev.final_difficulty or not self.cfg.stop.require_final_difficulty
+        return ok and ev.stability >= self.cfg.stop.stability and final
+
+    def _at_final_difficulty(self) -> bool:
+        """The env's difficulty during the iteration just run is the curriculum's last."""
+        cc, d = self.cfg.curriculum, self.env.difficulty
+        if cc.kind == "quadruped_distance":
+            body_ok = d.body_action_scale >= 1.0 - 1e-9 or not cc.ramp_body_scale
+            return body_ok and d.stability_wait_s >= cc.final_wait_s - 1e-9
+        if cc.kind in ("general", "humanoid_distance"):
+            return d.target_r_range_m[1] >= cc.final_range_m[1] - 1e-9
+        return True
+
+    def _evaluate(self, rec: IterationRecord, at_final: bool) -> EvalRecord:
+        """Deterministic policy, held-out targets, domain randomisation on, at the current difficulty."""
+        from throwlab.evaluate import evaluate_policy
+        from throwlab.policies import Policy
+
+        t0 = time.perf_counter()
+        self._threads(self.cfg.rollout_torch_threads)
+        knobs = self.env.difficulty.as_kwargs()
+        policy = Policy(self.runner.alg.get_policy(), self.cfg.env, knobs, self.env.observation_layouts(), {})
+        result = evaluate_policy(policy, num_episodes=self.cfg.eval_episodes, seed=self.cfg.eval_seed)
+        ev = EvalRecord(
+            iteration=rec.iteration,
+            elapsed_s=rec.elapsed_s,
+            env_steps=rec.env_steps,
+            throw_error_m=result.mean_throw_error_m,
+            throw_error_std_m=result.std_throw_error_m,
+            stability=result.stability_rate,
+            final_difficulty=at_final,
+        )
+        self.evals.append(ev)
+        self._write_csv(ev, self.run_dir / "eval.csv")
+        if not self.quiet:
+            print(
+                f"  eval @ it {ev.iteration + 1}: err {ev.throw_error_m:.3f} ± {ev.throw_error_std_m:.3f} m, "
+                f"stable {ev.stability:.2f} ({self.cfg.eval_episodes} held-out targets, deterministic)",
+                file=self.out,
+                flush=True,
+            )
+        self._eval_s += time.perf_counter() - t0
+        return ev
+
+    def _write_csv(self, rec: IterationRecord | EvalRecord, path: Path) -> None:
+        row = dataclasses.asdict(rec)
+        new = not path.exists()
+        with open(path, "a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(row))
+            if new:
+                w.writeheader()
+            w.writerow(row)
+
+    def _progress(self, rec: IterationRecord) -> None:
+        if self.quiet:
+            return
+        done, total = self.iteration, self.cfg.max_iterations
+        per_it = rec.elapsed_s / max(1, len(self.history)) if self.history else 0.0
+        eta = per_it * (total - done)
+        err = f"{rec.throw_error_m:5.2f} m" if math.isfinite(rec.throw_error_m) else "  —   "
+        line = (
+            f"it {done:4d}/{total} | {rec.steps_per_s:6,.0f} steps/s | err {err} | acc {rec.accuracy:.2f} | "
+            f"stable {rec.stability:.2f} | r≤{rec.target_r_max_m:.1f} m body {rec.body_action_scale:.2f} "
+            f"wait {rec.stability_wait_s:.2f} s | ppo {100 * rec.ppo_share:3.0f}% | "
+            f"{_fmt_time(rec.elapsed_s)} elapsed, ETA {_fmt_time(eta)}"
+        )
+        print(line, file=self.out, flush=True)
+
+    # --- checkpoints ---
+
+    def save(self) -> Path:
+        """Atomic checkpoint after iteration ``self.iteration − 1``."""
+        it = self.iteration - 1
+        path = self.ckpt_dir / f"model_{it:05d}.pt"
+        tmp = path.with_name(path.name + ".tmp")
+        infos = {
+            "throwlab_iteration": self.iteration,
+            "curriculum": self.cur_state.to_dict(),
+            "env_steps": self.env_steps,
+            "elapsed_s": self.history[-1].elapsed_s if self.history else self.elapsed_before_s,
+            "env_rng": self.env.generator.get_state(),
+            "noise_rng": self.env._noise_rng.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "observation_layouts": self.env.observation_layouts(),
+            "first_target_met": dataclasses.asdict(self.first_target_met) if self.first_target_met else None,
+        }
+        self.runner.current_learning_iteration = it
+        self.runner.save(str(tmp), infos=infos)
+        os.replace(tmp, path)
+        return path
+
+    def load(self, path: str | Path) -> None:
+        """Continue from a checkpoint: weights, optimiser, normaliser, iteration, curriculum, RNGs."""
+        try:
+            infos = self.runner.load(str(path), map_location="cpu")
+        except Exception as err:  # torch raises many kinds for a damaged file
+            raise ValueError(f"cannot load checkpoint {path}: {err}") from None
+        if not isinstance(infos, dict) or "throwlab_iteration" not in infos:
+            raise ValueError(f"{path} is not a throwlab checkpoint (no training state in it)")
+        self.iteration = int(infos["throwlab_iteration"])
+        self.runner.current_learning_iteration = self.iteration
+        self.cur_state = cur.CurriculumState.from_dict(infos["curriculum"])
+        self._apply_curriculum()
+        self.env_steps = int(infos["env_steps"])
+        self.elapsed_before_s = float(infos["elapsed_s"])
+        self.env.generator.set_state(infos["env_rng"])
+        self.env._noise_rng.set_state(infos["noise_rng"])
+        torch.set_rng_state(infos["torch_rng"])
+        if infos.get("first_target_met"):
+            first = infos["first_target_met"]
+            self.first_target_met = EvalRecord(**first) if "final_difficulty" in first else IterationRecord(**first)
+
+    # --- the loop ---
+
+    def run(self) -> dict[str, Any]:
+        remaining = self.cfg.max_iterations - self.iteration
+        stopped_early = False
+        self._t_run_start = time.perf_counter()
+        if remaining > 0:
+            try:
+                with contextlib.redirect_stdout(self._rsl_log):
+                    self.runner.learn(num_learning_iterations=remaining)
+                # The last iteration's update has finished inside learn(): book it.
+                self._finish_iteration(time.perf_counter())
+            except StopTraining:
+                stopped_early = True
+            except KeyboardInterrupt:
+                path = self.save() if self.history else None
+                print(f"\ninterrupted; saved {path}. Continue with --resume {self.run_dir}", file=self.out)
+                raise
+        metrics = self._write_metrics(stopped_early)
+        self.save_policy()
+        return metrics
+
+    def save_policy(self) -> Path:
+        """The actor as a policy file (``policy.pt``) with the difficulty it ended at."""
+        from throwlab.policies import save_policy
+
+        difficulty = self.env.difficulty.as_kwargs()
+        last = self.history[-1] if self.history else None
+        meta = {
+            "preset": self.cfg.preset,
+            "iterations": self.iteration,
+            "env_steps": self.env_steps,
+            "train_minutes": (last.elapsed_s / 60) if last else 0.0,
+        }
+        return save_policy(self.run_dir / "policy.pt", self.runner, self.env, difficulty, meta)
+
+    def _write_metrics(self, stopped_early: bool) -> dict[str, Any]:
+        last = self.history[-1] if self.history else None
+        tail = self.history[-5:]
+        metrics = {
+            "preset": self.cfg.preset,
+            "iterations": self.iteration,
+            "env_steps": self.env_steps,
+            "minutes": (last.elapsed_s / 60) if last else 0.0,
+            "stopped_early": stopped_early,
+            "final": dataclasses.asdict(last) if last else None,
+            "last5_mean_throw_error_m": _nanmean([r.throw_error_m for r in tail]),
+            "last5_mean_stability": _nanmean([r.stability for r in tail]),
+            "mean_ppo_share": _nanmean([r.ppo_share for r in self.history]),
+            "first_target_met": dataclasses.asdict(self.first_target_met) if self.first_target_met else None,
+            "curriculum": self.cur_state.to_dict(),
+        }
+        _atomic_write_text(self.run_dir / "metrics.json", json.dumps(metrics, indent=2))
+        return metrics
+
+    def close(self) -> None:
+        writer = self.runner.logger.writer
+        if writer is not None:
+            with contextlib.suppress(Exception):
+                self.runner.logger.stop_logging_writer()
+        self._rsl_log.close()
+
+
+def _nanmean(values: list[float]) -> float:
+    finite = [v for v in values if math.isfinite(v)]
+    return sum(finite) / len(finite) if finite else math.nan
+
+
+def latest_checkpoint(run_dir: str | Path) -> Path:
+    files = sorted((Path(run_dir) / "checkpoints").glob(CHECKPOINT_GLOB))
+    if not files:
+        raise FileNotFoundError(f"no checkpoints in {Path(run_dir) / 'checkpoints'}")
+    return files[-1]
+
+
+def new_run_dir(root: str | Path, preset: str) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    path = Path(root) / f"{preset}-{stamp}"
+    n = 1
+    while path.exists():
+        n += 1
+        path = Path(root) / f"{preset}-{stamp}-{n}"
+    return path
+
+
+def train(cfg: TrainCfg, run_dir: str | Path, *, out: TextIO | None = None, quiet: bool = False) -> dict[str, Any]:
+    trainer = Trainer(cfg, run_dir, out=out, quiet=quiet)
+    try:
+        return trainer.run()
+    finally:
+        trainer.close()
+
+
+def resume(run_dir: str | Path, *, max_iterations: int | None = None, out: TextIO | None = None) -> dict[str, Any]:
+    """Continue the run in ``run_dir`` from its latest checkpoint (optionally to a new iteration count)."""
+    run_dir = Path(run_dir)
+    config = run_dir / "config.json"
+    if not config.exists():
+        raise FileNotFoundError(f"{run_dir} is not a throwlab run directory (no config.json)")
+    try:
+        cfg = TrainCfg.from_dict(json.loads(config.read_text()))
+    except (json.JSONDecodeError, TypeError, KeyError) as err:
+        raise ValueError(f"{config} is not a valid training config: {err}") from None
+    if max_iterations is not None:
+        cfg = dataclasses.replace(cfg, max_iterations=max_iterations)
+    trainer = Trainer(cfg, run_dir, out=out)
+    try:
+        trainer.load(latest_checkpoint(run_dir))
+        print(f"resuming {run_dir} at iteration {trainer.iteration}/{cfg.max_iterations}", file=trainer.out)
+        return trainer.run()
+    finally:
+        trainer.close()

@@ -1,0 +1,153 @@
+"""Training on real simulation: the run directory, resume, policy files, the CLI, and that it learns."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+
+import pytest
+import torch
+
+from throwlab import train as tr
+from throwlab.cli import main
+from throwlab.policies import load_policy
+
+
+def tiny(iterations: int = 3, num_envs: int = 16, **kw) -> tr.TrainCfg:
+    cfg = tr.make_preset("quadruped_arm-distance-full", num_envs=num_envs, max_iterations=iterations, **kw)
+    ppo = dataclasses.replace(cfg.ppo, hidden_dims=(32, 32), num_steps_per_env=8, num_mini_batches=2)
+    return dataclasses.replace(cfg, ppo=ppo, save_every=2)
+
+
+def test_run_directory_has_config_logs_checkpoints_metrics_and_policy(tmp_path):
+    run = tmp_path / "run"
+    metrics = tr.train(tiny(3), run, quiet=True)
+    assert metrics["iterations"] == 3 and metrics["env_steps"] == 3 * 16 * 8
+    assert json.loads((run / "config.json").read_text())["env"]["robot"] == "quadruped_arm"
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["model_00001.pt", "model_00002.pt"]
+    rows = list(csv.DictReader(open(run / "progress.csv")))
+    assert [int(r["iteration"]) for r in rows] == [0, 1, 2]
+    assert 0.0 < float(rows[-1]["ppo_share"]) < 1.0
+    assert list((run / "tensorboard").glob("events.out.tfevents.*"))
+    assert (run / "rsl_rl.log").read_text().count("Learning iteration") == 3
+    assert json.loads((run / "metrics.json").read_text())["iterations"] == 3
+    assert not list(run.rglob("*.tmp"))  # atomic writes leave nothing behind
+
+
+def test_resume_restores_iteration_curriculum_optimizer_and_rngs(tmp_path):
+    run = tmp_path / "run"
+    cfg = tiny(2)
+    tr.train(cfg, run, quiet=True)
+    saved = torch.load(tr.latest_checkpoint(run), weights_only=False)
+    trainer = tr.Trainer(dataclasses.replace(cfg, max_iterations=4), run, quiet=True)
+    try:
+        trainer.load(tr.latest_checkpoint(run))
+        assert trainer.iteration == 2 and trainer.env_steps == 2 * 16 * 8
+        assert trainer.cur_state.to_dict() == saved["infos"]["curriculum"]
+        assert torch.equal(trainer.env.generator.get_state(), saved["infos"]["env_rng"])
+        opt = trainer.runner.alg.optimizer.state_dict()
+        assert opt["state"] and all(
+            torch.equal(a["exp_avg"], b["exp_avg"])
+            for a, b in zip(opt["state"].values(), saved["optimizer_state_dict"]["state"].values(), strict=True)
+        )
+        actor = trainer.runner.alg.get_policy().state_dict()
+        assert all(torch.equal(actor[k], v) for k, v in saved["actor_state_dict"].items())
+        metrics = trainer.run()
+    finally:
+        trainer.close()
+    assert metrics["iterations"] == 4
+    rows = list(csv.DictReader(open(run / "progress.csv")))
+    assert [int(r["iteration"]) for r in rows] == [0, 1, 2, 3]
+    assert (run / "checkpoints" / "model_00003.pt").exists()
+
+
+def test_periodic_held_out_evaluation_is_logged_and_excluded_from_training_time(tmp_path):
+    run = tmp_path / "run"
+    cfg = dataclasses.replace(tiny(2), eval_every=1, eval_episodes=4)
+    trainer = tr.Trainer(cfg, run, quiet=True)
+    try:
+        trainer.run()
+        assert len(trainer.evals) == 2 and trainer._eval_s > 0
+        wall = trainer.history[-1].elapsed_s + trainer._eval_s
+        assert trainer.history[-1].elapsed_s < wall
+    finally:
+        trainer.close()
+    rows = list(csv.DictReader(open(run / "eval.csv")))
+    assert [int(r["iteration"]) for r in rows] == [0, 1]
+    assert all(0.0 <= float(r["stability"]) <= 1.0 for r in rows)
+
+
+def test_policy_file_reproduces_the_trained_actor(tmp_path):
+    run = tmp_path / "run"
+    trainer = tr.Trainer(tiny(2), run, quiet=True)
+    try:
+        trainer.run()
+        obs = trainer.env.get_observations()
+        expected = trainer.runner.alg.get_policy()(obs)
+    finally:
+        trainer.close()
+    policy = load_policy(run / "policy.pt")
+    assert torch.allclose(policy(obs), expected)
+    assert policy.env_cfg.robot == "quadruped_arm" and "policy" in policy.observation_layouts
+
+
+def test_cli_train_resume_eval_play_and_errors(tmp_path, capsys):
+    run = tmp_path / "cli-run"
+    args = ["train", "--num-envs", "16", "--max-iterations", "2", "--run-dir", str(run)]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "it    1/2" in out and "it    2/2" in out and "done: 2 iterations" in out
+    assert main(["train", "--resume", str(run), "--max-iterations", "3"]) == 0
+    assert "resuming" in capsys.readouterr().out
+    assert main(["eval", "--policy", str(run / "policy.pt"), "--episodes", "8"]) == 0
+    assert "8 episodes" in capsys.readouterr().out
+    video = tmp_path / "throw.mp4"
+    assert (
+        main(["play", "--policy", str(run / "policy.pt"), "--out", str(video), "--width", "160", "--height", "120"])
+        == 0
+    )
+    assert video.stat().st_size > 1000
+    import imageio.v3 as iio
+
+    frames = iio.imread(video)
+    assert frames.shape[0] > 5 and frames.shape[1:] == (120, 160, 3)
+    # Bad input: one line, exit 2.
+    assert main(["train", "--resume", str(tmp_path / "nope")]) == 2
+    assert "not a throwlab run directory" in capsys.readouterr().err
+    assert main(["train", "--preset", "spot-distance-full"]) == 2
+    assert "unknown preset" in capsys.readouterr().err
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    assert main(["eval", "--policy", str(bad)]) == 2
+    assert "cannot read policy file" in capsys.readouterr().err
+
+
+def test_presets_cover_the_paper_and_say_where_they_differ():
+    names = tr.preset_names()
+    assert len(names) == 8
+    for name in names:
+        cfg = tr.make_preset(name)
+        assert cfg.ppo.hidden_dims == (256, 128, 64) and cfg.ppo.clip_param == 0.15 and cfg.ppo.num_steps_per_env == 26
+        assert cfg.ppo.lam == 0.93 and cfg.ppo.num_mini_batches == 6 and cfg.ppo.init_noise_std == 0.5
+        assert "4096" in cfg.notes
+    assert tr.make_preset("humanoid-general-full").curriculum.final_range_m == (1.0, 5.0)
+    assert tr.make_preset("quadruped_arm-general-full").curriculum.final_range_m == (1.0, 8.0)
+    assert tr.make_preset("quadruped_arm-distance-full", distance_m=25.0).env.target_r_range_m == (25.0, 25.0)
+    assert tr.make_preset("humanoid-distance-full", distance_m=16.0).env.target_r_range_m == (4.0, 4.0)
+    assert tr.make_preset("quadruped_arm-distance-full", paper=True).env.num_envs == 4096
+    cfg = tr.make_preset("humanoid-general-arm")
+    assert tr.TrainCfg.from_dict(json.loads(json.dumps(cfg.to_dict()))) == dataclasses.replace(
+        cfg, env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards)
+    )
+
+
+@pytest.mark.slow
+def test_short_training_run_reduces_the_throw_error(tmp_path):
+    cfg = tr.make_preset("quadruped_arm-distance-full", num_envs=128, max_iterations=40, seed=3)
+    metrics = tr.train(cfg, tmp_path / "run", quiet=True)
+    rows = list(csv.DictReader(open(tmp_path / "run" / "progress.csv")))
+    errors = [float(r["throw_error_m"]) for r in rows]
+    first, last = sum(errors[:5]) / 5, sum(errors[-5:]) / 5
+    assert metrics["iterations"] == 40
+    assert last < 0.8 * first, (first, last)
