@@ -44,3 +44,11 @@ def test_bench_env_prints_both_rates_ratio_and_physics_share(capsys):
     assert "raw mujoco.batch" in out and "ThrowEnv.step" in out and "ratio env/raw" in out and "physics share" in out
     assert main(["bench", "env", "--torch-threads", "0"]) == 2
     assert "torch-threads must be >= 1" in capsys.readouterr().err
+
+
+def test_bench_train_reports_when_the_target_is_not_reached(tmp_path, capsys):
+    args = ["bench", "train", "--num-envs", "16", "--max-iterations", "2", "--run-dir", str(tmp_path / "b")]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "bench train: quadruped_arm-distance-full, 16 envs" in out
+    assert "not reached in 2 iterations" in out and "PPO update:" in out

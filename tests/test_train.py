@@ -64,7 +64,7 @@ def test_resume_restores_iteration_curriculum_optimizer_and_rngs(tmp_path):
 
 def test_periodic_held_out_evaluation_is_logged_and_excluded_from_training_time(tmp_path):
     run = tmp_path / "run"
-    cfg = dataclasses.replace(tiny(2), eval_every=1, eval_episodes=4)
+    cfg = dataclasses.replace(tiny(2), eval_every=1, eval_episodes=4)  # incl. the evaluation after the last update
     trainer = tr.Trainer(cfg, run, quiet=True)
     try:
         trainer.run()
@@ -90,6 +90,17 @@ def test_policy_file_reproduces_the_trained_actor(tmp_path):
     policy = load_policy(run / "policy.pt")
     assert torch.allclose(policy(obs), expected)
     assert policy.env_cfg.robot == "quadruped_arm" and "policy" in policy.observation_layouts
+
+
+def test_gru_variant_trains_and_its_policy_evaluates(tmp_path):
+    cfg = tiny(1)
+    cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, gru=True, gru_hidden_dim=16))
+    tr.train(cfg, tmp_path / "gru", quiet=True)
+    from throwlab.evaluate import evaluate_policy
+
+    policy = load_policy(tmp_path / "gru" / "policy.pt")
+    assert policy.actor.is_recurrent
+    assert evaluate_policy(policy, num_episodes=4).episodes == 4
 
 
 def test_cli_train_resume_eval_play_and_errors(tmp_path, capsys):

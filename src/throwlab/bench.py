@@ -210,7 +210,7 @@ def bench_train(
     preset: str = "quadruped_arm-distance-full",
     throw_error_m: float = 0.3,
     stability: float = 0.9,
-    max_iterations: int = 400,
+    max_iterations: int | None = None,
     num_envs: int | None = None,
     seed: int = 0,
     run_dir: str | None = None,
@@ -223,7 +223,8 @@ def bench_train(
     held-out targets with domain randomisation on, at the curriculum's current difficulty; the
     target counts once it is met at the final difficulty (full body, 2 s stability wait).
     Evaluation time is excluded from the training minutes. Also reports the PPO update's share of
-    each iteration.
+    each iteration. ``max_iterations`` None runs the preset's own schedule (the default run's 200
+    iterations, whose curriculum and privileged-observation fade depend on that length).
     """
     import dataclasses
     import tempfile

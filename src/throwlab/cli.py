@@ -85,8 +85,8 @@ class BenchTrain:
     """Target mean throw error (m)."""
     stability: float = 0.9
     """Target share of stable episodes."""
-    max_iterations: int = 400
-    """Give up after this many iterations."""
+    max_iterations: int | None = None
+    """Iterations of the run (default: the preset's, 200); not reached by then is reported as such."""
     num_envs: int | None = None
     seed: int = 0
     run_dir: str | None = None
@@ -217,6 +217,8 @@ class Eval:
     """Seed of the held-out targets (training runs use 0.. by default)."""
     no_randomization: bool = False
     """Evaluate the nominal system (domain randomisation off)."""
+    r_range: tuple[float, float] | None = None
+    """Target distance range (m), e.g. 3 8 (default: the policy's final training range)."""
     out: str | None = None
     """Also write the result as JSON here."""
 
@@ -231,6 +233,7 @@ class Eval:
             num_episodes=self.episodes,
             seed=self.seed,
             domain_randomization=not self.no_randomization,
+            target_r_range_m=self.r_range,
         )
         print(result.report())
         if self.out:
@@ -298,6 +301,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, RuntimeError) as err:
         print(f"throwlab: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("throwlab: interrupted", file=sys.stderr)
+        return 130
     return 0
 
 

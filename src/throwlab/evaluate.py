@@ -82,7 +82,8 @@ def evaluate_policy(
     stable = torch.zeros(n, dtype=torch.bool)
     fell = torch.zeros(n, dtype=torch.bool)
     for _ in range(env.max_episode_length + 1):
-        obs, _, _, _ = env.step(policy(obs))
+        obs, _, dones, _ = env.step(policy(obs))
+        policy.reset(dones)
         out = env.last_outcomes
         first = out.ended & active
         error = torch.where(first & out.thrown, out.throw_error_m, error)

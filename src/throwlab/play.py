@@ -128,7 +128,8 @@ def open_viewer(policy_name_or_path: str, *, seed: int = 0, distance_m: float | 
     with mujoco.viewer.launch_passive(env.sim.model, data) as viewer:
         while viewer.is_running():
             t = time.perf_counter()
-            obs, _, _, _ = env.step(policy(obs))
+            obs, _, dones, _ = env.step(policy(obs))
+            policy.reset(dones)
             env.sim.batch.get_data(0, data)
             viewer.sync()
             time.sleep(max(0.0, env.control_dt_s - (time.perf_counter() - t)))

@@ -368,6 +368,8 @@ class Trainer:
         self._rsl_log = open(self.run_dir / "rsl_rl.log", "a")  # noqa: SIM115 (closed in close())
         _atomic_write_text(self.run_dir / "config.json", json.dumps(cfg.to_dict(), indent=2))
 
+        # rsl_rl draws network initialisation and action noise from torch's global generator.
+        torch.manual_seed(cfg.env.seed)
         self.env = ThrowEnv(cfg.env)
         self.cur_state = cur.initial_state(cfg.curriculum)
         self._apply_curriculum()
@@ -503,12 +505,18 @@ class Trainer:
     def _evaluate(self, rec: IterationRecord, at_final: bool) -> EvalRecord:
         """Deterministic policy, held-out targets, domain randomisation on, at the current difficulty."""
         from throwlab.evaluate import evaluate_policy
-        from throwlab.policies import Policy
+        from throwlab.policies import Policy, build_actor
 
         t0 = time.perf_counter()
         self._threads(self.cfg.rollout_torch_threads)
         knobs = self.env.difficulty.as_kwargs()
-        policy = Policy(self.runner.alg.get_policy(), self.cfg.env, knobs, self.env.observation_layouts(), {})
+        # A fresh copy: a recurrent actor's memory belongs to the training rollout.
+        layouts = self.env.observation_layouts()
+        weights = {k: v.detach().clone() for k, v in self.runner.alg.get_policy().state_dict().items()}
+        actor = build_actor(
+            self.runner.cfg["actor"], self.runner.cfg["obs_groups"], layouts, self.env.num_actions, weights
+        )
+        policy = Policy(actor, self.cfg.env, knobs, layouts, {})
         result = evaluate_policy(policy, num_episodes=self.cfg.eval_episodes, seed=self.cfg.eval_seed)
         ev = EvalRecord(
             iteration=rec.iteration,

@@ -39,6 +39,10 @@ class Policy:
     def __call__(self, obs: TensorDict) -> torch.Tensor:
         return self.actor(obs)
 
+    def reset(self, dones: torch.Tensor) -> None:
+        """Clear a recurrent actor's memory where an episode ended (no-op for MLPs)."""
+        self.actor.reset(dones.bool())
+
 
 def save_policy(path: str | Path, runner, env, difficulty: dict[str, Any], meta: dict[str, Any]) -> Path:
     """Write the runner's actor as a policy file (atomically)."""
@@ -69,9 +73,7 @@ def shipped_path(name: str) -> Path:
 
 
 def load_policy(name_or_path: str | Path) -> Policy:
-    """A shipped policy by name, or a policy file / training checkpoint by path."""
-    from rsl_rl.utils import resolve_callable
-
+    """A shipped policy by name, or a policy file by path."""
     path = shipped_path(str(name_or_path)) if str(name_or_path) in SHIPPED else Path(name_or_path)
     if not path.exists():
         raise FileNotFoundError(f"no policy file at {path}")
@@ -83,15 +85,29 @@ def load_policy(name_or_path: str | Path) -> Policy:
         raise ValueError(f"{path} is not a throwlab policy file (format {FORMAT})")
     env_cfg = ThrowEnvCfg.from_dict(data["env_cfg"])
     layouts = data["observation_layouts"]
+    actor = build_actor(data["actor_cfg"], data["obs_groups"], layouts, data["num_actions"], data["actor_state_dict"])
+    return Policy(actor, env_cfg, data["difficulty"], layouts, data["meta"])
+
+
+def build_actor(
+    actor_cfg: dict[str, Any],
+    obs_groups: dict[str, list[str]],
+    layouts: dict[str, Any],
+    num_actions: int,
+    state_dict: dict[str, torch.Tensor],
+) -> torch.nn.Module:
+    """A fresh rsl_rl actor (eval mode) from its config and weights."""
+    from rsl_rl.utils import resolve_callable
+
     dummy = TensorDict(
         {group: torch.zeros(1, layout["dim"]) for group, layout in layouts.items()}, batch_size=[1], device="cpu"
     )
-    actor_cfg = dict(data["actor_cfg"])
-    cls = resolve_callable(actor_cfg.pop("class_name"))
-    actor = cls(dummy, data["obs_groups"], "actor", data["num_actions"], **actor_cfg)
-    actor.load_state_dict(data["actor_state_dict"])
+    cfg = dict(actor_cfg)
+    cls = resolve_callable(cfg.pop("class_name"))
+    actor = cls(dummy, obs_groups, "actor", num_actions, **cfg)
+    actor.load_state_dict(state_dict)
     actor.eval()
-    return Policy(actor, env_cfg, data["difficulty"], layouts, data["meta"])
+    return actor
 
 
 def shipped_metrics(name: str) -> dict[str, Any]:

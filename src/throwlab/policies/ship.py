@@ -15,6 +15,7 @@ from pathlib import Path
 
 from throwlab.evaluate import evaluate_policy
 from throwlab.policies import SHIPPED, load_policy, shipped_path
+from throwlab.train import GENERAL_RANGE_M
 
 
 def ship(run_dir: str | Path, name: str, *, episodes: int = 1000, seed: int = 10_000) -> dict:
@@ -24,14 +25,21 @@ def ship(run_dir: str | Path, name: str, *, episodes: int = 1000, seed: int = 10
         raise FileNotFoundError(f"{source} does not exist; train first (throwlab train)")
     dest = shipped_path(name)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    result = evaluate_policy(load_policy(source), num_episodes=episodes, seed=seed, domain_randomization=True)
+    policy = load_policy(source)
+    # General-task policies are evaluated on the paper's range (quadruped 3–8 m, humanoid 1–5 m),
+    # though training widened the sampled range to [1, max].
+    r_range = GENERAL_RANGE_M[policy.env_cfg.robot] if policy.env_cfg.task == "general" else None
+    result = evaluate_policy(
+        policy, num_episodes=episodes, seed=seed, domain_randomization=True, target_r_range_m=r_range
+    )
     shutil.copyfile(source, dest)
     train_metrics = json.loads((run_dir / "metrics.json").read_text())
     config = json.loads((run_dir / "config.json").read_text())
     metrics = {
         "name": name,
         "eval": result.to_dict(),
-        "eval_command": f"throwlab eval --policy {name} --episodes {episodes} --seed {seed}",
+        "eval_command": f"throwlab eval --policy {name} --episodes {episodes} --seed {seed}"
+        + (f" --r-range {r_range[0]:g} {r_range[1]:g}" if r_range else ""),
         "train": train_metrics,
         "train_config": config,
     }
