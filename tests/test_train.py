@@ -78,6 +78,24 @@ def test_periodic_held_out_evaluation_is_logged_and_excluded_from_training_time(
     assert all(0.0 <= float(r["stability"]) <= 1.0 for r in rows)
 
 
+def test_same_seed_same_run_and_evaluation_does_not_change_it(tmp_path):
+    def weights(cfg, name):
+        trainer = tr.Trainer(cfg, tmp_path / name, quiet=True)
+        try:
+            trainer.run()
+            return {k: v.clone() for k, v in trainer.runner.alg.get_policy().state_dict().items()}
+        finally:
+            trainer.close()
+
+    plain = weights(tiny(2), "a")
+    again = weights(tiny(2), "b")
+    evaluated = weights(dataclasses.replace(tiny(2), eval_every=1, eval_episodes=4), "c")
+    other_seed = weights(tiny(2, seed=1), "d")
+    assert all(torch.equal(plain[k], again[k]) for k in plain)
+    assert all(torch.equal(plain[k], evaluated[k]) for k in plain)
+    assert not all(torch.equal(plain[k], other_seed[k]) for k in plain)
+
+
 def test_policy_file_reproduces_the_trained_actor(tmp_path):
     run = tmp_path / "run"
     trainer = tr.Trainer(tiny(2), run, quiet=True)

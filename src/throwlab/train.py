@@ -510,6 +510,9 @@ class Trainer:
         t0 = time.perf_counter()
         self._threads(self.cfg.rollout_torch_threads)
         knobs = self.env.difficulty.as_kwargs()
+        # Building the copy draws initial weights from torch's global generator: put it back after,
+        # so that evaluating does not change the training run's random stream.
+        rng = torch.get_rng_state()
         # A fresh copy: a recurrent actor's memory belongs to the training rollout.
         layouts = self.env.observation_layouts()
         weights = {k: v.detach().clone() for k, v in self.runner.alg.get_policy().state_dict().items()}
@@ -518,6 +521,7 @@ class Trainer:
         )
         policy = Policy(actor, self.cfg.env, knobs, layouts, {})
         result = evaluate_policy(policy, num_episodes=self.cfg.eval_episodes, seed=self.cfg.eval_seed)
+        torch.set_rng_state(rng)
         ev = EvalRecord(
             iteration=rec.iteration,
             elapsed_s=rec.elapsed_s,
