@@ -126,7 +126,7 @@ class Train:
     gru: bool = False
     """GRU actor and critic instead of MLPs."""
     quick: bool = False
-    """A short run that still visibly learns (the README's main job): 60 iterations, 4 m target held fixed."""
+    """A short run that still visibly learns (the README's main job): 60 iterations, ~2.6 min."""
     runs_dir: str = "runs"
     """Where run directories are created."""
     run_dir: str | None = None

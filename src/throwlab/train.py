@@ -252,7 +252,8 @@ def make_preset(
 
 
 def quick(cfg: TrainCfg, *, max_iterations: int | None = None) -> TrainCfg:
-    """A short variant of a preset that still visibly learns: fewer iterations, curriculum kept."""
+    """A short variant of a preset that still visibly learns: 60 iterations of the same schedule (the
+    final 100-iteration ramp then spans the whole run; the privileged observation is not faded)."""
     return dataclasses.replace(cfg, max_iterations=max_iterations or 60, save_every=20)
 
 
