@@ -12,7 +12,9 @@ from throwlab.policies import SHIPPED, load_policy, shipped_metrics
 def test_shipped_policy_reproduces_its_metrics(name):
     shipped = shipped_metrics(name)["eval"]
     policy = load_policy(name)
-    result = evaluate_policy(policy, num_episodes=64, seed=4242)
+    # On the target range the shipped figure was measured on (general policies: the paper's range).
+    r_range = tuple(shipped["target_r_range_m"])
+    result = evaluate_policy(policy, num_episodes=64, seed=4242, target_r_range_m=r_range)
     assert result.episodes == 64 and result.throws >= 60
     # 64 fresh targets: the mean within 4 standard errors (+2 cm) of the 1000-target figure.
     tolerance = 4 * shipped["std_throw_error_m"] / math.sqrt(64) + 0.02

@@ -204,7 +204,7 @@ def test_general_targets_cover_the_hemisphere_uniformly():
     env = make_env(task="general", num_envs=512, target_r_range_m=(1.0, 5.0))
     commands, targets = [], []
     for _ in range(8):
-        env._reset_envs(torch.arange(env.num_envs))
+        env.reset()
         commands.append(env.state.command.clone())
         targets.append(env.state.target_pos_w.clone())
     cmd, tgt = torch.cat(commands), torch.cat(targets)
@@ -389,3 +389,14 @@ def test_rsl_rl_runner_collects_and_updates():
     runner = OnPolicyRunner(env, train_cfg, log_dir=None, device="cpu")
     runner.learn(num_learning_iterations=2)
     assert runner.current_learning_iteration >= 1
+
+
+def test_reset_applies_a_new_difficulty_and_observes_it():
+    env = make_env(num_envs=3)
+    r_col = env.layouts["policy"].term("command").start + 3
+    assert torch.allclose(env.get_observations()["policy"][:, r_col], torch.full((3,), 3.0))
+    env.set_difficulty(target_r_range_m=(5.0, 5.0))
+    obs = env.reset()
+    assert torch.allclose(obs["policy"][:, r_col], torch.full((3,), 5.0))
+    assert torch.equal(env.get_observations()["policy"], obs["policy"])
+    assert torch.allclose(torch.linalg.vector_norm(env.state.target_pos_w, dim=1), torch.full((3,), 5.0), atol=1e-4)

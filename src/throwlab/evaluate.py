@@ -70,11 +70,9 @@ def evaluate_policy(
         knobs["target_r_range_m"] = target_r_range_m
     if stability_wait_s is not None:
         knobs["stability_wait_s"] = stability_wait_s
-    knobs["privileged_noise_blend"] = policy.difficulty.get("privileged_noise_blend", 0.0)
     env.set_difficulty(**knobs)
     # Targets of the first episodes were drawn at construction, before the difficulty: redraw.
-    env._reset_envs(torch.arange(num_episodes))
-    obs = env.get_observations()
+    obs = env.reset()
     n = num_episodes
     active = torch.ones(n, dtype=torch.bool)
     error = torch.full((n,), math.nan)

@@ -35,7 +35,7 @@ def make_play_env(policy: Policy, *, seed: int, distance_m: float | None, target
         knobs["target_r_range_m"] = (distance_m, distance_m)
     env = ThrowEnv(cfg)
     env.set_difficulty(**knobs)
-    env._reset_envs(torch.arange(1))
+    env.reset()
     return env
 
 
@@ -98,7 +98,7 @@ def record_throw(
                 break  # the env has reset: do not show the reset pose
             sim.batch.get_data(0, data)
             if bool(env.state.released[0]):
-                trail.append(data.qpos[sim._ball_qpos : sim._ball_qpos + 3].copy())
+                trail.append(sim.state.ball_pos_w[0].numpy().copy())
             renderer.update_scene(data, camera)
             _add_sphere(renderer.scene, target_w, 0.08, _TARGET_RGBA)
             for p in trail[::2]:

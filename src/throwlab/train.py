@@ -396,10 +396,11 @@ class Trainer:
     # --- curriculum and threads ---
 
     def _apply_curriculum(self) -> None:
-        kwargs = cur.difficulty(self.cur_state, self.cfg.curriculum, full_body=self.cfg.env.body_mode == "full")
         if self.cfg.curriculum.kind == "none":
             return
-        self.env.set_difficulty(**kwargs)
+        self.env.set_difficulty(
+            **cur.difficulty(self.cur_state, self.cfg.curriculum, full_body=self.cfg.env.body_mode == "full")
+        )
 
     def _threads(self, n: int) -> None:
         torch.set_num_threads(n if n > 0 else (os.cpu_count() or 1))
@@ -580,8 +581,8 @@ class Trainer:
             "curriculum": self.cur_state.to_dict(),
             "env_steps": self.env_steps,
             "elapsed_s": self.history[-1].elapsed_s if self.history else self.elapsed_before_s,
-            "env_rng": self.env.generator.get_state(),
-            "noise_rng": self.env._noise_rng.get_state(),
+            "env_rng": self.env.rng_state()[0],
+            "noise_rng": self.env.rng_state()[1],
             "torch_rng": torch.get_rng_state(),
             "observation_layouts": self.env.observation_layouts(),
             "first_target_met": dataclasses.asdict(self.first_target_met) if self.first_target_met else None,
@@ -605,8 +606,7 @@ class Trainer:
         self._apply_curriculum()
         self.env_steps = int(infos["env_steps"])
         self.elapsed_before_s = float(infos["elapsed_s"])
-        self.env.generator.set_state(infos["env_rng"])
-        self.env._noise_rng.set_state(infos["noise_rng"])
+        self.env.set_rng_state((infos["env_rng"], infos["noise_rng"]))
         torch.set_rng_state(infos["torch_rng"])
         if infos.get("first_target_met"):
             first = infos["first_target_met"]

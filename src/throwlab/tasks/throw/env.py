@@ -348,6 +348,27 @@ class ThrowEnv(VecEnv):
             check_unit_interval("privileged_noise_blend", privileged_noise_blend)
             d.privileged_noise_blend = float(privileged_noise_blend)
 
+    @torch.inference_mode()
+    def reset(self, env_ids: torch.Tensor | None = None) -> TensorDict:
+        """Start new episodes (all envs by default) at the current difficulty; returns the observations.
+
+        Use after :meth:`set_difficulty` when the change must apply to episodes already running
+        (targets are otherwise drawn at each env's next reset).
+        """
+        ids = torch.arange(self.num_envs) if env_ids is None else env_ids
+        self._reset_envs(ids)
+        self._obs = self._compute_observations()
+        return self._obs
+
+    def rng_state(self) -> tuple:
+        """(generator state, observation-noise state), for checkpoints."""
+        return self.generator.get_state(), self._noise_rng.get_state()
+
+    def set_rng_state(self, state: tuple) -> None:
+        generator_state, noise_state = state
+        self.generator.set_state(generator_state)
+        self._noise_rng.set_state(noise_state)
+
     def pop_stats(self) -> EpisodeStats:
         """Episode statistics since the last call, and start new sums."""
         stats, self.stats = self.stats, EpisodeStats()
