@@ -255,3 +255,91 @@ def bench_train(
         )
     share = f"  PPO update: {100 * metrics['mean_ppo_share']:.1f} % of each iteration (mean); run in {directory}"
     return "\n".join((head, result, share))
+
+
+class _RecordedRobot:
+    """A RobotInterface that returns recorded readings in turn (fresh stamps) and discards targets."""
+
+    def __init__(self, states: list) -> None:
+        self.states, self.i = states, 0
+
+    def read_state(self):
+        import dataclasses as dc
+
+        state = self.states[self.i % len(self.states)]
+        self.i += 1
+        return dc.replace(state, stamp_s=time.perf_counter())
+
+    def write_joint_targets(self, targets_rad: np.ndarray) -> None:
+        pass
+
+    def command_release(self) -> None:
+        pass
+
+
+def bench_deploy(
+    policy: str = "quadruped_arm-distance-4m",
+    *,
+    export_dir: str | None = None,
+    inference_calls: int = 2000,
+    loop_seconds: float = 5.0,
+) -> str:
+    """ONNX Runtime inference time per step (median, p99) and the real-time 50 Hz loop's jitter.
+
+    The loop runs :func:`throwlab.deploy.runtime.run_loop` in real time for ``loop_seconds`` on
+    readings recorded from a sim-to-sim throw (so observation building, the policy, the action
+    map and the safety checks all run as on a robot; the robot I/O itself is free).
+    """
+    import tempfile
+
+    from throwlab.deploy.mujoco_robot import MujocoRobot
+    from throwlab.deploy.runtime import load_exported, run_loop
+    from throwlab.deploy.sim2sim import run_throw
+    from throwlab.export import export_policy
+
+    directory = export_dir or tempfile.mkdtemp(prefix="throwlab-export-")
+    if export_dir is None:
+        export_policy(policy, directory)
+    controller = load_exported(directory)
+    robot = MujocoRobot.from_contract(controller.contract)
+    states = []
+    orig_read = robot.read_state
+
+    def recording_read():
+        s = orig_read()
+        states.append(s)
+        return s
+
+    robot.read_state = recording_read  # type: ignore[method-assign]
+    target = (0.0, 0.0, float(controller.contract.trained_difficulty["target_r_range_m"][1]))
+    run_throw(robot, controller, target)
+    controller.reset(target)
+    observations = [controller.observation(s) for s in states]
+
+    onnx = controller.policy
+    for obs in observations[:50]:
+        onnx(obs)
+    times = np.empty(inference_calls)
+    for i in range(inference_calls):
+        obs = observations[i % len(observations)]
+        t0 = time.perf_counter()
+        onnx(obs)
+        times[i] = time.perf_counter() - t0
+    ticks = int(round(loop_seconds / controller.contract.control_dt_s))
+    controller.reset(target)
+    stats = run_loop(_RecordedRobot(states), controller, ticks=ticks, realtime=True)
+    jitter = stats.jitter_ms(controller.contract.control_dt_s)
+    compute = np.asarray(stats.compute_s) * 1e3
+    us = times * 1e6
+    return "\n".join(
+        (
+            f"bench deploy: {policy} ({controller.contract.observation_dim} obs -> {controller.contract.num_actions} actions), "
+            f"ONNX Runtime CPU, 1 thread",
+            f"  inference per step: median {np.median(us):.1f} us, p99 {np.percentile(us, 99):.1f} us "
+            f"({inference_calls} calls)",
+            f"  full tick (state checks + observation + policy + action map): median {np.median(compute):.3f} ms, "
+            f"p99 {np.percentile(compute, 99):.3f} ms",
+            f"  50 Hz loop, {ticks} ticks in real time: period jitter median {jitter['median']:.3f} ms, "
+            f"p99 {jitter['p99']:.3f} ms, max {jitter['max']:.3f} ms; {len(controller.faults)} faults",
+        )
+    )

@@ -1,4 +1,4 @@
-"""``throwlab`` command line: train, eval, play, bench, render."""
+"""``throwlab`` command line: train, eval, play, export, sim2sim, replay, bench, render."""
 
 from __future__ import annotations
 
@@ -242,6 +242,111 @@ class Eval:
 
 
 @dataclass(kw_only=True)
+class Export:
+    """Export a policy as ONNX + TorchScript + metadata.json (its full contract), checked against torch."""
+
+    policy: str = "quadruped_arm-distance-4m"
+    """A shipped policy name or a policy.pt path."""
+    out: str = "export"
+    """Output directory."""
+
+    def run(self) -> None:
+        from throwlab.export import export_policy
+
+        result = export_policy(self.policy, self.out)
+        c = result.contract
+        print(
+            f"wrote {result.directory}/: policy.onnx, policy.jit.pt, metadata.json, reference.npz\n"
+            f"  {c.robot} {c.task} {c.body_mode}: {c.observation_dim} observations -> {c.num_actions} actions at "
+            f"{1 / c.control_dt_s:g} Hz{', GRU' if c.recurrent else ''}\n"
+            f"  checked on {result.reference_steps} recorded observations: max |ONNX - torch| "
+            f"{result.max_abs_diff_onnx:.1e}, max |TorchScript - torch| {result.max_abs_diff_torchscript:.1e}"
+        )
+
+
+@dataclass(kw_only=True)
+class Sim2Sim:
+    """Run the exported ONNX policy through the deploy runtime on MujocoRobot and compare with throwlab eval."""
+
+    policy: str = "quadruped_arm-distance-4m"
+    """A shipped policy name or a policy.pt path."""
+    export_dir: str | None = None
+    """An existing export of that policy (default: export to a temporary directory first)."""
+    episodes: int = 50
+    seed: int = 10_000
+    """Seed of the held-out targets (the same for both)."""
+
+    def run(self) -> None:
+        from throwlab.deploy.sim2sim import sim_to_sim
+
+        if self.episodes < 1:
+            raise ValueError("episodes must be >= 1")
+        print(sim_to_sim(self.policy, export_dir=self.export_dir, num_episodes=self.episodes, seed=self.seed).report())
+
+
+@dataclass(kw_only=True)
+class Replay:
+    """Record a throw's joint targets in simulation and replay them open loop (or replay a recorded file)."""
+
+    trajectory: str | None = None
+    """Replay this trajectory file instead of recording a new one."""
+    policy: str = "quadruped_arm-distance-4m"
+    """Policy to record with (shipped name or policy.pt), exported to --export-dir."""
+    export_dir: str = "export"
+    """The policy's export (written by `throwlab export`; created here if missing)."""
+    target: tuple[float, float, float] | None = None
+    """theta_tilde phi_rad r_m (default: straight ahead at the policy's final distance)."""
+    out: str = "trajectory.json"
+    """Where the recorded trajectory goes."""
+
+    def run(self) -> None:
+        from pathlib import Path
+
+        from throwlab.deploy.replay import Trajectory, record_trajectory, replay_in_sim
+
+        if self.trajectory:
+            traj = Trajectory.load(self.trajectory)
+        else:
+            from throwlab.deploy.contract import METADATA_FILE, load_contract
+
+            if not (Path(self.export_dir) / METADATA_FILE).exists():
+                from throwlab.export import export_policy
+
+                export_policy(self.policy, self.export_dir)
+            contract = load_contract(self.export_dir)
+            target = self.target or (0.0, 0.0, float(contract.trained_difficulty["target_r_range_m"][1]))
+            traj, rec = record_trajectory(self.export_dir, target)
+            traj.save(self.out)
+            land = rec.landing_point_w
+            where = f"landed at ({land[0]:.3f}, {land[1]:.3f}) m" if land is not None else "did not land"
+            print(
+                f"recorded {len(traj.joint_targets_rad)} ticks (release command at tick {traj.release_tick}) -> "
+                f"{self.out}: closed loop E {rec.throw_error_m:.3f} m, {where}"
+            )
+        print(replay_in_sim(traj, export_dir=None if self.trajectory else self.export_dir).report())
+
+
+@dataclass(kw_only=True)
+class BenchDeploy:
+    """ONNX inference time per step (median, p99) and the 50 Hz runtime loop's jitter, measured in one run."""
+
+    policy: str = "quadruped_arm-distance-4m"
+    export_dir: str | None = None
+    """An existing export (default: export the policy to a temporary directory)."""
+    calls: int = 2000
+    """Timed inference calls."""
+    seconds: float = 5.0
+    """Real-time loop duration."""
+
+    def run(self) -> None:
+        from throwlab.bench import bench_deploy
+
+        if self.calls < 1 or not self.seconds > 0:
+            raise ValueError("calls must be >= 1 and seconds > 0")
+        print(bench_deploy(self.policy, export_dir=self.export_dir, inference_calls=self.calls, loop_seconds=self.seconds))
+
+
+@dataclass(kw_only=True)
 class Render:
     """Render a robot in its home pose holding the ball to a PNG (headless)."""
 
@@ -264,7 +369,10 @@ COMMANDS: dict[str, type | dict[str, type]] = {
     "train": Train,
     "eval": Eval,
     "play": Play,
-    "bench": {"sim": BenchSim, "env": BenchEnv, "train": BenchTrain},
+    "export": Export,
+    "sim2sim": Sim2Sim,
+    "replay": Replay,
+    "bench": {"sim": BenchSim, "env": BenchEnv, "train": BenchTrain, "deploy": BenchDeploy},
     "render": Render,
 }
 

@@ -40,8 +40,52 @@ class EvalResult:
         )
 
 
+@dataclasses.dataclass(frozen=True)
+class EpisodeRecords:
+    """Per-episode outcome of an evaluation, in env order."""
+
+    command: torch.Tensor
+    """(n, 3) (θ̃, φ rad, r m) of each episode's target."""
+    throw_error_m: torch.Tensor
+    """(n,) E (m); NaN where the ball was never thrown."""
+    release_speed_mps: torch.Tensor
+    stable: torch.Tensor
+    fell: torch.Tensor
+    target_r_range_m: tuple[float, float]
+    stability_wait_s: float
+
+
 @torch.inference_mode()
-def evaluate_policy(
+def displacement_distribution(
+    policy: Policy, *, num_envs: int = 64, seed: int = 30_000, num_samples: int = 512
+) -> torch.Tensor:
+    """(num_samples,) quantiles of the true displacement E (m) over the policy's own episodes.
+
+    A rollout of ``num_envs`` envs (domain randomisation on, the policy's final difficulty) for one
+    time limit, envs restarting as their episodes end, so the samples span every phase of an
+    episode as the training batch (whose envs are out of step) does. Evaluation, play and export
+    draw the displacement observation's noise from these samples. Cached on the policy.
+    """
+    cached = getattr(policy, "_displacement_samples", None)
+    if cached is not None:
+        return cached
+    cfg = dataclasses.replace(policy.env_cfg, num_envs=num_envs, seed=seed)
+    env = ThrowEnv(cfg)
+    env.set_difficulty(**policy.difficulty)
+    obs = env.reset()
+    col = env.layouts["critic"].term("displacement_if_released").start
+    values = []
+    for _ in range(env.max_episode_length):
+        values.append(obs["critic"][:, col].clone())
+        obs, _, dones, _ = env.step(policy(obs))
+        policy.reset(dones)
+    samples = torch.quantile(torch.cat(values).double(), torch.linspace(0, 1, num_samples, dtype=torch.float64))
+    policy._displacement_samples = samples.float()
+    return policy._displacement_samples
+
+
+@torch.inference_mode()
+def evaluate_episodes(
     policy: Policy,
     *,
     num_episodes: int = 1000,
@@ -49,11 +93,11 @@ def evaluate_policy(
     domain_randomization: bool = True,
     target_r_range_m: tuple[float, float] | None = None,
     stability_wait_s: float | None = None,
-) -> EvalResult:
+) -> EpisodeRecords:
     """Run ``num_episodes`` envs for one episode each on targets the training never drew (own seed).
 
-    Difficulty is the policy's final training difficulty unless overridden; a throw that never
-    happens counts as unstable and has no error. Domain randomisation as in training by default.
+    Difficulty is the policy's final training difficulty unless overridden. Domain randomisation
+    as in training by default.
     """
     if num_episodes < 1:
         raise ValueError("num_episodes must be >= 1")
@@ -71,8 +115,11 @@ def evaluate_policy(
     if stability_wait_s is not None:
         knobs["stability_wait_s"] = stability_wait_s
     env.set_difficulty(**knobs)
+    if env.difficulty.privileged_noise_blend > 0:
+        env.set_displacement_pool(displacement_distribution(policy))
     # Targets of the first episodes were drawn at construction, before the difficulty: redraw.
     obs = env.reset()
+    command = env.state.command.clone()
     n = num_episodes
     active = torch.ones(n, dtype=torch.bool)
     error = torch.full((n,), math.nan)
@@ -91,19 +138,49 @@ def evaluate_policy(
         active &= ~first
         if not bool(active.any()):
             break
+    return EpisodeRecords(
+        command=command,
+        throw_error_m=error,
+        release_speed_mps=speed,
+        stable=stable,
+        fell=fell,
+        target_r_range_m=tuple(env.difficulty.target_r_range_m),
+        stability_wait_s=env.difficulty.stability_wait_s,
+    )
+
+
+def evaluate_policy(
+    policy: Policy,
+    *,
+    num_episodes: int = 1000,
+    seed: int = 10_000,
+    domain_randomization: bool = True,
+    target_r_range_m: tuple[float, float] | None = None,
+    stability_wait_s: float | None = None,
+) -> EvalResult:
+    """Summary of :func:`evaluate_episodes`: a throw that never happens counts as unstable and has no error."""
+    rec = evaluate_episodes(
+        policy,
+        num_episodes=num_episodes,
+        seed=seed,
+        domain_randomization=domain_randomization,
+        target_r_range_m=target_r_range_m,
+        stability_wait_s=stability_wait_s,
+    )
+    error, speed = rec.throw_error_m, rec.release_speed_mps
     thrown = ~torch.isnan(error)
     e = error[thrown].double()
     return EvalResult(
-        episodes=n,
+        episodes=num_episodes,
         throws=int(thrown.sum()),
         mean_throw_error_m=float(e.mean()) if e.numel() else math.nan,
         std_throw_error_m=float(e.std()) if e.numel() > 1 else math.nan,
         median_throw_error_m=float(e.median()) if e.numel() else math.nan,
-        stability_rate=float(stable.float().mean()),
-        fall_rate=float(fell.float().mean()),
+        stability_rate=float(rec.stable.float().mean()),
+        fall_rate=float(rec.fell.float().mean()),
         mean_release_speed_mps=float(speed[thrown].double().mean()) if e.numel() else math.nan,
-        target_r_range_m=tuple(env.difficulty.target_r_range_m),
-        stability_wait_s=env.difficulty.stability_wait_s,
+        target_r_range_m=rec.target_r_range_m,
+        stability_wait_s=rec.stability_wait_s,
         domain_randomization=domain_randomization,
         seed=seed,
     )

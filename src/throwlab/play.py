@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 import torch
 
+from throwlab.evaluate import displacement_distribution
 from throwlab.policies import Policy, load_policy
 from throwlab.tasks.throw import ThrowEnv
 
@@ -35,6 +36,8 @@ def make_play_env(policy: Policy, *, seed: int, distance_m: float | None, target
         knobs["target_r_range_m"] = (distance_m, distance_m)
     env = ThrowEnv(cfg)
     env.set_difficulty(**knobs)
+    if env.difficulty.privileged_noise_blend > 0:
+        env.set_displacement_pool(displacement_distribution(policy))
     env.reset()
     return env
 

@@ -29,6 +29,26 @@ def cartesian_to_spherical(point: torch.Tensor) -> tuple[torch.Tensor, torch.Ten
     return theta_tilde, phi, r
 
 
+def target_position_w(base_pos_w: torch.Tensor, base_quat_w: torch.Tensor, command: torch.Tensor) -> torch.Tensor:
+    """(N, 3) world position of commands (N, 3) (θ̃, φ, r) given at a reset.
+
+    The command's frame: origin on the ground below the base, x along the base's heading (yaw of
+    ``base_quat_w``, (w, x, y, z)), z up; the target's height is r θ̃ above the ground.
+    """
+    w, x, y, z = base_quat_w.unbind(-1)
+    yaw = torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    local = spherical_to_cartesian(*command.unbind(-1))
+    c, s = torch.cos(yaw), torch.sin(yaw)
+    return torch.stack(
+        (
+            base_pos_w[:, 0] + c * local[:, 0] - s * local[:, 1],
+            base_pos_w[:, 1] + s * local[:, 0] + c * local[:, 1],
+            local[:, 2],
+        ),
+        dim=-1,
+    )
+
+
 def _check_range(name: str, lo: float, hi: float, lo_bound: float, hi_bound: float) -> None:
     if not (lo_bound <= lo <= hi <= hi_bound):
         raise ValueError(f"{name} range must satisfy {lo_bound} <= low <= high <= {hi_bound}, got ({lo}, {hi})")

@@ -34,6 +34,8 @@ class Policy:
     """The curriculum's final knobs (ThrowEnv.set_difficulty kwargs) the policy was trained to."""
     observation_layouts: dict[str, Any]
     meta: dict[str, Any]
+    actor_cfg: dict[str, Any] | None = None
+    """rsl_rl's actor config (class_name, hidden dims, recurrent settings)."""
 
     @torch.inference_mode()
     def __call__(self, obs: TensorDict) -> torch.Tensor:
@@ -86,7 +88,7 @@ def load_policy(name_or_path: str | Path) -> Policy:
     env_cfg = ThrowEnvCfg.from_dict(data["env_cfg"])
     layouts = data["observation_layouts"]
     actor = build_actor(data["actor_cfg"], data["obs_groups"], layouts, data["num_actions"], data["actor_state_dict"])
-    return Policy(actor, env_cfg, data["difficulty"], layouts, data["meta"])
+    return Policy(actor, env_cfg, data["difficulty"], layouts, data["meta"], dict(data["actor_cfg"]))
 
 
 def build_actor(

@@ -34,7 +34,7 @@ from tensordict import TensorDict
 from throwlab import ballistics
 from throwlab.robots.specs import get_robot_spec
 from throwlab.sim import Simulator, make_simulator
-from throwlab.targets import sample_distance_targets, sample_general_targets, spherical_to_cartesian
+from throwlab.targets import sample_distance_targets, sample_general_targets, target_position_w
 from throwlab.tasks.throw import observations as obs_terms
 from throwlab.tasks.throw import randomization
 from throwlab.tasks.throw.cfg import ThrowEnvCfg, check_r_range, check_unit_interval, check_wait
@@ -233,6 +233,7 @@ class ThrowEnv(VecEnv):
         ]
         self._noise_rng = randomization.NoiseSource(self.generator, self.device)
         self._displacement_column = pol.term("displacement_if_released").start
+        self.displacement_pool: torch.Tensor | None = None
         critic = self.layouts["critic"]
         if [t.name for t in critic.terms[: len(pol.terms)]] != [t.name for t in pol.terms]:
             raise AssertionError("the critic group must start with the policy group's terms")
@@ -360,6 +361,21 @@ class ThrowEnv(VecEnv):
         self._obs = self._compute_observations()
         return self._obs
 
+    def set_displacement_pool(self, samples_m: torch.Tensor | None) -> None:
+        """Draw the displacement observation's noise from these samples (1-D, m) instead of other envs.
+
+        Training leaves it unset (the batch's envs are out of step, so other envs' values follow the
+        value's distribution over an episode); evaluation and deployment set the policy's recorded
+        distribution, because their envs start together.
+        """
+        if samples_m is None:
+            self.displacement_pool = None
+            return
+        pool = torch.as_tensor(samples_m, dtype=torch.float32).reshape(-1)
+        if pool.numel() == 0 or not bool(torch.isfinite(pool).all()):
+            raise ValueError("the displacement pool must be a non-empty set of finite samples")
+        self.displacement_pool = pool
+
     def rng_state(self) -> tuple:
         """(generator state, observation-noise state), for checkpoints."""
         return self.generator.get_state(), self._noise_rng.get_state()
@@ -463,20 +479,9 @@ class ThrowEnv(VecEnv):
         st.clear(env_ids)
         st.command[env_ids] = command.to(self.device)
         st.command_obs[env_ids] = obs_terms.command_obs(st.command[env_ids])
-        # Start frame: origin on the ground below the base, x along the base's heading.
         s = self.sim.state
-        base_pos = s.base_pos_w[env_ids].to(torch.float32)
-        w, x, y, z = s.base_quat_w[env_ids].to(torch.float32).unbind(-1)
-        yaw = torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        local = spherical_to_cartesian(*command.to(self.device).unbind(-1))
-        c, sn = torch.cos(yaw), torch.sin(yaw)
-        target = torch.stack(
-            (
-                base_pos[:, 0] + c * local[:, 0] - sn * local[:, 1],
-                base_pos[:, 1] + sn * local[:, 0] + c * local[:, 1],
-                local[:, 2],
-            ),
-            dim=-1,
+        target = target_position_w(
+            s.base_pos_w[env_ids].to(torch.float32), s.base_quat_w[env_ids].to(torch.float32), command.to(self.device)
         )
         st.target_pos_w[env_ids] = target
 
@@ -516,7 +521,10 @@ class ThrowEnv(VecEnv):
         blend = self.difficulty.privileged_noise_blend
         if blend > 0:
             d = self._displacement_column
-            policy[:, d : d + 1] = obs_terms.blend_with_noise(policy[:, d : d + 1], blend, g)
+            if self.displacement_pool is None:
+                policy[:, d : d + 1] = obs_terms.blend_with_noise(policy[:, d : d + 1], blend, g)
+            else:
+                policy[:, d : d + 1] = obs_terms.blend_with_pool(policy[:, d : d + 1], blend, self.displacement_pool, g)
         return TensorDict({"policy": policy, "critic": critic}, batch_size=[self.num_envs], device=self.device)
 
     def _log(

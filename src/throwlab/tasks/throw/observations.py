@@ -70,6 +70,21 @@ def blend_with_noise(value: torch.Tensor, blend: float, generator: torch.Generat
     return torch.where(pick.view(-1, *([1] * (value.dim() - 1))), value[donor], value)
 
 
+def blend_with_pool(value: torch.Tensor, blend: float, pool: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    """Replace each entry, with probability ``blend``, by a random sample of ``pool`` (1-D).
+
+    The evaluation / deployment form of :func:`blend_with_noise`: ``pool`` holds samples of the
+    value's distribution recorded over whole episodes, so the noise does not depend on the other
+    envs (which in an evaluation start in step and, without randomisation, are identical).
+    """
+    if blend <= 0.0:
+        return value
+    n = value.shape[0]
+    pick = torch.rand(n, generator=generator) < blend
+    sample = pool[torch.randint(0, pool.numel(), value.shape, generator=generator)].to(value.dtype)
+    return torch.where(pick.view(-1, *([1] * (value.dim() - 1))), sample, value)
+
+
 @dataclass(frozen=True)
 class ObsTerm:
     """One named slice of an observation group."""

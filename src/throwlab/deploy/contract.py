@@ -1,0 +1,203 @@
+"""The policy contract: everything a robot-side runtime needs to run an exported policy.
+
+``metadata.json`` next to ``policy.onnx`` holds one :class:`PolicyContract`. The runtime
+(:mod:`throwlab.deploy.runtime`) builds observations and joint targets from it alone; nothing
+here imports torch. Joint vectors are in ``joint_names`` order (the robot's actuated joints:
+body, arm, hand), angles in rad, times in s.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+FORMAT = "throwlab-deploy-1"
+METADATA_FILE = "metadata.json"
+
+# Observation terms the runtime knows how to build (see runtime.ObservationBuilder).
+KNOWN_TERMS = (
+    "base_lin_vel_b",
+    "command",
+    "joint_pos_rel",
+    "joint_vel",
+    "prev_action",
+    "ball_released",
+    "displacement_if_released",
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObservationTerm:
+    """One slice of the policy's observation vector: observed = scale · value (+ training noise)."""
+
+    name: str
+    start: int
+    stop: int
+    scale: float
+    noise: float
+    """Half-width of the uniform noise the policy was trained with (documentation; not added)."""
+    unit: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class PolicyContract:
+    """What ``policy.onnx`` expects and what its outputs mean (the file ``metadata.json``)."""
+
+    format: str
+    throwlab_version: str
+    robot: str
+    task: str
+    body_mode: str
+    preset: str
+
+    # Joints (actuated order) and the low-level controller the policy was trained with.
+    joint_names: tuple[str, ...]
+    home_joint_pos_rad: tuple[float, ...]
+    joint_pos_limits_rad: tuple[tuple[float, float], ...]
+    kp_nm_per_rad: tuple[float, ...]
+    kd_nms_per_rad: tuple[float, ...]
+    dc_motors: dict[str, dict[str, float]]
+    """Per joint: stall_torque_nm, continuous_torque_nm, no_load_speed_rad_s (Isaac Lab DCMotor)."""
+    control_dt_s: float
+    physics_dt_s: float
+
+    # Actions: target_j = home_j + scale_j · a_j for the driven joints; the last column is release.
+    action_joints: tuple[str, ...]
+    action_scale_rad: tuple[float, ...]
+    """Per driven joint, the effective scale (body joints include the final body-action scale)."""
+    hand_joints: tuple[str, ...]
+    hand_open_pos_rad: tuple[float, ...]
+    """Hand joint targets once the release is commanded (closed: their home)."""
+    release_threshold: float
+    """The release is commanded the first step the last action exceeds this."""
+    release_delay_s: float
+    """The ball leaves the hand this long after the command (the hand's opening time)."""
+    zero_actions_after_s: float
+    """Actions are zeroed (targets return home) this long after the ball left the hand."""
+
+    # Observations.
+    observation_dim: int
+    observation_terms: tuple[ObservationTerm, ...]
+    displacement_samples_m: tuple[float, ...]
+    """The privileged displacement E is not measurable on a robot; the policy was trained with it
+    replaced by noise of its own distribution (blend ``privileged_noise_blend``); the runtime draws
+    from these samples of that distribution, recorded at export."""
+    privileged_noise_blend: float
+    command_convention: str
+
+    # Network files.
+    onnx_file: str
+    torchscript_file: str
+    onnx_inputs: tuple[str, ...]
+    onnx_outputs: tuple[str, ...]
+    recurrent: dict[str, Any] | None
+    """None for an MLP; else {"type": "gru", "num_layers", "hidden_size"}: h_in/h_out (L, 1, H)."""
+
+    trained_difficulty: dict[str, Any]
+    base_height_range_m: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        if self.format != FORMAT:
+            raise ValueError(f"metadata format {self.format!r} is not {FORMAT!r}")
+        n = len(self.joint_names)
+        for name in ("home_joint_pos_rad", "joint_pos_limits_rad", "kp_nm_per_rad", "kd_nms_per_rad"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"metadata {name} has {len(getattr(self, name))} entries, expected {n} (joints)")
+        if len(self.action_scale_rad) != len(self.action_joints):
+            raise ValueError("metadata action_scale_rad must have one entry per action joint")
+        missing = [j for j in self.action_joints + self.hand_joints if j not in self.joint_names]
+        if missing:
+            raise ValueError(f"metadata action/hand joints not among joint_names: {missing}")
+        if len(self.hand_open_pos_rad) != len(self.hand_joints):
+            raise ValueError("metadata hand_open_pos_rad must have one entry per hand joint")
+        if not (self.control_dt_s > 0 and math.isfinite(self.control_dt_s)):
+            raise ValueError(f"metadata control_dt_s must be > 0, got {self.control_dt_s}")
+        stop = 0
+        for t in self.observation_terms:
+            if t.name not in KNOWN_TERMS:
+                raise ValueError(f"metadata observation term {t.name!r} is unknown to this runtime")
+            if t.start != stop or t.stop <= t.start:
+                raise ValueError(f"metadata observation term {t.name!r} is not contiguous ({t.start}:{t.stop})")
+            stop = t.stop
+        if stop != self.observation_dim:
+            raise ValueError(f"metadata observation terms cover {stop} entries, observation_dim is {self.observation_dim}")
+        if not self.displacement_samples_m:
+            raise ValueError("metadata displacement_samples_m is empty")
+
+    @property
+    def num_actions(self) -> int:
+        """Driven joints + the release column."""
+        return len(self.action_joints) + 1
+
+    def term(self, name: str) -> ObservationTerm:
+        for t in self.observation_terms:
+            if t.name == name:
+                return t
+        raise KeyError(name)
+
+    def steps(self, duration_s: float) -> int:
+        """A duration in whole control steps (rounded up)."""
+        return int(math.ceil(duration_s / self.control_dt_s - 1e-6))
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> PolicyContract:
+        if not isinstance(data, dict):
+            raise ValueError("metadata must be a JSON object")
+        if data.get("format") != FORMAT:
+            raise ValueError(f"not a throwlab deploy metadata file (format {data.get('format')!r}, expected {FORMAT!r})")
+        known = {f.name for f in fields(cls)}
+        missing = sorted(known - set(data))
+        if missing:
+            raise ValueError(f"metadata lacks {', '.join(missing)}")
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"metadata has unknown keys: {', '.join(unknown)}")
+        d = dict(data)
+        try:
+            d["observation_terms"] = tuple(ObservationTerm(**t) for t in d["observation_terms"])
+            d["joint_pos_limits_rad"] = tuple((float(lo), float(hi)) for lo, hi in d["joint_pos_limits_rad"])
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"metadata observation_terms/joint_pos_limits_rad malformed: {err}") from None
+        for key in (
+            "joint_names",
+            "home_joint_pos_rad",
+            "kp_nm_per_rad",
+            "kd_nms_per_rad",
+            "action_joints",
+            "action_scale_rad",
+            "hand_joints",
+            "hand_open_pos_rad",
+            "displacement_samples_m",
+            "onnx_inputs",
+            "onnx_outputs",
+            "base_height_range_m",
+        ):
+            d[key] = tuple(d[key])
+        return cls(**d)
+
+    def save(self, directory: str | Path) -> Path:
+        path = Path(directory) / METADATA_FILE
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(json.dumps(self.to_dict(), indent=1, ensure_ascii=False))
+        tmp.replace(path)
+        return path
+
+
+def load_contract(directory_or_file: str | Path) -> PolicyContract:
+    """The contract of an export directory (or its metadata.json), with a clear error if unusable."""
+    path = Path(directory_or_file)
+    if path.is_dir():
+        path = path / METADATA_FILE
+    if not path.exists():
+        raise FileNotFoundError(f"no deploy metadata at {path} (run `throwlab export` first)")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"cannot read {path}: {err}") from None
+    return PolicyContract.from_dict(data)

@@ -1,0 +1,116 @@
+"""``MujocoRobot``: the :class:`~throwlab.deploy.runtime.RobotInterface` over one plain MuJoCo simulation.
+
+The same MJCF, DC motors and ball hold as training (a one-env :class:`throwlab.sim.Simulator`),
+seen only through the robot interface, so an exported policy runs sim-to-sim exactly as it
+would on hardware. The hand is modelled like training's: after :meth:`command_release` the
+ball leaves the hand ``release_delay_s`` later (the opening time of a real gripper). Beyond the
+interface it exposes the ball and base for scoring (:mod:`throwlab.deploy.sim2sim`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from throwlab.deploy.runtime import RobotState
+from throwlab.robots.specs import get_robot_spec
+from throwlab.sim import make_simulator
+from throwlab.tasks.throw.rewards import fallen
+
+
+def projected_gravity_np(quat_wxyz: np.ndarray) -> np.ndarray:
+    """(3,) unit gravity direction in the base frame: R(q)ᵀ (0, 0, −1) (what an IMU's attitude gives)."""
+    w, x, y, z = quat_wxyz
+    return np.array([-2.0 * (x * z - w * y), -2.0 * (y * z + w * x), -(1.0 - 2.0 * (x * x + y * y))])
+
+
+class MujocoRobot:
+    """A simulated robot the runtime drives one control period at a time (a SteppedRobot)."""
+
+    def __init__(self, robot: str, *, release_delay_s: float = 0.1, backend: str = "mujoco_cpu") -> None:
+        self.spec = get_robot_spec(robot)
+        self.sim = make_simulator(backend, self.spec, 1, num_threads=1)
+        self.release_delay_s = float(release_delay_s)
+        self.physics_dt_s = self.sim.physics_dt_s
+        self.joint_names = self.spec.actuated_joints
+        self.ball_radius_m = self.sim.ball_radius_m
+        self.diverged = False
+        self.reset()
+
+    @classmethod
+    def from_contract(cls, contract) -> MujocoRobot:
+        robot = cls(contract.robot, release_delay_s=contract.release_delay_s)
+        if tuple(robot.joint_names) != tuple(contract.joint_names):
+            raise ValueError("the policy's joint order does not match this robot's")
+        return robot
+
+    def reset(self, joint_pos_offset_rad: np.ndarray | None = None) -> None:
+        """Home pose (settled), ball in hand; optional (J,) joint offsets (domain randomisation)."""
+        offset = None if joint_pos_offset_rad is None else torch.as_tensor(joint_pos_offset_rad).reshape(1, -1)
+        self.sim.reset(torch.tensor([0]), joint_pos_offset=offset)
+        self._release_at_s: float | None = None
+        self.released = False
+        self.release_speed_mps = float("nan")
+        self.diverged = False
+
+    # --- RobotInterface ---------------------------------------------------------------------
+
+    def read_state(self) -> RobotState:
+        s = self.sim.state
+        return RobotState(
+            joint_pos_rad=s.joint_pos[0].numpy().copy(),
+            joint_vel_rad_s=s.joint_vel[0].numpy().copy(),
+            base_lin_vel_b_mps=s.base_lin_vel_b[0].numpy().copy(),
+            projected_gravity_b=projected_gravity_np(s.base_quat_w[0].numpy()),
+            stamp_s=float(s.time_s[0]),
+        )
+
+    def write_joint_targets(self, targets_rad: np.ndarray) -> None:
+        targets = np.asarray(targets_rad, dtype=np.float64).reshape(1, -1)
+        self.sim.set_joint_targets(torch.from_numpy(targets))
+
+    def command_release(self) -> None:
+        if self._release_at_s is None:
+            self._release_at_s = self.time_s + self.release_delay_s
+
+    def advance(self, duration_s: float) -> None:
+        """Simulate ``duration_s`` (a whole number of physics steps); the ball leaves when due."""
+        n = round(duration_s / self.physics_dt_s)
+        if n < 1 or abs(n * self.physics_dt_s - duration_s) > 1e-9:
+            raise ValueError(f"advance({duration_s}) must be a whole number of {self.physics_dt_s} s physics steps")
+        if self._release_at_s is not None and not self.released and self.time_s >= self._release_at_s - 1e-9:
+            self.sim.release_ball(torch.tensor([0]))
+            self.released = True
+            self.release_speed_mps = float(torch.linalg.vector_norm(self.sim.state.ball_lin_vel_w[0]))
+        self.diverged = bool(self.sim.step(n)[0]) or self.diverged
+
+    # --- ground truth for scoring -----------------------------------------------------------
+
+    @property
+    def time_s(self) -> float:
+        return float(self.sim.state.time_s[0])
+
+    @property
+    def ball_pos_w(self) -> np.ndarray:
+        return self.sim.state.ball_pos_w[0].numpy().copy()
+
+    @property
+    def ball_vel_w(self) -> np.ndarray:
+        return self.sim.state.ball_lin_vel_w[0].numpy().copy()
+
+    @property
+    def hand_pos_w(self) -> np.ndarray:
+        return self.sim.state.hand_pos_w[0].numpy().copy()
+
+    @property
+    def base_pos_w(self) -> np.ndarray:
+        return self.sim.state.base_pos_w[0].numpy().copy()
+
+    @property
+    def base_quat_w(self) -> np.ndarray:
+        return self.sim.state.base_quat_w[0].numpy().copy()
+
+    def fallen(self, height_range_m: tuple[float, float] | None = None) -> bool:
+        """A non-foot geom on the floor, or the base height out of range (training's definition)."""
+        s = self.sim.state
+        return bool(fallen(s.nonfoot_contact, s.base_pos_w[:, 2], height_range_m or self.spec.base_height_range_m)[0])

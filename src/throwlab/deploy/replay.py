@@ -1,0 +1,183 @@
+"""Open-loop replay: record a throw's joint-target trajectory in simulation, play it back without the policy.
+
+The paper deployed its longest humanoid throw this way. A trajectory file (JSON) holds the
+targets written every control period, the tick of the release command, the contract's timing and
+joints, and what the recorded throw achieved (landing point, error). :func:`replay` plays it on
+any :class:`~throwlab.deploy.runtime.RobotInterface` through :class:`TrajectoryPlayer` (the same
+safety checks as the policy runtime); :func:`replay_in_sim` does so on a fresh :class:`MujocoRobot`
+and reports how far the replayed landing point is from the recorded one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from throwlab.deploy.contract import load_contract
+from throwlab.deploy.mujoco_robot import MujocoRobot
+from throwlab.deploy.runtime import SafetyCfg, TrajectoryPlayer, load_exported, run_loop
+from throwlab.deploy.sim2sim import ThrowRecord, _ThrowScorer, run_throw
+from throwlab.targets import target_position_w
+
+TRAJECTORY_FORMAT = "throwlab-trajectory-1"
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    robot: str
+    joint_names: tuple[str, ...]
+    control_dt_s: float
+    joint_targets_rad: np.ndarray
+    """(T, J) targets per control period."""
+    release_tick: int
+    target: tuple[float, float, float]
+    """The command (θ̃, φ rad, r m) the policy threw at."""
+    recorded_landing_point_w: tuple[float, float, float] | None
+    recorded_throw_error_m: float
+    export_dir: str
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        data = {
+            "format": TRAJECTORY_FORMAT,
+            "robot": self.robot,
+            "joint_names": list(self.joint_names),
+            "control_dt_s": self.control_dt_s,
+            "release_tick": self.release_tick,
+            "target": list(self.target),
+            "recorded_landing_point_w": None
+            if self.recorded_landing_point_w is None
+            else list(self.recorded_landing_point_w),
+            "recorded_throw_error_m": self.recorded_throw_error_m,
+            "export_dir": self.export_dir,
+            "joint_targets_rad": self.joint_targets_rad.tolist(),
+        }
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(json.dumps(data))
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Trajectory:
+        path = Path(path)
+        if not path.exists():
+            raise FileNotFoundError(f"no trajectory file at {path}")
+        try:
+            data = json.loads(path.read_text())
+            if data.get("format") != TRAJECTORY_FORMAT:
+                raise ValueError(f"format {data.get('format')!r} is not {TRAJECTORY_FORMAT!r}")
+            landing = data["recorded_landing_point_w"]
+            return cls(
+                robot=data["robot"],
+                joint_names=tuple(data["joint_names"]),
+                control_dt_s=float(data["control_dt_s"]),
+                joint_targets_rad=np.asarray(data["joint_targets_rad"], dtype=np.float64),
+                release_tick=int(data["release_tick"]),
+                target=tuple(float(v) for v in data["target"]),
+                recorded_landing_point_w=None if landing is None else tuple(float(v) for v in landing),
+                recorded_throw_error_m=float(data["recorded_throw_error_m"]),
+                export_dir=str(data["export_dir"]),
+            )
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+            raise ValueError(f"cannot read trajectory {path}: {err}") from None
+
+
+def record_trajectory(
+    export_dir: str | Path, target: tuple[float, float, float], *, seed: int = 0
+) -> tuple[Trajectory, ThrowRecord]:
+    """Run the exported policy once on MujocoRobot (until the ball lands) and keep its joint targets."""
+    controller = load_exported(export_dir, seed=seed)
+    robot = MujocoRobot.from_contract(controller.contract)
+    rec = run_throw(robot, controller, target, record=True, until_landed=True)
+    if rec.release_tick < 0:
+        raise RuntimeError(f"the policy did not release the ball at target {target}; nothing to replay")
+    landing = None if rec.landing_point_w is None else tuple(float(v) for v in rec.landing_point_w)
+    traj = Trajectory(
+        robot=controller.contract.robot,
+        joint_names=controller.contract.joint_names,
+        control_dt_s=controller.contract.control_dt_s,
+        joint_targets_rad=rec.joint_targets_rad,
+        release_tick=rec.release_tick,
+        target=rec.target,
+        recorded_landing_point_w=landing,
+        recorded_throw_error_m=rec.throw_error_m,
+        export_dir=str(export_dir),
+    )
+    return traj, rec
+
+
+def replay(robot, trajectory: Trajectory, contract, *, safety: SafetyCfg | None = None, extra_ticks: int = 100, on_tick=None):
+    """Play ``trajectory`` open loop on ``robot`` (real time unless it is simulated); returns the player."""
+    if tuple(trajectory.joint_names) != tuple(contract.joint_names):
+        raise ValueError("the trajectory's joints do not match the policy contract's")
+    if abs(trajectory.control_dt_s - contract.control_dt_s) > 1e-12:
+        raise ValueError("the trajectory's control period does not match the contract's")
+    player = TrajectoryPlayer(contract, trajectory.joint_targets_rad, trajectory.release_tick, safety=safety)
+    run_loop(robot, player, ticks=len(trajectory.joint_targets_rad) + extra_ticks, on_tick=on_tick)
+    return player
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    landing_point_w: tuple[float, float, float] | None
+    recorded_landing_point_w: tuple[float, float, float] | None
+    landing_diff_m: float
+    """Distance between the replayed and the recorded landing points."""
+    distance_m: float
+    """Horizontal distance of the replayed landing point from the start (below the base)."""
+    throw_error_m: float
+    """Replayed E (predicted at 25 cm, as training scores it) at the recorded target."""
+    faults: int
+
+    def report(self) -> str:
+        if self.landing_point_w is None:
+            return f"replay: the ball did not land within the replay ({self.faults} faults)"
+        x, y, z = self.landing_point_w
+        return (
+            f"replay (open loop): landed at ({x:.3f}, {y:.3f}) m, {self.distance_m:.3f} m from the start; "
+            f"{self.landing_diff_m * 100:.2f} cm from the recorded landing point; E {self.throw_error_m:.3f} m; "
+            f"{self.faults} faults"
+        )
+
+
+def replay_in_sim(trajectory: Trajectory, *, export_dir: str | Path | None = None) -> ReplayResult:
+    """Replay on a fresh MujocoRobot from the home pose and measure where the ball lands."""
+    contract = load_contract(export_dir or trajectory.export_dir)
+    robot = MujocoRobot.from_contract(contract)
+    start_xy = robot.base_pos_w[:2].copy()
+    target_w = target_position_w(
+        torch.from_numpy(robot.base_pos_w)[None].float(),
+        torch.from_numpy(robot.base_quat_w)[None].float(),
+        torch.tensor([trajectory.target], dtype=torch.float32),
+    )[0].double().numpy()
+    rec = ThrowRecord(target=trajectory.target, target_w=target_w)
+    scorer = _ThrowScorer(robot, target_w, rec)
+    if tuple(trajectory.joint_names) != tuple(contract.joint_names):
+        raise ValueError("the trajectory's joints do not match the policy contract's")
+    # The recording's ticks, then its last targets held until the ball lands.
+    player = TrajectoryPlayer(contract, trajectory.joint_targets_rad, trajectory.release_tick)
+    for tick in range(len(trajectory.joint_targets_rad) + contract.steps(5.0)):
+        run_loop(robot, player, ticks=1, realtime=False)
+        scorer.update(tick)
+        if scorer.landed:
+            break
+    landing = rec.landing_point_w
+    recorded = trajectory.recorded_landing_point_w
+    diff = (
+        float(np.linalg.norm(np.asarray(landing) - np.asarray(recorded)))
+        if landing is not None and recorded is not None
+        else math.nan
+    )
+    return ReplayResult(
+        landing_point_w=None if landing is None else tuple(float(v) for v in landing),
+        recorded_landing_point_w=recorded,
+        landing_diff_m=diff,
+        distance_m=math.nan if landing is None else float(np.linalg.norm(np.asarray(landing[:2]) - start_xy)),
+        throw_error_m=rec.throw_error_m,
+        faults=len(player.faults),
+    )

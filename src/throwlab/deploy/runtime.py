@@ -1,0 +1,479 @@
+"""A 50 Hz runtime for an exported throwing policy over a small robot interface (numpy + onnxruntime).
+
+One control tick (:meth:`ThrowController.tick`):
+
+1. Check the robot state: missing or not newer than the last one (stale) for more than
+   ``SafetyCfg.max_stale_ticks`` ticks, non-finite values, base tilt beyond the limit or a joint
+   beyond its range → **hold**: home-pose targets from then on, the fault reported; the policy is
+   not run again until :meth:`ThrowController.reset`. A stale tick within the tolerance repeats
+   the last targets.
+2. Observation from the contract's terms (IMU velocity, command, joints, previous action,
+   released flag, a sample of the displacement's distribution); non-finite → hold.
+3. Policy (ONNX Runtime); an exception or a non-finite action → hold.
+4. Actions zeroed ``zero_actions_after_s`` after the ball left the hand; the release command
+   the first tick the last action exceeds the threshold (the ball counts as released
+   ``release_delay_s`` later); joint targets = home + scale · action, fingers open once the
+   release is commanded, clipped to the joint ranges (clips are counted).
+
+:func:`run_loop` drives a controller and a :class:`RobotInterface` at the contract's rate,
+in real time (sleeping to the next period; jitter measured) or, for a :class:`SteppedRobot`
+such as :class:`throwlab.deploy.mujoco_robot.MujocoRobot`, by advancing its simulation one
+period per tick. Nothing that a robot or the policy raises leaves the loop.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from throwlab.deploy.contract import PolicyContract, load_contract
+
+log = logging.getLogger(__name__)
+
+FAULT_KINDS = (
+    "stale_state",
+    "nan_state",
+    "joint_limit",
+    "tilt",
+    "nan_observation",
+    "policy_error",
+    "nan_action",
+    "write_error",
+)
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """One reading of the robot, in the contract's joint order."""
+
+    joint_pos_rad: np.ndarray
+    """(J,) actuated joint positions."""
+    joint_vel_rad_s: np.ndarray
+    """(J,) actuated joint velocities."""
+    base_lin_vel_b_mps: np.ndarray
+    """(3,) base linear velocity in the base (IMU) frame."""
+    projected_gravity_b: np.ndarray
+    """(3,) unit gravity direction in the base frame ((0, 0, −1) when level), from the IMU."""
+    stamp_s: float
+    """Time of the reading (s, any monotonic clock); a reading not newer than the last is stale."""
+
+
+@runtime_checkable
+class RobotInterface(Protocol):
+    """What the runtime needs from a robot: read state, write joint targets, command the release."""
+
+    def read_state(self) -> RobotState | None:
+        """The latest reading (None if there is none)."""
+        ...
+
+    def write_joint_targets(self, targets_rad: np.ndarray) -> None:
+        """(J,) joint position targets for the robot's PD controllers."""
+        ...
+
+    def command_release(self) -> None:
+        """Open the hand (the ball leaves it about ``release_delay_s`` later)."""
+        ...
+
+
+@runtime_checkable
+class SteppedRobot(RobotInterface, Protocol):
+    """A simulated robot: time passes only when the loop advances it."""
+
+    def advance(self, duration_s: float) -> None: ...
+
+
+@dataclass(frozen=True, kw_only=True)
+class SafetyCfg:
+    max_stale_ticks: int = 2
+    """Ticks in a row without a fresh reading that are tolerated (the last targets are repeated);
+    one more holds the pose."""
+    max_tilt_rad: float = 1.0
+    """Base tilt (angle between the base z axis and up) beyond which the pose is held."""
+    joint_limit_margin_rad: float = 0.1
+    """A measured joint this far beyond its range holds the pose (targets are always clipped)."""
+
+    def __post_init__(self) -> None:
+        if self.max_stale_ticks < 0 or not (0 < self.max_tilt_rad <= math.pi) or self.joint_limit_margin_rad < 0:
+            raise ValueError("max_stale_ticks >= 0, 0 < max_tilt_rad <= pi and joint_limit_margin_rad >= 0 required")
+
+
+@dataclass(frozen=True)
+class Fault:
+    tick: int
+    kind: str
+    """One of :data:`FAULT_KINDS`."""
+    message: str
+
+
+@dataclass(frozen=True)
+class TickOutput:
+    joint_targets_rad: np.ndarray
+    release: bool
+    """Command the release this tick."""
+    holding: bool
+
+
+class OnnxPolicy:
+    """The exported network on ONNX Runtime (CPU): observation (D,) → action (A,), recurrent state kept."""
+
+    def __init__(self, onnx_path: str | Path, contract: PolicyContract, *, threads: int = 1) -> None:
+        import onnxruntime as ort
+
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = threads
+        options.inter_op_num_threads = 1
+        try:
+            self.session = ort.InferenceSession(str(onnx_path), options, providers=["CPUExecutionProvider"])
+        except Exception as err:  # onnxruntime raises its own types for damaged files
+            raise ValueError(f"cannot load ONNX policy {onnx_path}: {err}") from None
+        inputs = [i.name for i in self.session.get_inputs()]
+        if inputs != list(contract.onnx_inputs):
+            raise ValueError(f"{onnx_path}: inputs {inputs} do not match the metadata's {list(contract.onnx_inputs)}")
+        self.obs_dim, self.num_actions = contract.observation_dim, contract.num_actions
+        self.recurrent = contract.recurrent
+        self.reset()
+
+    def reset(self) -> None:
+        if self.recurrent:
+            self.h = np.zeros((self.recurrent["num_layers"], 1, self.recurrent["hidden_size"]), dtype=np.float32)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        feed = {"obs": np.asarray(obs, dtype=np.float32).reshape(1, self.obs_dim)}
+        if self.recurrent:
+            feed["h_in"] = self.h
+            action, h = self.session.run(["actions", "h_out"], feed)
+            self.h = h
+        else:
+            (action,) = self.session.run(["actions"], feed)
+        return action.reshape(self.num_actions)
+
+
+def command_obs(theta_tilde: float, phi_rad: float, r_m: float) -> np.ndarray:
+    """(θ̃, cos φ, sin φ, r): the command as the policy observes it (see ThrowEnv's observations)."""
+    return np.array([theta_tilde, math.cos(phi_rad), math.sin(phi_rad), r_m])
+
+
+def tilt_rad(projected_gravity_b: np.ndarray) -> float:
+    """Angle between the base z axis and up: arccos(−g_b,z) for the unit gravity direction g_b."""
+    g = np.asarray(projected_gravity_b, dtype=np.float64)
+    norm = float(np.linalg.norm(g))
+    if not norm > 0:
+        return math.pi
+    return float(np.arccos(np.clip(-g[2] / norm, -1.0, 1.0)))
+
+
+class SafetyMonitor:
+    """Stale-state, NaN, joint-limit and tilt checks, and the latched hold (home pose)."""
+
+    def __init__(self, contract: PolicyContract, safety: SafetyCfg | None = None) -> None:
+        self.safety = safety or SafetyCfg()
+        self.joint_names = contract.joint_names
+        self.home = np.asarray(contract.home_joint_pos_rad, dtype=np.float64)
+        self.limits = np.asarray(contract.joint_pos_limits_rad, dtype=np.float64)
+        self.faults: list[Fault] = []
+        self.reset()
+
+    def reset(self) -> None:
+        self.holding = False
+        self.last_stamp = -math.inf
+        self.stale_ticks = 0
+
+    def hold(self, tick: int, kind: str, message: str) -> TickOutput:
+        """Latch the hold (first time: record and log the fault); the home-pose output."""
+        if not self.holding:
+            self.faults.append(Fault(tick, kind, message))
+            log.warning("throwlab deploy: %s at tick %d: %s; holding the home pose", kind, tick, message)
+        self.holding = True
+        return TickOutput(self.home.copy(), False, True)
+
+    def problem(self, state: RobotState) -> tuple[str, str] | None:
+        """What is wrong with a reading, if anything: (fault kind, message)."""
+        q, qd = np.asarray(state.joint_pos_rad, np.float64), np.asarray(state.joint_vel_rad_s, np.float64)
+        v, g = np.asarray(state.base_lin_vel_b_mps, np.float64), np.asarray(state.projected_gravity_b, np.float64)
+        n = len(self.home)
+        if q.shape != (n,) or qd.shape != (n,) or v.shape != (3,) or g.shape != (3,):
+            return "nan_state", f"state shapes {q.shape}, {qd.shape}, {v.shape}, {g.shape}; expected ({n},), ({n},), (3,), (3,)"
+        if not (np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(v).all() and np.isfinite(g).all()):
+            return "nan_state", "non-finite joint or IMU reading"
+        margin = self.safety.joint_limit_margin_rad
+        beyond = (q < self.limits[:, 0] - margin) | (q > self.limits[:, 1] + margin)
+        if beyond.any():
+            j = int(np.flatnonzero(beyond)[0])
+            return "joint_limit", f"{self.joint_names[j]} at {q[j]:.3f} rad, range {tuple(self.limits[j])}"
+        tilt = tilt_rad(g)
+        if tilt > self.safety.max_tilt_rad:
+            return "tilt", f"base tilt {tilt:.2f} rad > {self.safety.max_tilt_rad:.2f} rad"
+        return None
+
+    def screen(self, tick: int, state: RobotState | None, last_targets: np.ndarray) -> TickOutput | None:
+        """None if the reading is fresh and sound; otherwise the output to send instead."""
+        if self.holding:
+            return TickOutput(self.home.copy(), False, True)
+        if state is None or not float(state.stamp_s) > self.last_stamp:
+            self.stale_ticks += 1
+            if self.stale_ticks > self.safety.max_stale_ticks:
+                return self.hold(tick, "stale_state", f"no fresh state for {self.stale_ticks} control periods")
+            return TickOutput(last_targets.copy(), False, False)
+        self.stale_ticks = 0
+        self.last_stamp = float(state.stamp_s)
+        problem = self.problem(state)
+        return self.hold(tick, *problem) if problem else None
+
+
+class ThrowController:
+    """Observation building, policy, action mapping and safety for one throw at a time."""
+
+    def __init__(
+        self,
+        contract: PolicyContract,
+        policy,
+        *,
+        safety: SafetyCfg | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.contract = c = contract
+        self.period_s = c.control_dt_s
+        self.policy = policy
+        self.monitor = SafetyMonitor(c, safety)
+        self.rng = np.random.default_rng(seed)
+        names = list(c.joint_names)
+        self.home = self.monitor.home
+        self.limits = self.monitor.limits
+        self.action_ids = np.array([names.index(j) for j in c.action_joints], dtype=np.int64)
+        self.action_scale = np.asarray(c.action_scale_rad, dtype=np.float64)
+        self.hand_ids = np.array([names.index(j) for j in c.hand_joints], dtype=np.int64)
+        self.hand_open = np.asarray(c.hand_open_pos_rad, dtype=np.float64)
+        self.delay_ticks = c.steps(c.release_delay_s)
+        self.zero_ticks = c.steps(c.zero_actions_after_s)
+        self.samples = np.asarray(c.displacement_samples_m, dtype=np.float32)
+        self.terms = [(t.name, slice(t.start, t.stop), t.scale) for t in c.observation_terms]
+        self.clipped_ticks = 0
+        self.reset((0.0, 0.0, 1.0))
+
+    @property
+    def faults(self) -> list[Fault]:
+        return self.monitor.faults
+
+    @property
+    def holding(self) -> bool:
+        return self.monitor.holding
+
+    # --- episode ----------------------------------------------------------------------------
+
+    def reset(self, target: tuple[float, float, float]) -> None:
+        """Start a throw at the command (θ̃, φ rad, r m), relative to the robot's current pose."""
+        theta, phi, r = (float(v) for v in target)
+        if not (0.0 <= theta <= 1.0) or not (r > 0 and math.isfinite(r)) or not math.isfinite(phi):
+            raise ValueError(f"target must have 0 <= theta_tilde <= 1, finite phi and r > 0; got {target}")
+        self.command = command_obs(theta, phi, r)
+        self.tick_count = 0
+        self.prev_action = np.zeros(self.contract.num_actions, dtype=np.float64)
+        self.release_cmd_tick = -1
+        self.release_tick = -1
+        self.monitor.reset()
+        self.last_targets = self.home.copy()
+        self.last_obs: np.ndarray | None = None
+        self.last_action: np.ndarray | None = None
+        if hasattr(self.policy, "reset"):
+            self.policy.reset()
+
+    @property
+    def released(self) -> bool:
+        return self.release_tick >= 0
+
+    # --- one tick ---------------------------------------------------------------------------
+
+    def hold(self, kind: str, message: str) -> TickOutput:
+        self.last_targets = self.home.copy()
+        return self.monitor.hold(self.tick_count, kind, message)
+
+    def observation(self, state: RobotState) -> np.ndarray:
+        """The policy's observation vector from a reading (contract term order and scales)."""
+        values = {
+            "base_lin_vel_b": state.base_lin_vel_b_mps,
+            "command": self.command,
+            "joint_pos_rel": np.asarray(state.joint_pos_rad) - self.home,
+            "joint_vel": state.joint_vel_rad_s,
+            "prev_action": self.prev_action,
+            "ball_released": (1.0 if self.released else 0.0,),
+            "displacement_if_released": (self.samples[self.rng.integers(len(self.samples))],),
+        }
+        obs = np.empty(self.contract.observation_dim, dtype=np.float32)
+        for name, cols, scale in self.terms:
+            obs[cols] = scale * np.asarray(values[name], dtype=np.float64)
+        return obs
+
+    def joint_targets(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
+        """(J,) targets (rad) from a (zeroed) action and whether any was clipped."""
+        targets = self.home.copy()
+        targets[self.action_ids] += action[:-1] * self.action_scale
+        if self.release_cmd_tick >= 0:
+            targets[self.hand_ids] = self.hand_open
+        clipped = np.clip(targets, self.limits[:, 0], self.limits[:, 1])
+        return clipped, bool((clipped != targets).any())
+
+    def tick(self, state: RobotState | None) -> TickOutput:
+        """One control period (see the module docstring); never raises."""
+        try:
+            return self._tick(state)
+        finally:
+            self.tick_count += 1
+
+    def _tick(self, state: RobotState | None) -> TickOutput:
+        screened = self.monitor.screen(self.tick_count, state, self.last_targets)
+        if screened is not None:
+            if screened.holding:
+                self.last_targets = self.home.copy()
+            return screened
+        obs = self.observation(state)
+        self.last_obs = obs
+        if not np.isfinite(obs).all():
+            return self.hold("nan_observation", "non-finite observation")
+        try:
+            action = np.asarray(self.policy(obs), dtype=np.float64).reshape(self.contract.num_actions)
+        except Exception as err:  # the network or its runtime failed; the loop goes on holding
+            return self.hold("policy_error", f"{type(err).__name__}: {err}")
+        if not np.isfinite(action).all():
+            return self.hold("nan_action", "non-finite action")
+        self.last_action = action
+
+        k = self.tick_count
+        if self.released and k - self.release_tick >= self.zero_ticks:
+            action = np.zeros_like(action)
+        release = bool(action[-1] > self.contract.release_threshold) and self.release_cmd_tick < 0
+        if release:
+            self.release_cmd_tick = k
+        if self.release_cmd_tick >= 0 and not self.released and k - self.release_cmd_tick >= self.delay_ticks:
+            self.release_tick = k
+        self.prev_action = action
+        targets, clipped = self.joint_targets(action)
+        self.clipped_ticks += int(clipped)
+        self.last_targets = targets
+        return TickOutput(targets.copy(), release, False)
+
+
+class TrajectoryPlayer:
+    """Open-loop replay of recorded joint targets (and the release tick), with the same safety checks."""
+
+    def __init__(
+        self,
+        contract: PolicyContract,
+        joint_targets_rad: np.ndarray,
+        release_tick: int,
+        *,
+        safety: SafetyCfg | None = None,
+    ) -> None:
+        self.contract = contract
+        self.period_s = contract.control_dt_s
+        self.monitor = SafetyMonitor(contract, safety)
+        targets = np.asarray(joint_targets_rad, dtype=np.float64)
+        if targets.ndim != 2 or targets.shape[1] != len(contract.joint_names) or not np.isfinite(targets).all():
+            raise ValueError(f"joint targets must be finite (T, {len(contract.joint_names)}), got {targets.shape}")
+        limits = self.monitor.limits
+        self.targets = np.clip(targets, limits[:, 0], limits[:, 1])
+        self.release_tick = int(release_tick)
+        self.tick_count = 0
+        self.last_targets = self.monitor.home.copy()
+
+    @property
+    def faults(self) -> list[Fault]:
+        return self.monitor.faults
+
+    def hold(self, kind: str, message: str) -> TickOutput:
+        self.last_targets = self.monitor.home.copy()
+        return self.monitor.hold(self.tick_count, kind, message)
+
+    def tick(self, state: RobotState | None) -> TickOutput:
+        k = self.tick_count
+        self.tick_count += 1
+        screened = self.monitor.screen(k, state, self.last_targets)
+        if screened is not None:
+            return screened
+        # After the recording ends, hold its last targets.
+        self.last_targets = self.targets[min(k, len(self.targets) - 1)].copy()
+        return TickOutput(self.last_targets.copy(), k == self.release_tick, False)
+
+
+@dataclass
+class LoopStats:
+    ticks: int = 0
+    periods_s: list[float] = field(default_factory=list)
+    """Measured tick-to-tick periods (real-time loops)."""
+    compute_s: list[float] = field(default_factory=list)
+    """Time from reading the state to writing the targets, per tick."""
+    io_errors: int = 0
+
+    def jitter_ms(self, period_s: float) -> dict[str, float]:
+        """Median and p99 of |period − nominal| (ms); empty when not real time."""
+        if not self.periods_s:
+            return {}
+        dev = np.abs(np.asarray(self.periods_s) - period_s) * 1e3
+        return {"median": float(np.median(dev)), "p99": float(np.percentile(dev, 99)), "max": float(dev.max())}
+
+
+def run_loop(
+    robot: RobotInterface,
+    controller: ThrowController | TrajectoryPlayer,
+    *,
+    ticks: int,
+    realtime: bool | None = None,
+    on_tick=None,
+) -> LoopStats:
+    """Run ``ticks`` control periods. ``realtime`` None: real time unless the robot is a SteppedRobot.
+
+    ``on_tick(tick, output)`` is called after each tick's targets are written (e.g. to record).
+    """
+    period = controller.period_s
+    stepped = isinstance(robot, SteppedRobot)
+    realtime = (not stepped) if realtime is None else realtime
+    stats = LoopStats()
+    next_deadline = time.perf_counter()
+    last_start = None
+    for _ in range(ticks):
+        start = time.perf_counter()
+        if realtime and last_start is not None:
+            stats.periods_s.append(start - last_start)
+        last_start = start
+        try:
+            state = robot.read_state()
+        except Exception as err:  # a driver error reads as a missing state
+            log.warning("throwlab deploy: read_state raised %s: %s", type(err).__name__, err)
+            stats.io_errors += 1
+            state = None
+        out = controller.tick(state)
+        try:
+            robot.write_joint_targets(out.joint_targets_rad)
+            if out.release:
+                robot.command_release()
+        except Exception as err:
+            stats.io_errors += 1
+            controller.hold("write_error", f"{type(err).__name__}: {err}")
+        stats.compute_s.append(time.perf_counter() - start)
+        if on_tick is not None:
+            on_tick(controller.tick_count - 1, out)
+        stats.ticks += 1
+        if stepped:
+            robot.advance(period)
+        if realtime:
+            next_deadline += period
+            delay = next_deadline - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                next_deadline = time.perf_counter()
+    return stats
+
+
+def load_exported(directory: str | Path, *, safety: SafetyCfg | None = None, seed: int = 0) -> ThrowController:
+    """A controller for an export directory (``throwlab export``): metadata + ONNX policy."""
+    contract = load_contract(directory)
+    onnx_path = Path(directory) / contract.onnx_file
+    if not onnx_path.exists():
+        raise FileNotFoundError(f"no {contract.onnx_file} in {directory}")
+    return ThrowController(contract, OnnxPolicy(onnx_path, contract), safety=safety, seed=seed)

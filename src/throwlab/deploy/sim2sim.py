@@ -1,0 +1,232 @@
+"""Sim-to-sim: an exported policy through the deploy runtime on :class:`MujocoRobot`, scored like training.
+
+:func:`run_throw` runs one throw with :func:`throwlab.deploy.runtime.run_loop` and measures, from the
+simulation's ground truth, what training measures (E predicted once the ball is 25 cm from the
+hand, stability over the wait after release, falls) plus the simulated flight: the closest
+approach of the simulated ball path to the target and where it lands. :func:`sim_to_sim` runs
+``throwlab eval``'s targets (nominal system) through both paths and compares them.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from throwlab import ballistics
+from throwlab.deploy.contract import load_contract
+from throwlab.deploy.mujoco_robot import MujocoRobot
+from throwlab.deploy.runtime import Fault, SafetyCfg, ThrowController, TickOutput, load_exported, run_loop, tilt_rad
+from throwlab.targets import target_position_w
+
+_GROUND_TOLERANCE_M = 2e-3
+_FLIGHT_START_M = 0.25
+
+
+@dataclass
+class ThrowRecord:
+    """One throw through the deploy runtime, measured in simulation."""
+
+    target: tuple[float, float, float]
+    target_w: np.ndarray
+    thrown: bool = False
+    throw_error_m: float = math.nan
+    """E predicted once the ball is 25 cm from the hand (training's score)."""
+    simulated_error_m: float = math.nan
+    """Closest approach of the simulated ball path to the target, until it lands."""
+    landing_point_w: np.ndarray | None = None
+    release_speed_mps: float = math.nan
+    stable: bool = False
+    fell: bool = False
+    max_tilt_rad: float = 0.0
+    ticks: int = 0
+    faults: list[Fault] = field(default_factory=list)
+    joint_targets_rad: np.ndarray | None = None
+    """(T, J) targets written each tick (for open-loop replay)."""
+    release_tick: int = -1
+    """Tick whose targets went out with the release command (-1: none)."""
+
+
+class _ThrowScorer:
+    """Follows the ball after each control period (training's scoring, on numpy ground truth)."""
+
+    def __init__(self, robot: MujocoRobot, target_w: np.ndarray, rec: ThrowRecord) -> None:
+        self.robot, self.target_w, self.rec = robot, target_w, rec
+        self.in_flight = False
+        self.landed = False
+        self.last_pos: np.ndarray | None = None
+        self.last_vel: np.ndarray | None = None
+        self.score_tick = -1
+
+    def update(self, tick: int) -> None:
+        robot, rec = self.robot, self.rec
+        if not robot.released or self.landed:
+            return
+        if math.isnan(rec.release_speed_mps):
+            rec.release_speed_mps = robot.release_speed_mps
+        pos, vel = robot.ball_pos_w, robot.ball_vel_w
+        on_ground = pos[2] <= robot.ball_radius_m + _GROUND_TOLERANCE_M
+        t = torch.from_numpy(self.target_w)
+        if not self.in_flight:
+            if np.linalg.norm(pos - robot.hand_pos_w) >= _FLIGHT_START_M or on_ground:
+                self.in_flight, self.score_tick = True, tick
+                rec.thrown = True
+                rec.throw_error_m = float(ballistics.min_distance(torch.from_numpy(pos), torch.from_numpy(vel), t))
+                rec.simulated_error_m = float(np.linalg.norm(pos - self.target_w))
+        else:
+            chord = ballistics.segment_distance(
+                torch.from_numpy(self.last_pos)[None], torch.from_numpy(pos)[None], t[None]
+            )
+            rec.simulated_error_m = min(rec.simulated_error_m, float(chord[0]))
+        if self.in_flight and on_ground:
+            self.landed = True
+            rec.landing_point_w = self._landing_point(pos)
+        self.last_pos, self.last_vel = pos, vel
+
+    def _landing_point(self, pos: np.ndarray) -> np.ndarray:
+        """Where the ball centre crossed its resting height, on the chord from the last airborne sample."""
+        z0 = self.robot.ball_radius_m
+        if self.last_pos is None or self.last_pos[2] <= pos[2]:
+            return pos.copy()
+        a = (self.last_pos[2] - z0) / (self.last_pos[2] - pos[2])
+        return self.last_pos + float(np.clip(a, 0.0, 1.0)) * (pos - self.last_pos)
+
+
+def run_throw(
+    robot: MujocoRobot,
+    controller: ThrowController,
+    target: tuple[float, float, float],
+    *,
+    stability_wait_s: float | None = None,
+    episode_length_s: float = 5.0,
+    joint_pos_offset_rad: np.ndarray | None = None,
+    record: bool = False,
+    until_landed: bool = False,
+) -> ThrowRecord:
+    """One throw from the home pose at ``target`` (θ̃, φ rad, r m).
+
+    Ends like a training episode (stability wait after the score passed, a fall, the time limit);
+    ``until_landed`` keeps going after the wait until the ball lands (for landing points).
+    """
+    contract = controller.contract
+    wait_s = contract.trained_difficulty.get("stability_wait_s", 0.0) if stability_wait_s is None else stability_wait_s
+    robot.reset(joint_pos_offset_rad)
+    controller.reset(target)
+    target_w = (
+        target_position_w(
+            torch.from_numpy(robot.base_pos_w)[None].float(),
+            torch.from_numpy(robot.base_quat_w)[None].float(),
+            torch.tensor([target], dtype=torch.float32),
+        )[0]
+        .double()
+        .numpy()
+    )
+    rec = ThrowRecord(target=tuple(float(v) for v in target), target_w=target_w)
+    scorer = _ThrowScorer(robot, target_w, rec)
+    wait_ticks = contract.steps(wait_s)
+    max_ticks = contract.steps(episode_length_s)
+    targets: list[np.ndarray] = []
+    state = {"done": False}
+
+    def on_tick(tick: int, out: TickOutput) -> None:
+        if record:
+            targets.append(out.joint_targets_rad)
+            if out.release:
+                rec.release_tick = tick
+
+    for tick in range(max_ticks):
+        run_loop(robot, controller, ticks=1, realtime=False, on_tick=on_tick)
+        rec.ticks = tick + 1
+        scorer.update(tick)
+        rec.max_tilt_rad = max(rec.max_tilt_rad, tilt_rad(robot.read_state().projected_gravity_b))
+        if robot.fallen(contract.base_height_range_m) or robot.diverged:
+            rec.fell = True
+            break
+        finished = scorer.in_flight and _waited(controller, wait_ticks)
+        if finished and not state["done"]:
+            state["done"] = True
+            rec.stable = True
+            if not until_landed or scorer.landed:
+                break
+        if state["done"] and scorer.landed:
+            break
+    rec.faults = list(controller.faults)
+    if record:
+        rec.joint_targets_rad = np.stack(targets) if targets else np.zeros((0, len(contract.joint_names)))
+    return rec
+
+
+def _waited(controller: ThrowController, wait_ticks: int) -> bool:
+    """Training's finish: the throw is scored and ``wait_ticks`` control steps passed since release."""
+    return controller.released and controller.tick_count - controller.release_tick >= wait_ticks
+
+
+@dataclass(frozen=True)
+class SimToSimResult:
+    episodes: int
+    eval_mean_error_m: float
+    deploy_mean_error_m: float
+    eval_stability: float
+    deploy_stability: float
+    median_abs_diff_m: float
+    """Median over episodes of |E_deploy − E_eval|."""
+    deploy_mean_simulated_error_m: float
+    max_tilt_rad: float
+    faults: int
+
+    def report(self) -> str:
+        gap = self.deploy_mean_error_m - self.eval_mean_error_m
+        return (
+            f"sim-to-sim on {self.episodes} targets (nominal system): throwlab eval {self.eval_mean_error_m:.3f} m, "
+            f"ONNX runtime on MujocoRobot {self.deploy_mean_error_m:.3f} m (gap {gap:+.3f} m, "
+            f"{100 * gap / self.eval_mean_error_m:+.1f} %; per-target median |Δ| {self.median_abs_diff_m:.3f} m); "
+            f"stable {100 * self.eval_stability:.1f} % vs {100 * self.deploy_stability:.1f} %; simulated-flight "
+            f"error {self.deploy_mean_simulated_error_m:.3f} m; max tilt {self.max_tilt_rad:.2f} rad; {self.faults} faults"
+        )
+
+
+def sim_to_sim(
+    policy_name_or_path: str,
+    *,
+    export_dir: str | Path | None = None,
+    num_episodes: int = 50,
+    seed: int = 10_000,
+    safety: SafetyCfg | None = None,
+) -> SimToSimResult:
+    """``throwlab eval`` (domain randomisation off) vs the exported policy on MujocoRobot, same targets."""
+    from throwlab.evaluate import evaluate_episodes
+    from throwlab.export import export_policy
+    from throwlab.policies import load_policy
+
+    policy = load_policy(policy_name_or_path)
+    if export_dir is None:
+        export_dir = Path(tempfile.mkdtemp(prefix="throwlab-export-"))
+        export_policy(policy, export_dir)
+    contract = load_contract(export_dir)
+    rec = evaluate_episodes(policy, num_episodes=num_episodes, seed=seed, domain_randomization=False)
+    controller = load_exported(export_dir, safety=safety, seed=seed)
+    robot = MujocoRobot.from_contract(contract)
+    throws = [
+        run_throw(robot, controller, tuple(float(v) for v in cmd), stability_wait_s=rec.stability_wait_s)
+        for cmd in rec.command
+    ]
+    deploy_e = np.array([t.throw_error_m for t in throws])
+    eval_e = rec.throw_error_m.double().numpy()
+    both = ~np.isnan(deploy_e) & ~np.isnan(eval_e)
+    return SimToSimResult(
+        episodes=num_episodes,
+        eval_mean_error_m=float(np.nanmean(eval_e)),
+        deploy_mean_error_m=float(np.nanmean(deploy_e)),
+        eval_stability=float(rec.stable.float().mean()),
+        deploy_stability=float(np.mean([t.stable for t in throws])),
+        median_abs_diff_m=float(np.median(np.abs(deploy_e[both] - eval_e[both]))) if both.any() else math.nan,
+        deploy_mean_simulated_error_m=float(np.nanmean([t.simulated_error_m for t in throws])),
+        max_tilt_rad=float(max(t.max_tilt_rad for t in throws)),
+        faults=sum(len(t.faults) for t in throws),
+    )
+
+
