@@ -73,6 +73,7 @@ def displacement_distribution(
     env = ThrowEnv(cfg)
     env.set_difficulty(**policy.difficulty)
     obs = env.reset()
+    policy.reset()
     col = env.layouts["critic"].term("displacement_if_released").start
     values = []
     for _ in range(env.max_episode_length):
@@ -119,6 +120,7 @@ def evaluate_episodes(
         env.set_displacement_pool(displacement_distribution(policy))
     # Targets of the first episodes were drawn at construction, before the difficulty: redraw.
     obs = env.reset()
+    policy.reset()
     command = env.state.command.clone()
     n = num_episodes
     active = torch.ones(n, dtype=torch.bool)

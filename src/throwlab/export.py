@@ -65,6 +65,7 @@ def _observation_sequences(policy: Policy, *, num_envs: int, seed: int) -> np.nd
     env.set_difficulty(**policy.difficulty)
     env.set_displacement_pool(displacement_distribution(policy))
     obs = env.reset()
+    policy.reset()
     sequences = []
     with torch.inference_mode():
         for _ in range(env.max_episode_length):
@@ -172,7 +173,7 @@ def _reference_actions(policy: Policy, sequences: np.ndarray) -> np.ndarray:
     out = []
     with torch.inference_mode():
         for seq in sequences:
-            actor.reset(torch.ones(1, dtype=torch.bool))
+            actor.reset()
             acts = [
                 actor(TensorDict({"policy": torch.from_numpy(o[None])}, batch_size=[1])).numpy()[0] for o in seq
             ]

@@ -39,6 +39,7 @@ def make_play_env(policy: Policy, *, seed: int, distance_m: float | None, target
     if env.difficulty.privileged_noise_blend > 0:
         env.set_displacement_pool(displacement_distribution(policy))
     env.reset()
+    policy.reset()
     return env
 
 

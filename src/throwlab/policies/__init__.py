@@ -41,9 +41,11 @@ class Policy:
     def __call__(self, obs: TensorDict) -> torch.Tensor:
         return self.actor(obs)
 
-    def reset(self, dones: torch.Tensor) -> None:
-        """Clear a recurrent actor's memory where an episode ended (no-op for MLPs)."""
-        self.actor.reset(dones.bool())
+    def reset(self, dones: torch.Tensor | None = None) -> None:
+        """Clear a recurrent actor's memory where an episode ended, or all of it (None; no-op for MLPs).
+
+        Start every rollout with ``reset()``: the memory's batch size is that of the last rollout."""
+        self.actor.reset(None if dones is None else dones.bool())
 
 
 def save_policy(path: str | Path, runner, env, difficulty: dict[str, Any], meta: dict[str, Any]) -> Path:
@@ -96,9 +98,9 @@ def build_actor(
     obs_groups: dict[str, list[str]],
     layouts: dict[str, Any],
     num_actions: int,
-    state_dict: dict[str, torch.Tensor],
+    state_dict: dict[str, torch.Tensor] | None,
 ) -> torch.nn.Module:
-    """A fresh rsl_rl actor (eval mode) from its config and weights."""
+    """A fresh rsl_rl actor (eval mode) from its config and weights (None: its initial weights)."""
     from rsl_rl.utils import resolve_callable
 
     dummy = TensorDict(
@@ -107,7 +109,8 @@ def build_actor(
     cfg = dict(actor_cfg)
     cls = resolve_callable(cfg.pop("class_name"))
     actor = cls(dummy, obs_groups, "actor", num_actions, **cfg)
-    actor.load_state_dict(state_dict)
+    if state_dict is not None:
+        actor.load_state_dict(state_dict)
     actor.eval()
     return actor
 

@@ -3,6 +3,7 @@
 Copies ``RUN_DIR/policy.pt`` to ``throwlab/policies/shipped/NAME/`` and writes ``metrics.json``
 next to it: the evaluation on held-out targets (1000 episodes, seed 10000, domain
 randomisation on, as in training) and the run's own training metrics.
+``python -m throwlab.policies.ship --reevaluate NAME`` measures a shipped policy again in place.
 """
 
 from __future__ import annotations
@@ -18,6 +19,21 @@ from throwlab.policies import SHIPPED, load_policy, shipped_path
 from throwlab.train import GENERAL_RANGE_M
 
 
+def _evaluate(policy_path: Path, name: str, episodes: int, seed: int) -> tuple[dict, str]:
+    policy = load_policy(policy_path)
+    # General-task policies are evaluated on the paper's range (quadruped 3–8 m, humanoid 1–5 m),
+    # though training widened the sampled range to [1, max].
+    r_range = GENERAL_RANGE_M[policy.env_cfg.robot] if policy.env_cfg.task == "general" else None
+    result = evaluate_policy(
+        policy, num_episodes=episodes, seed=seed, domain_randomization=True, target_r_range_m=r_range
+    )
+    command = f"throwlab eval --policy {name} --episodes {episodes} --seed {seed}" + (
+        f" --r-range {r_range[0]:g} {r_range[1]:g}" if r_range else ""
+    )
+    print(f"{name}: {result.report()}")
+    return result.to_dict(), command
+
+
 def ship(run_dir: str | Path, name: str, *, episodes: int = 1000, seed: int = 10_000) -> dict:
     run_dir = Path(run_dir)
     source = run_dir / "policy.pt"
@@ -25,37 +41,42 @@ def ship(run_dir: str | Path, name: str, *, episodes: int = 1000, seed: int = 10
         raise FileNotFoundError(f"{source} does not exist; train first (throwlab train)")
     dest = shipped_path(name)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    policy = load_policy(source)
-    # General-task policies are evaluated on the paper's range (quadruped 3–8 m, humanoid 1–5 m),
-    # though training widened the sampled range to [1, max].
-    r_range = GENERAL_RANGE_M[policy.env_cfg.robot] if policy.env_cfg.task == "general" else None
-    result = evaluate_policy(
-        policy, num_episodes=episodes, seed=seed, domain_randomization=True, target_r_range_m=r_range
-    )
+    evaluation, command = _evaluate(source, name, episodes, seed)
     shutil.copyfile(source, dest)
-    train_metrics = json.loads((run_dir / "metrics.json").read_text())
-    config = json.loads((run_dir / "config.json").read_text())
     metrics = {
         "name": name,
-        "eval": result.to_dict(),
-        "eval_command": f"throwlab eval --policy {name} --episodes {episodes} --seed {seed}"
-        + (f" --r-range {r_range[0]:g} {r_range[1]:g}" if r_range else ""),
-        "train": train_metrics,
-        "train_config": config,
+        "eval": evaluation,
+        "eval_command": command,
+        "train": json.loads((run_dir / "metrics.json").read_text()),
+        "train_config": json.loads((run_dir / "config.json").read_text()),
     }
     (dest.parent / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    print(f"shipped {name}: {result.report()}")
+    return metrics
+
+
+def reevaluate(name: str, *, episodes: int = 1000, seed: int = 10_000) -> dict:
+    """Measure a shipped policy again (after a change to evaluation) and rewrite its ``eval`` entry."""
+    path = shipped_path(name)
+    metrics = json.loads((path.parent / "metrics.json").read_text())
+    metrics["eval"], metrics["eval_command"] = _evaluate(path, name, episodes, seed)
+    (path.parent / "metrics.json").write_text(json.dumps(metrics, indent=2))
     return metrics
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("run_dir")
+    parser.add_argument("run_dir", nargs="?", help="training run to ship (omit with --reevaluate)")
     parser.add_argument("name", choices=SHIPPED)
     parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--reevaluate", action="store_true", help="re-measure the shipped policy NAME in place")
     args = parser.parse_args(argv)
     try:
-        ship(args.run_dir, args.name, episodes=args.episodes)
+        if args.reevaluate:
+            reevaluate(args.name, episodes=args.episodes)
+        elif args.run_dir is None:
+            raise ValueError("give RUN_DIR NAME, or --reevaluate NAME")
+        else:
+            ship(args.run_dir, args.name, episodes=args.episodes)
     except (FileNotFoundError, ValueError) as err:
         print(f"ship: error: {err}", file=sys.stderr)
         return 2

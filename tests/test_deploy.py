@@ -1,0 +1,379 @@
+"""Export and deployment: ONNX/TorchScript parity, the runtime's observation and action contract against
+ThrowEnv, every safety hold, sim-to-sim against `throwlab eval`, open-loop replay."""
+
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+
+from throwlab.deploy import SafetyCfg, ThrowController, load_contract, load_exported, run_loop
+from throwlab.deploy.contract import PolicyContract
+from throwlab.deploy.mujoco_robot import MujocoRobot
+from throwlab.deploy.replay import Trajectory, record_trajectory, replay_in_sim
+from throwlab.deploy.runtime import OnnxPolicy, RobotState, tilt_rad
+from throwlab.export import export_policy
+from throwlab.policies import Policy, build_actor, load_policy
+from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg
+from throwlab.train import PPOCfg
+
+
+@pytest.fixture(scope="module")
+def quad_export(tmp_path_factory):
+    out = tmp_path_factory.mktemp("export")
+    result = export_policy("quadruped_arm-distance-4m", out)
+    return out, result
+
+
+# --- export -----------------------------------------------------------------------------------
+
+
+def test_onnx_and_torchscript_match_torch_on_recorded_observations(quad_export):
+    out, result = quad_export
+    ref = np.load(out / "reference.npz")
+    obs = ref["observations"]
+    assert obs.ndim == 3 and obs.shape[0] == 4 and obs.shape[2] == 66
+    # Recompute the torch actions here, independently of the export's own check.
+    actor = load_policy("quadruped_arm-distance-4m").actor
+    with torch.inference_mode():
+        torch_actions = actor(TensorDict({"policy": torch.from_numpy(obs.reshape(-1, 66))}, batch_size=[obs.shape[0] * obs.shape[1]]))
+    onnx = OnnxPolicy(out / "policy.onnx", load_contract(out))
+    onnx_actions = np.stack([onnx(o) for o in obs.reshape(-1, 66)])
+    assert np.abs(onnx_actions - torch_actions.numpy()).max() <= 1e-5
+    jit = torch.jit.load(str(out / "policy.jit.pt"))
+    with torch.inference_mode():
+        jit_actions = torch.cat([jit(torch.from_numpy(o[None])) for o in obs.reshape(-1, 66)])
+    assert (jit_actions - torch_actions).abs().max() <= 1e-5
+    assert result.max_abs_diff_onnx <= 1e-5 and result.reference_steps == obs.shape[0] * obs.shape[1]
+    # The actions are not trivially equal: they vary across the recorded observations.
+    assert torch_actions.std(dim=0).max() > 0.05
+
+
+def test_gru_policy_exports_with_its_recurrent_state(tmp_path):
+    cfg = ThrowEnvCfg(num_envs=2, seed=3)
+    env = ThrowEnv(cfg)
+    rsl = PPOCfg(gru=True, gru_hidden_dim=32).to_rsl_rl(save_interval=1)
+    layouts = env.observation_layouts()
+    torch.manual_seed(0)
+    fresh = build_actor(rsl["actor"], rsl["obs_groups"], layouts, env.num_actions, None)
+    policy = Policy(fresh, cfg, {"privileged_noise_blend": 0.0}, layouts, {"preset": "test-gru"}, rsl["actor"])
+    result = export_policy(policy, tmp_path)
+    contract = load_contract(tmp_path)
+    assert contract.recurrent == {"type": "gru", "num_layers": 1, "hidden_size": 32}
+    assert contract.onnx_inputs == ("obs", "h_in") and result.max_abs_diff_onnx <= 1e-5
+    # The state is carried: the same observation twice gives different actions.
+    onnx = OnnxPolicy(tmp_path / "policy.onnx", contract)
+    o = np.load(tmp_path / "reference.npz")["observations"][0, 5]
+    a1, a2 = onnx(o), onnx(o)
+    assert np.abs(a1 - a2).max() > 1e-4
+    onnx.reset()
+    assert np.abs(onnx(o) - a1).max() <= 1e-6
+
+
+def test_metadata_describes_the_contract(quad_export):
+    out, _ = quad_export
+    c = load_contract(out)
+    env = ThrowEnv(ThrowEnvCfg(num_envs=1))
+    assert c.robot == "quadruped_arm" and c.control_dt_s == 0.02 and c.release_delay_s == 0.1
+    assert c.joint_names == env.robot.actuated_joints and len(c.kp_nm_per_rad) == len(c.joint_names)
+    assert c.action_joints == env.action_joint_names and c.num_actions == env.num_actions
+    assert [t.name for t in c.observation_terms] == [t.name for t in env.layouts["policy"].terms]
+    assert c.observation_dim == env.layouts["policy"].dim
+    assert c.privileged_noise_blend == 1.0 and len(c.displacement_samples_m) == 512
+    assert min(c.displacement_samples_m) >= 0.0 and max(c.displacement_samples_m) > 1.0
+    assert c.trained_difficulty["stability_wait_s"] == 2.0
+
+
+def test_malformed_metadata_is_a_clear_error(quad_export, tmp_path):
+    out, _ = quad_export
+    data = json.loads((out / "metadata.json").read_text())
+    with pytest.raises(FileNotFoundError, match="throwlab export"):
+        load_contract(tmp_path)
+    (tmp_path / "metadata.json").write_text("{not json")
+    with pytest.raises(ValueError, match="cannot read"):
+        load_contract(tmp_path)
+    for change, match in (
+        ({"format": "x"}, "not a throwlab deploy metadata"),
+        ({"home_joint_pos_rad": [0.0]}, "home_joint_pos_rad has 1 entries"),
+        ({"observation_dim": 65}, "cover 66 entries"),
+        ({"extra": 1}, "unknown keys: extra"),
+    ):
+        (tmp_path / "metadata.json").write_text(json.dumps({**data, **change}))
+        with pytest.raises(ValueError, match=match):
+            load_contract(tmp_path)
+    bad_term = dict(data)
+    bad_term["observation_terms"] = [dict(data["observation_terms"][0], name="lidar")] + data["observation_terms"][1:]
+    (tmp_path / "metadata.json").write_text(json.dumps(bad_term))
+    with pytest.raises(ValueError, match="'lidar' is unknown"):
+        load_contract(tmp_path)
+
+
+def test_runtime_runs_without_torch(quad_export):
+    out, _ = quad_export
+    code = (
+        "import sys; sys.modules['torch'] = None\n"
+        "import numpy as np\n"
+        "from throwlab.deploy.runtime import RobotState, load_exported\n"
+        f"c = load_exported({str(out)!r})\n"
+        "home = np.array(c.contract.home_joint_pos_rad)\n"
+        "s = RobotState(home, np.zeros_like(home), np.zeros(3), np.array([0.0, 0.0, -1.0]), 0.0)\n"
+        "out = c.tick(s)\n"
+        "assert not out.holding and np.isfinite(out.joint_targets_rad).all(), out\n"
+        "assert 'torch' not in [m for m in sys.modules if sys.modules[m] is not None]\n"
+        "print('ok')\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr[-2000:]
+
+
+# --- the runtime's contract against ThrowEnv --------------------------------------------------
+
+
+class _Scripted:
+    """A 'policy' that returns a fixed action sequence (one row per call)."""
+
+    def __init__(self, actions: np.ndarray) -> None:
+        self.actions, self.i = actions, 0
+
+    def reset(self) -> None:
+        self.i = 0
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        a = self.actions[min(self.i, len(self.actions) - 1)]
+        self.i += 1
+        return a
+
+
+def test_runtime_reproduces_the_env_step_for_step(quad_export):
+    """Same actions → the runtime's observations (bar the privileged term) and the simulated robot
+    match ThrowEnv's exactly: action scales, release command and delay, finger opening, zeroing."""
+    out, _ = quad_export
+    contract = load_contract(out)
+    steps = 40
+    gen = np.random.default_rng(0)
+    actions = gen.normal(0.0, 0.6, (steps, contract.num_actions)).astype(np.float32).astype(np.float64)
+    actions[:, -1] = -1.0
+    actions[3, -1] = 2.0  # release command at step 3; the ball leaves at step 8, zeroing from step 21
+    cfg = ThrowEnvCfg(
+        num_envs=1, domain_randomization=DomainRandomizationCfg(enabled=False), stability_wait_s=2.0, seed=5
+    )
+    env = ThrowEnv(cfg)
+    env.set_difficulty(body_action_scale=1.0, target_r_range_m=(4.0, 4.0))
+    obs = env.reset()
+    controller = ThrowController(contract, _Scripted(actions))
+    robot = MujocoRobot.from_contract(contract)
+    controller.reset(tuple(env.state.command[0].tolist()))
+    e_col = contract.term("displacement_if_released").start
+    keep = np.ones(contract.observation_dim, dtype=bool)
+    keep[e_col] = False
+    for k in range(steps):
+        state = robot.read_state()
+        out_k = controller.tick(state)
+        np.testing.assert_allclose(controller.last_obs[keep], obs["policy"][0].numpy()[keep], atol=1e-5)
+        robot.write_joint_targets(out_k.joint_targets_rad)
+        if out_k.release:
+            robot.command_release()
+            assert k == 3
+        robot.advance(contract.control_dt_s)
+        obs, _, dones, _ = env.step(torch.as_tensor(actions[k], dtype=torch.float32)[None])
+        assert not bool(dones[0])
+        np.testing.assert_allclose(robot.read_state().joint_pos_rad, env.sim.state.joint_pos[0].numpy(), atol=1e-9)
+        np.testing.assert_allclose(robot.ball_pos_w, env.sim.state.ball_pos_w[0].numpy(), atol=1e-9)
+        assert robot.released == bool(env.state.released[0])
+    assert controller.release_tick == 8 and robot.released
+    assert not controller.faults and not controller.holding
+
+
+# --- safety -----------------------------------------------------------------------------------
+
+
+class _Faulty:
+    """MujocoRobot seen through a faulty driver: readings can be withheld, frozen or altered."""
+
+    def __init__(self, robot: MujocoRobot) -> None:
+        self.robot = robot
+        self.mode: str | None = None
+        self.frozen: RobotState | None = None
+        self.alter = None
+        self.written: list[np.ndarray] = []
+
+    def read_state(self):
+        if self.mode == "none":
+            return None
+        if self.mode == "raise":
+            raise OSError("bus timeout")
+        if self.mode == "frozen":
+            return self.frozen
+        s = self.robot.read_state()
+        self.frozen = s
+        return self.alter(s) if self.alter else s
+
+    def write_joint_targets(self, targets):
+        if self.mode == "write_raise":
+            raise OSError("bus down")
+        self.written.append(np.asarray(targets).copy())
+        self.robot.write_joint_targets(targets)
+
+    def command_release(self):
+        self.robot.command_release()
+
+    def advance(self, duration_s):
+        self.robot.advance(duration_s)
+
+
+@pytest.fixture(scope="module")
+def quad_controller(quad_export):
+    out, _ = quad_export
+    return load_exported(out)
+
+
+def _start(controller, ticks=5):
+    robot = _Faulty(MujocoRobot.from_contract(controller.contract))
+    controller.reset((0.0, 0.0, 4.0))
+    run_loop(robot, controller, ticks=ticks, realtime=False)
+    assert not controller.holding
+    return robot
+
+
+def _assert_holds_home(controller, robot, ticks=50):
+    """After a fault the loop keeps running, writes home every tick and the robot stays up."""
+    n = len(robot.written)
+    run_loop(robot, controller, ticks=ticks, realtime=False)
+    home = np.asarray(controller.contract.home_joint_pos_rad)
+    assert controller.holding and len(robot.written) == n + ticks
+    for targets in robot.written[n:]:
+        np.testing.assert_array_equal(targets, home)
+    robot.mode, robot.alter = None, None
+    assert not robot.robot.fallen()
+
+
+@pytest.mark.parametrize("mode", ["frozen", "none", "raise"])
+def test_stale_state_beyond_two_periods_holds_the_pose(quad_controller, mode):
+    c = quad_controller
+    robot = _start(c)
+    before = len(c.faults)
+    robot.mode = mode
+    run_loop(robot, c, ticks=2, realtime=False)  # two stale periods are tolerated
+    assert not c.holding and len(c.faults) == before
+    robot.mode = None
+    run_loop(robot, c, ticks=2, realtime=False)  # fresh again: goes on
+    robot.mode = mode
+    run_loop(robot, c, ticks=3, realtime=False)
+    assert c.holding and c.faults[-1].kind == "stale_state"
+    _assert_holds_home(c, robot)
+
+
+def _nan_joint(s):
+    q = s.joint_pos_rad.copy()
+    q[3] = math.nan
+    return dataclasses.replace(s, joint_pos_rad=q)
+
+
+def _beyond_limit(s):
+    q = s.joint_pos_rad.copy()
+    q[13] = 10.0
+    return dataclasses.replace(s, joint_pos_rad=q)
+
+
+def _tilted(s):
+    a = 1.2  # rad
+    return dataclasses.replace(s, projected_gravity_b=np.array([math.sin(a), 0.0, -math.cos(a)]))
+
+
+@pytest.mark.parametrize(("alter", "kind"), [(_nan_joint, "nan_state"), (_beyond_limit, "joint_limit"), (_tilted, "tilt")])
+def test_bad_readings_hold_the_pose(quad_controller, alter, kind):
+    c = quad_controller
+    robot = _start(c)
+    robot.alter = alter
+    run_loop(robot, c, ticks=1, realtime=False)
+    assert c.holding and c.faults[-1].kind == kind
+    robot.alter = alter
+    _assert_holds_home(c, robot)
+
+
+def test_policy_failures_and_write_errors_hold_the_pose(quad_export):
+    out, _ = quad_export
+    contract = load_contract(out)
+    for policy, kind in (
+        (lambda obs: np.full(contract.num_actions, np.nan), "nan_action"),
+        (lambda obs: (_ for _ in ()).throw(RuntimeError("onnx session died")), "policy_error"),
+    ):
+        c = ThrowController(contract, policy)
+        robot = _Faulty(MujocoRobot.from_contract(contract))
+        run_loop(robot, c, ticks=3, realtime=False)
+        assert c.holding and c.faults[0].kind == kind and c.faults[0].tick == 0
+        _assert_holds_home(c, robot)
+    c = load_exported(out)
+    robot = _start(c)
+    robot.mode = "write_raise"
+    stats = run_loop(robot, c, ticks=3, realtime=False)
+    assert stats.io_errors == 3 and c.holding and c.faults[-1].kind == "write_error"
+    robot.mode = None
+    _assert_holds_home(c, robot)
+
+
+def test_targets_are_clipped_to_the_joint_limits(quad_export):
+    contract = load_contract(out := quad_export[0])
+    del out
+    c = ThrowController(contract, lambda obs: np.full(contract.num_actions, -50.0))
+    robot = _Faulty(MujocoRobot.from_contract(contract))
+    run_loop(robot, c, ticks=3, realtime=False)
+    limits = np.asarray(contract.joint_pos_limits_rad)
+    assert c.clipped_ticks == 3 and not c.holding
+    for targets in robot.written:
+        assert (targets >= limits[:, 0]).all() and (targets <= limits[:, 1]).all()
+        assert np.isclose(targets, limits[:, 0]).sum() >= len(contract.action_joints) - 2
+
+
+def test_safety_helpers_at_hand_computed_points():
+    assert tilt_rad(np.array([0.0, 0.0, -1.0])) == 0.0
+    assert math.isclose(tilt_rad(np.array([1.0, 0.0, -1.0])), math.pi / 4, rel_tol=1e-12)
+    assert math.isclose(tilt_rad(np.array([0.0, 1.0, 0.0])), math.pi / 2, rel_tol=1e-12)
+    with pytest.raises(ValueError):
+        SafetyCfg(max_tilt_rad=0.0)
+
+
+def test_bad_targets_are_rejected(quad_controller):
+    for target in ((1.5, 0.0, 4.0), (0.0, 0.0, -1.0), (0.0, math.nan, 4.0)):
+        with pytest.raises(ValueError, match="theta_tilde"):
+            quad_controller.reset(target)
+
+
+# --- sim-to-sim and replay --------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_sim_to_sim_matches_eval_on_the_same_targets(quad_export):
+    from throwlab.deploy.sim2sim import sim_to_sim
+
+    out, _ = quad_export
+    result = sim_to_sim("quadruped_arm-distance-4m", export_dir=out, num_episodes=40, seed=777)
+    assert math.isfinite(result.eval_mean_error_m) and result.deploy_mean_error_m < 1.0
+    gap = abs(result.deploy_mean_error_m - result.eval_mean_error_m)
+    assert gap <= max(0.05 * result.eval_mean_error_m, 0.05), result.report()
+    assert result.deploy_stability >= 0.9 and result.faults == 0
+
+
+def test_replay_reproduces_the_recorded_landing_point(quad_export, tmp_path):
+    out, _ = quad_export
+    traj, rec = record_trajectory(out, (0.0, 0.0, 4.0))
+    assert rec.thrown and rec.landing_point_w is not None and 3.0 < rec.landing_point_w[0] < 5.0
+    path = traj.save(tmp_path / "traj.json")
+    loaded = Trajectory.load(path)
+    np.testing.assert_array_equal(loaded.joint_targets_rad, traj.joint_targets_rad)
+    result = replay_in_sim(loaded)
+    assert result.landing_diff_m < 0.10 and abs(result.throw_error_m - rec.throw_error_m) < 0.10
+    # The replay follows the file: a trajectory released 5 ticks later lands elsewhere.
+    late = dataclasses.replace(loaded, release_tick=loaded.release_tick + 5)
+    assert replay_in_sim(late).landing_diff_m > 0.10
+
+
+def test_contract_type_is_what_export_writes(quad_export):
+    out, result = quad_export
+    assert isinstance(result.contract, PolicyContract)
+    assert load_contract(out) == result.contract
