@@ -41,7 +41,9 @@ def test_onnx_and_torchscript_match_torch_on_recorded_observations(quad_export):
     # Recompute the torch actions here, independently of the export's own check.
     actor = load_policy("quadruped_arm-distance-4m").actor
     with torch.inference_mode():
-        torch_actions = actor(TensorDict({"policy": torch.from_numpy(obs.reshape(-1, 66))}, batch_size=[obs.shape[0] * obs.shape[1]]))
+        torch_actions = actor(
+            TensorDict({"policy": torch.from_numpy(obs.reshape(-1, 66))}, batch_size=[obs.shape[0] * obs.shape[1]])
+        )
     onnx = OnnxPolicy(out / "policy.onnx", load_contract(out))
     onnx_actions = np.stack([onnx(o) for o in obs.reshape(-1, 66)])
     assert np.abs(onnx_actions - torch_actions.numpy()).max() <= 1e-5
@@ -285,7 +287,9 @@ def _tilted(s):
     return dataclasses.replace(s, projected_gravity_b=np.array([math.sin(a), 0.0, -math.cos(a)]))
 
 
-@pytest.mark.parametrize(("alter", "kind"), [(_nan_joint, "nan_state"), (_beyond_limit, "joint_limit"), (_tilted, "tilt")])
+@pytest.mark.parametrize(
+    ("alter", "kind"), [(_nan_joint, "nan_state"), (_beyond_limit, "joint_limit"), (_tilted, "tilt")]
+)
 def test_bad_readings_hold_the_pose(quad_controller, alter, kind):
     c = quad_controller
     robot = _start(c)
@@ -377,3 +381,27 @@ def test_contract_type_is_what_export_writes(quad_export):
     out, result = quad_export
     assert isinstance(result.contract, PolicyContract)
     assert load_contract(out) == result.contract
+
+
+def test_cli_deploy_commands(quad_export, tmp_path, capsys):
+    from throwlab.cli import main
+
+    out, _ = quad_export
+    assert main(["replay", "--export-dir", str(out), "--out", str(tmp_path / "t.json")]) == 0
+    text = capsys.readouterr().out
+    assert "recorded" in text and "0.00 cm from the recorded landing point" in text
+    assert main(["replay", "--trajectory", str(tmp_path / "t.json")]) == 0
+    assert main(["sim2sim", "--export-dir", str(out), "--episodes", "3"]) == 0
+    assert "sim-to-sim on 3 targets" in capsys.readouterr().out
+    assert main(["bench", "deploy", "--export-dir", str(out), "--calls", "20", "--seconds", "0.1"]) == 0
+    assert "inference per step" in capsys.readouterr().out
+    assert main(["replay", "--trajectory", str(tmp_path / "missing.json")]) == 2
+    assert main(["sim2sim", "--export-dir", str(tmp_path), "--episodes", "3"]) == 2
+    assert "throwlab export" in capsys.readouterr().err
+
+
+def test_sim_to_sim_refuses_an_export_of_another_policy(quad_export):
+    from throwlab.deploy.sim2sim import sim_to_sim
+
+    with pytest.raises(ValueError, match="another policy"):
+        sim_to_sim("humanoid-distance-4m", export_dir=quad_export[0], num_episodes=2)

@@ -152,6 +152,19 @@ def test_cli_train_resume_eval_play_and_errors(tmp_path, capsys):
     assert "cannot read policy file" in capsys.readouterr().err
 
 
+def test_action_std_schedule_caps_the_learned_std(tmp_path):
+    cfg = tiny(5)
+    cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, init_noise_std=0.5, final_noise_std=0.1))
+    trainer = tr.Trainer(cfg, tmp_path / "run", quiet=True)
+    trainer.run()
+    std = trainer.runner.alg.get_policy().distribution.std_param.detach()
+    trainer.close()
+    # Capped at the line's value for the last iteration that started (4 of 0..4): 0.5 + (0.1 - 0.5) * 4 / 4.
+    assert float(std.max()) <= 0.1 + 1e-7
+    with pytest.raises(ValueError, match="final_noise_std"):
+        tr.PPOCfg(final_noise_std=0.0)
+
+
 def test_presets_cover_the_paper_and_say_where_they_differ():
     names = tr.preset_names()
     assert len(names) == 8

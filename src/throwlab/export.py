@@ -51,6 +51,19 @@ class ExportResult:
     reference_steps: int
 
 
+def policy_fingerprint(policy: Policy) -> str:
+    """sha256 over the actor's weights (names, shapes and float32 bytes, in name order)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for name, tensor in sorted(policy.actor.state_dict().items()):
+        t = tensor.detach().cpu().contiguous()
+        h.update(name.encode())
+        h.update(str(tuple(t.shape)).encode())
+        h.update(t.to(torch.float32).numpy().tobytes() if t.is_floating_point() else t.numpy().tobytes())
+    return h.hexdigest()
+
+
 def _throwlab_version() -> str:
     try:
         return version("throwlab")
@@ -131,6 +144,7 @@ def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dic
         recurrent=recurrent,
         trained_difficulty=dict(policy.difficulty),
         base_height_range_m=tuple(cfg.base_height_range_m or spec.base_height_range_m),
+        policy_sha256=policy_fingerprint(policy),
     )
 
 
@@ -174,9 +188,7 @@ def _reference_actions(policy: Policy, sequences: np.ndarray) -> np.ndarray:
     with torch.inference_mode():
         for seq in sequences:
             actor.reset()
-            acts = [
-                actor(TensorDict({"policy": torch.from_numpy(o[None])}, batch_size=[1])).numpy()[0] for o in seq
-            ]
+            acts = [actor(TensorDict({"policy": torch.from_numpy(o[None])}, batch_size=[1])).numpy()[0] for o in seq]
             out.append(np.stack(acts))
     return np.stack(out)
 
@@ -189,7 +201,9 @@ def _run_sequences(step, reset, sequences: np.ndarray) -> np.ndarray:
     return np.stack(out)
 
 
-def verify_export(directory: str | Path, observations: np.ndarray, reference_actions: np.ndarray) -> tuple[float, float]:
+def verify_export(
+    directory: str | Path, observations: np.ndarray, reference_actions: np.ndarray
+) -> tuple[float, float]:
     """Max |action − reference| of the ONNX (ONNX Runtime) and TorchScript files on observation sequences (E, T, D)."""
     from throwlab.deploy.contract import load_contract
     from throwlab.deploy.runtime import OnnxPolicy
@@ -225,7 +239,12 @@ def export_policy(
     actor_cfg = policy.actor_cfg
     if recurrent:
         rnn = policy.actor.rnn.rnn
-        actor_cfg = {"class_name": "RNNModel", "rnn_type": "gru", "rnn_num_layers": rnn.num_layers, "rnn_hidden_dim": rnn.hidden_size}
+        actor_cfg = {
+            "class_name": "RNNModel",
+            "rnn_type": "gru",
+            "rnn_num_layers": rnn.num_layers,
+            "rnn_hidden_dim": rnn.hidden_size,
+        }
     env = ThrowEnv(dataclasses.replace(policy.env_cfg, num_envs=1))
     contract = _contract(policy, env, samples, actor_cfg)
     _write_onnx(policy.actor, out / ONNX_FILE, recurrent)

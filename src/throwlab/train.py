@@ -45,6 +45,10 @@ class PPOCfg:
     gru_hidden_dim: int = 256
     init_noise_std: float = 0.5
     """Initial action noise std (paper: 0.5)."""
+    final_noise_std: float | None = None
+    """If set, the learned action std is capped by a line from ``init_noise_std`` (first iteration)
+    to this value (last iteration), applied at every iteration boundary (None: the paper's free std;
+    with entropy 0 it stays near its initial value)."""
     clip_param: float = 0.15
     num_steps_per_env: int = 26
     """Rollout length per env and iteration (paper: 26)."""
@@ -62,6 +66,10 @@ class PPOCfg:
     max_grad_norm: float = 1.0
     obs_normalization: bool = True
     """rsl_rl's empirical observation normaliser (saved with the model)."""
+
+    def __post_init__(self) -> None:
+        if not self.init_noise_std > 0 or (self.final_noise_std is not None and not self.final_noise_std > 0):
+            raise ValueError("init_noise_std and final_noise_std must be > 0")
 
     def to_rsl_rl(self, *, save_interval: int) -> dict[str, Any]:
         """The train config dict of rsl_rl 5.x."""
@@ -402,6 +410,20 @@ class Trainer:
             **cur.difficulty(self.cur_state, self.cfg.curriculum, full_body=self.cfg.env.body_mode == "full")
         )
 
+    def _cap_action_std(self) -> None:
+        """The optional std schedule (PPOCfg.final_noise_std), for the iteration about to start."""
+        ppo = self.cfg.ppo
+        if ppo.final_noise_std is None:
+            return
+        frac = min(1.0, self.iteration / max(1, self.cfg.max_iterations - 1))
+        cap = ppo.init_noise_std + frac * (ppo.final_noise_std - ppo.init_noise_std)
+        dist = self.runner.alg.get_policy().distribution
+        with torch.no_grad():
+            if getattr(dist, "std_type", "scalar") == "log":
+                dist.log_std_param.clamp_(max=math.log(cap))
+            else:
+                dist.std_param.clamp_(max=cap)
+
     def _threads(self, n: int) -> None:
         torch.set_num_threads(n if n > 0 else (os.cpu_count() or 1))
 
@@ -466,6 +488,7 @@ class Trainer:
         )
         self._apply_curriculum()
         self.iteration += 1
+        self._cap_action_std()
         self._progress(rec)
         last = self.iteration >= cfg.max_iterations
         if last or self.iteration % cfg.save_every == 0:

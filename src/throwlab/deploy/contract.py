@@ -98,6 +98,8 @@ class PolicyContract:
 
     trained_difficulty: dict[str, Any]
     base_height_range_m: tuple[float, float]
+    policy_sha256: str
+    """Fingerprint of the exported weights (:func:`throwlab.export.policy_fingerprint`)."""
 
     def __post_init__(self) -> None:
         if self.format != FORMAT:
@@ -123,7 +125,9 @@ class PolicyContract:
                 raise ValueError(f"metadata observation term {t.name!r} is not contiguous ({t.start}:{t.stop})")
             stop = t.stop
         if stop != self.observation_dim:
-            raise ValueError(f"metadata observation terms cover {stop} entries, observation_dim is {self.observation_dim}")
+            raise ValueError(
+                f"metadata observation terms cover {stop} entries, observation_dim is {self.observation_dim}"
+            )
         if not self.displacement_samples_m:
             raise ValueError("metadata displacement_samples_m is empty")
 
@@ -150,7 +154,9 @@ class PolicyContract:
         if not isinstance(data, dict):
             raise ValueError("metadata must be a JSON object")
         if data.get("format") != FORMAT:
-            raise ValueError(f"not a throwlab deploy metadata file (format {data.get('format')!r}, expected {FORMAT!r})")
+            raise ValueError(
+                f"not a throwlab deploy metadata file (format {data.get('format')!r}, expected {FORMAT!r})"
+            )
         known = {f.name for f in fields(cls)}
         missing = sorted(known - set(data))
         if missing:

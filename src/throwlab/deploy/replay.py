@@ -111,7 +111,9 @@ def record_trajectory(
     return traj, rec
 
 
-def replay(robot, trajectory: Trajectory, contract, *, safety: SafetyCfg | None = None, extra_ticks: int = 100, on_tick=None):
+def replay(
+    robot, trajectory: Trajectory, contract, *, safety: SafetyCfg | None = None, extra_ticks: int = 100, on_tick=None
+):
     """Play ``trajectory`` open loop on ``robot`` (real time unless it is simulated); returns the player."""
     if tuple(trajectory.joint_names) != tuple(contract.joint_names):
         raise ValueError("the trajectory's joints do not match the policy contract's")
@@ -150,11 +152,15 @@ def replay_in_sim(trajectory: Trajectory, *, export_dir: str | Path | None = Non
     contract = load_contract(export_dir or trajectory.export_dir)
     robot = MujocoRobot.from_contract(contract)
     start_xy = robot.base_pos_w[:2].copy()
-    target_w = target_position_w(
-        torch.from_numpy(robot.base_pos_w)[None].float(),
-        torch.from_numpy(robot.base_quat_w)[None].float(),
-        torch.tensor([trajectory.target], dtype=torch.float32),
-    )[0].double().numpy()
+    target_w = (
+        target_position_w(
+            torch.from_numpy(robot.base_pos_w)[None].float(),
+            torch.from_numpy(robot.base_quat_w)[None].float(),
+            torch.tensor([trajectory.target], dtype=torch.float32),
+        )[0]
+        .double()
+        .numpy()
+    )
     rec = ThrowRecord(target=trajectory.target, target_w=target_w)
     scorer = _ThrowScorer(robot, target_w, rec)
     if tuple(trajectory.joint_names) != tuple(contract.joint_names):

@@ -198,7 +198,10 @@ class SafetyMonitor:
         v, g = np.asarray(state.base_lin_vel_b_mps, np.float64), np.asarray(state.projected_gravity_b, np.float64)
         n = len(self.home)
         if q.shape != (n,) or qd.shape != (n,) or v.shape != (3,) or g.shape != (3,):
-            return "nan_state", f"state shapes {q.shape}, {qd.shape}, {v.shape}, {g.shape}; expected ({n},), ({n},), (3,), (3,)"
+            return (
+                "nan_state",
+                f"state shapes {q.shape}, {qd.shape}, {v.shape}, {g.shape}; expected ({n},), ({n},), (3,), (3,)",
+            )
         if not (np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(v).all() and np.isfinite(g).all()):
             return "nan_state", "non-finite joint or IMU reading"
         margin = self.safety.joint_limit_margin_rad

@@ -199,7 +199,7 @@ def sim_to_sim(
 ) -> SimToSimResult:
     """``throwlab eval`` (domain randomisation off) vs the exported policy on MujocoRobot, same targets."""
     from throwlab.evaluate import evaluate_episodes
-    from throwlab.export import export_policy
+    from throwlab.export import export_policy, policy_fingerprint
     from throwlab.policies import load_policy
 
     policy = load_policy(policy_name_or_path)
@@ -207,6 +207,10 @@ def sim_to_sim(
         export_dir = Path(tempfile.mkdtemp(prefix="throwlab-export-"))
         export_policy(policy, export_dir)
     contract = load_contract(export_dir)
+    if contract.policy_sha256 != policy_fingerprint(policy):
+        raise ValueError(
+            f"{export_dir} holds an export of another policy (preset {contract.preset!r}); export this one"
+        )
     rec = evaluate_episodes(policy, num_episodes=num_episodes, seed=seed, domain_randomization=False)
     controller = load_exported(export_dir, safety=safety, seed=seed)
     robot = MujocoRobot.from_contract(contract)
@@ -228,5 +232,3 @@ def sim_to_sim(
         max_tilt_rad=float(max(t.max_tilt_rad for t in throws)),
         faults=sum(len(t.faults) for t in throws),
     )
-
-
