@@ -16,6 +16,18 @@ import tyro  # noqa: E402
 RobotName = Literal["quadruped_arm", "humanoid"]
 
 
+def parse_target(text: str) -> tuple[float, float, float]:
+    """ "θ̃,φ,r" (commas or spaces) → a checked (θ̃, φ rad, r m)."""
+    parts = text.replace(",", " ").split()
+    try:
+        theta, phi, r = (float(p) for p in parts)
+    except ValueError:
+        raise ValueError(f"target must be three numbers theta_tilde,phi_rad,r_m; got {text!r}") from None
+    if not (0.0 <= theta <= 1.0) or not (r > 0) or phi != phi:
+        raise ValueError(f"target needs 0 <= theta_tilde <= 1 and r > 0; got {text!r}")
+    return theta, phi % (2 * 3.141592653589793), r
+
+
 @dataclass(kw_only=True)
 class BenchSim:
     """Physics steps/s of raw mujoco.batch vs the throwlab simulator layer, measured in one run."""
@@ -176,11 +188,13 @@ class Play:
     """A shipped policy name or a policy.pt path (a training run writes RUN/policy.pt)."""
     out: str = "throw.mp4"
     """Output MP4."""
+    video: str | None = None
+    """Same as --out."""
     seed: int = 0
     distance: float | None = None
     """Override the target distance (m)."""
-    target: tuple[float, float, float] | None = None
-    """Override the target: theta_tilde phi_rad r_m."""
+    target: str | None = None
+    """Override the target: "theta_tilde,phi_rad,r_m", e.g. 0.2,0.5,5 (θ̃ = height / r)."""
     viewer: bool = False
     """Open mujoco.viewer instead (needs a display)."""
     width: int = 640
@@ -194,10 +208,10 @@ class Play:
             return
         out = record_throw(
             self.policy,
-            self.out,
+            self.video or self.out,
             seed=self.seed,
             distance_m=self.distance,
-            target=self.target,
+            target=parse_target(self.target) if self.target else None,
             width=self.width,
             height=self.height,
         )
@@ -208,7 +222,7 @@ class Play:
 
 @dataclass(kw_only=True)
 class Eval:
-    """Evaluate a policy on held-out targets: mean/std throw error and stability over N episodes."""
+    """Evaluate a policy on held-out targets: E predicted and simulated, stability, failures (JSON + Markdown)."""
 
     policy: str = "quadruped_arm-distance-4m"
     """A shipped policy name or a policy.pt path."""
@@ -217,28 +231,49 @@ class Eval:
     """Seed of the held-out targets (training runs use 0.. by default)."""
     no_randomization: bool = False
     """Evaluate the nominal system (domain randomisation off)."""
+    actions: Literal["mean", "sampled", "both"] = "both"
+    """The policy's mean actions, actions sampled from its Gaussian (the paper's stability protocol), or both."""
     r_range: tuple[float, float] | None = None
     """Target distance range (m), e.g. 3 8 (default: the policy's final training range)."""
     out: str | None = None
-    """Also write the result as JSON here."""
+    """Write metrics.json and summary.md into this directory."""
 
     def run(self) -> None:
         import json
+        from pathlib import Path
 
-        from throwlab.evaluate import evaluate_policy
+        from throwlab.evaluate import evaluate_policy, summary_markdown
         from throwlab.policies import load_policy
 
-        result = evaluate_policy(
-            load_policy(self.policy),
-            num_episodes=self.episodes,
-            seed=self.seed,
-            domain_randomization=not self.no_randomization,
-            target_r_range_m=self.r_range,
-        )
-        print(result.report())
+        if self.episodes < 1:
+            raise ValueError("episodes must be >= 1")
+        policy = load_policy(self.policy)
+        modes = ["mean", "sampled"] if self.actions == "both" else [self.actions]
+        results = {
+            mode: evaluate_policy(
+                policy,
+                num_episodes=self.episodes,
+                seed=self.seed,
+                domain_randomization=not self.no_randomization,
+                target_r_range_m=self.r_range,
+                sample_actions=mode == "sampled",
+            )
+            for mode in modes
+        }
+        for result in results.values():
+            print(result.report())
         if self.out:
-            with open(self.out, "w") as f:
-                json.dump(result.to_dict(), f, indent=2)
+            out = Path(self.out)
+            out.mkdir(parents=True, exist_ok=True)
+            command = f"throwlab eval --policy {self.policy} --episodes {self.episodes} --seed {self.seed}"
+            command += " --no-randomization" if self.no_randomization else ""
+            command += f" --actions {self.actions}"
+            command += f" --r-range {self.r_range[0]:g} {self.r_range[1]:g}" if self.r_range else ""
+            (out / "metrics.json").write_text(
+                json.dumps({"policy": self.policy, "command": command, **{m: r.to_dict() for m, r in results.items()}}, indent=2)
+            )
+            (out / "summary.md").write_text(summary_markdown(self.policy, results, command))
+            print(f"wrote {out / 'metrics.json'} and {out / 'summary.md'}")
 
 
 @dataclass(kw_only=True)

@@ -1,4 +1,10 @@
-"""Evaluation of a policy on held-out targets: one episode per env, deterministic actions."""
+"""Evaluation of a policy on held-out targets: one episode per env.
+
+Actions are the policy's mean by default, or sampled from its Gaussian (the paper measured
+stability that way). Every throw's E is reported twice: as the reward predicts it (projectile
+equations once the ball is 25 cm from the hand) and along the simulated flight (the closest
+approach of the ball's path to the target until it lands).
+"""
 
 from __future__ import annotations
 
@@ -12,20 +18,52 @@ from throwlab.policies import Policy
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 
 
+FAILURE_REASONS = (
+    "fell_before_release",
+    "fell_after_release",
+    "no_release",
+    "released_not_scored",
+    "time_limit",
+    "diverged",
+)
+
+
+def _stats(values: torch.Tensor) -> tuple[float, float, float]:
+    """(mean, std, median) of the finite entries; NaN where there are none (std: fewer than 2)."""
+    v = values[~torch.isnan(values)].double()
+    if v.numel() == 0:
+        return math.nan, math.nan, math.nan
+    return float(v.mean()), float(v.std()) if v.numel() > 1 else math.nan, float(v.median())
+
+
 @dataclasses.dataclass(frozen=True)
 class EvalResult:
     episodes: int
     throws: int
     mean_throw_error_m: float
+    """E as the reward predicts it (projectile equations once the ball is 25 cm from the hand)."""
     std_throw_error_m: float
     median_throw_error_m: float
     stability_rate: float
+    """Share of episodes with r_stab = 1 (thrown, waited, did not fall)."""
     fall_rate: float
     mean_release_speed_mps: float
     target_r_range_m: tuple[float, float]
     stability_wait_s: float
     domain_randomization: bool
     seed: int
+    sample_actions: bool = False
+    """Actions sampled from the policy's Gaussian (the paper's stability protocol) or its mean."""
+    mean_simulated_error_m: float = math.nan
+    """E measured along the simulated flight (closest approach of the ball's path to the target)."""
+    std_simulated_error_m: float = math.nan
+    median_simulated_error_m: float = math.nan
+    mean_abs_predicted_minus_simulated_m: float = math.nan
+    max_abs_predicted_minus_simulated_m: float = math.nan
+    flights_truncated: int = 0
+    """Throws whose episode ended before the ball landed (their flight completed in closed form)."""
+    failures: dict[str, int] = dataclasses.field(default_factory=dict)
+    """Unstable episodes by reason (:data:`FAILURE_REASONS`)."""
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -33,10 +71,11 @@ class EvalResult:
     def report(self) -> str:
         return (
             f"{self.episodes} episodes (targets r in [{self.target_r_range_m[0]:g}, {self.target_r_range_m[1]:g}] m, "
-            f"wait {self.stability_wait_s:g} s, DR {'on' if self.domain_randomization else 'off'}, seed {self.seed}): "
+            f"wait {self.stability_wait_s:g} s, DR {'on' if self.domain_randomization else 'off'}, "
+            f"{'sampled' if self.sample_actions else 'mean'} actions, seed {self.seed}): "
             f"throw error {self.mean_throw_error_m:.3f} ± {self.std_throw_error_m:.3f} m "
-            f"(median {self.median_throw_error_m:.3f}), stable {100 * self.stability_rate:.1f} %, "
-            f"fell {100 * self.fall_rate:.1f} %, {self.throws} thrown"
+            f"(median {self.median_throw_error_m:.3f}; simulated flight {self.mean_simulated_error_m:.3f}), "
+            f"stable {100 * self.stability_rate:.1f} %, fell {100 * self.fall_rate:.1f} %, {self.throws} thrown"
         )
 
 
@@ -47,12 +86,17 @@ class EpisodeRecords:
     command: torch.Tensor
     """(n, 3) (θ̃, φ rad, r m) of each episode's target."""
     throw_error_m: torch.Tensor
-    """(n,) E (m); NaN where the ball was never thrown."""
+    """(n,) E (m) as the reward predicts it; NaN where the ball was never thrown."""
     release_speed_mps: torch.Tensor
     stable: torch.Tensor
     fell: torch.Tensor
     target_r_range_m: tuple[float, float]
     stability_wait_s: float
+    simulated_error_m: torch.Tensor
+    """(n,) E along the simulated flight (m); NaN where not thrown."""
+    flight_truncated: torch.Tensor
+    failure: list[str]
+    """Per episode: "" if stable, else one of :data:`FAILURE_REASONS`."""
 
 
 @torch.inference_mode()
@@ -94,11 +138,13 @@ def evaluate_episodes(
     domain_randomization: bool = True,
     target_r_range_m: tuple[float, float] | None = None,
     stability_wait_s: float | None = None,
+    sample_actions: bool = False,
 ) -> EpisodeRecords:
     """Run ``num_episodes`` envs for one episode each on targets the training never drew (own seed).
 
     Difficulty is the policy's final training difficulty unless overridden. Domain randomisation
-    as in training by default.
+    as in training by default. ``sample_actions`` draws actions from the policy's Gaussian with a
+    generator seeded from ``seed`` (torch's global generator is restored afterwards).
     """
     if num_episodes < 1:
         raise ValueError("num_episodes must be >= 1")
@@ -125,21 +171,37 @@ def evaluate_episodes(
     n = num_episodes
     active = torch.ones(n, dtype=torch.bool)
     error = torch.full((n,), math.nan)
+    simulated = torch.full((n,), math.nan)
     speed = torch.full((n,), math.nan)
     stable = torch.zeros(n, dtype=torch.bool)
     fell = torch.zeros(n, dtype=torch.bool)
-    for _ in range(env.max_episode_length + 1):
-        obs, _, dones, _ = env.step(policy(obs))
-        policy.reset(dones)
-        out = env.last_outcomes
-        first = out.ended & active
-        error = torch.where(first & out.thrown, out.throw_error_m, error)
-        speed = torch.where(first & out.thrown, out.release_speed_mps, speed)
-        stable |= first & out.stable
-        fell |= first & out.fell
-        active &= ~first
-        if not bool(active.any()):
-            break
+    truncated = torch.zeros(n, dtype=torch.bool)
+    failure = [""] * n
+    rng_state = torch.get_rng_state()
+    if sample_actions:
+        torch.manual_seed(seed)
+    try:
+        for _ in range(env.max_episode_length + 1):
+            obs, _, dones, _ = env.step(policy.sample(obs) if sample_actions else policy(obs))
+            policy.reset(dones)
+            out = env.last_outcomes
+            first = out.ended & active
+            thrown = first & out.thrown
+            error = torch.where(thrown, out.throw_error_m, error)
+            simulated = torch.where(thrown, out.simulated_error_m, simulated)
+            speed = torch.where(thrown, out.release_speed_mps, speed)
+            truncated |= thrown & out.flight_truncated
+            stable |= first & out.stable
+            fell |= first & out.fell
+            for i in (first & ~out.stable).nonzero().squeeze(1).tolist():
+                failure[i] = _failure_reason(out, i)
+            active &= ~first
+            if not bool(active.any()):
+                break
+    finally:
+        torch.set_rng_state(rng_state)
+    for i in active.nonzero().squeeze(1).tolist():
+        failure[i] = "diverged"
     return EpisodeRecords(
         command=command,
         throw_error_m=error,
@@ -148,7 +210,21 @@ def evaluate_episodes(
         fell=fell,
         target_r_range_m=tuple(env.difficulty.target_r_range_m),
         stability_wait_s=env.difficulty.stability_wait_s,
+        simulated_error_m=simulated,
+        flight_truncated=truncated,
+        failure=failure,
     )
+
+
+def _failure_reason(out, i: int) -> str:
+    """Why episode ``i`` of an ended batch did not earn r_stab (see :data:`FAILURE_REASONS`)."""
+    if bool(out.fell[i]):
+        return "fell_after_release" if bool(out.released[i]) else "fell_before_release"
+    if not bool(out.release_commanded[i]):
+        return "no_release"
+    if not bool(out.thrown[i]):
+        return "released_not_scored"
+    return "time_limit"
 
 
 def evaluate_policy(
@@ -159,6 +235,7 @@ def evaluate_policy(
     domain_randomization: bool = True,
     target_r_range_m: tuple[float, float] | None = None,
     stability_wait_s: float | None = None,
+    sample_actions: bool = False,
 ) -> EvalResult:
     """Summary of :func:`evaluate_episodes`: a throw that never happens counts as unstable and has no error."""
     rec = evaluate_episodes(
@@ -168,21 +245,85 @@ def evaluate_policy(
         domain_randomization=domain_randomization,
         target_r_range_m=target_r_range_m,
         stability_wait_s=stability_wait_s,
+        sample_actions=sample_actions,
     )
-    error, speed = rec.throw_error_m, rec.release_speed_mps
-    thrown = ~torch.isnan(error)
-    e = error[thrown].double()
+    thrown = ~torch.isnan(rec.throw_error_m)
+    mean, std, median = _stats(rec.throw_error_m)
+    sim_mean, sim_std, sim_median = _stats(rec.simulated_error_m)
+    diff = (rec.throw_error_m - rec.simulated_error_m).abs()[thrown]
+    failures = {reason: rec.failure.count(reason) for reason in FAILURE_REASONS if reason in rec.failure}
     return EvalResult(
         episodes=num_episodes,
         throws=int(thrown.sum()),
-        mean_throw_error_m=float(e.mean()) if e.numel() else math.nan,
-        std_throw_error_m=float(e.std()) if e.numel() > 1 else math.nan,
-        median_throw_error_m=float(e.median()) if e.numel() else math.nan,
+        mean_throw_error_m=mean,
+        std_throw_error_m=std,
+        median_throw_error_m=median,
         stability_rate=float(rec.stable.float().mean()),
         fall_rate=float(rec.fell.float().mean()),
-        mean_release_speed_mps=float(speed[thrown].double().mean()) if e.numel() else math.nan,
+        mean_release_speed_mps=_stats(rec.release_speed_mps)[0],
         target_r_range_m=rec.target_r_range_m,
         stability_wait_s=rec.stability_wait_s,
         domain_randomization=domain_randomization,
         seed=seed,
+        sample_actions=sample_actions,
+        mean_simulated_error_m=sim_mean,
+        std_simulated_error_m=sim_std,
+        median_simulated_error_m=sim_median,
+        mean_abs_predicted_minus_simulated_m=float(diff.double().mean()) if diff.numel() else math.nan,
+        max_abs_predicted_minus_simulated_m=float(diff.max()) if diff.numel() else math.nan,
+        flights_truncated=int(rec.flight_truncated.sum()),
+        failures=failures,
     )
+
+
+def summary_markdown(policy_name: str, results: dict[str, EvalResult], command: str) -> str:
+    """A Markdown summary of one or more evaluations of a policy (columns: the action modes)."""
+    cols = list(results)
+    first = results[cols[0]]
+
+    def row(label: str, fmt) -> str:
+        return f"| {label} | " + " | ".join(fmt(results[c]) for c in cols) + " |"
+
+    def m(v: float) -> str:
+        return "–" if v != v else f"{v:.3f}"
+
+    lines = [
+        f"# Evaluation of `{policy_name}`",
+        "",
+        f"{first.episodes} held-out targets (seed {first.seed}), r in [{first.target_r_range_m[0]:g}, "
+        f"{first.target_r_range_m[1]:g}] m, stability wait {first.stability_wait_s:g} s, domain randomisation "
+        f"{'on' if first.domain_randomization else 'off'}. Reproduce: `{command}`",
+        "",
+        "| | " + " | ".join(f"{c} actions" for c in cols) + " |",
+        "|---|" + "---|" * len(cols),
+        row(
+            "throw error E, predicted (m): mean ± std",
+            lambda r: f"{m(r.mean_throw_error_m)} ± {m(r.std_throw_error_m)}",
+        ),
+        row("E predicted, median (m)", lambda r: m(r.median_throw_error_m)),
+        row(
+            "E along the simulated flight (m): mean ± std",
+            lambda r: f"{m(r.mean_simulated_error_m)} ± {m(r.std_simulated_error_m)}",
+        ),
+        row("E simulated, median (m)", lambda r: m(r.median_simulated_error_m)),
+        row(
+            "\\|predicted − simulated\\| (m): mean / max",
+            lambda r: f"{m(r.mean_abs_predicted_minus_simulated_m)} / {m(r.max_abs_predicted_minus_simulated_m)}",
+        ),
+        row("stable (paper's r_stab = 1)", lambda r: f"{100 * r.stability_rate:.1f} %"),
+        row("fell", lambda r: f"{100 * r.fall_rate:.1f} %"),
+        row("thrown", lambda r: f"{r.throws} / {r.episodes}"),
+        row("release speed (m/s), mean", lambda r: m(r.mean_release_speed_mps)),
+        row("flights cut short by the episode end", lambda r: str(r.flights_truncated)),
+        row(
+            "failures",
+            lambda r: ", ".join(f"{k} {v}" for k, v in r.failures.items()) or "none",
+        ),
+        "",
+        "E predicted: the reward's projectile-motion prediction once the ball is 25 cm from the hand. "
+        "E simulated: the closest approach of the simulated ball path to the target until it lands "
+        "(MuJoCo's semi-implicit Euler flight sags ~1.5 cm below the exact parabola after 0.6 s). "
+        "Sampled actions are drawn from the policy's Gaussian, as in training; the paper measured "
+        "stability that way.",
+    ]
+    return "\n".join(lines) + "\n"

@@ -30,7 +30,9 @@ def make_play_env(policy: Policy, *, seed: int, distance_m: float | None, target
     knobs = dict(policy.difficulty)
     if target is not None:
         theta, phi, r = target
-        cfg = dataclasses.replace(cfg, theta_tilde_range=(theta, theta), phi_range_rad=(phi, phi))
+        # The general task's sampler with degenerate ranges draws exactly this target (the distance
+        # task's would put it straight ahead on the ground).
+        cfg = dataclasses.replace(cfg, task="general", theta_tilde_range=(theta, theta), phi_range_rad=(phi, phi))
         knobs["target_r_range_m"] = (r, r)
     elif distance_m is not None:
         knobs["target_r_range_m"] = (distance_m, distance_m)

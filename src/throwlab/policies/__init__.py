@@ -41,6 +41,11 @@ class Policy:
     def __call__(self, obs: TensorDict) -> torch.Tensor:
         return self.actor(obs)
 
+    @torch.inference_mode()
+    def sample(self, obs: TensorDict) -> torch.Tensor:
+        """Actions drawn from the policy's Gaussian (torch's global generator), as in training."""
+        return self.actor(obs, stochastic_output=True)
+
     def reset(self, dones: torch.Tensor | None = None) -> None:
         """Clear a recurrent actor's memory where an episode ended, or all of it (None; no-op for MLPs).
 

@@ -84,6 +84,14 @@ class EpisodeOutcomes:
     """(N,) bool: r_stab = 1."""
     fell: torch.Tensor
     target_r_m: torch.Tensor
+    simulated_error_m: torch.Tensor
+    """(N,) closest approach (m) of the simulated ball path to the target (where thrown); a flight
+    the episode's end cut short is completed by the drag-free parabola from its last sample."""
+    flight_truncated: torch.Tensor
+    """(N,) bool: the episode ended before the ball reached the ground."""
+    release_commanded: torch.Tensor
+    released: torch.Tensor
+    timed_out: torch.Tensor
 
 
 @dataclass
@@ -418,6 +426,34 @@ class ThrowEnv(VecEnv):
         starts = st.released & ~st.in_flight & (far | on_ground)
         scored_now = torch.zeros_like(starts)
 
+        # Follow the simulated flight (in both modes: the reward uses it in ``simulated`` mode,
+        # evaluation reports it in both). Before this step's sample the ball was airborne at
+        # (last_pos, last_vel); it touched the ground during the step if its free parabola from
+        # there reaches the ball's resting height within one control step.
+        following = st.in_flight & ~st.flight_landed
+        lands = on_ground & starts
+        if bool(following.any()):
+            r_ball = self.sim.ball_radius_m
+            t_ground = ballistics.ground_time(
+                st.flight_last_pos_w[:, 2] - r_ball, st.flight_last_vel_w[:, 2], ballistics.GRAVITY_M_S2
+            )
+            lands_now = following & ((t_ground <= self.control_dt_s) | on_ground)
+            airborne = following & ~lands_now
+            chord = ballistics.segment_distance(st.flight_last_pos_w, ball_pos, target)
+            st.flight_error_m[:] = torch.where(airborne, torch.minimum(st.flight_error_m, chord), st.flight_error_m)
+            lands = lands | lands_now
+        else:
+            airborne = following
+        st.flight_error_m[:] = torch.where(starts, torch.linalg.vector_norm(ball_pos - target, dim=1), st.flight_error_m)
+        track = airborne | starts
+        st.flight_last_pos_w[:] = torch.where(track[:, None], ball_pos, st.flight_last_pos_w)
+        st.flight_last_vel_w[:] = torch.where(track[:, None], ball_vel, st.flight_last_vel_w)
+        if bool(lands.any()):
+            # The final partial step, where the floor contact would bend the path: the free parabola.
+            tail = ballistics.min_distance(st.flight_last_pos_w[lands], st.flight_last_vel_w[lands], target[lands])
+            st.flight_error_m[lands] = torch.minimum(st.flight_error_m[lands], tail)
+        st.flight_landed |= lands
+
         if cfg.throw_eval == "predicted":
             if bool(starts.any()):
                 e = ballistics.min_distance(
@@ -426,33 +462,7 @@ class ThrowEnv(VecEnv):
                 st.throw_error_m[starts] = e
                 scored_now = starts
         else:
-            # Follow the simulated flight. Before this step's sample the ball was airborne at
-            # (last_pos, last_vel); it touched the ground during the step if its free parabola
-            # from there reaches the ball's resting height within one control step.
-            following = st.in_flight & ~st.throw_scored
-            r_ball = self.sim.ball_radius_m
-            lands = following & (
-                (
-                    ballistics.ground_time(
-                        st.flight_last_pos_w[:, 2] - r_ball, st.flight_last_vel_w[:, 2], ballistics.GRAVITY_M_S2
-                    )
-                    <= self.control_dt_s
-                )
-                | on_ground
-            )
-            airborne = following & ~lands
-            chord = ballistics.segment_distance(st.flight_last_pos_w, ball_pos, target)
-            st.throw_error_m[:] = torch.where(airborne, torch.minimum(st.throw_error_m, chord), st.throw_error_m)
-            st.throw_error_m[:] = torch.where(
-                starts, torch.linalg.vector_norm(ball_pos - target, dim=1), st.throw_error_m
-            )
-            track = airborne | starts
-            st.flight_last_pos_w[:] = torch.where(track[:, None], ball_pos, st.flight_last_pos_w)
-            st.flight_last_vel_w[:] = torch.where(track[:, None], ball_vel, st.flight_last_vel_w)
-            lands = lands | (starts & on_ground)
-            if bool(lands.any()):
-                tail = ballistics.min_distance(st.flight_last_pos_w[lands], st.flight_last_vel_w[lands], target[lands])
-                st.throw_error_m[lands] = torch.minimum(st.throw_error_m[lands], tail)
+            st.throw_error_m[:] = torch.where(lands, st.flight_error_m, st.throw_error_m)
             scored_now = lands
         st.in_flight |= starts
         st.throw_scored |= scored_now
@@ -540,6 +550,13 @@ class ThrowEnv(VecEnv):
         n_div = int(diverged.sum())
         self.divergences_total += n_div
         ended = dones & ~diverged
+        simulated = st.flight_error_m.clone()
+        truncated = ended & st.in_flight & ~st.flight_landed
+        if bool(truncated.any()):
+            tail = ballistics.min_distance(
+                st.flight_last_pos_w[truncated], st.flight_last_vel_w[truncated], st.target_pos_w[truncated]
+            )
+            simulated[truncated] = torch.minimum(simulated[truncated], tail)
         self.last_outcomes = EpisodeOutcomes(
             ended=ended,
             thrown=st.throw_scored.clone(),
@@ -548,6 +565,11 @@ class ThrowEnv(VecEnv):
             stable=r_stab > 0,
             fell=st.fell.clone(),
             target_r_m=st.command[:, 2].clone(),
+            simulated_error_m=simulated,
+            flight_truncated=truncated,
+            release_commanded=st.release_cmd_step >= 0,
+            released=st.released.clone(),
+            timed_out=timeout.clone(),
         )
         log: dict[str, float | torch.Tensor] = {
             "/sim/divergences_total": float(self.divergences_total),

@@ -40,6 +40,10 @@ class ThrowState:
     """(N,) bool: r_throw has been paid (once per episode)."""
     throw_error_m: torch.Tensor
     """(N,) E (m) of the scored throw; running minimum along the flight in ``simulated`` mode."""
+    flight_error_m: torch.Tensor
+    """(N,) closest approach (m) of the simulated ball path to the target so far (both modes)."""
+    flight_landed: torch.Tensor
+    """(N,) bool: the simulated flight has reached the ground."""
     flight_last_pos_w: torch.Tensor
     """(N, 3) ball position (m) at the previous step of the simulated flight."""
     flight_last_vel_w: torch.Tensor
@@ -71,6 +75,8 @@ class ThrowState:
             in_flight=b(),
             throw_scored=b(),
             throw_error_m=f(),
+            flight_error_m=f(),
+            flight_landed=b(),
             flight_last_pos_w=f(3),
             flight_last_vel_w=f(3),
             fell=b(),

@@ -1,0 +1,125 @@
+"""Evaluation: predicted and simulated E, sampled actions, failure reasons, the JSON/Markdown output."""
+
+import dataclasses
+import json
+import math
+
+import pytest
+import torch
+
+from throwlab.cli import main, parse_target
+from throwlab.evaluate import evaluate_episodes, evaluate_policy, summary_markdown
+from throwlab.policies import Policy, load_policy
+from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg
+
+
+@pytest.fixture(scope="module")
+def quad():
+    return load_policy("quadruped_arm-distance-4m")
+
+
+def test_shipped_policy_eval_is_finite_and_predicted_matches_simulated(quad):
+    r = evaluate_policy(quad, num_episodes=48, seed=99)
+    assert r.throws == 48 and math.isfinite(r.mean_throw_error_m) and math.isfinite(r.mean_simulated_error_m)
+    assert 0.0 < r.mean_throw_error_m < 1.0 and r.mean_release_speed_mps > 3.0
+    # Drag-free throws: the projectile prediction and the simulated flight agree within 5 cm.
+    assert r.max_abs_predicted_minus_simulated_m < 0.05
+    assert r.mean_abs_predicted_minus_simulated_m > 0.0  # two different measurements, not one copied
+    assert r.flights_truncated == 0 and sum(r.failures.values()) == round(48 * (1 - r.stability_rate))
+
+
+def test_sampled_actions_are_seeded_and_differ_from_the_mean(quad):
+    rng = torch.get_rng_state()
+    a = evaluate_policy(quad, num_episodes=16, seed=5, sample_actions=True)
+    b = evaluate_policy(quad, num_episodes=16, seed=5, sample_actions=True)
+    m = evaluate_policy(quad, num_episodes=16, seed=5)
+    assert a.mean_throw_error_m == b.mean_throw_error_m and a.sample_actions and not m.sample_actions
+    assert a.mean_throw_error_m != m.mean_throw_error_m
+    assert torch.equal(torch.get_rng_state(), rng)  # the caller's random stream is untouched
+
+
+class _Constant(torch.nn.Module):
+    """An 'actor' that always outputs the same action (release column included)."""
+
+    def __init__(self, action: torch.Tensor) -> None:
+        super().__init__()
+        self.action = action
+
+    def forward(self, obs, stochastic_output: bool = False):
+        return self.action.expand(obs["policy"].shape[0], -1)
+
+    def reset(self, dones=None):
+        pass
+
+
+def _constant_policy(release: float) -> Policy:
+    cfg = ThrowEnvCfg(num_envs=1, episode_length_s=1.0, stability_wait_s=0.2)
+    env = ThrowEnv(cfg)
+    action = torch.zeros(1, env.num_actions)
+    action[0, -1] = release
+    knobs = {"target_r_range_m": (4.0, 4.0), "body_action_scale": 1.0, "stability_wait_s": 0.2}
+    return Policy(_Constant(action), cfg, knobs, env.observation_layouts(), {})
+
+
+def test_failure_reasons_at_hand_made_policies():
+    never = evaluate_episodes(_constant_policy(-1.0), num_episodes=6, seed=1)
+    assert never.failure == ["no_release"] * 6 and torch.isnan(never.throw_error_m).all()
+    # Releasing from the home pose drops the ball: scored when it reaches the ground, stable.
+    drop = evaluate_policy(_constant_policy(2.0), num_episodes=6, seed=1)
+    assert drop.throws == 6 and drop.stability_rate == 1.0 and drop.failures == {}
+    assert 3.0 < drop.mean_throw_error_m < 4.5
+
+
+def test_env_tracks_the_simulated_flight_in_predicted_mode_as_simulated_mode_scores_it():
+    """The same episode in both modes: the predicted-mode env's simulated E equals the simulated-mode score."""
+    actions = torch.zeros(150, 1, 19)
+    actions[:20, 0, 12:18] = torch.linspace(-1.5, 1.5, 20)[:, None] * torch.tensor([0.0, 1.0, 0.5, 0.0, 1.0, 0.0])
+    actions[8, 0, -1] = 2.0
+    errors = {}
+    for mode in ("predicted", "simulated"):
+        cfg = ThrowEnvCfg(
+            num_envs=1,
+            throw_eval=mode,
+            domain_randomization=DomainRandomizationCfg(enabled=False),
+            stability_wait_s=1.5,
+            body_action_scale=0.0,
+        )
+        env = ThrowEnv(cfg)
+        for k in range(150):
+            env.step(actions[k])
+            out = env.last_outcomes
+            if bool(out.ended[0]):
+                errors[mode] = (float(out.throw_error_m[0]), float(out.simulated_error_m[0]))
+                assert bool(out.thrown[0]) and not bool(out.flight_truncated[0])
+                break
+    assert set(errors) == {"predicted", "simulated"}
+    assert errors["predicted"][1] == pytest.approx(errors["simulated"][0], abs=1e-6)
+    assert errors["simulated"][1] == pytest.approx(errors["simulated"][0], abs=1e-6)
+    assert abs(errors["predicted"][0] - errors["predicted"][1]) < 0.05
+
+
+def test_cli_eval_writes_json_and_markdown(tmp_path, capsys):
+    out = tmp_path / "ev"
+    assert main(["eval", "--episodes", "8", "--seed", "3", "--out", str(out)]) == 0
+    data = json.loads((out / "metrics.json").read_text())
+    assert set(data) >= {"policy", "command", "mean", "sampled"}
+    assert data["mean"]["episodes"] == 8 and data["sampled"]["sample_actions"] is True
+    md = (out / "summary.md").read_text()
+    assert "E along the simulated flight" in md and "--actions both" in md
+    assert main(["eval", "--episodes", "0"]) == 2
+    assert "episodes must be >= 1" in capsys.readouterr().err
+
+
+def test_summary_markdown_table_has_one_column_per_mode(quad):
+    r = evaluate_policy(quad, num_episodes=4, seed=1)
+    md = summary_markdown("p", {"mean": r, "x": dataclasses.replace(r, failures={"no_release": 2})}, "cmd")
+    header = [line for line in md.splitlines() if line.startswith("| |")][0]
+    assert header.count("|") == 4 and "no_release 2" in md
+
+
+def test_play_target_parsing():
+    assert parse_target("0.2,1.0,5") == (0.2, 1.0, 5.0)
+    assert parse_target("0 0 4") == (0.0, 0.0, 4.0)
+    for bad in ("1,2", "2,0,1", "0,0,-1", "a,b,c"):
+        with pytest.raises(ValueError, match="target"):
+            parse_target(bad)
