@@ -17,7 +17,6 @@ import torch
 from throwlab.policies import Policy
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 
-
 FAILURE_REASONS = (
     "fell_before_release",
     "fell_after_release",
