@@ -123,3 +123,26 @@ def test_play_target_parsing():
     for bad in ("1,2", "2,0,1", "0,0,-1", "a,b,c"):
         with pytest.raises(ValueError, match="target"):
             parse_target(bad)
+
+
+@pytest.mark.slow
+def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
+    out = tmp_path / "smoke"
+    assert main(["reproduce", "--scale", "smoke", "--out", str(out)]) == 0
+    report = (out / "REPORT.md").read_text()
+    for section in ("## Distance task", "## General task", "## Ablations", "## Payload", "figures/distance_error.png"):
+        assert section in report
+    for fig in ("distance_error.png", "polar_diff_humanoid.png", "polar_diff_quadruped_arm.png"):
+        assert (out / "figures" / fig).stat().st_size > 1000
+    first = capsys.readouterr().out
+    assert first.count("  training ") == 10
+    # A run killed mid-way (checkpoints, no final policy) resumes; finished jobs and evaluations are reused.
+    run = out / "runs" / "humanoid-general-arm-s0"
+    (run / "policy.pt").unlink()
+    (run / "metrics.json").unlink()
+    for stale in ("humanoid-general-arm-s0.json", "heatmap-humanoid-general-arm-s0.json"):
+        (out / "evals" / stale).unlink()
+    assert main(["reproduce", "--scale", "smoke", "--out", str(out)]) == 0
+    second = capsys.readouterr().out
+    assert "  training " not in second and second.count("  resuming ") == 1
+    assert (run / "policy.pt").exists()

@@ -270,10 +270,28 @@ class Eval:
             command += f" --actions {self.actions}"
             command += f" --r-range {self.r_range[0]:g} {self.r_range[1]:g}" if self.r_range else ""
             (out / "metrics.json").write_text(
-                json.dumps({"policy": self.policy, "command": command, **{m: r.to_dict() for m, r in results.items()}}, indent=2)
+                json.dumps(
+                    {"policy": self.policy, "command": command, **{m: r.to_dict() for m, r in results.items()}},
+                    indent=2,
+                )
             )
             (out / "summary.md").write_text(summary_markdown(self.policy, results, command))
             print(f"wrote {out / 'metrics.json'} and {out / 'summary.md'}")
+
+
+@dataclass(kw_only=True)
+class Reproduce:
+    """Train every configuration of the paper, evaluate, draw and write REPORT.md (resumable)."""
+
+    scale: Literal["smoke", "cpu", "paper"] = "smoke"
+    """smoke: minutes, checks the pipeline; cpu: the committed results/ (hours on 2 cores); paper: GPU scale."""
+    out: str | None = None
+    """Output directory (default: results/SCALE)."""
+
+    def run(self) -> None:
+        from throwlab.reproduce import reproduce
+
+        reproduce(self.scale, self.out or f"results/{self.scale}")
 
 
 @dataclass(kw_only=True)
@@ -378,7 +396,9 @@ class BenchDeploy:
 
         if self.calls < 1 or not self.seconds > 0:
             raise ValueError("calls must be >= 1 and seconds > 0")
-        print(bench_deploy(self.policy, export_dir=self.export_dir, inference_calls=self.calls, loop_seconds=self.seconds))
+        print(
+            bench_deploy(self.policy, export_dir=self.export_dir, inference_calls=self.calls, loop_seconds=self.seconds)
+        )
 
 
 @dataclass(kw_only=True)
@@ -407,6 +427,7 @@ COMMANDS: dict[str, type | dict[str, type]] = {
     "export": Export,
     "sim2sim": Sim2Sim,
     "replay": Replay,
+    "reproduce": Reproduce,
     "bench": {"sim": BenchSim, "env": BenchEnv, "train": BenchTrain, "deploy": BenchDeploy},
     "render": Render,
 }

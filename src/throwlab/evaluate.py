@@ -138,13 +138,19 @@ def evaluate_episodes(
     target_r_range_m: tuple[float, float] | None = None,
     stability_wait_s: float | None = None,
     sample_actions: bool = False,
+    commands: torch.Tensor | None = None,
+    payload_kg: float = 0.0,
 ) -> EpisodeRecords:
     """Run ``num_episodes`` envs for one episode each on targets the training never drew (own seed).
 
     Difficulty is the policy's final training difficulty unless overridden. Domain randomisation
     as in training by default. ``sample_actions`` draws actions from the policy's Gaussian with a
     generator seeded from ``seed`` (torch's global generator is restored afterwards).
+    ``commands`` (num_episodes, 3) fixes every episode's target (θ̃, φ rad, r m) instead of drawing
+    it; ``payload_kg`` adds a mass to the base (the humanoid's torso).
     """
+    if commands is not None:
+        num_episodes = int(commands.shape[0])
     if num_episodes < 1:
         raise ValueError("num_episodes must be >= 1")
     base = policy.env_cfg
@@ -163,8 +169,12 @@ def evaluate_episodes(
     env.set_difficulty(**knobs)
     if env.difficulty.privileged_noise_blend > 0:
         env.set_displacement_pool(displacement_distribution(policy))
+    if payload_kg:
+        env.add_payload(payload_kg)
     # Targets of the first episodes were drawn at construction, before the difficulty: redraw.
     obs = env.reset()
+    if commands is not None:
+        obs = env.set_commands(commands)
     policy.reset()
     command = env.state.command.clone()
     n = num_episodes
@@ -235,6 +245,8 @@ def evaluate_policy(
     target_r_range_m: tuple[float, float] | None = None,
     stability_wait_s: float | None = None,
     sample_actions: bool = False,
+    commands: torch.Tensor | None = None,
+    payload_kg: float = 0.0,
 ) -> EvalResult:
     """Summary of :func:`evaluate_episodes`: a throw that never happens counts as unstable and has no error."""
     rec = evaluate_episodes(
@@ -245,7 +257,10 @@ def evaluate_policy(
         target_r_range_m=target_r_range_m,
         stability_wait_s=stability_wait_s,
         sample_actions=sample_actions,
+        commands=commands,
+        payload_kg=payload_kg,
     )
+    num_episodes = int(rec.command.shape[0])
     thrown = ~torch.isnan(rec.throw_error_m)
     mean, std, median = _stats(rec.throw_error_m)
     sim_mean, sim_std, sim_median = _stats(rec.simulated_error_m)

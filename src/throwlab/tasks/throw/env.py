@@ -252,6 +252,9 @@ class ThrowEnv(VecEnv):
                 self.num_envs, self.sim.nominal_base_mass_kg, dr.base_mass_kg, self.generator
             )
             self.sim.set_base_mass(torch.arange(self.num_envs), masses)
+            self.base_mass_kg = masses.to(torch.float64)
+        else:
+            self.base_mass_kg = torch.full((self.num_envs,), self.sim.nominal_base_mass_kg, dtype=torch.float64)
         self._reset_envs(torch.arange(self.num_envs))
         self._obs = self._compute_observations()
 
@@ -368,6 +371,31 @@ class ThrowEnv(VecEnv):
         self._reset_envs(ids)
         self._obs = self._compute_observations()
         return self._obs
+
+    def set_commands(self, command: torch.Tensor) -> TensorDict:
+        """Give every env's current episode this target (N, 3) (θ̃, φ rad, r m); right after a reset.
+
+        For evaluations on chosen targets (sweeps, heat maps). The target's world position follows
+        from each env's base pose now, as at a reset; returns the new observations.
+        """
+        command = torch.as_tensor(command, dtype=torch.float32).reshape(self.num_envs, 3)
+        theta, phi, r = command.unbind(-1)
+        if not bool(((theta >= 0) & (theta <= 1) & (r > 0) & torch.isfinite(phi)).all()):
+            raise ValueError("commands need 0 <= theta_tilde <= 1, finite phi and r > 0")
+        if bool((self.state.step != 0).any()):
+            raise ValueError("set_commands applies at the start of episodes (call reset() first)")
+        st, s = self.state, self.sim.state
+        st.command[:] = command
+        st.command_obs[:] = obs_terms.command_obs(command)
+        st.target_pos_w[:] = target_position_w(s.base_pos_w.to(torch.float32), s.base_quat_w.to(torch.float32), command)
+        self._obs = self._compute_observations()
+        return self._obs
+
+    def add_payload(self, mass_kg: float) -> None:
+        """Add a payload (kg) to every env's base body (the humanoid's torso), on top of its drawn mass."""
+        if not (math.isfinite(mass_kg) and mass_kg >= 0):
+            raise ValueError(f"payload must be a finite mass >= 0 kg, got {mass_kg}")
+        self.sim.set_base_mass(torch.arange(self.num_envs), self.base_mass_kg + mass_kg)
 
     def set_displacement_pool(self, samples_m: torch.Tensor | None) -> None:
         """Draw the displacement observation's noise from these samples (1-D, m) instead of other envs.

@@ -1,0 +1,479 @@
+"""``throwlab reproduce``: train every configuration of the paper, evaluate, draw, write ``REPORT.md``.
+
+A run is a list of jobs, each with its own directory under ``OUT/runs/`` (training) or file under
+``OUT/evals/`` (evaluation). A job whose result exists is skipped and a training job with
+checkpoints resumes from its latest one, so a killed reproduction continues where it stopped.
+Figures go to ``OUT/figures/``, the report to ``OUT/REPORT.md`` with the command that made it.
+
+Scales: ``smoke`` (a few minutes; used by a test; its numbers mean nothing), ``cpu`` (what this
+project runs on a 2-core machine and commits under ``results/``), ``paper`` (the paper's 4096 envs,
+1500 iterations and 5 seeds, for a GPU machine).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from throwlab import train as tr
+
+ROBOTS = ("quadruped_arm", "humanoid")
+MODES = ("full", "arm")
+
+# The paper's numbers (Munn et al., Tables "Error for General Policies", "Stability", ablation).
+PAPER_GENERAL_ERROR_M = {
+    ("humanoid", "arm", "stable"): (1.361, 0.342),
+    ("humanoid", "full", "stable"): (0.914, 0.143),
+    ("quadruped_arm", "arm", "all"): (0.740, 0.014),
+    ("quadruped_arm", "full", "all"): (0.550, 0.013),
+    ("quadruped_arm", "full", "stable"): (1.092, 0.066),
+}
+PAPER_STABILITY_PCT = {
+    ("humanoid", "general"): (84.2, 5.89),
+    ("quadruped_arm", "general"): (81.8, 3.4),
+    ("humanoid", 4.0): (98.1, 1.7),
+    ("humanoid", 8.0): (29.0, 38.1),
+    ("humanoid", 12.0): (48.3, 48.0),
+    ("humanoid", 16.0): (79.1, 18.9),
+    ("quadruped_arm", 3.0): (91.1, 1.7),
+    ("quadruped_arm", 14.0): (88.6, 4.7),
+    ("quadruped_arm", 25.0): (66.1, 1.5),
+    ("quadruped_arm", 35.0): (10.0, 11.7),
+}
+PAPER_ABLATION_PCT = {"projectile_prediction": (55.2, 84.2), "sparse_stability_reward": (1.0, -3.7)}
+PAPER_FULL_WINS_SHARE = 0.99
+HEATMAP_R_M = {"humanoid": 5.0, "quadruped_arm": 8.0}
+PAYLOAD_KG = 1.25
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scale:
+    name: str
+    iterations: int | None
+    """PPO iterations per run (None: the preset's)."""
+    num_envs: int | None
+    seeds: tuple[int, ...]
+    distances_m: dict[str, tuple[float, ...]]
+    eval_episodes: int
+    heatmap_bins: tuple[int, int]
+    """(φ bins, θ̃ bins) of the polar heat map."""
+    heatmap_throws: int
+    paper: bool = False
+    tiny_network: bool = False
+    """Smoke only: a small network and short rollouts so the whole pipeline runs in minutes."""
+
+
+SCALES = {
+    "smoke": Scale(
+        name="smoke",
+        iterations=2,
+        num_envs=16,
+        seeds=(0,),
+        distances_m={"quadruped_arm": (3.0,), "humanoid": (4.0,)},
+        eval_episodes=8,
+        heatmap_bins=(4, 2),
+        heatmap_throws=1,
+        tiny_network=True,
+    ),
+    "cpu": Scale(
+        name="cpu",
+        iterations=None,
+        num_envs=None,
+        seeds=(0, 1),
+        distances_m={
+            "quadruped_arm": tr.PAPER_DISTANCES_M["quadruped_arm"],
+            "humanoid": tr.PAPER_DISTANCES_M["humanoid"],
+        },
+        eval_episodes=500,
+        heatmap_bins=(12, 4),
+        heatmap_throws=3,
+    ),
+    "paper": Scale(
+        name="paper",
+        iterations=None,
+        num_envs=None,
+        seeds=(0, 1, 2, 3, 4),
+        distances_m={
+            "quadruped_arm": tr.PAPER_DISTANCES_M["quadruped_arm"],
+            "humanoid": tr.PAPER_DISTANCES_M["humanoid"],
+        },
+        eval_episodes=1000,
+        heatmap_bins=(24, 8),
+        heatmap_throws=3,
+        paper=True,
+    ),
+}
+
+
+@dataclass(frozen=True)
+class TrainJob:
+    name: str
+    preset: str
+    distance_m: float | None
+    seed: int
+    variant: str = "default"
+    """``default``, ``simulated_flight`` (reward after the real flight) or ``dense_stability`` /
+    ``no_stability_reward`` (ablations)."""
+
+
+def train_jobs(scale: Scale) -> list[TrainJob]:
+    jobs = []
+    for robot in ROBOTS:
+        for d in scale.distances_m[robot]:
+            for mode in MODES:
+                for seed in scale.seeds:
+                    jobs.append(TrainJob(f"{robot}-distance{d:g}-{mode}-s{seed}", f"{robot}-distance-{mode}", d, seed))
+        for mode in MODES:
+            for seed in scale.seeds:
+                jobs.append(TrainJob(f"{robot}-general-{mode}-s{seed}", f"{robot}-general-{mode}", None, seed))
+    # Ablations on the general humanoid policy, as the paper's (its default is the general run above).
+    for variant in ("simulated_flight", "no_stability_reward"):
+        for seed in scale.seeds:
+            jobs.append(
+                TrainJob(f"humanoid-general-full-{variant}-s{seed}", "humanoid-general-full", None, seed, variant)
+            )
+    return jobs
+
+
+def job_cfg(job: TrainJob, scale: Scale) -> tr.TrainCfg:
+    cfg = tr.make_preset(
+        job.preset,
+        distance_m=job.distance_m,
+        paper=scale.paper,
+        num_envs=scale.num_envs,
+        max_iterations=scale.iterations,
+        seed=job.seed,
+    )
+    if scale.tiny_network:
+        cfg = dataclasses.replace(
+            cfg, ppo=dataclasses.replace(cfg.ppo, hidden_dims=(32, 32), num_steps_per_env=8, num_mini_batches=2)
+        )
+    env = cfg.env
+    if job.variant == "simulated_flight":
+        env = dataclasses.replace(env, throw_eval="simulated")
+    elif job.variant == "no_stability_reward":
+        w = env.resolved_rewards
+        env = dataclasses.replace(env, rewards=dataclasses.replace(w, stability=0.0))
+    return dataclasses.replace(cfg, env=env)
+
+
+def _run_training(job: TrainJob, scale: Scale, runs_dir: Path, log) -> Path:
+    run = runs_dir / job.name
+    if (run / "policy.pt").exists() and (run / "metrics.json").exists():
+        return run
+    run.mkdir(parents=True, exist_ok=True)
+    # Per-iteration progress goes to the run's train.log; the terminal gets one line per job.
+    with open(run / "train.log", "a") as progress:
+        if list((run / "checkpoints").glob(tr.CHECKPOINT_GLOB)):
+            log(f"  resuming {job.name} (progress: {run / 'train.log'})")
+            metrics = tr.resume(run, out=progress)
+        else:
+            log(f"  training {job.name} (progress: {run / 'train.log'})")
+            metrics = tr.train(job_cfg(job, scale), run, out=progress)
+    log(f"  {tr.summary(metrics).splitlines()[0]}")
+    return run
+
+
+def _cached(path: Path, compute) -> dict[str, Any]:
+    if path.exists():
+        return json.loads(path.read_text())
+    data = compute()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    tmp.replace(path)
+    return data
+
+
+def _eval_job(run: Path, scale: Scale, *, r_range=None, payload_kg: float = 0.0) -> dict[str, Any]:
+    from throwlab.evaluate import evaluate_policy
+    from throwlab.policies import load_policy
+
+    policy = load_policy(run / "policy.pt")
+    out = {}
+    for mode in ("mean", "sampled"):
+        r = evaluate_policy(
+            policy,
+            num_episodes=scale.eval_episodes,
+            seed=10_000,
+            target_r_range_m=r_range,
+            sample_actions=mode == "sampled",
+            payload_kg=payload_kg,
+        )
+        out[mode] = r.to_dict()
+    return out
+
+
+def heatmap_commands(robot: str, scale: Scale) -> torch.Tensor:
+    """(n_φ · n_θ · throws, 3) commands on the bin centres at the heat map's radius."""
+    n_phi, n_theta = scale.heatmap_bins
+    phi = (torch.arange(n_phi) + 0.5) * (2 * math.pi / n_phi)
+    theta = (torch.arange(n_theta) + 0.5) / n_theta
+    grid = torch.cartesian_prod(phi, theta)
+    grid = grid.repeat_interleave(scale.heatmap_throws, dim=0)
+    r = torch.full((grid.shape[0], 1), HEATMAP_R_M[robot])
+    return torch.cat((grid[:, 1:2], grid[:, 0:1], r), dim=1)
+
+
+def _heatmap_job(run: Path, robot: str, scale: Scale) -> dict[str, Any]:
+    from throwlab.evaluate import evaluate_episodes
+    from throwlab.policies import load_policy
+
+    commands = heatmap_commands(robot, scale)
+    rec = evaluate_episodes(load_policy(run / "policy.pt"), commands=commands, seed=10_000)
+    n_phi, n_theta = scale.heatmap_bins
+    e = rec.throw_error_m.reshape(n_phi, n_theta, scale.heatmap_throws)
+    # An angle never thrown counts as the full distance missed.
+    e = torch.where(torch.isnan(e), torch.tensor(HEATMAP_R_M[robot]), e).mean(dim=2)
+    return {"robot": robot, "r_m": HEATMAP_R_M[robot], "bins": [n_phi, n_theta], "mean_error_m": e.tolist()}
+
+
+def _mean_std(values: list[float]) -> tuple[float, float]:
+    v = np.array([x for x in values if x == x], dtype=float)
+    if v.size == 0:
+        return math.nan, math.nan
+    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+
+
+def _fmt(mean: float, std: float, digits: int = 3) -> str:
+    if mean != mean:
+        return "–"
+    return f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+def reproduce(scale_name: str, out_dir: str | Path, *, log=print) -> Path:
+    """Run (or continue) the whole pipeline at ``scale_name``; returns the report's path."""
+    if scale_name not in SCALES:
+        raise ValueError(f"unknown scale {scale_name!r}; choose one of: {', '.join(SCALES)}")
+    scale = SCALES[scale_name]
+    out = Path(out_dir)
+    runs_dir, evals_dir, fig_dir = out / "runs", out / "evals", out / "figures"
+    for d in (runs_dir, evals_dir, fig_dir):
+        d.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    jobs = train_jobs(scale)
+    log(f"reproduce --scale {scale.name}: {len(jobs)} training runs -> {out}")
+    evals: dict[str, dict] = {}
+    for i, job in enumerate(jobs, 1):
+        log(f"[{i}/{len(jobs)}] {job.name} ({(time.perf_counter() - t0) / 60:.1f} min so far)")
+        run = _run_training(job, scale, runs_dir, log)
+        robot = job.preset.split("-")[0]
+        r_range = tr.GENERAL_RANGE_M[robot] if job.distance_m is None else None
+        evals[job.name] = _cached(evals_dir / f"{job.name}.json", lambda: _eval_job(run, scale, r_range=r_range))
+    heat = {}
+    payload = {}
+    for robot in ROBOTS:
+        for mode in MODES:
+            for seed in scale.seeds:
+                name = f"{robot}-general-{mode}-s{seed}"
+                heat[name] = _cached(
+                    evals_dir / f"heatmap-{name}.json", lambda: _heatmap_job(runs_dir / name, robot, scale)
+                )
+    for seed in scale.seeds:
+        for d in scale.distances_m["humanoid"][:1]:
+            name = f"humanoid-distance{d:g}-full-s{seed}"
+            payload[name] = _cached(
+                evals_dir / f"payload-{name}.json",
+                lambda: _eval_job(runs_dir / name, scale, payload_kg=PAYLOAD_KG),
+            )
+    figures = _draw(scale, evals, heat, fig_dir)
+    report = _report(scale, evals, heat, payload, figures, out, minutes=(time.perf_counter() - t0) / 60)
+    path = out / "REPORT.md"
+    path.write_text(report)
+    log(f"wrote {path}")
+    return path
+
+
+# --- tables and figures -----------------------------------------------------------------------
+
+
+def _seed_values(evals, prefix: str, scale: Scale, key: str, mode: str = "mean") -> list[float]:
+    return [evals[f"{prefix}-s{s}"][mode][key] for s in scale.seeds if f"{prefix}-s{s}" in evals]
+
+
+def _stable_error(evals, prefix, scale) -> list[float]:
+    """Per seed: the mean error if the policy is stable (≥ 90 % with sampled actions), else NaN."""
+    out = []
+    for s in scale.seeds:
+        e = evals.get(f"{prefix}-s{s}")
+        if e is not None:
+            out.append(e["mean"]["mean_throw_error_m"] if e["sampled"]["stability_rate"] >= 0.9 else math.nan)
+    return out
+
+
+def _draw(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figures = {}
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for ax, robot in zip(axes, ROBOTS, strict=True):
+        ds = scale.distances_m[robot]
+        for mode, style in (("full", "o-"), ("arm", "s--")):
+            stats = [
+                _mean_std(_seed_values(evals, f"{robot}-distance{d:g}-{mode}", scale, "mean_throw_error_m")) for d in ds
+            ]
+            ax.errorbar(
+                ds, [m for m, _ in stats], yerr=[s for _, s in stats], fmt=style, capsize=3, label=f"{mode} body"
+            )
+        ax.set_title(robot)
+        ax.set_xlabel("target distance (m)")
+        ax.set_ylabel("throw error E (m)")
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.suptitle(f"Distance task: throw error vs distance (mean ± std over {len(scale.seeds)} seeds)")
+    fig.tight_layout()
+    path = fig_dir / "distance_error.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    figures["distance_error"] = path.name
+
+    for robot in ROBOTS:
+        diffs = []
+        for s in scale.seeds:
+            f, a = heat.get(f"{robot}-general-full-s{s}"), heat.get(f"{robot}-general-arm-s{s}")
+            if f and a:
+                diffs.append(np.array(f["mean_error_m"]) - np.array(a["mean_error_m"]))
+        if not diffs:
+            continue
+        diff = np.mean(diffs, axis=0)  # (n_phi, n_theta)
+        n_phi, n_theta = scale.heatmap_bins
+        fig = plt.figure(figsize=(5, 5))
+        ax = fig.add_subplot(projection="polar")
+        phi_edges = np.linspace(0, 2 * np.pi, n_phi + 1)
+        theta_edges = np.degrees(np.arccos(np.linspace(0, 1, n_theta + 1)))[::-1]  # polar angle from +z
+        lim = max(float(np.abs(diff).max()), 1e-6)
+        mesh = ax.pcolormesh(phi_edges, theta_edges, diff[:, ::-1].T, cmap="RdBu_r", vmin=-lim, vmax=lim)
+        fig.colorbar(mesh, ax=ax, label="E full − E arm (m)")
+        share = float((diff < 0).mean())
+        ax.set_title(
+            f"{robot}, r = {HEATMAP_R_M[robot]:g} m (radius: polar angle, deg)\nfull body better at "
+            f"{100 * share:.0f} % of angles",
+            fontsize=10,
+        )
+        path = fig_dir / f"polar_diff_{robot}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        figures[f"polar_{robot}"] = path.name
+    return figures
+
+
+def _report(scale: Scale, evals, heat, payload, figures, out: Path, *, minutes: float) -> str:
+    seeds = len(scale.seeds)
+    lines = [
+        f"# throwlab reproduction of Munn et al. — scale `{scale.name}`",
+        "",
+        f"Made by `throwlab reproduce --scale {scale.name} --out {out}` ({minutes:.1f} min for this invocation; "
+        f"jobs already done were reused). Seeds {list(scale.seeds)}; every evaluation {scale.eval_episodes} "
+        "held-out targets (seed 10000), domain randomisation on; E with the policy's mean actions, stability "
+        "with sampled actions (the paper's protocol).",
+        "",
+    ]
+    if scale.name == "smoke":
+        lines += ["**Smoke scale: 2 iterations per run — these numbers only show the pipeline works.**", ""]
+    lines += ["## Distance task", "", f"![distance error](figures/{figures['distance_error']})", ""]
+    lines += [
+        "| robot | distance (m) | E full (m) | E arm (m) | stable full (ours) | stable full (paper) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for robot in ROBOTS:
+        for d in scale.distances_m[robot]:
+            ef = _mean_std(_seed_values(evals, f"{robot}-distance{d:g}-full", scale, "mean_throw_error_m"))
+            ea = _mean_std(_seed_values(evals, f"{robot}-distance{d:g}-arm", scale, "mean_throw_error_m"))
+            st = _mean_std(
+                [
+                    100 * v
+                    for v in _seed_values(evals, f"{robot}-distance{d:g}-full", scale, "stability_rate", "sampled")
+                ]
+            )
+            paper = PAPER_STABILITY_PCT.get((robot, d))
+            lines.append(
+                f"| {robot} | {d:g} | {_fmt(*ef)} | {_fmt(*ea)} | {_fmt(*st, digits=1)} % | "
+                + (f"{paper[0]} ± {paper[1]} %" if paper else "–")
+                + " |"
+            )
+    lines += ["", "## General task", ""]
+    lines += [
+        '"E stable policies": the mean over the seeds whose policy is stable (≥ 90 % with sampled actions); '
+        'the paper\'s "(Stable)" rows. General targets: quadruped 3–8 m, humanoid 1–5 m.',
+        "",
+    ]
+    lines += [
+        "| robot | body | E all throws (m) | E stable policies (m) | stable (ours) | paper E (m) | paper stable |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for robot in ROBOTS:
+        for mode in MODES:
+            prefix = f"{robot}-general-{mode}"
+            e_all = _mean_std(_seed_values(evals, prefix, scale, "mean_throw_error_m"))
+            e_st = _mean_std(_stable_error(evals, prefix, scale))
+            st = _mean_std([100 * v for v in _seed_values(evals, prefix, scale, "stability_rate", "sampled")])
+            paper = [f"{k[2]}: {v[0]} ± {v[1]}" for k, v in PAPER_GENERAL_ERROR_M.items() if k[:2] == (robot, mode)]
+            ps = PAPER_STABILITY_PCT[(robot, "general")] if mode == "full" else None
+            lines.append(
+                f"| {robot} | {mode} | {_fmt(*e_all)} | {_fmt(*e_st)} | {_fmt(*st, digits=1)} % | "
+                f"{'; '.join(paper) or 'na'} | " + (f"{ps[0]} ± {ps[1]} %" if ps else "–") + " |"
+            )
+    lines += ["", "## Full body − arm only over throwing angles (general policies)", ""]
+    for robot in ROBOTS:
+        key = f"polar_{robot}"
+        if key in figures:
+            lines.append(f"![{robot}](figures/{figures[key]})")
+    lines.append("")
+    lines.append(f"The paper: full body more accurate at > {100 * PAPER_FULL_WINS_SHARE:.0f} % of angles.")
+    lines += ["", "## Ablations (general humanoid, full body)", ""]
+    lines += [
+        "| variant | E (m) | stable | ours: E / stability improvement of the default | paper: accuracy / stability improvement of the default |",
+        "|---|---|---|---|---|",
+    ]
+    e_def = _mean_std(_seed_values(evals, "humanoid-general-full", scale, "mean_throw_error_m"))[0]
+    s_def = _mean_std(
+        [100 * v for v in _seed_values(evals, "humanoid-general-full", scale, "stability_rate", "sampled")]
+    )[0]
+    for variant, label, paper_key in (
+        ("", "default (projectile prediction, sparse stability reward)", None),
+        ("-simulated_flight", "reward after the simulated flight", "projectile_prediction"),
+        ("-no_stability_reward", "no stability reward", "sparse_stability_reward"),
+    ):
+        prefix = f"humanoid-general-full{variant}"
+        e = _mean_std(_seed_values(evals, prefix, scale, "mean_throw_error_m"))
+        st = _mean_std([100 * v for v in _seed_values(evals, prefix, scale, "stability_rate", "sampled")])
+        p = PAPER_ABLATION_PCT.get(paper_key) if paper_key else None
+        ours = "–"
+        if paper_key and e[0] == e[0] and e_def == e_def and e[0] > 0:
+            ours = f"{100 * (e[0] - e_def) / e[0]:+.1f} % / {s_def - st[0]:+.1f} pp"
+        lines.append(
+            f"| {label} | {_fmt(*e)} | {_fmt(*st, digits=1)} % | {ours} | "
+            + (f"+{p[0]} % / {p[1]:+} %" if p else "–")
+            + " |"
+        )
+    lines += [
+        "",
+        f"## Payload: humanoid distance {scale.distances_m['humanoid'][0]:g} m, full body, +{PAYLOAD_KG} kg on the torso",
+        "",
+    ]
+    lines += ["| | E (m) | stable |", "|---|---|---|"]
+    d0 = scale.distances_m["humanoid"][0]
+    base = f"humanoid-distance{d0:g}-full"
+    e0 = _mean_std(_seed_values(evals, base, scale, "mean_throw_error_m"))
+    s0 = _mean_std([100 * v for v in _seed_values(evals, base, scale, "stability_rate", "sampled")])
+    pe = _mean_std(
+        [payload[f"{base}-s{s}"]["mean"]["mean_throw_error_m"] for s in scale.seeds if f"{base}-s{s}" in payload]
+    )
+    ps = _mean_std(
+        [100 * payload[f"{base}-s{s}"]["sampled"]["stability_rate"] for s in scale.seeds if f"{base}-s{s}" in payload]
+    )
+    lines.append(f"| no payload | {_fmt(*e0)} | {_fmt(*s0, digits=1)} % |")
+    lines.append(f"| +{PAYLOAD_KG} kg | {_fmt(*pe)} | {_fmt(*ps, digits=1)} % |")
+    lines += ["", f"({seeds} seed(s) per cell; ± is the std over seeds.)", ""]
+    return "\n".join(lines) + "\n"
