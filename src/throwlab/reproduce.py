@@ -182,10 +182,11 @@ def _run_training(job: TrainJob, scale: Scale, runs_dir: Path, log) -> Path:
     return run
 
 
-def _cached(path: Path, compute) -> dict[str, Any]:
+def _cached(path: Path, compute, *args, **kwargs) -> dict[str, Any]:
+    """``compute(*args, **kwargs)``, stored as JSON at ``path`` (atomically) or read back from it."""
     if path.exists():
         return json.loads(path.read_text())
-    data = compute()
+    data = compute(*args, **kwargs)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(data, indent=1))
@@ -267,22 +268,23 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print) -> Path:
         run = _run_training(job, scale, runs_dir, log)
         robot = job.preset.split("-")[0]
         r_range = tr.GENERAL_RANGE_M[robot] if job.distance_m is None else None
-        evals[job.name] = _cached(evals_dir / f"{job.name}.json", lambda: _eval_job(run, scale, r_range=r_range))
+        evals[job.name] = _cached(evals_dir / f"{job.name}.json", _eval_job, run, scale, r_range=r_range)
     heat = {}
     payload = {}
     for robot in ROBOTS:
         for mode in MODES:
             for seed in scale.seeds:
                 name = f"{robot}-general-{mode}-s{seed}"
-                heat[name] = _cached(
-                    evals_dir / f"heatmap-{name}.json", lambda: _heatmap_job(runs_dir / name, robot, scale)
-                )
+                heat[name] = _cached(evals_dir / f"heatmap-{name}.json", _heatmap_job, runs_dir / name, robot, scale)
     for seed in scale.seeds:
         for d in scale.distances_m["humanoid"][:1]:
             name = f"humanoid-distance{d:g}-full-s{seed}"
             payload[name] = _cached(
                 evals_dir / f"payload-{name}.json",
-                lambda: _eval_job(runs_dir / name, scale, payload_kg=PAYLOAD_KG),
+                _eval_job,
+                runs_dir / name,
+                scale,
+                payload_kg=PAYLOAD_KG,
             )
     figures = _draw(scale, evals, heat, fig_dir)
     report = _report(scale, evals, heat, payload, figures, out, minutes=(time.perf_counter() - t0) / 60)
