@@ -400,3 +400,33 @@ def test_reset_applies_a_new_difficulty_and_observes_it():
     assert torch.allclose(obs["policy"][:, r_col], torch.full((3,), 5.0))
     assert torch.equal(env.get_observations()["policy"], obs["policy"])
     assert torch.allclose(torch.linalg.vector_norm(env.state.target_pos_w, dim=1), torch.full((3,), 5.0), atol=1e-4)
+
+
+def test_set_commands_and_payload():
+    cfg = ThrowEnvCfg(num_envs=3, robot="humanoid", task="general", seed=2)
+    env = ThrowEnv(cfg)
+    env.reset()
+    cmd = torch.tensor([[0.0, 0.0, 2.0], [0.5, math.pi / 2, 4.0], [1.0, 1.0, 3.0]])
+    obs = env.set_commands(cmd)
+    assert torch.equal(env.state.command, cmd)
+    base = env.sim.state.base_pos_w.to(torch.float32)
+    # Hand-computed: the first straight ahead on the ground, the second to the left at height 2 m,
+    # the third straight up (base yaw is ~0 at reset).
+    assert torch.allclose(env.state.target_pos_w[0], torch.tensor([base[0, 0] + 2.0, base[0, 1], 0.0]), atol=2e-3)
+    assert torch.allclose(
+        env.state.target_pos_w[1], torch.tensor([base[1, 0], base[1, 1] + 4.0 * math.sqrt(0.75), 2.0]), atol=5e-3
+    )
+    assert env.state.target_pos_w[2, 2] == pytest.approx(3.0)
+    col = env.layouts["policy"].term("command").start
+    assert torch.allclose(obs["policy"][1, col : col + 4], torch.tensor([0.5, 0.0, 1.0, 4.0]), atol=1e-6)
+    with pytest.raises(ValueError, match="theta_tilde"):
+        env.set_commands(torch.tensor([[1.5, 0.0, 2.0]] * 3))
+    env.step(torch.zeros(3, env.num_actions))
+    with pytest.raises(ValueError, match="start of episodes"):
+        env.set_commands(cmd)
+    body = env.sim.model.body(env.robot.base_body).id
+    before = env.sim._mass[:, body].copy()
+    env.add_payload(1.25)
+    assert env.sim._mass[:, body] == pytest.approx(before + 1.25)
+    with pytest.raises(ValueError, match="payload"):
+        env.add_payload(-1.0)
