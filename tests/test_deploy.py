@@ -405,3 +405,39 @@ def test_sim_to_sim_refuses_an_export_of_another_policy(quad_export):
 
     with pytest.raises(ValueError, match="another policy"):
         sim_to_sim("humanoid-distance-4m", export_dir=quad_export[0], num_episodes=2)
+
+
+def test_readme_robot_interface_example_runs(quad_export, tmp_path, monkeypatch):
+    """The README's "Deploy to your robot" code, with its driver objects backed by MujocoRobot."""
+    import re
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme[readme.index("## Deploy to your robot") :]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    robot = MujocoRobot.from_contract(load_contract(quad_export[0]))
+
+    def set_targets(targets):  # a real robot moves on its own; the sim moves one period per write
+        robot.write_joint_targets(targets)
+        robot.advance(0.02)
+
+    state = robot.read_state
+    names = {
+        "my_driver": SimpleNamespace(
+            joints=lambda: (state().joint_pos_rad, state().joint_vel_rad_s),
+            stamp=lambda: state().stamp_s,
+            set_position_targets=set_targets,
+        ),
+        "my_state_estimator": SimpleNamespace(base_velocity=lambda: state().base_lin_vel_b_mps),
+        "my_imu": SimpleNamespace(gravity_in_base=lambda: state().projected_gravity_b),
+        "my_gripper": SimpleNamespace(open=robot.command_release),
+    }
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "export").symlink_to(quad_export[0])
+    scope = dict(names)
+    exec(compile(code, "README.md", "exec"), scope)
+    assert scope["controller"].faults == [] and scope["stats"].ticks == 150
+    assert robot.released and not robot.fallen()
+    # The throw flew: the ball is on the ground (rolling) more than 3 m ahead.
+    assert robot.ball_pos_w[0] > 3.0 and robot.ball_pos_w[2] < robot.ball_radius_m + 0.01
