@@ -462,7 +462,7 @@ def main(argv: list[str] | None = None) -> int:
     command = tyro.cli(entry, args=rest, prog=prog)
     try:
         command.run()
-    except (ValueError, FileNotFoundError, RuntimeError) as err:
+    except (ValueError, OSError, RuntimeError) as err:
         print(f"throwlab: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
