@@ -321,6 +321,15 @@ def test_policy_failures_and_write_errors_hold_the_pose(quad_export):
     _assert_holds_home(c, robot)
 
 
+def test_a_malformed_reading_holds_instead_of_raising(quad_controller):
+    c = quad_controller
+    robot = _start(c)
+    robot.alter = lambda s: dataclasses.replace(s, joint_pos_rad=np.array(["x"] * len(s.joint_pos_rad)))
+    run_loop(robot, c, ticks=1, realtime=False)
+    assert c.holding and c.faults[-1].kind == "runtime_error"
+    _assert_holds_home(c, robot)
+
+
 def test_targets_are_clipped_to_the_joint_limits(quad_export):
     contract = load_contract(out := quad_export[0])
     del out

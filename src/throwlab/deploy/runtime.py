@@ -45,6 +45,7 @@ FAULT_KINDS = (
     "policy_error",
     "nan_action",
     "write_error",
+    "runtime_error",
 )
 
 
@@ -325,6 +326,8 @@ class ThrowController:
         """One control period (see the module docstring); never raises."""
         try:
             return self._tick(state)
+        except Exception as err:  # anything unforeseen (a malformed reading, a bug): hold, do not crash
+            return self.hold("runtime_error", f"{type(err).__name__}: {err}")
         finally:
             self.tick_count += 1
 
