@@ -191,6 +191,41 @@ def test_runtime_reproduces_the_env_step_for_step(quad_export):
     assert not controller.faults and not controller.holding
 
 
+def test_runtime_builds_switched_observations_like_the_env(tmp_path):
+    """A policy trained without ball-released/displacement and with body roll: the runtime's vector
+    equals the env's entry for entry (roll from the IMU's gravity vector)."""
+    cfg = ThrowEnvCfg(
+        num_envs=1,
+        seed=4,
+        domain_randomization=DomainRandomizationCfg(enabled=False),
+        observe_displacement=False,
+        observe_ball_released=False,
+        observe_body_roll=True,
+    )
+    env = ThrowEnv(cfg)
+    rsl = PPOCfg(hidden_dims=(16,)).to_rsl_rl(save_interval=1)
+    layouts = env.observation_layouts()
+    torch.manual_seed(1)
+    actor = build_actor(rsl["actor"], rsl["obs_groups"], layouts, env.num_actions, None)
+    knobs = {"body_action_scale": 1.0, "privileged_noise_blend": 0.0, "target_r_range_m": (4.0, 4.0)}
+    export_policy(Policy(actor, cfg, knobs, layouts, {"preset": "switched"}, rsl["actor"]), tmp_path)
+    contract = load_contract(tmp_path)
+    assert [t.name for t in contract.observation_terms][-1] == "base_roll"
+    env.set_difficulty(body_action_scale=1.0)
+    obs = env.reset()
+    gen = np.random.default_rng(1)
+    actions = gen.normal(0.0, 0.8, (15, contract.num_actions)).astype(np.float32).astype(np.float64)
+    controller = ThrowController(contract, _Scripted(actions))
+    robot = MujocoRobot.from_contract(contract)
+    controller.reset(tuple(env.state.command[0].tolist()))
+    for k in range(15):
+        out_k = controller.tick(robot.read_state())
+        np.testing.assert_allclose(controller.last_obs, obs["policy"][0].numpy(), atol=1e-5)
+        robot.write_joint_targets(out_k.joint_targets_rad)
+        robot.advance(contract.control_dt_s)
+        obs = env.step(torch.as_tensor(actions[k], dtype=torch.float32)[None])[0]
+
+
 # --- safety -----------------------------------------------------------------------------------
 
 

@@ -430,3 +430,24 @@ def test_set_commands_and_payload():
     assert env.sim._mass[:, body] == pytest.approx(before + 1.25)
     with pytest.raises(ValueError, match="payload"):
         env.add_payload(-1.0)
+
+
+def test_observation_switches_change_the_policy_group_only():
+    from throwlab.tasks.throw.rewards import base_roll_rad
+
+    base = ThrowEnv(ThrowEnvCfg(num_envs=2, seed=1))
+    env = ThrowEnv(
+        ThrowEnvCfg(num_envs=2, seed=1, observe_displacement=False, observe_ball_released=False, observe_body_roll=True)
+    )
+    names = [t.name for t in env.layouts["policy"].terms]
+    assert "displacement_if_released" not in names and "ball_released" not in names and names[-1] == "base_roll"
+    assert env.layouts["policy"].dim == base.layouts["policy"].dim - 1
+    critic = [t.name for t in env.layouts["critic"].terms]
+    assert {"displacement_if_released", "ball_released", "base_roll"} <= set(critic)
+    assert critic[: len(names)] == names and env.layouts["critic"].dim == base.layouts["critic"].dim + 1
+    assert base.layouts["critic"].dim == 83 and "base_roll" not in [t.name for t in base.layouts["critic"].terms]
+    obs = env.step(0.3 * torch.ones(2, env.num_actions))[0]
+    roll = env.layouts["policy"].term("base_roll").start
+    assert torch.allclose(obs["policy"][:, roll], base_roll_rad(env.sim.state.base_quat_w).float(), atol=1e-6)
+    env.set_difficulty(privileged_noise_blend=1.0)  # nothing to blend: no error, no change
+    env.step(torch.zeros(2, env.num_actions))

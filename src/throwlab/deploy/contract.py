@@ -26,6 +26,7 @@ KNOWN_TERMS = (
     "prev_action",
     "ball_released",
     "displacement_if_released",
+    "base_roll",
 )
 
 

@@ -307,6 +307,8 @@ class ThrowController:
             "prev_action": self.prev_action,
             "ball_released": (1.0 if self.released else 0.0,),
             "displacement_if_released": (self.samples[self.rng.integers(len(self.samples))],),
+            # Roll from the IMU's gravity direction: atan2(−g_y, −g_z), the ZYX roll of the base.
+            "base_roll": (math.atan2(-float(state.projected_gravity_b[1]), -float(state.projected_gravity_b[2])),),
         }
         obs = np.empty(self.contract.observation_dim, dtype=np.float32)
         for name, cols, scale in self.terms:

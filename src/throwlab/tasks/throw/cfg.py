@@ -144,6 +144,13 @@ class ThrowEnvCfg:
     base_height_range_m: tuple[float, float] | None = None
     """Base heights (m) counted as standing; None: the robot's spec."""
 
+    observe_ball_released: bool = True
+    """Policy observes the ball-released flag (paper: on; a tuned switch)."""
+    observe_displacement: bool = True
+    """Policy observes the privileged displacement E if released now (paper: on, faded to noise)."""
+    observe_body_roll: bool = False
+    """Policy observes the base roll angle (rad) (paper: off; a tuned switch)."""
+
     body_action_scale: float = 1.0
     """Initial factor in [0, 1] on body actions (the quadruped curriculum ramps it 0 → 1); arm-only
     mode has no body actions, so it is ignored there."""

@@ -191,46 +191,40 @@ class ThrowEnv(VecEnv):
         self.state = ThrowState.zeros(self.num_envs, self.num_actions, self.device)
         num_joints = len(joints)
         dr = cfg.domain_randomization
+        # The policy group: the paper's state, with the switchable terms (tuning, paper Table III).
+        policy_spec = [
+            ("base_lin_vel_b", 3, 1.0, dr.base_lin_vel_noise_mps if dr.enabled else 0.0, "m/s"),
+            ("command", 4, 1.0, 0.0, "(θ̃, cos φ, sin φ, r m)"),
+            ("joint_pos_rel", num_joints, 1.0, dr.joint_pos_noise_rad if dr.enabled else 0.0, "rad"),
+            ("joint_vel", num_joints, _JOINT_VEL_SCALE, dr.joint_vel_noise_rad_s if dr.enabled else 0.0, "rad/s"),
+            ("prev_action", self.num_actions, 1.0, 0.0, "1"),
+        ]
+        switchable = [
+            (cfg.observe_ball_released, ("ball_released", 1, 1.0, 0.0, "1")),
+            (cfg.observe_displacement, ("displacement_if_released", 1, 1.0, 0.0, "m")),
+            (cfg.observe_body_roll, ("base_roll", 1, 1.0, 0.0, "rad")),
+        ]
+        policy_spec += [term for on, term in switchable if on]
+        # The critic: the policy's terms without noise (first, so that the policy group is the
+        # critic's prefix plus noise), the privileged terms the policy does not see, then terms
+        # only a simulator knows.
+        critic_spec = [(n, d, sc, 0.0, u) for n, d, sc, _, u in policy_spec]
+        # (The roll is already in the critic's projected gravity.)
+        critic_spec += [term for on, term in switchable if not on and term[0] != "base_roll"]
+        critic_spec += [
+            ("base_height", 1, 1.0, 0.0, "m"),
+            ("projected_gravity_b", 3, 1.0, 0.0, "1"),
+            ("base_ang_vel_b", 3, 1.0, 0.0, "rad/s"),
+            ("ball_pos_rel_hand_w", 3, 1.0, 0.0, "m"),
+            ("ball_lin_vel_w", 3, 1.0, 0.0, "m/s"),
+            ("time_since_reset", 1, 1.0, 0.0, "s"),
+            ("time_since_release", 1, 1.0, 0.0, "s"),
+            ("body_action_scale", 1, 1.0, 0.0, "1"),
+            ("stability_wait", 1, 1.0, 0.0, "s"),
+        ]
         self.layouts = {
-            "policy": obs_terms.build_layout(
-                "policy",
-                [
-                    ("base_lin_vel_b", 3, 1.0, dr.base_lin_vel_noise_mps if dr.enabled else 0.0, "m/s"),
-                    ("command", 4, 1.0, 0.0, "(θ̃, cos φ, sin φ, r m)"),
-                    ("joint_pos_rel", num_joints, 1.0, dr.joint_pos_noise_rad if dr.enabled else 0.0, "rad"),
-                    (
-                        "joint_vel",
-                        num_joints,
-                        _JOINT_VEL_SCALE,
-                        dr.joint_vel_noise_rad_s if dr.enabled else 0.0,
-                        "rad/s",
-                    ),
-                    ("prev_action", self.num_actions, 1.0, 0.0, "1"),
-                    ("ball_released", 1, 1.0, 0.0, "1"),
-                    ("displacement_if_released", 1, 1.0, 0.0, "m"),
-                ],
-            ),
-            "critic": obs_terms.build_layout(
-                "critic",
-                [
-                    ("base_lin_vel_b", 3, 1.0, 0.0, "m/s"),
-                    ("command", 4, 1.0, 0.0, "(θ̃, cos φ, sin φ, r m)"),
-                    ("joint_pos_rel", num_joints, 1.0, 0.0, "rad"),
-                    ("joint_vel", num_joints, _JOINT_VEL_SCALE, 0.0, "rad/s"),
-                    ("prev_action", self.num_actions, 1.0, 0.0, "1"),
-                    ("ball_released", 1, 1.0, 0.0, "1"),
-                    ("displacement_if_released", 1, 1.0, 0.0, "m"),
-                    ("base_height", 1, 1.0, 0.0, "m"),
-                    ("projected_gravity_b", 3, 1.0, 0.0, "1"),
-                    ("base_ang_vel_b", 3, 1.0, 0.0, "rad/s"),
-                    ("ball_pos_rel_hand_w", 3, 1.0, 0.0, "m"),
-                    ("ball_lin_vel_w", 3, 1.0, 0.0, "m/s"),
-                    ("time_since_reset", 1, 1.0, 0.0, "s"),
-                    ("time_since_release", 1, 1.0, 0.0, "s"),
-                    ("body_action_scale", 1, 1.0, 0.0, "1"),
-                    ("stability_wait", 1, 1.0, 0.0, "s"),
-                ],
-            ),
+            "policy": obs_terms.build_layout("policy", policy_spec),
+            "critic": obs_terms.build_layout("critic", critic_spec),
         }
         pol = self.layouts["policy"]
         # Observation noise: (column slice, half-width · scale) per noisy term, one draw per step.
@@ -240,7 +234,7 @@ class ThrowEnv(VecEnv):
             if t.noise > 0
         ]
         self._noise_rng = randomization.NoiseSource(self.generator, self.device)
-        self._displacement_column = pol.term("displacement_if_released").start
+        self._displacement_column = pol.term("displacement_if_released").start if cfg.observe_displacement else None
         self.displacement_pool: torch.Tensor | None = None
         critic = self.layouts["critic"]
         if [t.name for t in critic.terms[: len(pol.terms)]] != [t.name for t in pol.terms]:
@@ -472,7 +466,9 @@ class ThrowEnv(VecEnv):
             lands = lands | lands_now
         else:
             airborne = following
-        st.flight_error_m[:] = torch.where(starts, torch.linalg.vector_norm(ball_pos - target, dim=1), st.flight_error_m)
+        st.flight_error_m[:] = torch.where(
+            starts, torch.linalg.vector_norm(ball_pos - target, dim=1), st.flight_error_m
+        )
         track = airborne | starts
         st.flight_last_pos_w[:] = torch.where(track[:, None], ball_pos, st.flight_last_pos_w)
         st.flight_last_vel_w[:] = torch.where(track[:, None], ball_vel, st.flight_last_vel_w)
@@ -528,26 +524,28 @@ class ThrowEnv(VecEnv):
         s, st, g = self.sim.state, self.state, self.generator
         since_release = torch.where(st.released, (st.step - st.release_step) * self.control_dt_s, 0.0)
         knobs = torch.tensor([self.difficulty.body_action_scale, self.difficulty.stability_wait_s])
-        critic = torch.cat(
-            (
-                s.base_lin_vel_b,
-                st.command_obs,
-                obs_terms.joint_pos_rel(s.joint_pos, self.home_joint_pos),
-                s.joint_vel * _JOINT_VEL_SCALE,
-                st.action,
-                st.released[:, None],
-                obs_terms.displacement_if_released_m(s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w)[:, None],
-                s.base_pos_w[:, 2:3],
-                obs_terms.projected_gravity_b(s.base_quat_w),
-                s.base_ang_vel_b,
-                s.ball_pos_w - s.hand_pos_w,
-                s.ball_lin_vel_w,
-                st.step[:, None] * self.control_dt_s,
-                since_release[:, None],
-                knobs.expand(self.num_envs, 2),
-            ),
-            dim=1,
-        ).to(torch.float32)
+        values = {
+            "base_lin_vel_b": lambda: s.base_lin_vel_b,
+            "command": lambda: st.command_obs,
+            "joint_pos_rel": lambda: obs_terms.joint_pos_rel(s.joint_pos, self.home_joint_pos),
+            "joint_vel": lambda: s.joint_vel * _JOINT_VEL_SCALE,
+            "prev_action": lambda: st.action,
+            "ball_released": lambda: st.released[:, None],
+            "displacement_if_released": lambda: obs_terms.displacement_if_released_m(
+                s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w
+            )[:, None],
+            "base_roll": lambda: base_roll_rad(s.base_quat_w)[:, None],
+            "base_height": lambda: s.base_pos_w[:, 2:3],
+            "projected_gravity_b": lambda: obs_terms.projected_gravity_b(s.base_quat_w),
+            "base_ang_vel_b": lambda: s.base_ang_vel_b,
+            "ball_pos_rel_hand_w": lambda: s.ball_pos_w - s.hand_pos_w,
+            "ball_lin_vel_w": lambda: s.ball_lin_vel_w,
+            "time_since_reset": lambda: st.step[:, None] * self.control_dt_s,
+            "time_since_release": lambda: since_release[:, None],
+            "body_action_scale": lambda: knobs[0:1].expand(self.num_envs, 1),
+            "stability_wait": lambda: knobs[1:2].expand(self.num_envs, 1),
+        }
+        critic = torch.cat([values[t.name]().to(torch.float32) for t in self.layouts["critic"].terms], dim=1)
         policy = critic[:, : self.layouts["policy"].dim].clone()
         if self._noise_terms:
             width = sum(cols.stop - cols.start for cols, _ in self._noise_terms)
@@ -557,7 +555,7 @@ class ThrowEnv(VecEnv):
                 policy[:, cols] += half_width * noise[:, start:stop]
                 start = stop
         blend = self.difficulty.privileged_noise_blend
-        if blend > 0:
+        if blend > 0 and self._displacement_column is not None:
             d = self._displacement_column
             if self.displacement_pool is None:
                 policy[:, d : d + 1] = obs_terms.blend_with_noise(policy[:, d : d + 1], blend, g)
