@@ -149,23 +149,34 @@ class Train:
     """Stop once the mean throw error <= this (m) with >= 90 % stable episodes at final difficulty."""
     eval_every: int = 0
     """Evaluate the deterministic policy on 256 held-out targets every N iterations (0: never)."""
+    config: str | None = None
+    """A full training config (JSON, e.g. from `throwlab tune report` or a run's config.json) instead of --preset."""
 
     def run(self) -> None:
         import dataclasses as dc
+        import json
 
         from throwlab import train as tr
 
         if self.resume is not None:
             metrics = tr.resume(self.resume, max_iterations=self.max_iterations)
         else:
-            cfg = tr.make_preset(
-                self.preset,
-                distance_m=self.distance,
-                paper=self.paper,
-                num_envs=self.num_envs,
-                max_iterations=self.max_iterations,
-                seed=self.seed,
-            )
+            if self.config is not None:
+                try:
+                    cfg = tr.TrainCfg.from_dict(json.loads(open(self.config).read()))
+                except (json.JSONDecodeError, TypeError, KeyError) as err:
+                    raise ValueError(f"{self.config} is not a valid training config: {err}") from None
+                if self.max_iterations is not None:
+                    cfg = dc.replace(cfg, max_iterations=self.max_iterations)
+            else:
+                cfg = tr.make_preset(
+                    self.preset,
+                    distance_m=self.distance,
+                    paper=self.paper,
+                    num_envs=self.num_envs,
+                    max_iterations=self.max_iterations,
+                    seed=self.seed,
+                )
             if self.gru:
                 cfg = dc.replace(cfg, ppo=dc.replace(cfg.ppo, gru=True))
             if self.quick:
@@ -277,6 +288,78 @@ class Eval:
             )
             (out / "summary.md").write_text(summary_markdown(self.policy, results, command))
             print(f"wrote {out / 'metrics.json'} and {out / 'summary.md'}")
+
+
+@dataclass(kw_only=True)
+class Tune:
+    """Optuna TPE over the paper's curriculum/reward/observation parameters (SQLite or PostgreSQL, K workers)."""
+
+    preset: str = "humanoid-general-full"
+    study: str = "throwlab"
+    trials: int = 20
+    """Finished trials (complete or pruned) to run to; a rerun continues the study."""
+    storage: str | None = None
+    """Optuna storage URL, e.g. postgresql+psycopg://user@host/db (default: sqlite:///OUT_DIR/STUDY.db)."""
+    workers: int = 1
+    iterations: int = 60
+    """PPO iterations per trial."""
+    num_envs: int = 256
+    eval_episodes: int = 128
+    seed: int = 0
+    out_dir: str = "tune"
+
+    def cfg(self):
+        from throwlab.tune import TuneCfg
+
+        return TuneCfg(
+            preset=self.preset,
+            study=self.study,
+            trials=self.trials,
+            storage=self.storage,
+            workers=self.workers,
+            iterations=self.iterations,
+            num_envs=self.num_envs,
+            eval_episodes=self.eval_episodes,
+            seed=self.seed,
+            out_dir=self.out_dir,
+        )
+
+    def run(self) -> None:
+        from throwlab.train import preset_names
+        from throwlab.tune import tune
+
+        if self.preset not in preset_names():
+            raise ValueError(f"unknown preset {self.preset!r}; choose one of: {', '.join(preset_names())}")
+        result = tune(self.cfg())
+        print(
+            f"study {result['study']}: {result['trials']}; best objective {result['best_value']:.3f} "
+            f"(trial {result['best_trial']}); report: throwlab tune report --study {self.study}"
+            + (f" --storage {self.storage}" if self.storage else f" --out-dir {self.out_dir}")
+        )
+
+
+@dataclass(kw_only=True)
+class TuneReport(Tune):
+    """Markdown report of a study (importances, top trial / top-10 table) and its best parameters as a preset."""
+
+    out: str | None = None
+    """Write the report here (default: OUT_DIR/STUDY-report.md); the best preset goes next to it."""
+
+    def run(self) -> None:
+        from pathlib import Path
+
+        from throwlab.tune import report, write_best_preset
+
+        tcfg = self.cfg()
+        text, best = report(tcfg)
+        out = Path(self.out or Path(self.out_dir) / f"{self.study}-report.md")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+        print(text)
+        print(f"wrote {out}")
+        if best is not None:
+            preset = write_best_preset(tcfg, best, out.with_name(f"{self.study}-best.json"))
+            print(f"best parameters as a training config: throwlab train --config {preset}")
 
 
 @dataclass(kw_only=True)
@@ -428,6 +511,7 @@ COMMANDS: dict[str, type | dict[str, type]] = {
     "sim2sim": Sim2Sim,
     "replay": Replay,
     "reproduce": Reproduce,
+    "tune": {"": Tune, "report": TuneReport},
     "bench": {"sim": BenchSim, "env": BenchEnv, "train": BenchTrain, "deploy": BenchDeploy},
     "render": Render,
 }
@@ -438,7 +522,7 @@ def _usage() -> str:
     for name, entry in COMMANDS.items():
         subs = entry.items() if isinstance(entry, dict) else [(None, entry)]
         for sub, cls in subs:
-            label = f"{name} {sub}" if sub else name
+            label = f"{name} {sub}".strip() if sub else name
             lines.append(f"  {label:<14} {(cls.__doc__ or '').strip().splitlines()[0]}")
     return "\n".join(lines)
 
@@ -451,6 +535,8 @@ def main(argv: list[str] | None = None) -> int:
     entry = COMMANDS.get(args[0])
     prog = f"throwlab {args[0]}"
     rest = args[1:]
+    if isinstance(entry, dict) and "" in entry and (not rest or rest[0] not in entry):
+        entry = entry[""]  # a command with subcommands that also runs on its own (`throwlab tune ...`)
     if isinstance(entry, dict):
         if not rest or rest[0] not in entry:
             print(f"throwlab: error: '{args[0]}' needs one of: {', '.join(entry)}\n\n{_usage()}", file=sys.stderr)

@@ -63,6 +63,9 @@ class EvalResult:
     """Throws whose episode ended before the ball landed (their flight completed in closed form)."""
     failures: dict[str, int] = dataclasses.field(default_factory=dict)
     """Unstable episodes by reason (:data:`FAILURE_REASONS`)."""
+    accuracy: float = math.nan
+    """Mean r_throw = 1 − min(E/r, 1) per episode (0 where not thrown): the curriculum's and the
+    tuning objective's accuracy."""
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -266,6 +269,7 @@ def evaluate_policy(
     sim_mean, sim_std, sim_median = _stats(rec.simulated_error_m)
     diff = (rec.throw_error_m - rec.simulated_error_m).abs()[thrown]
     failures = {reason: rec.failure.count(reason) for reason in FAILURE_REASONS if reason in rec.failure}
+    r_throw = torch.where(thrown, 1.0 - torch.clamp(rec.throw_error_m / rec.command[:, 2], max=1.0), 0.0)
     return EvalResult(
         episodes=num_episodes,
         throws=int(thrown.sum()),
@@ -287,6 +291,7 @@ def evaluate_policy(
         max_abs_predicted_minus_simulated_m=float(diff.max()) if diff.numel() else math.nan,
         flights_truncated=int(rec.flight_truncated.sum()),
         failures=failures,
+        accuracy=float(r_throw.double().mean()),
     )
 
 

@@ -365,10 +365,21 @@ class EvalRecord:
 class Trainer:
     """Builds env + runner for a :class:`TrainCfg` and runs it in a run directory."""
 
-    def __init__(self, cfg: TrainCfg, run_dir: str | Path, *, out: TextIO | None = None, quiet: bool = False) -> None:
+    def __init__(
+        self,
+        cfg: TrainCfg,
+        run_dir: str | Path,
+        *,
+        out: TextIO | None = None,
+        quiet: bool = False,
+        on_iteration=None,
+    ) -> None:
+        """``on_iteration(record)`` is called after each iteration's book-keeping; a true return value
+        stops the run there (saved, metrics ``stopped_early``), e.g. a pruned tuning trial."""
         from rsl_rl.runners import OnPolicyRunner
 
         self.cfg = cfg
+        self.on_iteration = on_iteration
         self.run_dir = Path(run_dir)
         self.ckpt_dir = self.run_dir / "checkpoints"
         self.ckpt_dir.mkdir(parents=True, exist_ok=True)
@@ -493,6 +504,9 @@ class Trainer:
         last = self.iteration >= cfg.max_iterations
         if last or self.iteration % cfg.save_every == 0:
             self.save()
+        if self.on_iteration is not None and self.on_iteration(rec):
+            self.save()
+            raise StopTraining
         met = self._eval_met(evaluation) if cfg.eval_every else self._target_met(rec, at_final)
         if self.first_target_met is None and met:
             self.first_target_met = evaluation if cfg.eval_every else rec
@@ -720,8 +734,10 @@ def new_run_dir(root: str | Path, preset: str) -> Path:
     return path
 
 
-def train(cfg: TrainCfg, run_dir: str | Path, *, out: TextIO | None = None, quiet: bool = False) -> dict[str, Any]:
-    trainer = Trainer(cfg, run_dir, out=out, quiet=quiet)
+def train(
+    cfg: TrainCfg, run_dir: str | Path, *, out: TextIO | None = None, quiet: bool = False, on_iteration=None
+) -> dict[str, Any]:
+    trainer = Trainer(cfg, run_dir, out=out, quiet=quiet, on_iteration=on_iteration)
     try:
         return trainer.run()
     finally:

@@ -1,0 +1,320 @@
+"""``throwlab tune``: Optuna TPE over the paper's curriculum, reward and observation parameters.
+
+Each trial trains a preset for a fixed budget with the trial's parameters and is scored with the
+paper's objective, r_throw + min(r_stab, 0.75): mean throw reward per episode plus the share of
+stable episodes clipped at 0.75, measured on held-out targets at the end. Every iteration
+reports the training rollouts' value of the same objective, so a pruner (Optuna's median
+pruner) can stop bad trials early. ``workers`` processes share the study's storage and ask for
+trials asynchronously; a SQLite file is the embedded default, and a PostgreSQL URL
+(``postgresql://user@host/db``) runs one study across machines. A killed study resumes where it
+stopped: finished trials stay, trials that were running when it died are marked failed, and the
+study runs until it has ``trials`` finished (complete or pruned) trials.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import multiprocessing as mp
+import os
+import statistics
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from throwlab import train as tr
+from throwlab.tasks.throw.cfg import RewardWeights
+
+OBJECTIVE_STABILITY_CLIP = 0.75
+
+# The paper's tuned parameters (Table III) and their ranges here.
+PARAMS = (
+    "stability_reward_share",
+    "stability_threshold",
+    "accuracy_threshold",
+    "gru",
+    "desired_kl",
+    "roll_reward_share",
+    "reward_scale",
+    "value_loss_coef",
+    "observe_body_roll",
+    "observe_displacement",
+    "observe_ball_released",
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TuneCfg:
+    preset: str = "humanoid-general-full"
+    study: str = "throwlab"
+    trials: int = 20
+    """Finished trials (complete or pruned) the study runs to."""
+    storage: str | None = None
+    """Optuna storage URL (default: sqlite:///OUT_DIR/STUDY.db)."""
+    workers: int = 1
+    """Processes sharing the storage (each trains one trial at a time)."""
+    iterations: int = 60
+    """PPO iterations per trial."""
+    num_envs: int = 256
+    eval_episodes: int = 128
+    """Held-out episodes scoring each finished trial."""
+    seed: int = 0
+    out_dir: str = "tune"
+    """Trial run directories and the default SQLite file."""
+    tiny_network: bool = False
+    """Tests only: a small network and short rollouts."""
+
+    def __post_init__(self) -> None:
+        if self.trials < 1 or self.workers < 1 or self.iterations < 1 or self.num_envs < 1 or self.eval_episodes < 1:
+            raise ValueError("trials, workers, iterations, num_envs and eval_episodes must be >= 1")
+
+    @property
+    def storage_url(self) -> str:
+        return self.storage or f"sqlite:///{Path(self.out_dir).resolve() / (self.study + '.db')}"
+
+
+def objective_value(accuracy: float, stability: float) -> float:
+    """The paper's objective: r_throw + min(r_stab, 0.75) (both means over episodes, in [0, 1])."""
+    return accuracy + min(stability, OBJECTIVE_STABILITY_CLIP)
+
+
+def trial_cfg(params: dict[str, Any], tcfg: TuneCfg, *, seed: int) -> tr.TrainCfg:
+    """The preset with a trial's parameters applied (also how the best parameters become a preset)."""
+    cfg = tr.make_preset(tcfg.preset, num_envs=tcfg.num_envs, max_iterations=tcfg.iterations, seed=seed)
+    ppo = dataclasses.replace(
+        cfg.ppo,
+        gru=bool(params["gru"]),
+        desired_kl=float(params["desired_kl"]),
+        value_loss_coef=params["value_loss_coef"],
+    )
+    if tcfg.tiny_network:
+        ppo = dataclasses.replace(ppo, hidden_dims=(32, 32), gru_hidden_dim=32, num_steps_per_env=8, num_mini_batches=2)
+    scale, stab, roll = params["reward_scale"], params["stability_reward_share"], params["roll_reward_share"]
+    threads = max(1, (os.cpu_count() or 1) // tcfg.workers)
+    env = dataclasses.replace(
+        cfg.env,
+        num_threads=threads,
+        rewards=RewardWeights(throw=scale * (1.0 - stab - roll), stability=scale * stab, roll=scale * roll),
+        observe_body_roll=bool(params["observe_body_roll"]),
+        observe_displacement=bool(params["observe_displacement"]),
+        observe_ball_released=bool(params["observe_ball_released"]),
+    )
+    cur = dataclasses.replace(
+        cfg.curriculum,
+        stability_threshold=float(params["stability_threshold"]),
+        accuracy_threshold=float(params["accuracy_threshold"]),
+    )
+    notes = cfg.notes + f" Tuned parameters: {json.dumps(params, sort_keys=True)}."
+    return dataclasses.replace(
+        cfg,
+        env=env,
+        ppo=ppo,
+        curriculum=cur,
+        notes=notes,
+        save_every=max(1, tcfg.iterations),
+        update_torch_threads=threads,
+    )
+
+
+def suggest(trial) -> dict[str, Any]:
+    """The search space (shares of the reward scale as in the paper: λ = scale · (1 − s − roll, s, roll))."""
+    return {
+        "stability_reward_share": trial.suggest_float("stability_reward_share", 0.0, 0.15),
+        "stability_threshold": trial.suggest_float("stability_threshold", 0.0, 0.6),
+        "accuracy_threshold": trial.suggest_float("accuracy_threshold", 0.2, 0.8),
+        "gru": trial.suggest_categorical("gru", [False, True]),
+        "desired_kl": trial.suggest_float("desired_kl", 0.005, 0.03, log=True),
+        "roll_reward_share": trial.suggest_float("roll_reward_share", 0.0, 0.3),
+        "reward_scale": trial.suggest_float("reward_scale", 0.5, 3.0),
+        "value_loss_coef": trial.suggest_float("value_loss_coef", 0.5, 1.5),
+        "observe_body_roll": trial.suggest_categorical("observe_body_roll", [False, True]),
+        "observe_displacement": trial.suggest_categorical("observe_displacement", [False, True]),
+        "observe_ball_released": trial.suggest_categorical("observe_ball_released", [False, True]),
+    }
+
+
+def _objective(trial, tcfg: TuneCfg) -> float:
+    import optuna
+
+    from throwlab.evaluate import evaluate_policy
+    from throwlab.policies import load_policy
+
+    params = suggest(trial)
+    cfg = trial_cfg(params, tcfg, seed=tcfg.seed + trial.number)
+    run = Path(tcfg.out_dir) / tcfg.study / f"trial-{trial.number:04d}"
+
+    def report(rec: tr.IterationRecord) -> bool:
+        if rec.episodes == 0:
+            return False
+        trial.report(objective_value(rec.accuracy, rec.stability), step=rec.iteration)
+        return trial.should_prune()
+
+    with open(os.devnull, "w") as quiet:
+        metrics = tr.train(cfg, run, out=quiet, on_iteration=report)
+    if metrics["stopped_early"]:
+        raise optuna.TrialPruned(f"pruned at iteration {metrics['iterations']}")
+    result = evaluate_policy(load_policy(run / "policy.pt"), num_episodes=tcfg.eval_episodes, seed=10_000)
+    trial.set_user_attr("accuracy", result.accuracy)
+    trial.set_user_attr("stability", result.stability_rate)
+    trial.set_user_attr("throw_error_m", result.mean_throw_error_m)
+    return objective_value(result.accuracy, result.stability_rate)
+
+
+def _study(tcfg: TuneCfg, *, create: bool):
+    import optuna
+
+    sampler = optuna.samplers.TPESampler(seed=None if tcfg.workers > 1 else tcfg.seed, constant_liar=True)
+    pruner = optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=max(1, tcfg.iterations // 3))
+    if create:
+        return optuna.create_study(
+            study_name=tcfg.study,
+            storage=tcfg.storage_url,
+            direction="maximize",
+            sampler=sampler,
+            pruner=pruner,
+            load_if_exists=True,
+        )
+    return optuna.load_study(study_name=tcfg.study, storage=tcfg.storage_url, sampler=sampler, pruner=pruner)
+
+
+def _finished(study) -> int:
+    import optuna
+
+    return len(
+        study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED))
+    )
+
+
+def _worker(tcfg: TuneCfg, worker: int) -> None:
+    import optuna
+    import torch
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    torch.set_num_threads(1)
+    # K workers share the machine's cores (trial_cfg gives each cpu_count // K threads).
+    study = _study(tcfg, create=False)
+    stop = optuna.study.MaxTrialsCallback(
+        tcfg.trials, states=(optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+    )
+    while _finished(study) < tcfg.trials:
+        study.optimize(lambda t: _objective(t, tcfg), n_trials=1, callbacks=[stop], catch=(RuntimeError, ValueError))
+
+
+def tune(tcfg: TuneCfg, *, log=print) -> dict[str, Any]:
+    """Run (or continue) the study to ``tcfg.trials`` finished trials with ``tcfg.workers`` processes."""
+    import optuna
+
+    Path(tcfg.out_dir).mkdir(parents=True, exist_ok=True)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = _study(tcfg, create=True)
+    # Trials that were running when a previous invocation was killed will never finish: fail them.
+    stale = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.RUNNING]
+    for t in stale:
+        study._storage.set_trial_state_values(t._trial_id, state=optuna.trial.TrialState.FAIL)
+    done = _finished(study)
+    log(
+        f"tune {tcfg.study}: {done}/{tcfg.trials} trials finished"
+        + (f", {len(stale)} interrupted trial(s) marked failed" if stale else "")
+        + f"; {tcfg.workers} worker(s), storage {tcfg.storage_url}"
+    )
+    if done < tcfg.trials:
+        if tcfg.workers == 1:
+            _worker(tcfg, 0)
+        else:
+            ctx = mp.get_context("spawn")
+            procs = [ctx.Process(target=_worker, args=(tcfg, k)) for k in range(tcfg.workers)]
+            for p in procs:
+                p.start()
+            for p in procs:
+                p.join()
+            failed = [p.exitcode for p in procs if p.exitcode]
+            if failed:
+                raise RuntimeError(f"{len(failed)} tuning worker(s) exited with {failed}; rerun to continue the study")
+    study = _study(tcfg, create=False)
+    return summary(study)
+
+
+def summary(study) -> dict[str, Any]:
+    import optuna
+
+    states = Counter(t.state.name for t in study.get_trials(deepcopy=False))
+    complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+    best = study.best_trial if complete else None
+    return {
+        "study": study.study_name,
+        "trials": dict(states),
+        "best_value": best.value if best else math.nan,
+        "best_params": best.params if best else {},
+        "best_trial": best.number if best else None,
+    }
+
+
+def report(tcfg: TuneCfg, *, top: int = 10) -> tuple[str, dict[str, Any] | None]:
+    """Markdown: parameter importances and the top trial / top-``top`` mean-or-mode table (paper Table III),
+    and the best parameters (None if no trial completed)."""
+    import optuna
+
+    study = _study(tcfg, create=False)
+    complete = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.COMPLETE]
+    states = Counter(t.state.name for t in study.get_trials(deepcopy=False))
+    lines = [
+        f"# Tuning study `{tcfg.study}` ({tcfg.preset})",
+        "",
+        f"Storage `{tcfg.storage_url}`; trials: "
+        + ", ".join(f"{n} {s.lower()}" for s, n in sorted(states.items()))
+        + f"; budget {tcfg.iterations} iterations × {tcfg.num_envs} envs per trial, scored on "
+        f"{tcfg.eval_episodes} held-out targets with r_throw + min(r_stab, 0.75).",
+        "",
+    ]
+    if not complete:
+        return "\n".join(lines + ["No trial has completed yet."]) + "\n", None
+    ranked = sorted(complete, key=lambda t: t.value, reverse=True)
+    best, top_trials = ranked[0], ranked[:top]
+    try:
+        importance = optuna.importance.get_param_importances(study) if len(complete) >= 2 else {}
+    except (RuntimeError, ValueError) as err:  # too few distinct trials for the evaluator
+        importance = {}
+        lines += [f"(importances unavailable: {err})", ""]
+    lines += [
+        f"Best trial {best.number}: objective {best.value:.3f} (accuracy {best.user_attrs.get('accuracy', math.nan):.3f}, "
+        f"stability {best.user_attrs.get('stability', math.nan):.3f}, mean error "
+        f"{best.user_attrs.get('throw_error_m', math.nan):.3f} m).",
+        "",
+        f"| parameter | importance (%) | top trial | top-{len(top_trials)} mean or mode |",
+        "|---|---|---|---|",
+    ]
+    for name in sorted(PARAMS, key=lambda n: -importance.get(n, 0.0)):
+        values = [t.params[name] for t in top_trials if name in t.params]
+        if not values:
+            continue
+        if isinstance(values[0], bool):
+            agg = Counter(values).most_common(1)[0][0]
+            fmt = str
+        else:
+            agg = statistics.fmean(values)
+
+            def fmt(v):
+                return f"{v:.3g}"
+
+        imp = importance.get(name)
+        lines.append(
+            f"| {name} | {'–' if imp is None else f'{100 * imp:.2f}'} | {fmt(best.params[name])} | {fmt(agg)} |"
+        )
+    lines += ["", f"Importances: Optuna {optuna.__version__}'s default importance evaluator over the completed trials."]
+    return "\n".join(lines) + "\n", dict(best.params)
+
+
+def write_best_preset(
+    tcfg: TuneCfg, params: dict[str, Any], path: str | Path, *, max_iterations: int | None = None
+) -> Path:
+    """The best parameters as a TrainCfg JSON that ``throwlab train --config`` accepts (the preset's own
+    iteration count unless ``max_iterations``)."""
+    full = dataclasses.replace(tcfg, iterations=max_iterations or tr.make_preset(tcfg.preset).max_iterations)
+    cfg = trial_cfg(params, dataclasses.replace(full, num_envs=tr.CPU_NUM_ENVS, tiny_network=False), seed=0)
+    cfg = dataclasses.replace(cfg, save_every=25)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(cfg.to_dict(), indent=2))
+    return path

@@ -1,0 +1,157 @@
+"""Tuning: a tiny Optuna study end to end — 2 workers on SQLite, resume after an interruption, the
+report and best preset — and the same study on a real PostgreSQL server the test starts."""
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+import tempfile
+from pathlib import Path
+
+import optuna
+import pytest
+
+from throwlab import train as tr
+from throwlab.cli import main
+from throwlab.tune import TuneCfg, objective_value, report, trial_cfg, tune, write_best_preset
+
+
+def tiny(tmp_path, **kw) -> TuneCfg:
+    base = dict(
+        preset="quadruped_arm-distance-full",
+        study="tiny",
+        trials=3,
+        workers=2,
+        iterations=2,
+        num_envs=16,
+        eval_episodes=4,
+        out_dir=str(tmp_path),
+        tiny_network=True,
+    )
+    return TuneCfg(**{**base, **kw})
+
+
+def _finished(study):
+    states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+    return [t for t in study.get_trials() if t.state in states]
+
+
+def test_objective_and_trial_config_at_hand_computed_points(tmp_path):
+    assert objective_value(0.5, 0.9) == pytest.approx(1.25)
+    assert objective_value(0.2, 0.1) == pytest.approx(0.3)
+    params = {
+        "stability_reward_share": 0.02,
+        "stability_threshold": 0.22,
+        "accuracy_threshold": 0.51,
+        "gru": False,
+        "desired_kl": 0.02,
+        "roll_reward_share": 0.17,
+        "reward_scale": 2.54,
+        "value_loss_coef": 0.98,
+        "observe_body_roll": False,
+        "observe_displacement": True,
+        "observe_ball_released": True,
+    }
+    cfg = trial_cfg(params, tiny(tmp_path, workers=1), seed=3)
+    w = cfg.env.rewards
+    # The paper's top humanoid trial: λ = 2.54 · (0.81, 0.02, 0.17).
+    assert (w.throw, w.stability, w.roll) == pytest.approx((2.54 * 0.81, 2.54 * 0.02, 2.54 * 0.17))
+    assert cfg.curriculum.stability_threshold == 0.22 and cfg.curriculum.accuracy_threshold == 0.51
+    assert cfg.ppo.desired_kl == 0.02 and cfg.ppo.value_loss_coef == 0.98 and cfg.env.seed == 3
+    path = write_best_preset(tiny(tmp_path), params, tmp_path / "best.json")
+    loaded = tr.TrainCfg.from_dict(json.loads(path.read_text()))
+    assert loaded.env.rewards == w and loaded.max_iterations == 200 and loaded.env.num_envs == tr.CPU_NUM_ENVS
+
+
+def test_tiny_study_two_workers_resume_and_report(tmp_path, capsys):
+    cfg = tiny(tmp_path)
+    result = tune(cfg, log=lambda *_: None)
+    study = optuna.load_study(study_name="tiny", storage=cfg.storage_url)
+    assert len(_finished(study)) >= 3 and result["best_trial"] is not None
+    assert (tmp_path / "tiny.db").exists()
+    # Two processes ran trials: their run directories exist.
+    assert len(list((tmp_path / "tiny").glob("trial-*"))) == len(study.get_trials())
+    # Interrupt: a trial left RUNNING (its process died) and the study asked for more trials.
+    orphan = study.ask()
+    assert orphan.number == len(study.get_trials()) - 1
+    more = tiny(tmp_path, trials=5, workers=1)
+    tune(more, log=print)
+    assert "1 interrupted trial(s) marked failed" in capsys.readouterr().out
+    study = optuna.load_study(study_name="tiny", storage=cfg.storage_url)
+    assert len(_finished(study)) >= 5
+    assert study.trials[orphan.number].state == optuna.trial.TrialState.FAIL
+    text, best = report(more)
+    assert "| parameter | importance (%) | top trial |" in text and "stability_threshold" in text and best
+    # CLI: the report and a best preset that `throwlab train --config` accepts.
+    assert main(["tune", "report", "--study", "tiny", "--out-dir", str(tmp_path), "--preset", more.preset]) == 0
+    out = capsys.readouterr().out
+    assert "best parameters as a training config" in out
+    best_json = tmp_path / "tiny-best.json"
+    assert main(["train", "--config", str(best_json), "--max-iterations", "1", "--run-dir", str(tmp_path / "r")]) == 0
+    assert (
+        json.loads((tmp_path / "r" / "config.json").read_text())["env"]["rewards"]
+        == json.loads(best_json.read_text())["env"]["rewards"]
+    )
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def postgres_url():
+    """A throwaway PostgreSQL server on loopback (as the `postgres` user when run as root)."""
+    initdb = shutil.which("initdb") or "/usr/lib/postgresql/15/bin/initdb"
+    pg_ctl = shutil.which("pg_ctl") or "/usr/lib/postgresql/15/bin/pg_ctl"
+    if not (os.path.exists(initdb) and os.path.exists(pg_ctl)):
+        pytest.skip("PostgreSQL server binaries not installed (.ci/run installs them)")
+    as_user = ["runuser", "-u", "postgres", "--"] if os.geteuid() == 0 else []
+    data = Path(tempfile.mkdtemp(prefix="throwlab-pg-"))
+    if as_user:
+        shutil.chown(data, "postgres")
+    port = _free_port()
+
+    def run(*cmd):
+        # No pipes: the server pg_ctl starts would hold them open; its log goes to a file.
+        subprocess.run([*as_user, *cmd], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
+
+    run(initdb, "-D", str(data / "db"), "-A", "trust", "-U", "throwlab")
+    opts = f"-p {port} -k {data} -c listen_addresses=127.0.0.1"
+    run(pg_ctl, "-D", str(data / "db"), "-l", str(data / "server.log"), "-o", opts, "-w", "start")
+    try:
+        subprocess.run(
+            [
+                "psql",
+                "-h",
+                "127.0.0.1",
+                "-p",
+                str(port),
+                "-U",
+                "throwlab",
+                "-d",
+                "postgres",
+                "-c",
+                "CREATE DATABASE tune",
+            ],
+            check=True,
+            capture_output=True,
+            timeout=60,
+        )
+        yield f"postgresql+psycopg://throwlab@127.0.0.1:{port}/tune"
+    finally:
+        run(pg_ctl, "-D", str(data / "db"), "-m", "fast", "-w", "stop")
+        shutil.rmtree(data, ignore_errors=True)
+
+
+@pytest.mark.slow
+def test_tiny_study_on_postgresql(tmp_path, postgres_url):
+    cfg = tiny(tmp_path, storage=postgres_url)
+    tune(cfg, log=lambda *_: None)
+    study = optuna.load_study(study_name="tiny", storage=postgres_url)
+    assert len(_finished(study)) >= 3
+    assert not (tmp_path / "tiny.db").exists()  # nothing went to SQLite
+    text, best = report(cfg)
+    assert best and "postgresql" in text
