@@ -14,7 +14,17 @@ import pytest
 
 from throwlab import train as tr
 from throwlab.cli import main
-from throwlab.tune import TuneCfg, objective_value, report, trial_cfg, tune, write_best_preset
+from throwlab.tune import (
+    TuneCfg,
+    compare,
+    compare_markdown,
+    default_params,
+    objective_value,
+    report,
+    trial_cfg,
+    tune,
+    write_best_preset,
+)
 
 
 def tiny(tmp_path, **kw) -> TuneCfg:
@@ -35,6 +45,14 @@ def tiny(tmp_path, **kw) -> TuneCfg:
 def _finished(study):
     states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
     return [t for t in study.get_trials() if t.state in states]
+
+
+def test_default_params_are_the_presets_own():
+    q = default_params("quadruped_arm-distance-full")  # λ = (1, 0.1, 0): scale 1.1, stability share 1/11
+    assert q["reward_scale"] == pytest.approx(1.1) and q["stability_reward_share"] == pytest.approx(1 / 11)
+    assert q["roll_reward_share"] == 0.0 and q["observe_displacement"] and not q["observe_body_roll"]
+    h = default_params("humanoid-general-full")
+    assert (h["reward_scale"], h["stability_reward_share"], h["roll_reward_share"]) == pytest.approx((2.54, 0.02, 0.17))
 
 
 def test_objective_and_trial_config_at_hand_computed_points(tmp_path):
@@ -70,6 +88,9 @@ def test_tiny_study_two_workers_resume_and_report(tmp_path, capsys):
     study = optuna.load_study(study_name="tiny", storage=cfg.storage_url)
     assert len(_finished(study)) >= 3 and result["best_trial"] is not None
     assert (tmp_path / "tiny.db").exists()
+    # Trial 0 is the preset's own settings (the baseline).
+    assert study.trials[0].user_attrs.get("baseline") is True
+    assert study.trials[0].params == pytest.approx(default_params(cfg.preset))
     # Two processes ran trials: their run directories exist.
     assert len(list((tmp_path / "tiny").glob("trial-*"))) == len(study.get_trials())
     # Interrupt: a trial left RUNNING (its process died) and the study asked for more trials.
@@ -83,6 +104,9 @@ def test_tiny_study_two_workers_resume_and_report(tmp_path, capsys):
     assert study.trials[orphan.number].state == optuna.trial.TrialState.FAIL
     text, best = report(more)
     assert "| parameter | importance (%) | top trial |" in text and "stability_threshold" in text and best
+    result = compare(more, best, seeds=(100,), log=lambda *_: None)
+    assert set(result) == {"default", "tuned"} and result["tuned"]["seeds"] == [100]
+    assert "Tuned vs default" in compare_markdown(result)
     # CLI: the report and a best preset that `throwlab train --config` accepts.
     assert main(["tune", "report", "--study", "tiny", "--out-dir", str(tmp_path), "--preset", more.preset]) == 0
     out = capsys.readouterr().out

@@ -344,14 +344,19 @@ class TuneReport(Tune):
 
     out: str | None = None
     """Write the report here (default: OUT_DIR/STUDY-report.md); the best preset goes next to it."""
+    compare_seeds: int = 0
+    """Also train the defaults and the best parameters with this many fresh seeds and compare them."""
 
     def run(self) -> None:
         from pathlib import Path
 
-        from throwlab.tune import report, write_best_preset
+        from throwlab.tune import compare, compare_markdown, report, write_best_preset
 
         tcfg = self.cfg()
         text, best = report(tcfg)
+        if best is not None and self.compare_seeds > 0:
+            result = compare(tcfg, best, seeds=tuple(100 + k for k in range(self.compare_seeds)))
+            text += "\n" + compare_markdown(result)
         out = Path(self.out or Path(self.out_dir) / f"{self.study}-report.md")
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text)

@@ -118,6 +118,26 @@ def trial_cfg(params: dict[str, Any], tcfg: TuneCfg, *, seed: int) -> tr.TrainCf
     )
 
 
+def default_params(preset: str) -> dict[str, Any]:
+    """The preset's own settings in the search space's terms (enqueued as a study's first trial)."""
+    cfg = tr.make_preset(preset)
+    w = cfg.env.resolved_rewards
+    scale = w.throw + w.stability + w.roll
+    return {
+        "stability_reward_share": w.stability / scale,
+        "stability_threshold": cfg.curriculum.stability_threshold,
+        "accuracy_threshold": cfg.curriculum.accuracy_threshold,
+        "gru": cfg.ppo.gru,
+        "desired_kl": cfg.ppo.desired_kl,
+        "roll_reward_share": w.roll / scale,
+        "reward_scale": scale,
+        "value_loss_coef": cfg.ppo.value_loss_coef,
+        "observe_body_roll": cfg.env.observe_body_roll,
+        "observe_displacement": cfg.env.observe_displacement,
+        "observe_ball_released": cfg.env.observe_ball_released,
+    }
+
+
 def suggest(trial) -> dict[str, Any]:
     """The search space (shares of the reward scale as in the paper: λ = scale · (1 − s − roll, s, roll))."""
     return {
@@ -209,6 +229,9 @@ def tune(tcfg: TuneCfg, *, log=print) -> dict[str, Any]:
     Path(tcfg.out_dir).mkdir(parents=True, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = _study(tcfg, create=True)
+    if not study.get_trials(deepcopy=False):
+        # The first trial is the preset's own settings: the baseline the tuned ones must beat.
+        study.enqueue_trial(default_params(tcfg.preset), user_attrs={"baseline": True})
     # Trials that were running when a previous invocation was killed will never finish: fail them.
     stale = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.RUNNING]
     for t in stale:
@@ -304,6 +327,65 @@ def report(tcfg: TuneCfg, *, top: int = 10) -> tuple[str, dict[str, Any] | None]
         )
     lines += ["", f"Importances: Optuna {optuna.__version__}'s default importance evaluator over the completed trials."]
     return "\n".join(lines) + "\n", dict(best.params)
+
+
+def compare(tcfg: TuneCfg, params: dict[str, Any], *, seeds: tuple[int, ...] = (100, 101), log=print) -> dict[str, Any]:
+    """Train the preset's defaults and ``params`` at the study's budget with the same fresh seeds and
+    score both on the same held-out targets: does tuning beat the defaults (mean ± std over seeds)?"""
+    from throwlab.evaluate import evaluate_policy
+    from throwlab.policies import load_policy
+
+    out: dict[str, Any] = {}
+    for label, p in (("default", default_params(tcfg.preset)), ("tuned", params)):
+        scores = []
+        for seed in seeds:
+            run = Path(tcfg.out_dir) / tcfg.study / f"compare-{label}-s{seed}"
+            if not (run / "policy.pt").exists():
+                with open(os.devnull, "w") as quiet:
+                    tr.train(trial_cfg(p, dataclasses.replace(tcfg, workers=1), seed=seed), run, out=quiet)
+            r = evaluate_policy(load_policy(run / "policy.pt"), num_episodes=tcfg.eval_episodes, seed=10_000)
+            scores.append(
+                {
+                    "objective": objective_value(r.accuracy, r.stability_rate),
+                    "accuracy": r.accuracy,
+                    "stability": r.stability_rate,
+                    "throw_error_m": r.mean_throw_error_m,
+                }
+            )
+            log(f"  {label} seed {seed}: objective {scores[-1]['objective']:.3f}")
+        values = [x["objective"] for x in scores]
+        out[label] = {
+            "seeds": list(seeds),
+            "runs": scores,
+            "mean_objective": statistics.fmean(values),
+            "std_objective": statistics.stdev(values) if len(values) > 1 else 0.0,
+        }
+    return out
+
+
+def compare_markdown(result: dict[str, Any]) -> str:
+    lines = [
+        "## Tuned vs default (same budget, fresh seeds, same held-out targets)",
+        "",
+        "| parameters | objective (mean ± std) | accuracy | stability | mean error (m) |",
+        "|---|---|---|---|---|",
+    ]
+    for label in ("default", "tuned"):
+        r = result[label]
+        acc = statistics.fmean(x["accuracy"] for x in r["runs"])
+        stab = statistics.fmean(x["stability"] for x in r["runs"])
+        err = [x["throw_error_m"] for x in r["runs"] if x["throw_error_m"] == x["throw_error_m"]]
+        lines.append(
+            f"| {label} | {r['mean_objective']:.3f} ± {r['std_objective']:.3f} | {acc:.3f} | {stab:.3f} | "
+            + (f"{statistics.fmean(err):.3f}" if err else "–")
+            + " |"
+        )
+    d, t = result["default"], result["tuned"]
+    gap = t["mean_objective"] - d["mean_objective"]
+    noise = max(d["std_objective"], t["std_objective"])
+    verdict = "beats" if gap > noise else ("is worse than" if gap < -noise else "is within seed noise of")
+    lines += ["", f"Tuned {verdict} the defaults: {gap:+.3f} objective (largest seed std {noise:.3f}).", ""]
+    return "\n".join(lines)
 
 
 def write_best_preset(
