@@ -8,10 +8,12 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import sys  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
+from dataclasses import dataclass, fields  # noqa: E402
 from typing import Literal  # noqa: E402
 
 import tyro  # noqa: E402
+
+from throwlab.tune import TuneCfg  # noqa: E402  (light: imports optuna lazily)
 
 RobotName = Literal["quadruped_arm", "humanoid"]
 
@@ -290,39 +292,12 @@ class Eval:
             print(f"wrote {out / 'metrics.json'} and {out / 'summary.md'}")
 
 
-@dataclass(kw_only=True)
-class Tune:
+@dataclass(frozen=True, kw_only=True)
+class Tune(TuneCfg):
     """Optuna TPE over the paper's curriculum/reward/observation parameters (SQLite or PostgreSQL, K workers)."""
 
-    preset: str = "humanoid-general-full"
-    study: str = "throwlab"
-    trials: int = 20
-    """Finished trials (complete or pruned) to run to; a rerun continues the study."""
-    storage: str | None = None
-    """Optuna storage URL, e.g. postgresql+psycopg://user@host/db (default: sqlite:///OUT_DIR/STUDY.db)."""
-    workers: int = 1
-    iterations: int = 60
-    """PPO iterations per trial."""
-    num_envs: int = 256
-    eval_episodes: int = 128
-    seed: int = 0
-    out_dir: str = "tune"
-
-    def cfg(self):
-        from throwlab.tune import TuneCfg
-
-        return TuneCfg(
-            preset=self.preset,
-            study=self.study,
-            trials=self.trials,
-            storage=self.storage,
-            workers=self.workers,
-            iterations=self.iterations,
-            num_envs=self.num_envs,
-            eval_episodes=self.eval_episodes,
-            seed=self.seed,
-            out_dir=self.out_dir,
-        )
+    def cfg(self) -> TuneCfg:
+        return TuneCfg(**{f.name: getattr(self, f.name) for f in fields(TuneCfg)})
 
     def run(self) -> None:
         from throwlab.train import preset_names
@@ -338,7 +313,7 @@ class Tune:
         )
 
 
-@dataclass(kw_only=True)
+@dataclass(frozen=True, kw_only=True)
 class TuneReport(Tune):
     """Markdown report of a study (importances, top trial / top-10 table) and its best parameters as a preset."""
 
@@ -550,8 +525,8 @@ def main(argv: list[str] | None = None) -> int:
     if entry is None:
         print(f"throwlab: error: unknown command {args[0]!r}\n\n{_usage()}", file=sys.stderr)
         return 2
-    command = tyro.cli(entry, args=rest, prog=prog)
     try:
+        command = tyro.cli(entry, args=rest, prog=prog)
         command.run()
     except (ValueError, OSError, RuntimeError) as err:
         print(f"throwlab: error: {err}", file=sys.stderr)

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from throwlab import train as tr
-from throwlab.tasks.throw.cfg import RewardWeights
+# throwlab.train (torch, rsl_rl, mujoco) is imported inside the functions that train, so that
+# importing TuneCfg (the CLI does) stays light.
 
 OBJECTIVE_STABILITY_CLIP = 0.75
 
@@ -80,8 +80,11 @@ def objective_value(accuracy: float, stability: float) -> float:
     return accuracy + min(stability, OBJECTIVE_STABILITY_CLIP)
 
 
-def trial_cfg(params: dict[str, Any], tcfg: TuneCfg, *, seed: int) -> tr.TrainCfg:
+def trial_cfg(params: dict[str, Any], tcfg: TuneCfg, *, seed: int):
     """The preset with a trial's parameters applied (also how the best parameters become a preset)."""
+    from throwlab import train as tr
+    from throwlab.tasks.throw.cfg import RewardWeights
+
     cfg = tr.make_preset(tcfg.preset, num_envs=tcfg.num_envs, max_iterations=tcfg.iterations, seed=seed)
     ppo = dataclasses.replace(
         cfg.ppo,
@@ -120,6 +123,8 @@ def trial_cfg(params: dict[str, Any], tcfg: TuneCfg, *, seed: int) -> tr.TrainCf
 
 def default_params(preset: str) -> dict[str, Any]:
     """The preset's own settings in the search space's terms (enqueued as a study's first trial)."""
+    from throwlab import train as tr
+
     cfg = tr.make_preset(preset)
     w = cfg.env.resolved_rewards
     scale = w.throw + w.stability + w.roll
@@ -158,6 +163,7 @@ def suggest(trial) -> dict[str, Any]:
 def _objective(trial, tcfg: TuneCfg) -> float:
     import optuna
 
+    from throwlab import train as tr
     from throwlab.evaluate import evaluate_policy
     from throwlab.policies import load_policy
 
@@ -165,7 +171,7 @@ def _objective(trial, tcfg: TuneCfg) -> float:
     cfg = trial_cfg(params, tcfg, seed=tcfg.seed + trial.number)
     run = Path(tcfg.out_dir) / tcfg.study / f"trial-{trial.number:04d}"
 
-    def report(rec: tr.IterationRecord) -> bool:
+    def report(rec) -> bool:
         if rec.episodes == 0:
             return False
         trial.report(objective_value(rec.accuracy, rec.stability), step=rec.iteration)
@@ -332,6 +338,7 @@ def report(tcfg: TuneCfg, *, top: int = 10) -> tuple[str, dict[str, Any] | None]
 def compare(tcfg: TuneCfg, params: dict[str, Any], *, seeds: tuple[int, ...] = (100, 101), log=print) -> dict[str, Any]:
     """Train the preset's defaults and ``params`` at the study's budget with the same fresh seeds and
     score both on the same held-out targets: does tuning beat the defaults (mean ± std over seeds)?"""
+    from throwlab import train as tr
     from throwlab.evaluate import evaluate_policy
     from throwlab.policies import load_policy
 
@@ -393,6 +400,8 @@ def write_best_preset(
 ) -> Path:
     """The best parameters as a TrainCfg JSON that ``throwlab train --config`` accepts (the preset's own
     iteration count unless ``max_iterations``)."""
+    from throwlab import train as tr
+
     full = dataclasses.replace(tcfg, iterations=max_iterations or tr.make_preset(tcfg.preset).max_iterations)
     cfg = trial_cfg(params, dataclasses.replace(full, num_envs=tr.CPU_NUM_ENVS, tiny_network=False), seed=0)
     cfg = dataclasses.replace(cfg, save_every=25)
