@@ -15,13 +15,8 @@ import torch
 from throwlab.deploy.runtime import RobotState
 from throwlab.robots.specs import get_robot_spec
 from throwlab.sim import make_simulator
+from throwlab.tasks.throw.observations import projected_gravity_b
 from throwlab.tasks.throw.rewards import fallen
-
-
-def projected_gravity_np(quat_wxyz: np.ndarray) -> np.ndarray:
-    """(3,) unit gravity direction in the base frame: R(q)ᵀ (0, 0, −1) (what an IMU's attitude gives)."""
-    w, x, y, z = quat_wxyz
-    return np.array([-2.0 * (x * z - w * y), -2.0 * (y * z + w * x), -(1.0 - 2.0 * (x * x + y * y))])
 
 
 class MujocoRobot:
@@ -61,7 +56,7 @@ class MujocoRobot:
             joint_pos_rad=s.joint_pos[0].numpy().copy(),
             joint_vel_rad_s=s.joint_vel[0].numpy().copy(),
             base_lin_vel_b_mps=s.base_lin_vel_b[0].numpy().copy(),
-            projected_gravity_b=projected_gravity_np(s.base_quat_w[0].numpy()),
+            projected_gravity_b=projected_gravity_b(s.base_quat_w[:1])[0].numpy(),
             stamp_s=float(s.time_s[0]),
         )
 

@@ -16,13 +16,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from throwlab.deploy.contract import load_contract
 from throwlab.deploy.mujoco_robot import MujocoRobot
 from throwlab.deploy.runtime import SafetyCfg, TrajectoryPlayer, load_exported, run_loop
-from throwlab.deploy.sim2sim import ThrowRecord, _ThrowScorer, run_throw
-from throwlab.targets import target_position_w
+from throwlab.deploy.sim2sim import ThrowRecord, _ThrowScorer, run_throw, target_world_position
 
 TRAJECTORY_FORMAT = "throwlab-trajectory-1"
 
@@ -152,15 +150,7 @@ def replay_in_sim(trajectory: Trajectory, *, export_dir: str | Path | None = Non
     contract = load_contract(export_dir or trajectory.export_dir)
     robot = MujocoRobot.from_contract(contract)
     start_xy = robot.base_pos_w[:2].copy()
-    target_w = (
-        target_position_w(
-            torch.from_numpy(robot.base_pos_w)[None].float(),
-            torch.from_numpy(robot.base_quat_w)[None].float(),
-            torch.tensor([trajectory.target], dtype=torch.float32),
-        )[0]
-        .double()
-        .numpy()
-    )
+    target_w = target_world_position(robot, trajectory.target)
     rec = ThrowRecord(target=trajectory.target, target_w=target_w)
     scorer = _ThrowScorer(robot, target_w, rec)
     if tuple(trajectory.joint_names) != tuple(contract.joint_names):

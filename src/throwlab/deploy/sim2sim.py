@@ -96,6 +96,19 @@ class _ThrowScorer:
         return self.last_pos + float(np.clip(a, 0.0, 1.0)) * (pos - self.last_pos)
 
 
+def target_world_position(robot: MujocoRobot, target: tuple[float, float, float]) -> np.ndarray:
+    """(3,) world position of a command given at the robot's current pose (as a training reset does)."""
+    return (
+        target_position_w(
+            torch.from_numpy(robot.base_pos_w)[None].float(),
+            torch.from_numpy(robot.base_quat_w)[None].float(),
+            torch.tensor([target], dtype=torch.float32),
+        )[0]
+        .double()
+        .numpy()
+    )
+
+
 def run_throw(
     robot: MujocoRobot,
     controller: ThrowController,
@@ -116,15 +129,7 @@ def run_throw(
     wait_s = contract.trained_difficulty.get("stability_wait_s", 0.0) if stability_wait_s is None else stability_wait_s
     robot.reset(joint_pos_offset_rad)
     controller.reset(target)
-    target_w = (
-        target_position_w(
-            torch.from_numpy(robot.base_pos_w)[None].float(),
-            torch.from_numpy(robot.base_quat_w)[None].float(),
-            torch.tensor([target], dtype=torch.float32),
-        )[0]
-        .double()
-        .numpy()
-    )
+    target_w = target_world_position(robot, target)
     rec = ThrowRecord(target=tuple(float(v) for v in target), target_w=target_w)
     scorer = _ThrowScorer(robot, target_w, rec)
     wait_ticks = contract.steps(wait_s)
