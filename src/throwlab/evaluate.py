@@ -188,7 +188,8 @@ def evaluate_episodes(
     stable = torch.zeros(n, dtype=torch.bool)
     fell = torch.zeros(n, dtype=torch.bool)
     truncated = torch.zeros(n, dtype=torch.bool)
-    failure = [""] * n
+    # Index into FAILURE_REASONS per episode; -1: stable (or not ended yet).
+    reason = torch.full((n,), -1, dtype=torch.long)
     rng_state = torch.get_rng_state()
     if sample_actions:
         torch.manual_seed(seed)
@@ -205,15 +206,14 @@ def evaluate_episodes(
             truncated |= thrown & out.flight_truncated
             stable |= first & out.stable
             fell |= first & out.fell
-            for i in (first & ~out.stable).nonzero().squeeze(1).tolist():
-                failure[i] = _failure_reason(out, i)
+            reason = torch.where(first & ~out.stable, _failure_reason(out), reason)
             active &= ~first
             if not bool(active.any()):
                 break
     finally:
         torch.set_rng_state(rng_state)
-    for i in active.nonzero().squeeze(1).tolist():
-        failure[i] = "diverged"
+    reason = torch.where(active, FAILURE_REASONS.index("diverged"), reason)
+    failure = ["" if k < 0 else FAILURE_REASONS[k] for k in reason.tolist()]
     return EpisodeRecords(
         command=command,
         throw_error_m=error,
@@ -228,15 +228,17 @@ def evaluate_episodes(
     )
 
 
-def _failure_reason(out, i: int) -> str:
-    """Why episode ``i`` of an ended batch did not earn r_stab (see :data:`FAILURE_REASONS`)."""
-    if bool(out.fell[i]):
-        return "fell_after_release" if bool(out.released[i]) else "fell_before_release"
-    if not bool(out.release_commanded[i]):
-        return "no_release"
-    if not bool(out.thrown[i]):
-        return "released_not_scored"
-    return "time_limit"
+def _failure_reason(out) -> torch.Tensor:
+    """(N,) index into :data:`FAILURE_REASONS` of why each episode would not earn r_stab, in order:
+    fell after / before the release, never commanded it, released but not scored, time limit."""
+    code = {name: torch.tensor(FAILURE_REASONS.index(name)) for name in FAILURE_REASONS}
+    not_fell = torch.where(
+        ~out.release_commanded,
+        code["no_release"],
+        torch.where(~out.thrown, code["released_not_scored"], code["time_limit"]),
+    )
+    fell = torch.where(out.released, code["fell_after_release"], code["fell_before_release"])
+    return torch.where(out.fell, fell, not_fell)
 
 
 def evaluate_policy(
