@@ -104,6 +104,7 @@ def test_malformed_metadata_is_a_clear_error(quad_export, tmp_path):
         ({"home_joint_pos_rad": [0.0]}, "home_joint_pos_rad has 1 entries"),
         ({"observation_dim": 65}, "cover 66 entries"),
         ({"extra": 1}, "unknown keys: extra"),
+        ({"foot_names": None}, "foot_names must be a list, got NoneType"),
     ):
         (tmp_path / "metadata.json").write_text(json.dumps({**data, **change}))
         with pytest.raises(ValueError, match=match):
@@ -192,8 +193,9 @@ def test_runtime_reproduces_the_env_step_for_step(quad_export):
 
 
 def test_runtime_builds_switched_observations_like_the_env(tmp_path):
-    """A policy trained without ball-released/displacement and with body roll: the runtime's vector
-    equals the env's entry for entry (roll from the IMU's gravity vector)."""
+    """A policy trained without ball-released/displacement and with body roll and feet pitch: the
+    runtime's vector equals the env's entry for entry (roll from the IMU's gravity vector, feet
+    pitch from the reading); a reading without the feet pitch holds the pose."""
     cfg = ThrowEnvCfg(
         num_envs=1,
         seed=4,
@@ -201,6 +203,7 @@ def test_runtime_builds_switched_observations_like_the_env(tmp_path):
         observe_displacement=False,
         observe_ball_released=False,
         observe_body_roll=True,
+        observe_foot_pitch=True,
     )
     env = ThrowEnv(cfg)
     rsl = PPOCfg(hidden_dims=(16,)).to_rsl_rl(save_interval=1)
@@ -210,7 +213,10 @@ def test_runtime_builds_switched_observations_like_the_env(tmp_path):
     knobs = {"body_action_scale": 1.0, "privileged_noise_blend": 0.0, "target_r_range_m": (4.0, 4.0)}
     export_policy(Policy(actor, cfg, knobs, layouts, {"preset": "switched"}, rsl["actor"]), tmp_path)
     contract = load_contract(tmp_path)
-    assert [t.name for t in contract.observation_terms][-1] == "base_roll"
+    assert [t.name for t in contract.observation_terms][-2:] == ["base_roll", "foot_pitch_w"]
+    assert contract.foot_names == ("LF_foot", "RF_foot", "LH_foot", "RH_foot")
+    with pytest.raises(ValueError, match="'foot_pitch_w' has 4 entries, expected 3"):
+        dataclasses.replace(contract, foot_names=contract.foot_names[:3])
     env.set_difficulty(body_action_scale=1.0)
     obs = env.reset()
     gen = np.random.default_rng(1)
@@ -224,6 +230,13 @@ def test_runtime_builds_switched_observations_like_the_env(tmp_path):
         robot.write_joint_targets(out_k.joint_targets_rad)
         robot.advance(contract.control_dt_s)
         obs = env.step(torch.as_tensor(actions[k], dtype=torch.float32)[None])[0]
+    pitch = controller.last_obs[contract.term("foot_pitch_w").start : contract.term("foot_pitch_w").stop]
+    assert np.abs(pitch).max() > 1e-3  # the legs moved: a term that is not constant
+    controller.reset((0.5, 0.0, 4.0))
+    out = controller.tick(dataclasses.replace(robot.read_state(), foot_pitch_w_rad=None))
+    assert out.holding and controller.faults[-1].kind == "missing_reading"
+    assert "foot_pitch_w_rad" in controller.faults[-1].message
+    np.testing.assert_array_equal(out.joint_targets_rad, np.asarray(contract.home_joint_pos_rad))
 
 
 # --- safety -----------------------------------------------------------------------------------

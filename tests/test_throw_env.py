@@ -451,3 +451,36 @@ def test_observation_switches_change_the_policy_group_only():
     assert torch.allclose(obs["policy"][:, roll], base_roll_rad(env.sim.state.base_quat_w).float(), atol=1e-6)
     env.set_difficulty(privileged_noise_blend=1.0)  # nothing to blend: no error, no change
     env.step(torch.zeros(2, env.num_actions))
+
+
+def test_foot_pitch_observation_is_each_foots_world_pitch():
+    """The switch adds one entry per foot: the world pitch of the foot geom, checked against the
+    rotation matrix MuJoCo's own kinematics gives for the same pose (asin(−R[2, 0]))."""
+    import mujoco
+
+    env = ThrowEnv(ThrowEnvCfg(robot="humanoid", num_envs=2, seed=3, observe_foot_pitch=True))
+    base = ThrowEnv(ThrowEnvCfg(robot="humanoid", num_envs=2, seed=3))
+    term = env.layouts["policy"].term("foot_pitch_w")
+    assert term.stop - term.start == 2 and env.layouts["policy"].dim == base.layouts["policy"].dim + 2
+    assert "foot_pitch_w" not in [t.name for t in base.layouts["critic"].terms]
+    assert env.layouts["critic"].dim == base.layouts["critic"].dim + 2
+    obs = env.get_observations()["policy"]
+    assert obs[:, term.start : term.stop].abs().max() < 0.05  # feet flat on the floor at rest
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(12):  # swing the legs so that the feet leave the flat pose
+        obs = env.step(torch.randn(2, env.num_actions, generator=gen).clamp(-2, 2))[0]["policy"]
+    model, data = env.sim.model, None
+    data = mujoco.MjData(model)
+    for i in range(2):
+        data.qpos[:] = env.sim._qpos[i]
+        mujoco.mj_kinematics(model, data)
+        for k, geom in enumerate(env.robot.foot_geoms):
+            rot = data.geom(geom).xmat.reshape(3, 3)
+            assert float(obs[i, term.start + k]) == pytest.approx(math.asin(-rot[2, 0]), abs=1e-5)
+    assert obs[:, term.start : term.stop].abs().max() > 0.02
+    # Hand-computed: yaw 1 rad then pitch 0.3 rad (q = q_z(1) q_y(0.3)) has pitch 0.3 whatever the yaw.
+    from throwlab.tasks.throw.observations import foot_pitch_w_rad
+
+    c1, s1, c2, s2 = math.cos(0.5), math.sin(0.5), math.cos(0.15), math.sin(0.15)
+    q = torch.tensor([[c1 * c2, -s1 * s2, c1 * s2, s1 * c2]], dtype=torch.float64)
+    assert float(foot_pitch_w_rad(q)) == pytest.approx(0.3, abs=1e-12)

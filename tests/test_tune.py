@@ -67,6 +67,7 @@ def test_objective_and_trial_config_at_hand_computed_points(tmp_path):
         "roll_reward_share": 0.17,
         "reward_scale": 2.54,
         "value_loss_coef": 0.98,
+        "observe_foot_pitch": True,
         "observe_body_roll": False,
         "observe_displacement": True,
         "observe_ball_released": True,
@@ -77,6 +78,10 @@ def test_objective_and_trial_config_at_hand_computed_points(tmp_path):
     assert (w.throw, w.stability, w.roll) == pytest.approx((2.54 * 0.81, 2.54 * 0.02, 2.54 * 0.17))
     assert cfg.curriculum.stability_threshold == 0.22 and cfg.curriculum.accuracy_threshold == 0.51
     assert cfg.ppo.desired_kl == 0.02 and cfg.ppo.value_loss_coef == 0.98 and cfg.env.seed == 3
+    assert cfg.env.observe_foot_pitch and not cfg.env.observe_body_roll
+    # A trial of a study made before the feet-pitch switch existed trains without it.
+    old = {k: v for k, v in params.items() if k != "observe_foot_pitch"}
+    assert not trial_cfg(old, tiny(tmp_path, workers=1), seed=3).env.observe_foot_pitch
     path = write_best_preset(tiny(tmp_path), params, tmp_path / "best.json")
     loaded = tr.TrainCfg.from_dict(json.loads(path.read_text()))
     assert loaded.env.rewards == w and loaded.max_iterations == 200 and loaded.env.num_envs == tr.CPU_NUM_ENVS
@@ -117,6 +122,35 @@ def test_tiny_study_two_workers_resume_and_report(tmp_path, capsys):
         json.loads((tmp_path / "r" / "config.json").read_text())["env"]["rewards"]
         == json.loads(best_json.read_text())["env"]["rewards"]
     )
+
+
+def test_other_workers_start_after_the_baseline_is_claimed(tmp_path):
+    """SQLite cannot lock a WAITING trial for one worker (optuna/optuna#4002): the launcher holds
+    the other workers back until the first has claimed the enqueued baseline."""
+    import threading
+
+    from throwlab.tune import _wait_for_waiting_trials_claimed
+
+    study = optuna.create_study(study_name="w", storage=f"sqlite:///{tmp_path / 'w.db'}")
+    study.enqueue_trial({"x": 1.0})
+
+    class Alive:
+        def is_alive(self):
+            return True
+
+    claim = threading.Timer(0.5, lambda: study.ask({"x": optuna.distributions.FloatDistribution(0, 2)}))
+    claim.start()
+    _wait_for_waiting_trials_claimed(study, Alive(), timeout_s=60)
+    states = [t.state for t in study.get_trials()]  # read before joining: the wait must have seen the claim
+    claim.join()
+    assert states == [optuna.trial.TrialState.RUNNING]
+
+    class Dead:
+        def is_alive(self):
+            return False
+
+    study.enqueue_trial({"x": 0.5})  # nobody claims it, but the first worker is gone: no hang
+    _wait_for_waiting_trials_claimed(study, Dead(), timeout_s=60)
 
 
 def _free_port() -> int:

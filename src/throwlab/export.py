@@ -132,6 +132,7 @@ def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dic
         release_threshold=cfg.release_threshold,
         release_delay_s=cfg.release_delay_s,
         zero_actions_after_s=cfg.zero_actions_after_s,
+        foot_names=tuple(spec.foot_geoms),
         observation_dim=int(layout["dim"]),
         observation_terms=tuple(ObservationTerm(**t) for t in layout["terms"]),
         displacement_samples_m=tuple(float(v) for v in samples),

@@ -19,6 +19,7 @@ import math
 import multiprocessing as mp
 import os
 import statistics
+import time
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +40,7 @@ PARAMS = (
     "roll_reward_share",
     "reward_scale",
     "value_loss_coef",
+    "observe_foot_pitch",
     "observe_body_roll",
     "observe_displacement",
     "observe_ball_released",
@@ -100,6 +102,8 @@ def trial_cfg(params: dict[str, Any], tcfg: TuneCfg, *, seed: int):
         cfg.env,
         num_threads=threads,
         rewards=RewardWeights(throw=scale * (1.0 - stab - roll), stability=scale * stab, roll=scale * roll),
+        # (absent from the trials of studies made before the switch existed: off, as then)
+        observe_foot_pitch=bool(params.get("observe_foot_pitch", False)),
         observe_body_roll=bool(params["observe_body_roll"]),
         observe_displacement=bool(params["observe_displacement"]),
         observe_ball_released=bool(params["observe_ball_released"]),
@@ -137,6 +141,7 @@ def default_params(preset: str) -> dict[str, Any]:
         "roll_reward_share": w.roll / scale,
         "reward_scale": scale,
         "value_loss_coef": cfg.ppo.value_loss_coef,
+        "observe_foot_pitch": cfg.env.observe_foot_pitch,
         "observe_body_roll": cfg.env.observe_body_roll,
         "observe_displacement": cfg.env.observe_displacement,
         "observe_ball_released": cfg.env.observe_ball_released,
@@ -154,6 +159,7 @@ def suggest(trial) -> dict[str, Any]:
         "roll_reward_share": trial.suggest_float("roll_reward_share", 0.0, 0.3),
         "reward_scale": trial.suggest_float("reward_scale", 0.5, 3.0),
         "value_loss_coef": trial.suggest_float("value_loss_coef", 0.5, 1.5),
+        "observe_foot_pitch": trial.suggest_categorical("observe_foot_pitch", [False, True]),
         "observe_body_roll": trial.suggest_categorical("observe_body_roll", [False, True]),
         "observe_displacement": trial.suggest_categorical("observe_displacement", [False, True]),
         "observe_ball_released": trial.suggest_categorical("observe_ball_released", [False, True]),
@@ -228,6 +234,17 @@ def _worker(tcfg: TuneCfg, worker: int) -> None:
         study.optimize(lambda t: _objective(t, tcfg), n_trials=1, callbacks=[stop], catch=(RuntimeError, ValueError))
 
 
+def _wait_for_waiting_trials_claimed(study, first_worker, timeout_s: float = 600.0) -> None:
+    """Block until the study has no WAITING trial (or the first worker has exited, or a timeout)."""
+    import optuna
+
+    deadline = time.monotonic() + timeout_s
+    while first_worker.is_alive() and time.monotonic() < deadline:
+        if not study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.WAITING,)):
+            return
+        time.sleep(0.2)
+
+
 def tune(tcfg: TuneCfg, *, log=print) -> dict[str, Any]:
     """Run (or continue) the study to ``tcfg.trials`` finished trials with ``tcfg.workers`` processes."""
     import optuna
@@ -254,7 +271,13 @@ def tune(tcfg: TuneCfg, *, log=print) -> dict[str, Any]:
         else:
             ctx = mp.get_context("spawn")
             procs = [ctx.Process(target=_worker, args=(tcfg, k)) for k in range(tcfg.workers)]
-            for p in procs:
+            procs[0].start()
+            # Enqueued trials (the baseline) are claimed with SELECT ... FOR UPDATE, which SQLite
+            # lacks: two workers starting together can both run one (optuna/optuna#4002; the
+            # second then fails with "Cannot tell a COMPLETE trial"). The first worker claims
+            # them before the others start.
+            _wait_for_waiting_trials_claimed(study, procs[0])
+            for p in procs[1:]:
                 p.start()
             for p in procs:
                 p.join()
@@ -329,7 +352,8 @@ def report(tcfg: TuneCfg, *, top: int = 10) -> tuple[str, dict[str, Any] | None]
 
         imp = importance.get(name)
         lines.append(
-            f"| {name} | {'–' if imp is None else f'{100 * imp:.2f}'} | {fmt(best.params[name])} | {fmt(agg)} |"
+            f"| {name} | {'–' if imp is None else f'{100 * imp:.2f}'} | "
+            f"{fmt(best.params[name]) if name in best.params else '–'} | {fmt(agg)} |"
         )
     lines += ["", f"Importances: Optuna {optuna.__version__}'s default importance evaluator over the completed trials."]
     return "\n".join(lines) + "\n", dict(best.params)

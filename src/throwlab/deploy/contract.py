@@ -27,6 +27,7 @@ KNOWN_TERMS = (
     "ball_released",
     "displacement_if_released",
     "base_roll",
+    "foot_pitch_w",
 )
 
 
@@ -80,6 +81,8 @@ class PolicyContract:
     """Actions are zeroed (targets return home) this long after the ball left the hand."""
 
     # Observations.
+    foot_names: tuple[str, ...]
+    """The feet (foot geoms), in the order of the ``foot_pitch_w`` term's entries."""
     observation_dim: int
     observation_terms: tuple[ObservationTerm, ...]
     displacement_samples_m: tuple[float, ...]
@@ -125,6 +128,11 @@ class PolicyContract:
             if t.start != stop or t.stop <= t.start:
                 raise ValueError(f"metadata observation term {t.name!r} is not contiguous ({t.start}:{t.stop})")
             stop = t.stop
+            if t.name == "foot_pitch_w" and t.stop - t.start != len(self.foot_names):
+                raise ValueError(
+                    f"metadata observation term 'foot_pitch_w' has {t.stop - t.start} entries, "
+                    f"expected {len(self.foot_names)} (foot_names)"
+                )
         if stop != self.observation_dim:
             raise ValueError(
                 f"metadata observation terms cover {stop} entries, observation_dim is {self.observation_dim}"
@@ -180,11 +188,14 @@ class PolicyContract:
             "action_scale_rad",
             "hand_joints",
             "hand_open_pos_rad",
+            "foot_names",
             "displacement_samples_m",
             "onnx_inputs",
             "onnx_outputs",
             "base_height_range_m",
         ):
+            if not isinstance(d[key], list):
+                raise ValueError(f"metadata {key} must be a list, got {type(d[key]).__name__}")
             d[key] = tuple(d[key])
         return cls(**d)
 

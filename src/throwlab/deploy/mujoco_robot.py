@@ -15,7 +15,7 @@ import torch
 from throwlab.deploy.runtime import RobotState
 from throwlab.robots.specs import get_robot_spec
 from throwlab.sim import make_simulator
-from throwlab.tasks.throw.observations import projected_gravity_b
+from throwlab.tasks.throw.observations import foot_pitch_w_rad, projected_gravity_b
 from throwlab.tasks.throw.rewards import fallen
 
 
@@ -58,6 +58,7 @@ class MujocoRobot:
             base_lin_vel_b_mps=s.base_lin_vel_b[0].numpy().copy(),
             projected_gravity_b=projected_gravity_b(s.base_quat_w[:1])[0].numpy(),
             stamp_s=float(s.time_s[0]),
+            foot_pitch_w_rad=foot_pitch_w_rad(s.foot_quat_w[:1])[0].numpy(),
         )
 
     def write_joint_targets(self, targets_rad: np.ndarray) -> None:

@@ -8,7 +8,9 @@ One control tick (:meth:`ThrowController.tick`):
    not run again until :meth:`ThrowController.reset`. A stale tick within the tolerance repeats
    the last targets.
 2. Observation from the contract's terms (IMU velocity, command, joints, previous action,
-   released flag, a sample of the displacement's distribution); non-finite → hold.
+   released flag, a sample of the displacement's distribution; base roll and feet pitch for
+   policies that observe them); a reading the policy needs but the state lacks, or a
+   non-finite observation → hold.
 3. Policy (ONNX Runtime); an exception or a non-finite action → hold.
 4. Actions zeroed ``zero_actions_after_s`` after the ball left the hand; the release command
    the first tick the last action exceeds the threshold (the ball counts as released
@@ -42,6 +44,7 @@ FAULT_KINDS = (
     "joint_limit",
     "tilt",
     "nan_observation",
+    "missing_reading",
     "policy_error",
     "nan_action",
     "write_error",
@@ -63,6 +66,10 @@ class RobotState:
     """(3,) unit gravity direction in the base frame ((0, 0, −1) when level), from the IMU."""
     stamp_s: float
     """Time of the reading (s, any monotonic clock); a reading not newer than the last is stale."""
+    foot_pitch_w_rad: np.ndarray | None = None
+    """(F,) pitch of each foot in the world frame (rad, positive toes down), in the contract's
+    ``foot_names`` order; needed only by a policy that observes ``foot_pitch_w`` (from the base
+    orientation estimate and the legs' forward kinematics)."""
 
 
 @runtime_checkable
@@ -257,6 +264,7 @@ class ThrowController:
         self.zero_ticks = c.steps(c.zero_actions_after_s)
         self.samples = np.asarray(c.displacement_samples_m, dtype=np.float32)
         self.terms = [(t.name, slice(t.start, t.stop), t.scale) for t in c.observation_terms]
+        self.needs_foot_pitch = any(t.name == "foot_pitch_w" for t in c.observation_terms)
         self.clipped_ticks = 0
         self.reset((0.0, 0.0, 1.0))
 
@@ -309,6 +317,7 @@ class ThrowController:
             "displacement_if_released": (self.samples[self.rng.integers(len(self.samples))],),
             # Roll from the IMU's gravity direction: atan2(−g_y, −g_z), the ZYX roll of the base.
             "base_roll": (math.atan2(-float(state.projected_gravity_b[1]), -float(state.projected_gravity_b[2])),),
+            "foot_pitch_w": state.foot_pitch_w_rad,
         }
         obs = np.empty(self.contract.observation_dim, dtype=np.float32)
         for name, cols, scale in self.terms:
@@ -339,6 +348,15 @@ class ThrowController:
             if screened.holding:
                 self.last_targets = self.home.copy()
             return screened
+        if self.needs_foot_pitch:
+            feet = self.contract.foot_names
+            pitch = state.foot_pitch_w_rad
+            if pitch is None or np.shape(pitch) != (len(feet),):
+                return self.hold(
+                    "missing_reading",
+                    f"the policy observes foot_pitch_w: RobotState.foot_pitch_w_rad must be the pitch (rad) "
+                    f"of {', '.join(feet)}; got {None if pitch is None else np.shape(pitch)}",
+                )
         obs = self.observation(state)
         self.last_obs = obs
         if not np.isfinite(obs).all():

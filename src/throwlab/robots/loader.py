@@ -57,6 +57,10 @@ def check_names(model: mujoco.MjModel, robot: RobotSpec) -> None:
         (mujoco.mjtObj.mjOBJ_GEOM, [*robot.foot_geoms, robot.floor_geom]),
         (mujoco.mjtObj.mjOBJ_JOINT, [*robot.actuated_joints, robot.ball_joint]),
         (mujoco.mjtObj.mjOBJ_EQUALITY, [robot.ball_hold]),
+        (
+            mujoco.mjtObj.mjOBJ_SENSOR,
+            [f"{g}_{kind}" for kind in ("contacts", "quat_w") for g in robot.foot_geoms],
+        ),
     ]
     for obj, names in wanted:
         for name in names:

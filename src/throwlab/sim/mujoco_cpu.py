@@ -129,6 +129,14 @@ class MujocoBatchSim:
             return _tensor(array[:, adr[0] : adr[-1] + 1])
         raise ValueError(f"{self.robot.name}: actuated joints and foot sensors must be contiguous in the model")
 
+    def _foot_quat_view(self) -> torch.Tensor:
+        """(N, num_feet, 4) view of the feet's framequat sensors (declared one after another)."""
+        adr = np.array([self.model.sensor(f"{g}_quat_w").adr[0] for g in self.robot.foot_geoms])
+        if not np.all(np.diff(adr) == 4):
+            raise ValueError(f"{self.robot.name}: the feet's <foot>_quat_w sensors must be declared one after another")
+        flat = self._sensordata[:, adr[0] : adr[0] + 4 * adr.size]
+        return _tensor(flat).view(self.num_envs, adr.size, 4)
+
     def _make_state(self) -> SimState:
         qpos, qvel = _tensor(self._qpos), _tensor(self._qvel)
         b, d = self._ball_qpos, self._ball_dof
@@ -150,6 +158,7 @@ class MujocoBatchSim:
             ball_held=_tensor(self._eq_active[:, self._hold]),
             robot_floor_contacts=_tensor(self._sensor("robot_floor_contacts")[:, 0]),
             foot_floor_contacts=self._joint_view(self._sensordata, feet_adr),
+            foot_quat_w=self._foot_quat_view(),
             time_s=_tensor(self._time),
         )
 

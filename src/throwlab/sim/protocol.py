@@ -54,6 +54,8 @@ class SimState:
     """(N,) number of contacts between the floor and any robot geom."""
     foot_floor_contacts: torch.Tensor
     """(N, num_feet) number of contacts between the floor and each foot geom."""
+    foot_quat_w: torch.Tensor
+    """(N, num_feet, 4) orientation (w, x, y, z) of each foot geom, RobotSpec.foot_geoms order."""
     time_s: torch.Tensor
     """(N,) simulated time since the env's last reset (s)."""
 

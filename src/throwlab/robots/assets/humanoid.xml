@@ -175,5 +175,7 @@
     <contact name="robot_floor_contacts" geom1="floor" subtree2="torso" data="found"/>
     <contact name="left_foot_contacts" geom1="floor" geom2="left_foot" data="found"/>
     <contact name="right_foot_contacts" geom1="floor" geom2="right_foot" data="found"/>
+    <framequat name="left_foot_quat_w" objtype="geom" objname="left_foot"/>
+    <framequat name="right_foot_quat_w" objtype="geom" objname="right_foot"/>
   </sensor>
 </mujoco>

@@ -241,5 +241,9 @@
     <contact name="RF_foot_contacts" geom1="floor" geom2="RF_foot" data="found"/>
     <contact name="LH_foot_contacts" geom1="floor" geom2="LH_foot" data="found"/>
     <contact name="RH_foot_contacts" geom1="floor" geom2="RH_foot" data="found"/>
+    <framequat name="LF_foot_quat_w" objtype="geom" objname="LF_foot"/>
+    <framequat name="RF_foot_quat_w" objtype="geom" objname="RF_foot"/>
+    <framequat name="LH_foot_quat_w" objtype="geom" objname="LH_foot"/>
+    <framequat name="RH_foot_quat_w" objtype="geom" objname="RH_foot"/>
   </sensor>
 </mujoco>

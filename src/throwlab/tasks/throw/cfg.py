@@ -150,6 +150,9 @@ class ThrowEnvCfg:
     """Policy observes the privileged displacement E if released now (paper: on, faded to noise)."""
     observe_body_roll: bool = False
     """Policy observes the base roll angle (rad) (paper: off; a tuned switch)."""
+    observe_foot_pitch: bool = False
+    """Policy observes each foot's pitch in the world frame (rad), RobotSpec.foot_geoms order
+    (paper: "global foot pitch", off; a tuned switch)."""
 
     body_action_scale: float = 1.0
     """Initial factor in [0, 1] on body actions (the quadruped curriculum ramps it 0 → 1); arm-only

@@ -203,14 +203,16 @@ class ThrowEnv(VecEnv):
             (cfg.observe_ball_released, ("ball_released", 1, 1.0, 0.0, "1")),
             (cfg.observe_displacement, ("displacement_if_released", 1, 1.0, 0.0, "m")),
             (cfg.observe_body_roll, ("base_roll", 1, 1.0, 0.0, "rad")),
+            (cfg.observe_foot_pitch, ("foot_pitch_w", len(spec.foot_geoms), 1.0, 0.0, "rad")),
         ]
         policy_spec += [term for on, term in switchable if on]
         # The critic: the policy's terms without noise (first, so that the policy group is the
         # critic's prefix plus noise), the privileged terms the policy does not see, then terms
         # only a simulator knows.
         critic_spec = [(n, d, sc, 0.0, u) for n, d, sc, _, u in policy_spec]
-        # (The roll is already in the critic's projected gravity.)
-        critic_spec += [term for on, term in switchable if not on and term[0] != "base_roll"]
+        # (The roll is already in the critic's projected gravity; the feet's pitch follows from
+        # the base orientation and the joint positions it observes.)
+        critic_spec += [term for on, term in switchable if not on and term[0] not in ("base_roll", "foot_pitch_w")]
         critic_spec += [
             ("base_height", 1, 1.0, 0.0, "m"),
             ("projected_gravity_b", 3, 1.0, 0.0, "1"),
@@ -535,6 +537,7 @@ class ThrowEnv(VecEnv):
                 s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w
             )[:, None],
             "base_roll": lambda: base_roll_rad(s.base_quat_w)[:, None],
+            "foot_pitch_w": lambda: obs_terms.foot_pitch_w_rad(s.foot_quat_w),
             "base_height": lambda: s.base_pos_w[:, 2:3],
             "projected_gravity_b": lambda: obs_terms.projected_gravity_b(s.base_quat_w),
             "base_ang_vel_b": lambda: s.base_ang_vel_b,

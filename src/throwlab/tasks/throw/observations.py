@@ -9,7 +9,8 @@ Groups:
 - ``policy`` (actor, the paper's state): base linear velocity from the IMU, the command, joint
   positions relative to home, joint velocities, the previous action, the ball-released flag and
   the displacement E the throw would score if the ball left the hand now (privileged; the
-  curriculum replaces it by noise of the same distribution).
+  curriculum replaces it by noise of the same distribution); switchable: the base roll and each
+  foot's pitch in the world frame (off by default, as in the paper's tuned policy).
 - ``critic``: the policy terms without noise and with the true E, plus privileged terms only a
   simulator knows: base height, gravity in the base frame, base angular velocity, ball position
   relative to the hand and ball velocity, times since reset and release, and the curriculum's
@@ -45,6 +46,17 @@ def projected_gravity_b(base_quat_w: torch.Tensor) -> torch.Tensor:
     """(N, 3) unit gravity direction in the base frame: R(q)ᵀ (0, 0, −1), quat (w, x, y, z)."""
     w, x, y, z = base_quat_w.unbind(-1)
     return torch.stack((-2.0 * (x * z - w * y), -2.0 * (y * z + w * x), -(1.0 - 2.0 * (x * x + y * y))), dim=-1)
+
+
+def foot_pitch_w_rad(foot_quat_w: torch.Tensor) -> torch.Tensor:
+    """(N, F) pitch (rad) of each foot in the world frame, ZYX Euler: asin(2(w y − x z)), quat (w, x, y, z).
+
+    The angle by which the foot's x axis points below the horizontal (positive: toes down),
+    whatever the foot's yaw: the paper's "global foot pitch" state (a tuned switch). For a point
+    (sphere) foot it is the pitch of the lower leg the foot is fixed to.
+    """
+    w, x, y, z = foot_quat_w.unbind(-1)
+    return torch.asin(torch.clamp(2.0 * (w * y - x * z), -1.0, 1.0))
 
 
 def displacement_if_released_m(
