@@ -20,6 +20,7 @@ from throwlab.tune import (
     compare_markdown,
     default_params,
     objective_value,
+    params_digest,
     report,
     trial_cfg,
     tune,
@@ -82,6 +83,9 @@ def test_objective_and_trial_config_at_hand_computed_points(tmp_path):
     # A trial of a study made before the feet-pitch switch existed trains without it.
     old = {k: v for k, v in params.items() if k != "observe_foot_pitch"}
     assert not trial_cfg(old, tiny(tmp_path, workers=1), seed=3).env.observe_foot_pitch
+    # compare() caches its runs by parameter set: another best trial trains afresh.
+    assert params_digest(old) == params_digest({**old, "observe_foot_pitch": False})
+    assert params_digest(old) != params_digest(params) != params_digest({**params, "gru": True})
     path = write_best_preset(tiny(tmp_path), params, tmp_path / "best.json")
     loaded = tr.TrainCfg.from_dict(json.loads(path.read_text()))
     assert loaded.env.rewards == w and loaded.max_iterations == 200 and loaded.env.num_envs == tr.CPU_NUM_ENVS

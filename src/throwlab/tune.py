@@ -359,6 +359,14 @@ def report(tcfg: TuneCfg, *, top: int = 10) -> tuple[str, dict[str, Any] | None]
     return "\n".join(lines) + "\n", dict(best.params)
 
 
+def params_digest(params: dict[str, Any]) -> str:
+    """8 hex digits identifying a parameter set (switches missing from old trials count as off)."""
+    import hashlib
+
+    full = {"observe_foot_pitch": False, **params}
+    return hashlib.sha256(json.dumps(full, sort_keys=True).encode()).hexdigest()[:8]
+
+
 def compare(tcfg: TuneCfg, params: dict[str, Any], *, seeds: tuple[int, ...] = (100, 101), log=print) -> dict[str, Any]:
     """Train the preset's defaults and ``params`` at the study's budget with the same fresh seeds and
     score both on the same held-out targets: does tuning beat the defaults (mean ± std over seeds)?"""
@@ -370,7 +378,8 @@ def compare(tcfg: TuneCfg, params: dict[str, Any], *, seeds: tuple[int, ...] = (
     for label, p in (("default", default_params(tcfg.preset)), ("tuned", params)):
         scores = []
         for seed in seeds:
-            run = Path(tcfg.out_dir) / tcfg.study / f"compare-{label}-s{seed}"
+            # Keyed by the parameters: a later best trial must not reuse another's runs.
+            run = Path(tcfg.out_dir) / tcfg.study / f"compare-{label}-{params_digest(p)}-s{seed}"
             if not (run / "policy.pt").exists():
                 with open(os.devnull, "w") as quiet:
                     tr.train(trial_cfg(p, dataclasses.replace(tcfg, workers=1), seed=seed), run, out=quiet)
