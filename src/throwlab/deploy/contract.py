@@ -14,10 +14,12 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from throwlab.obs_layout import ObsTerm
+
 FORMAT = "throwlab-deploy-1"
 METADATA_FILE = "metadata.json"
 
-# Observation terms the runtime knows how to build (see runtime.ObservationBuilder).
+# Observation terms the runtime knows how to build (ThrowController.observation).
 KNOWN_TERMS = (
     "base_lin_vel_b",
     "command",
@@ -31,17 +33,9 @@ KNOWN_TERMS = (
 )
 
 
-@dataclass(frozen=True, kw_only=True)
-class ObservationTerm:
-    """One slice of the policy's observation vector: observed = scale · value (+ training noise)."""
-
-    name: str
-    start: int
-    stop: int
-    scale: float
-    noise: float
-    """Half-width of the uniform noise the policy was trained with (documentation; not added)."""
-    unit: str
+# One slice of the policy's observation vector: observed = scale · value (+ training noise; its
+# half-width ``noise`` is documentation here, the runtime adds none). The env's own layout type.
+ObservationTerm = ObsTerm
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -19,12 +19,12 @@ Groups:
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Any
-
 import torch
 
 from throwlab.ballistics import min_distance
+from throwlab.obs_layout import ObsLayout, ObsTerm, build_layout
+
+__all__ = ["ObsLayout", "ObsTerm", "build_layout"]  # re-exported: the layout lives in a torch-free module
 
 
 def command_obs(command: torch.Tensor) -> torch.Tensor:
@@ -95,50 +95,3 @@ def blend_with_pool(value: torch.Tensor, blend: float, pool: torch.Tensor, gener
     pick = torch.rand(n, generator=generator) < blend
     sample = pool[torch.randint(0, pool.numel(), value.shape, generator=generator)].to(value.dtype)
     return torch.where(pick.view(-1, *([1] * (value.dim() - 1))), sample, value)
-
-
-@dataclass(frozen=True)
-class ObsTerm:
-    """One named slice of an observation group."""
-
-    name: str
-    start: int
-    stop: int
-    scale: float
-    noise: float
-    """Half-width of the uniform noise added before scaling (0: none)."""
-    unit: str
-
-
-@dataclass(frozen=True)
-class ObsLayout:
-    """Ordered terms of one group; ``to_dict`` is what checkpoints and exports store."""
-
-    group: str
-    terms: tuple[ObsTerm, ...]
-
-    @property
-    def dim(self) -> int:
-        return self.terms[-1].stop if self.terms else 0
-
-    def term(self, name: str) -> ObsTerm:
-        for t in self.terms:
-            if t.name == name:
-                return t
-        raise KeyError(f"observation group {self.group!r} has no term {name!r}")
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"group": self.group, "dim": self.dim, "terms": [asdict(t) for t in self.terms]}
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> ObsLayout:
-        return cls(group=data["group"], terms=tuple(ObsTerm(**t) for t in data["terms"]))
-
-
-def build_layout(group: str, spec: list[tuple[str, int, float, float, str]]) -> ObsLayout:
-    """Layout from (name, dim, scale, noise, unit) rows, in order."""
-    terms, start = [], 0
-    for name, dim, scale, noise, unit in spec:
-        terms.append(ObsTerm(name, start, start + dim, scale, noise, unit))
-        start += dim
-    return ObsLayout(group, tuple(terms))
