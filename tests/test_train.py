@@ -193,3 +193,19 @@ def test_short_training_run_reduces_the_throw_error(tmp_path):
     first, last = sum(errors[:5]) / 5, sum(errors[-5:]) / 5
     assert metrics["iterations"] == 40
     assert last < 0.8 * first, (first, last)
+
+
+def test_torchrun_ranks_get_their_own_gpu_seed_and_run_directory():
+    """Under torchrun (WORLD_SIZE > 1) each process simulates on cuda:LOCAL_RANK with seed + RANK, as
+    rsl_rl's distributed mode requires; without it the config is unchanged; the CPU backend refuses."""
+    from throwlab.train import distributed_rank_cfg
+
+    cfg = tr.make_preset("quadruped_arm-distance-full", seed=7)
+    assert distributed_rank_cfg(cfg, {}) == (cfg, 0, 1)
+    with pytest.raises(ValueError, match="needs the GPU backend: add --sim warp"):
+        distributed_rank_cfg(cfg, {"WORLD_SIZE": "2", "RANK": "1", "LOCAL_RANK": "1"})
+    gpu = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, sim_backend="mujoco_warp"))
+    rank_cfg, rank, world = distributed_rank_cfg(gpu, {"WORLD_SIZE": "4", "RANK": "3", "LOCAL_RANK": "1"})
+    assert (rank, world) == (3, 4)
+    assert rank_cfg.env.sim_device == "cuda:1" and rank_cfg.env.seed == 10
+    assert rank_cfg.ppo == gpu.ppo and rank_cfg.env.num_envs == gpu.env.num_envs

@@ -205,6 +205,78 @@ def _bench_env(
     )
 
 
+@dataclass(frozen=True)
+class WarpEnvBenchResult:
+    robot: str
+    device: str
+    num_envs: int
+    physics_steps_per_s: float
+    """MujocoWarpSim alone: physics steps (all worlds) per second."""
+    env_steps_per_s: float
+    """ThrowEnv on MujocoWarpSim under random actions: 50 Hz env steps (all envs) per second."""
+    decimation: int
+    episodes: int
+
+    def report(self) -> str:
+        physics_env_equivalent = self.physics_steps_per_s / self.decimation
+        return (
+            f"robot={self.robot} sim=mujoco_warp device={self.device} envs={self.num_envs} decimation={self.decimation}\n"
+            f"  MujocoWarpSim alone   {self.physics_steps_per_s:12,.0f} physics steps/s "
+            f"(= {physics_env_equivalent:,.0f} env steps/s of physics)\n"
+            f"  ThrowEnv              {self.env_steps_per_s:12,.0f} env steps/s ({self.episodes} episodes ended)\n"
+            f"  ratio env/physics     {self.env_steps_per_s / physics_env_equivalent:12.3f}"
+        )
+
+
+def bench_env_warp(
+    robot: str, num_envs: int, *, device: str = "cuda", rounds: int = 3, steps_per_round: int = 20, seed: int = 0
+) -> WarpEnvBenchResult:
+    """Env steps/s of :class:`ThrowEnv` on the MuJoCo Warp backend, and of its physics alone.
+
+    Same protocol as :func:`bench_env` (random actions N(0, 0.5²), alternating rounds, best of
+    each kept); the first call records the CUDA graph and is excluded as warm-up.
+    """
+    from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
+
+    env = ThrowEnv(ThrowEnvCfg(robot=robot, num_envs=num_envs, seed=seed, sim_backend="mujoco_warp", sim_device=device))
+    generator = torch.Generator().manual_seed(seed)
+    actions = [
+        (0.5 * torch.randn(num_envs, env.num_actions, generator=generator)).to(env.device)
+        for _ in range(steps_per_round)
+    ]
+    targets = env.sim.home_joint_pos.to(env.device).expand(num_envs, -1).float()
+
+    def run_physics() -> float:
+        t0 = time.perf_counter()
+        for _ in range(steps_per_round):
+            env.sim.set_joint_targets(targets)
+            env.sim.step(env.decimation)
+        return time.perf_counter() - t0
+
+    def run_env() -> float:
+        t0 = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        return time.perf_counter() - t0
+
+    run_physics(), run_env()  # warm up (kernels, CUDA graph)
+    env.pop_stats()
+    physics_best, env_best = np.inf, np.inf
+    for _ in range(rounds):
+        physics_best = min(physics_best, run_physics())
+        env_best = min(env_best, run_env())
+    steps = num_envs * steps_per_round
+    return WarpEnvBenchResult(
+        robot,
+        str(env.device),
+        num_envs,
+        steps * env.decimation / physics_best,
+        steps / env_best,
+        env.decimation,
+        env.pop_stats().episodes,
+    )
+
+
 def bench_train(
     *,
     preset: str = "quadruped_arm-distance-full",

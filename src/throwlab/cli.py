@@ -73,12 +73,29 @@ class BenchEnv:
     """50 Hz env steps per round."""
     torch_threads: int = 1
     """torch intra-op threads while the env steps (1: torch's OpenMP workers leave the cores to physics)."""
+    sim: Literal["cpu", "warp"] = "cpu"
+    """cpu: ThrowEnv vs raw mujoco.batch; warp: ThrowEnv on MuJoCo Warp vs its physics alone (`pip install 'throwlab[gpu]'`)."""
+    device: str = "cuda"
+    """--sim warp only: cuda, cuda:K, or cpu (Warp's CPU device: slow, for checks)."""
+    sizes: tuple[int, ...] = ()
+    """--sim warp only: several env counts in one run (e.g. --sizes 4096 16384); default --num-envs."""
 
     def run(self) -> None:
         from throwlab.bench import bench_env
 
         if self.num_envs < 1 or self.rounds < 1 or self.steps_per_round < 1 or self.torch_threads < 1:
             raise ValueError("num-envs, rounds, steps-per-round and torch-threads must be >= 1")
+        if self.sim == "warp":
+            from throwlab.bench import bench_env_warp
+
+            for n in self.sizes or (self.num_envs,):
+                if n < 1:
+                    raise ValueError("env counts must be >= 1")
+                result = bench_env_warp(
+                    self.robot, n, device=self.device, rounds=self.rounds, steps_per_round=self.steps_per_round
+                )
+                print(result.report(), flush=True)
+            return
         result = bench_env(
             self.robot,
             self.num_envs,
@@ -153,6 +170,10 @@ class Train:
     """Evaluate the deterministic policy on 256 held-out targets every N iterations (0: never)."""
     config: str | None = None
     """A full training config (JSON, e.g. from `throwlab tune report` or a run's config.json) instead of --preset."""
+    sim: Literal["cpu", "warp"] | None = None
+    """Physics backend: cpu (mujoco.batch, the default) or warp (MuJoCo Warp, `pip install 'throwlab[gpu]'`)."""
+    device: str | None = None
+    """Simulation and training device: cpu, cuda or cuda:K (default: cpu for --sim cpu, cuda for --sim warp)."""
 
     def run(self) -> None:
         import dataclasses as dc
@@ -187,6 +208,9 @@ class Train:
                 cfg = dc.replace(cfg, eval_every=self.eval_every)
             if self.stop_at_error is not None:
                 cfg = dc.replace(cfg, stop=dc.replace(cfg.stop, throw_error_m=self.stop_at_error))
+            if self.sim is not None or self.device is not None:
+                backend = {"cpu": "mujoco_cpu", "warp": "mujoco_warp", None: cfg.env.sim_backend}[self.sim]
+                cfg = dc.replace(cfg, env=dc.replace(cfg.env, sim_backend=backend, sim_device=self.device))
             run_dir = self.run_dir or tr.new_run_dir(self.runs_dir, cfg.preset)
             print(f"training {cfg.preset}: {cfg.env.num_envs} envs, {cfg.max_iterations} iterations -> {run_dir}")
             metrics = tr.train(cfg, run_dir)

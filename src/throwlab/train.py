@@ -362,6 +362,28 @@ class EvalRecord:
     final_difficulty: bool
 
 
+def distributed_rank_cfg(cfg: TrainCfg, environ) -> tuple[TrainCfg, int, int]:
+    """(this process's config, global rank, world size) under ``torchrun`` (WORLD_SIZE > 1).
+
+    rsl_rl's distributed mode (unmodified) reads the same variables, averages gradients over the
+    processes with NCCL and requires each to run on ``cuda:LOCAL_RANK``: so each process
+    simulates its own ``num_envs`` worlds on MuJoCo Warp on its GPU, with its own env seed
+    (seed + rank) so the processes see different targets. The curriculum follows each process's
+    own statistics. Without torchrun: the config unchanged, rank 0 of 1.
+    """
+    world = int(environ.get("WORLD_SIZE", "1"))
+    if world <= 1:
+        return cfg, 0, 1
+    rank, local = int(environ.get("RANK", "0")), int(environ.get("LOCAL_RANK", "0"))
+    if cfg.env.sim_backend != "mujoco_warp":
+        raise ValueError(
+            "multi-GPU training (torchrun, WORLD_SIZE > 1) needs the GPU backend: add --sim warp "
+            "(rsl_rl's distributed mode runs on CUDA with NCCL)"
+        )
+    env = dataclasses.replace(cfg.env, sim_device=f"cuda:{local}", seed=cfg.env.seed + rank)
+    return dataclasses.replace(cfg, env=env), rank, world
+
+
 class Trainer:
     """Builds env + runner for a :class:`TrainCfg` and runs it in a run directory."""
 
@@ -378,6 +400,9 @@ class Trainer:
         stops the run there (saved, metrics ``stopped_early``), e.g. a pruned tuning trial."""
         from rsl_rl.runners import OnPolicyRunner
 
+        cfg, self.rank, self.world_size = distributed_rank_cfg(cfg, os.environ)
+        if self.rank > 0:  # torchrun: rank 0 owns the run directory and the terminal
+            run_dir, quiet = Path(run_dir) / f"rank{self.rank}", True
         self.cfg = cfg
         self.on_iteration = on_iteration
         self.run_dir = Path(run_dir)
@@ -398,7 +423,7 @@ class Trainer:
         train_cfg = cfg.ppo.to_rsl_rl(save_interval=10**9)
         with contextlib.redirect_stdout(self._rsl_log):
             self.runner = OnPolicyRunner(
-                self.wrapped, train_cfg, log_dir=str(self.run_dir / "tensorboard"), device="cpu"
+                self.wrapped, train_cfg, log_dir=str(self.run_dir / "tensorboard"), device=str(self.env.device)
             )
         self.iteration = 0  # the next iteration to run
         self.env_steps = 0

@@ -92,7 +92,9 @@ def load_policy(name_or_path: str | Path) -> Policy:
         raise ValueError(f"cannot read policy file {path}: {err}") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ValueError(f"{path} is not a throwlab policy file (format {FORMAT})")
-    env_cfg = ThrowEnvCfg.from_dict(data["env_cfg"])
+    # Evaluation, play and export run on the CPU backend whatever the policy was trained on (a
+    # GPU run on MuJoCo Warp uses the same MJCF; the backends' parity is tested).
+    env_cfg = dataclasses.replace(ThrowEnvCfg.from_dict(data["env_cfg"]), sim_backend="mujoco_cpu", sim_device=None)
     layouts = data["observation_layouts"]
     actor = build_actor(data["actor_cfg"], data["obs_groups"], layouts, data["num_actions"], data["actor_state_dict"])
     return Policy(actor, env_cfg, data["difficulty"], layouts, data["meta"], dict(data["actor_cfg"]))

@@ -94,7 +94,10 @@ class ThrowEnvCfg:
     num_threads: int = 0
     """Physics worker threads (0: all CPUs)."""
     sim_backend: str = "mujoco_cpu"
-    """Physics backend (:data:`throwlab.sim.BACKENDS`)."""
+    """Physics backend (:data:`throwlab.sim.BACKENDS`): ``mujoco_cpu`` or ``mujoco_warp`` (GPU)."""
+    sim_device: str | None = None
+    """Device of the simulation and of the env's tensors (None: the backend's default, ``cpu``
+    for mujoco_cpu, ``cuda`` for mujoco_warp)."""
 
     target_r_range_m: tuple[float, float] = (4.0, 4.0)
     """Initial range (m) of the target distance r, sampled uniformly; the curriculum moves it."""

@@ -145,7 +145,9 @@ class ThrowEnv(VecEnv):
         self.sim = (
             sim
             if sim is not None
-            else make_simulator(cfg.sim_backend, self.robot, cfg.num_envs, num_threads=cfg.num_threads)
+            else make_simulator(
+                cfg.sim_backend, self.robot, cfg.num_envs, num_threads=cfg.num_threads, device=cfg.sim_device
+            )
         )
         if self.sim.num_envs != cfg.num_envs or self.sim.robot.name != cfg.robot:
             raise ValueError("the simulator's robot and number of envs must match the config")
