@@ -1,7 +1,7 @@
 """MuJoCo Warp backend vs the CPU backend, on Warp's CPU device (no GPU needed).
 
 Slow (Warp compiles its kernels for the CPU on first use, ~2-4 min on 2 cores); needs the
-``gpu`` extra (``pip install -e ".[dev,gpu]"``, which ``.ci/run`` installs).
+``gpu`` extra (part of ``.[dev]``, which ``.ci/run`` installs).
 """
 
 from __future__ import annotations

@@ -191,17 +191,18 @@ class MujocoWarpSim:
     def state(self) -> SimState:
         return self._state
 
+    # Float64 on the sim's device, like every tensor the env derives from them.
     @property
     def home_joint_pos(self) -> torch.Tensor:
-        return torch.as_tensor(self._home_ctrl)
+        return torch.as_tensor(self._home_ctrl, device=self.device)
 
     @property
     def rest_joint_pos(self) -> torch.Tensor:
-        return torch.as_tensor(self._home_qpos[self._qpos_adr])
+        return torch.as_tensor(self._home_qpos[self._qpos_adr], device=self.device)
 
     @property
     def joint_pos_limits(self) -> torch.Tensor:
-        return torch.as_tensor(self._limits)
+        return torch.as_tensor(self._limits, device=self.device)
 
     # --- commands ---------------------------------------------------------------------------
 
