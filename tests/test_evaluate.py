@@ -136,6 +136,14 @@ def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
         assert (out / "figures" / fig).stat().st_size > 1000
     first = capsys.readouterr().out
     assert first.count("  training ") == 10
+    # STATUS.md (written after every run) lists all 10 with the numbers of their evaluation files.
+    status = (out / "STATUS.md").read_text()
+    assert "10 of 10 training runs finished" in status
+    e = json.loads((out / "evals" / "quadruped_arm-distance3-full-s0.json").read_text())["mean"]
+    assert f"| quadruped_arm-distance3-full-s0 | {e['mean_throw_error_m']:.3f} ± {e['std_throw_error_m']:.3f} m |" in status
+    (out / "evals" / "humanoid-general-arm-s0.json").write_text("{broken")
+    assert main(["reproduce", "--scale", "smoke", "--out", str(out), "--status"]) == 0
+    assert "(unreadable evaluation file humanoid-general-arm-s0.json)" in capsys.readouterr().out
     # A run killed mid-way (checkpoints, no final policy) resumes; finished jobs and evaluations are reused.
     run = out / "runs" / "humanoid-general-arm-s0"
     (run / "policy.pt").unlink()

@@ -171,8 +171,17 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
     for name in names:
         cfg = tr.make_preset(name)
         assert cfg.ppo.hidden_dims == (256, 128, 64) and cfg.ppo.clip_param == 0.15 and cfg.ppo.num_steps_per_env == 26
-        assert cfg.ppo.lam == 0.93 and cfg.ppo.num_mini_batches == 6 and cfg.ppo.init_noise_std == 0.5
+        assert cfg.ppo.lam == 0.93 and cfg.ppo.num_mini_batches == 6
         assert "4096" in cfg.notes
+        paper = tr.make_preset(name, paper=True).ppo
+        assert (paper.init_noise_std, paper.final_noise_std, paper.desired_kl) == (0.5, None, 0.01)
+        # The CPU quadruped distance presets explore more (and say so); the others keep the paper's.
+        if name.startswith("quadruped_arm-distance"):
+            assert (cfg.ppo.init_noise_std, cfg.ppo.final_noise_std, cfg.ppo.desired_kl) == (0.8, 0.25, 0.02)
+            assert "initial action std 0.8" in cfg.notes and "`--paper` restores" in cfg.notes
+            assert tr.make_preset(name, cpu_exploration=False).ppo == dataclasses.replace(paper, num_learning_epochs=3)
+        else:
+            assert cfg.ppo.init_noise_std == 0.5 and cfg.ppo.final_noise_std is None and cfg.ppo.desired_kl == 0.01
     assert tr.make_preset("humanoid-general-full").curriculum.final_range_m == (1.0, 5.0)
     assert tr.make_preset("quadruped_arm-general-full").curriculum.final_range_m == (1.0, 8.0)
     assert tr.make_preset("quadruped_arm-distance-full", distance_m=25.0).env.target_r_range_m == (25.0, 25.0)

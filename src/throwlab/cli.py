@@ -374,11 +374,17 @@ class Reproduce:
     """smoke: minutes, checks the pipeline; cpu: the committed results/ (hours on 2 cores); paper: GPU scale."""
     out: str | None = None
     """Output directory (default: results/SCALE)."""
+    status: bool = False
+    """Only write OUT/STATUS.md (the finished runs and their evaluation) and print it; train nothing."""
 
     def run(self) -> None:
-        from throwlab.reproduce import reproduce
+        from throwlab.reproduce import reproduce, write_status
 
-        reproduce(self.scale, self.out or f"results/{self.scale}")
+        out = self.out or f"results/{self.scale}"
+        if self.status:
+            print(write_status(self.scale, out).read_text(), end="")
+            return
+        reproduce(self.scale, out)
 
 
 @dataclass(kw_only=True)

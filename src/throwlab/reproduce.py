@@ -151,6 +151,8 @@ def job_cfg(job: TrainJob, scale: Scale) -> tr.TrainCfg:
         num_envs=scale.num_envs,
         max_iterations=scale.iterations,
         seed=job.seed,
+        # The reproduction keeps the paper's PPO exploration (std 0.5, KL 0.01) for every run.
+        cpu_exploration=False,
     )
     if scale.tiny_network:
         cfg = dataclasses.replace(
@@ -269,6 +271,7 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print) -> Path:
         robot = job.preset.split("-")[0]
         r_range = tr.GENERAL_RANGE_M[robot] if job.distance_m is None else None
         evals[job.name] = _cached(evals_dir / f"{job.name}.json", _eval_job, run, scale, r_range=r_range)
+        write_status(scale_name, out)
     heat = {}
     payload = {}
     for robot in ROBOTS:
@@ -291,6 +294,52 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print) -> Path:
     path = out / "REPORT.md"
     path.write_text(report)
     log(f"wrote {path}")
+    return path
+
+
+def status_markdown(scale_name: str, out_dir: str | Path) -> str:
+    """Markdown: which training runs of the pipeline have finished and their held-out evaluation
+    (read from ``OUT/evals/``), for a pipeline that has not completed yet."""
+    scale = SCALES[scale_name]
+    out = Path(out_dir)
+    jobs = train_jobs(scale)
+    rows = []
+    for job in jobs:
+        path = out / "evals" / f"{job.name}.json"
+        if not path.exists():
+            continue
+        try:
+            e = json.loads(path.read_text())
+            mean, sampled = e["mean"], e["sampled"]
+            rows.append(
+                f"| {job.name} | {mean['mean_throw_error_m']:.3f} ± {mean['std_throw_error_m']:.3f} m | "
+                f"{100 * mean['stability_rate']:.1f} % | {100 * sampled['stability_rate']:.1f} % |"
+            )
+        except (json.JSONDecodeError, KeyError, TypeError):
+            rows.append(f"| {job.name} | (unreadable evaluation file {path.name}) | | |")
+    done = len(rows)
+    lines = [
+        f"# `throwlab reproduce --scale {scale.name}` — {done} of {len(jobs)} training runs finished",
+        "",
+        f"Held-out evaluation of each finished run ({scale.eval_episodes} targets, domain randomisation on),"
+        " deterministic (mean) actions and, for stability, also sampled actions, as the paper measured it."
+        " Written by the pipeline after every finished run (and by `throwlab reproduce --status`).",
+        "",
+        "| run | error, mean actions (mean ± std) | stable, mean actions | stable, sampled actions |",
+        "|---|---|---|---|",
+        *rows,
+        "",
+        f"Continue with the same command (`throwlab reproduce --scale {scale.name}`): finished runs and"
+        " evaluations are reused and an interrupted run resumes from its last checkpoint. `REPORT.md`"
+        " and `figures/` are written when every run has finished.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_status(scale_name: str, out_dir: str | Path) -> Path:
+    path = Path(out_dir) / "STATUS.md"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(status_markdown(scale_name, out_dir))
     return path
 
 

@@ -196,6 +196,13 @@ def preset_names() -> list[str]:
     ]
 
 
+# The CPU quadruped distance presets' exploration (make_preset's ``cpu_exploration``). With 512
+# envs instead of 4096, the paper's std 0.5 and KL 0.01 learn the 4 m throw too slowly for 200
+# iterations (bench: 0.31 m at iteration 189 and 0.40 m at 199, not reached); KL 0.02 alone: 0.32-0.37 m
+# at final difficulty; std 0.8 -> 0.25 with KL 0.02: 0.26 m at iteration 139 (seed 0, 2026-12-12).
+CPU_QUADRUPED_DISTANCE_PPO = {"init_noise_std": 0.8, "final_noise_std": 0.25, "desired_kl": 0.02}
+
+
 def make_preset(
     name: str = "quadruped_arm-distance-full",
     *,
@@ -204,9 +211,13 @@ def make_preset(
     num_envs: int | None = None,
     max_iterations: int | None = None,
     seed: int = 0,
+    cpu_exploration: bool = True,
 ) -> TrainCfg:
     """The paper's experiment ``robot-task-mode``; ``distance_m`` is the distance task's (maximum)
-    target (default 4 m). ``paper=True`` restores the paper's 4096 envs (a GPU-scale setting)."""
+    target (default 4 m). ``paper=True`` restores the paper's 4096 envs (a GPU-scale setting).
+
+    ``cpu_exploration`` (CPU quadruped distance presets only): :data:`CPU_QUADRUPED_DISTANCE_PPO`
+    instead of the paper's action std 0.5 and desired KL 0.01 (see there)."""
     try:
         robot, task, mode = name.split("-")
     except ValueError:
@@ -251,6 +262,14 @@ def make_preset(
     )
     iterations = max_iterations or (1500 if paper else 200)
     ppo = PPOCfg(num_learning_epochs=epochs)
+    if cpu_exploration and not paper and robot == "quadruped_arm" and task == "distance":
+        ppo = dataclasses.replace(ppo, **CPU_QUADRUPED_DISTANCE_PPO)
+        notes += (
+            " Exploration for 512 envs: initial action std 0.8, capped linearly down to 0.25 over the run, "
+            "and desired KL 0.02 (the paper's tuned value, its Table III) instead of std 0.5 and KL 0.01 "
+            "(measured on the default run: held-out 0.26 m at final difficulty at iteration 139, vs not "
+            "reached in 200 iterations); `--paper` restores the paper's."
+        )
     # The privileged displacement observation fades to noise over the final 100 iterations, so
     # the policy learns with it and ends without it (the paper fades it over 100 iterations and
     # does not say when; fading from the start left our 200-iteration runs without it for half
