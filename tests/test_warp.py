@@ -124,6 +124,8 @@ def test_cli_trains_and_benches_on_the_warp_backend(tmp_path, capsys):
                  "--steps-per-round", "2"]) == 0
     out = capsys.readouterr().out
     assert "sim=mujoco_warp device=cpu envs=4" in out and "ThrowEnv" in out
+    assert main(["bench", "parity", "--worlds", "8"]) == 0
+    assert "parity quadruped_arm: C MuJoCo vs MuJoCo Warp (CPU device), 8 worlds" in capsys.readouterr().out
     if not __import__("warp").is_cuda_available():
         assert main([*args[:3], "--device", "cuda", "--run-dir", str(tmp_path / "r2")]) == 2
         assert "Warp finds no CUDA device" in capsys.readouterr().err

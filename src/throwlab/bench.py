@@ -228,6 +228,60 @@ class WarpEnvBenchResult:
         )
 
 
+def bench_parity(
+    robot: str, num_worlds: int = 64, *, control_steps: int = 50, noslip: bool = True, seed: int = 0
+) -> str:
+    """C MuJoCo vs MuJoCo Warp (on Warp's CPU device) on a throwlab model, same states and actions.
+
+    Engine against engine (``mujoco.MjData`` per world vs one ``mujoco_warp`` batch, nothing of
+    throwlab's in between; ``tests/test_warp.py`` checks the backends themselves): from the home
+    keyframe, home + N(0, 0.05²) rad joint targets for every world and control step, 4 physics
+    steps each. Reports the share of worlds whose qpos agrees within 1e-3 and the median and max
+    of each world's max |Δqpos|. ``noslip=False`` turns MuJoCo's no-slip solver off in both (the
+    models use 2 iterations).
+    """
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_WARNING
+    import mujoco_warp as mjw
+
+    model = load_model(robot)
+    if not noslip:
+        model.opt.noslip_iterations = 0
+    rng = np.random.default_rng(seed)
+    home = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, home, 0)
+    mujoco.mj_forward(model, home)
+    targets = (home.ctrl[None, None] + 0.05 * rng.standard_normal((control_steps, num_worlds, model.nu))).astype(
+        np.float32
+    )
+    with wp.ScopedDevice("cpu"):
+        wm = mjw.put_model(model)
+        wm.opt.warn_overflow = 0
+        wd = mjw.put_data(model, home, nworld=num_worlds)
+        ctrl = wp.to_torch(wd.ctrl)
+        for k in range(control_steps):
+            ctrl.copy_(torch.from_numpy(targets[k]))
+            for _ in range(4):
+                mjw.step(wm, wd)
+        q_warp = wd.qpos.numpy()
+    err = np.empty(num_worlds)
+    for i in range(num_worlds):
+        d = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, d, 0)
+        for k in range(control_steps):
+            d.ctrl[:] = targets[k, i]
+            for _ in range(4):
+                mujoco.mj_step(model, d)
+        err[i] = np.abs(d.qpos - q_warp[i]).max()
+    return (
+        f"parity {robot}: C MuJoCo vs MuJoCo Warp (CPU device), {num_worlds} worlds, {4 * control_steps} physics "
+        f"steps, no-slip {'on' if noslip else 'off'}\n"
+        f"  qpos within 1e-3: {np.mean(err < 1e-3):.1%} of worlds; max |dqpos| per world: "
+        f"median {np.median(err):.1e}, max {err.max():.1e}"
+    )
+
+
 def bench_env_warp(
     robot: str, num_envs: int, *, device: str = "cuda", rounds: int = 3, steps_per_round: int = 20, seed: int = 0
 ) -> WarpEnvBenchResult:

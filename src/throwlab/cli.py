@@ -108,6 +108,24 @@ class BenchEnv:
 
 
 @dataclass(kw_only=True)
+class BenchParity:
+    """C MuJoCo vs MuJoCo Warp (Warp's CPU device) on a throwlab model: qpos agreement after 200 steps."""
+
+    robot: RobotName = "quadruped_arm"
+    worlds: int = 64
+    """Worlds (each compared with its own C MuJoCo simulation)."""
+    noslip: bool = True
+    """Keep MuJoCo's no-slip solver (the models' 2 iterations); --no-noslip turns it off in both."""
+
+    def run(self) -> None:
+        from throwlab.bench import bench_parity
+
+        if self.worlds < 1:
+            raise ValueError("--worlds must be >= 1")
+        print(bench_parity(self.robot, self.worlds, noslip=self.noslip))
+
+
+@dataclass(kw_only=True)
 class BenchTrain:
     """Minutes and env steps until the default run first reaches 0.3 m mean error with >= 90 % stable."""
 
@@ -522,7 +540,7 @@ COMMANDS: dict[str, type | dict[str, type]] = {
     "replay": Replay,
     "reproduce": Reproduce,
     "tune": {"": Tune, "report": TuneReport},
-    "bench": {"sim": BenchSim, "env": BenchEnv, "train": BenchTrain, "deploy": BenchDeploy},
+    "bench": {"sim": BenchSim, "env": BenchEnv, "train": BenchTrain, "deploy": BenchDeploy, "parity": BenchParity},
     "render": Render,
 }
 
