@@ -17,8 +17,9 @@ import mujoco.batch
 import numpy as np
 import torch
 
-from throwlab.robots.loader import coupled_joint_qpos, load_model
+from throwlab.robots.loader import load_model
 from throwlab.robots.specs import RobotSpec, get_robot_spec
+from throwlab.sim.addresses import AddressedModel
 from throwlab.sim.protocol import SimState
 
 log = logging.getLogger(__name__)
@@ -45,7 +46,7 @@ def _ids(env_ids: torch.Tensor | np.ndarray) -> np.ndarray:
     return np.unique(ids).astype(np.int32)
 
 
-class MujocoBatchSim:
+class MujocoBatchSim(AddressedModel):
     """:class:`~throwlab.sim.protocol.Simulator` on ``mujoco.batch.Batch`` (CPU)."""
 
     def __init__(
@@ -83,32 +84,7 @@ class MujocoBatchSim:
         self._xquat = b.bind("xquat")
         self._mass = b.expand("body_mass")
 
-        joints = self.robot.actuated_joints
-        self._qpos_adr = np.array([m.jnt_qposadr[m.joint(j).id] for j in joints])
-        self._dof_adr = np.array([m.jnt_dofadr[m.joint(j).id] for j in joints])
-        self._limits = np.array([m.jnt_range[m.joint(j).id] for j in joints])
-        for a, j in enumerate(joints):
-            if m.actuator(a).trnid[0] != m.joint(j).id:
-                raise ValueError(f"actuator {a} does not drive joint {j}: actuator order must match the spec")
-        # Joints coupled to an actuated one by a joint equality (the fingers) follow it at reset.
-        self._coupled = coupled_joint_qpos(m)
-        self._hold = m.equality(self.robot.ball_hold).id
-        self._hand_site = m.site(self.robot.hand_site).id
-        self._hand_body = m.body(self.robot.hand_body).id
-        self._base_body = m.body(self.robot.base_body).id
-        ball_joint = m.joint(self.robot.ball_joint).id
-        self._ball_qpos = int(m.jnt_qposadr[ball_joint])
-        self._ball_dof = int(m.jnt_dofadr[ball_joint])
-        root = m.joint("root").id
-        if m.jnt_type[root] != mujoco.mjtJoint.mjJNT_FREE or m.jnt_qposadr[root] != 0:
-            raise ValueError("the robot's root joint must be the model's first (free) joint")
-        self._home_qpos = m.key("home").qpos.copy()
-        self._home_ctrl = m.key("home").ctrl.copy()
-        self.nominal_base_mass_kg = float(m.body_mass[self._base_body])
-        ball_geoms = np.flatnonzero(m.geom_bodyid == m.body(self.robot.ball_body).id)
-        if ball_geoms.size != 1 or m.geom_type[ball_geoms[0]] != mujoco.mjtGeom.mjGEOM_SPHERE:
-            raise ValueError(f"{self.robot.name}: the ball body must have exactly one sphere geom")
-        self.ball_radius_m = float(m.geom_size[ball_geoms[0], 0])
+        self._set_addresses(m)
 
         self._warnings = b.warning
         self._warning_count = self._divergence_warnings()

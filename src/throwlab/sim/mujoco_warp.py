@@ -30,8 +30,9 @@ import mujoco
 import numpy as np
 import torch
 
-from throwlab.robots.loader import coupled_joint_qpos, load_model
+from throwlab.robots.loader import load_model
 from throwlab.robots.specs import RobotSpec, get_robot_spec
+from throwlab.sim.addresses import AddressedModel
 from throwlab.sim.protocol import SimState
 
 try:
@@ -65,7 +66,7 @@ def warp_device(device: str | torch.device) -> tuple[torch.device, str]:
     raise ValueError(f"the MuJoCo Warp backend runs on 'cpu' or 'cuda[:K]', not {device!r}")
 
 
-class MujocoWarpSim:
+class MujocoWarpSim(AddressedModel):
     """N independent simulations of one robot and its ball on MuJoCo Warp."""
 
     def __init__(
@@ -89,28 +90,10 @@ class MujocoWarpSim:
         wp.init()
 
         # Host-side addresses, as in the CPU backend.
-        joints = self.robot.actuated_joints
-        self._qpos_adr = np.array([m.jnt_qposadr[m.joint(j).id] for j in joints])
-        self._dof_adr = np.array([m.jnt_dofadr[m.joint(j).id] for j in joints])
-        self._limits = np.array([m.jnt_range[m.joint(j).id] for j in joints])
+        self._set_addresses(m)
         for name, adr in (("actuated joints", self._qpos_adr), ("actuated joint dofs", self._dof_adr)):
             if not np.all(np.diff(adr) == 1):
                 raise ValueError(f"{self.robot.name}: {name} must be contiguous in the model")
-        self._coupled = coupled_joint_qpos(m)
-        self._hold = m.equality(self.robot.ball_hold).id
-        self._hand_site = m.site(self.robot.hand_site).id
-        self._hand_body = m.body(self.robot.hand_body).id
-        self._base_body = m.body(self.robot.base_body).id
-        ball_joint = m.joint(self.robot.ball_joint).id
-        self._ball_qpos = int(m.jnt_qposadr[ball_joint])
-        self._ball_dof = int(m.jnt_dofadr[ball_joint])
-        self._home_qpos = m.key("home").qpos.copy()
-        self._home_ctrl = m.key("home").ctrl.copy()
-        self.nominal_base_mass_kg = float(m.body_mass[self._base_body])
-        ball_geoms = np.flatnonzero(m.geom_bodyid == m.body(self.robot.ball_body).id)
-        if ball_geoms.size != 1 or m.geom_type[ball_geoms[0]] != mujoco.mjtGeom.mjGEOM_SPHERE:
-            raise ValueError(f"{self.robot.name}: the ball body must have exactly one sphere geom")
-        self.ball_radius_m = float(m.geom_size[ball_geoms[0], 0])
 
         home = mujoco.MjData(m)
         mujoco.mj_resetDataKeyframe(m, home, 0)

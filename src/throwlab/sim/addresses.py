@@ -1,0 +1,82 @@
+"""Where a robot's pieces live in its compiled MuJoCo model: shared by both physics backends."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from throwlab.robots.loader import coupled_joint_qpos
+from throwlab.robots.specs import RobotSpec
+
+
+@dataclass(frozen=True)
+class ModelAddresses:
+    qpos_adr: np.ndarray
+    """(J,) qpos address of each actuated joint, RobotSpec.actuated_joints order."""
+    dof_adr: np.ndarray
+    """(J,) qvel address of each actuated joint."""
+    limits: np.ndarray
+    """(J, 2) joint ranges (rad)."""
+    coupled: list[tuple[int, int]]
+    """(follower, leader) qpos addresses of joints tied by a joint equality (the fingers)."""
+    hold: int
+    """Equality id of the ball hold."""
+    hand_site: int
+    hand_body: int
+    base_body: int
+    ball_qpos: int
+    ball_dof: int
+    home_qpos: np.ndarray
+    """Keyframe ``home`` qpos (settled under gravity)."""
+    home_ctrl: np.ndarray
+    """Keyframe ``home`` ctrl: the home joint targets (rad)."""
+    nominal_base_mass_kg: float
+    ball_radius_m: float
+
+
+def model_addresses(m: mujoco.MjModel, robot: RobotSpec) -> ModelAddresses:
+    """The addresses, checking what the backends rely on (actuator order, root joint, the ball)."""
+    joints = robot.actuated_joints
+    for a, j in enumerate(joints):
+        if m.actuator(a).trnid[0] != m.joint(j).id:
+            raise ValueError(f"actuator {a} does not drive joint {j}: actuator order must match the spec")
+    root = m.joint("root").id
+    if m.jnt_type[root] != mujoco.mjtJoint.mjJNT_FREE or m.jnt_qposadr[root] != 0:
+        raise ValueError("the robot's root joint must be the model's first (free) joint")
+    ball_geoms = np.flatnonzero(m.geom_bodyid == m.body(robot.ball_body).id)
+    if ball_geoms.size != 1 or m.geom_type[ball_geoms[0]] != mujoco.mjtGeom.mjGEOM_SPHERE:
+        raise ValueError(f"{robot.name}: the ball body must have exactly one sphere geom")
+    ball_joint = m.joint(robot.ball_joint).id
+    base_body = m.body(robot.base_body).id
+    return ModelAddresses(
+        qpos_adr=np.array([m.jnt_qposadr[m.joint(j).id] for j in joints]),
+        dof_adr=np.array([m.jnt_dofadr[m.joint(j).id] for j in joints]),
+        limits=np.array([m.jnt_range[m.joint(j).id] for j in joints]),
+        coupled=coupled_joint_qpos(m),
+        hold=m.equality(robot.ball_hold).id,
+        hand_site=m.site(robot.hand_site).id,
+        hand_body=m.body(robot.hand_body).id,
+        base_body=base_body,
+        ball_qpos=int(m.jnt_qposadr[ball_joint]),
+        ball_dof=int(m.jnt_dofadr[ball_joint]),
+        home_qpos=m.key("home").qpos.copy(),
+        home_ctrl=m.key("home").ctrl.copy(),
+        nominal_base_mass_kg=float(m.body_mass[base_body]),
+        ball_radius_m=float(m.geom_size[ball_geoms[0], 0]),
+    )
+
+
+class AddressedModel:
+    """Mixin of both backends: the addresses as the private attributes their code uses."""
+
+    robot: RobotSpec
+
+    def _set_addresses(self, m: mujoco.MjModel) -> None:
+        a = model_addresses(m, self.robot)
+        self._qpos_adr, self._dof_adr, self._limits, self._coupled = a.qpos_adr, a.dof_adr, a.limits, a.coupled
+        self._hold, self._hand_site, self._hand_body, self._base_body = a.hold, a.hand_site, a.hand_body, a.base_body
+        self._ball_qpos, self._ball_dof = a.ball_qpos, a.ball_dof
+        self._home_qpos, self._home_ctrl = a.home_qpos, a.home_ctrl
+        self.nominal_base_mass_kg, self.ball_radius_m = a.nominal_base_mass_kg, a.ball_radius_m
