@@ -47,6 +47,16 @@ PARAMS = (
 )
 
 
+# Parameters added to the search space after studies existed, with the value their older trials
+# trained with (the switch did not exist: off).
+LATER_PARAMS = {"observe_foot_pitch": False}
+
+
+def with_later_params(params: dict[str, Any]) -> dict[str, Any]:
+    """``params`` completed with :data:`LATER_PARAMS` where an older trial lacks them."""
+    return {**LATER_PARAMS, **params}
+
+
 @dataclass(frozen=True, kw_only=True)
 class TuneCfg:
     preset: str = "humanoid-general-full"
@@ -102,8 +112,7 @@ def trial_cfg(params: dict[str, Any], tcfg: TuneCfg, *, seed: int):
         cfg.env,
         num_threads=threads,
         rewards=RewardWeights(throw=scale * (1.0 - stab - roll), stability=scale * stab, roll=scale * roll),
-        # (absent from the trials of studies made before the switch existed: off, as then)
-        observe_foot_pitch=bool(params.get("observe_foot_pitch", False)),
+        observe_foot_pitch=bool(with_later_params(params)["observe_foot_pitch"]),
         observe_body_roll=bool(params["observe_body_roll"]),
         observe_displacement=bool(params["observe_displacement"]),
         observe_ball_released=bool(params["observe_ball_released"]),
@@ -363,8 +372,7 @@ def params_digest(params: dict[str, Any]) -> str:
     """8 hex digits identifying a parameter set (switches missing from old trials count as off)."""
     import hashlib
 
-    full = {"observe_foot_pitch": False, **params}
-    return hashlib.sha256(json.dumps(full, sort_keys=True).encode()).hexdigest()[:8]
+    return hashlib.sha256(json.dumps(with_later_params(params), sort_keys=True).encode()).hexdigest()[:8]
 
 
 def compare(tcfg: TuneCfg, params: dict[str, Any], *, seeds: tuple[int, ...] = (100, 101), log=print) -> dict[str, Any]:
