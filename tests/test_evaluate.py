@@ -10,6 +10,7 @@ import torch
 from throwlab.cli import main, parse_target
 from throwlab.evaluate import evaluate_episodes, evaluate_policy, summary_markdown
 from throwlab.policies import Policy, load_policy
+from throwlab.reproduce import SCALES, train_jobs
 from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg
 
 
@@ -125,6 +126,24 @@ def test_play_target_parsing():
             parse_target(bad)
 
 
+def test_reproduce_cpu_plan_covers_every_configuration_once_short_tables_first():
+    jobs = train_jobs(SCALES["cpu"])
+    names = [j.name for j in jobs]
+    # 2 robots × 4 distances × 2 modes × 2 seeds + 2 robots × general × 2 modes × 2 seeds + 2 ablations × 2 seeds
+    assert len(names) == len(set(names)) == 32 + 8 + 4
+    for robot, distances in (("quadruped_arm", (3, 14, 25, 35)), ("humanoid", (4, 8, 12, 16))):
+        for mode in ("full", "arm"):
+            for seed in (0, 1):
+                assert f"{robot}-general-{mode}-s{seed}" in names
+                for d in distances:
+                    assert f"{robot}-distance{d}-{mode}-s{seed}" in names
+    # Everything the general, stability, heat-map, payload and ablation tables need runs before
+    # the long distances of the sweep.
+    first_long = names.index("quadruped_arm-distance14-full-s0")
+    assert all(not any(f"distance{d}-" in n for d in (14, 25, 35, 8, 12, 16)) for n in names[:first_long])
+    assert names.index("humanoid-general-full-no_stability_reward-s1") < first_long
+
+
 @pytest.mark.slow
 def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
     out = tmp_path / "smoke"
@@ -140,7 +159,10 @@ def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
     status = (out / "STATUS.md").read_text()
     assert "10 of 10 training runs finished" in status
     e = json.loads((out / "evals" / "quadruped_arm-distance3-full-s0.json").read_text())["mean"]
-    assert f"| quadruped_arm-distance3-full-s0 | {e['mean_throw_error_m']:.3f} ± {e['std_throw_error_m']:.3f} m |" in status
+    assert (
+        f"| quadruped_arm-distance3-full-s0 | {e['mean_throw_error_m']:.3f} ± {e['std_throw_error_m']:.3f} m |"
+        in status
+    )
     (out / "evals" / "humanoid-general-arm-s0.json").write_text("{broken")
     assert main(["reproduce", "--scale", "smoke", "--out", str(out), "--status"]) == 0
     assert "(unreadable evaluation file humanoid-general-arm-s0.json)" in capsys.readouterr().out
@@ -154,3 +176,13 @@ def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
     second = capsys.readouterr().out
     assert "  training " not in second and second.count("  resuming ") == 1
     assert (run / "policy.pt").exists()
+    # --report-only trains nothing and writes a partial report from the runs that have finished.
+    (run / "policy.pt").unlink()
+    (out / "evals" / "humanoid-general-arm-s0.json").unlink()
+    assert main(["reproduce", "--scale", "smoke", "--out", str(out), "--report-only"]) == 0
+    third = capsys.readouterr().out
+    assert "training" not in third and "resuming" not in third
+    partial = (out / "REPORT.md").read_text()
+    assert "Partial report: 9 of 10 training runs have finished" in partial
+    assert "`humanoid-general-arm-s0`" in partial and "## Where and why" in partial
+    assert not (out / "evals" / "humanoid-general-arm-s0.json").exists()

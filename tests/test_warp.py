@@ -120,8 +120,8 @@ def test_cli_trains_and_benches_on_the_warp_backend(tmp_path, capsys):
     assert main([*args, "--run-dir", str(run)]) == 0
     assert json.loads((run / "config.json").read_text())["env"]["sim_backend"] == "mujoco_warp"
     assert load_policy(run / "policy.pt").env_cfg.sim_backend == "mujoco_cpu"
-    assert main(["bench", "env", "--sim", "warp", "--device", "cpu", "--num-envs", "4", "--rounds", "1",
-                 "--steps-per-round", "2"]) == 0
+    bench = ["bench", "env", "--sim", "warp", "--device", "cpu", "--num-envs", "4"]
+    assert main([*bench, "--rounds", "1", "--steps-per-round", "2"]) == 0
     out = capsys.readouterr().out
     assert "sim=mujoco_warp device=cpu envs=4" in out and "ThrowEnv" in out
     assert main(["bench", "parity", "--worlds", "8"]) == 0

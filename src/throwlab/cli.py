@@ -394,6 +394,8 @@ class Reproduce:
     """Output directory (default: results/SCALE)."""
     status: bool = False
     """Only write OUT/STATUS.md (the finished runs and their evaluation) and print it; train nothing."""
+    report_only: bool = False
+    """Train nothing: evaluate the finished runs (cached) and write a partial REPORT.md and figures from them."""
 
     def run(self) -> None:
         from throwlab.reproduce import reproduce, write_status
@@ -402,7 +404,7 @@ class Reproduce:
         if self.status:
             print(write_status(self.scale, out).read_text(), end="")
             return
-        reproduce(self.scale, out)
+        reproduce(self.scale, out, train=not self.report_only)
 
 
 @dataclass(kw_only=True)

@@ -125,12 +125,24 @@ class TrainJob:
 
 
 def train_jobs(scale: Scale) -> list[TrainJob]:
+    """Every training run of the pipeline, in the order they run.
+
+    Ordered so that a partly finished reproduction already fills whole tables: each robot's
+    shortest distance and the general policies (general table, stability table, heat maps,
+    payload) first, then the ablations, then the longer distances of the sweep. A finished run is
+    found by its name, so the order can change without losing runs.
+    """
+
+    def distance_jobs(robot: str, d: float) -> list[TrainJob]:
+        return [
+            TrainJob(f"{robot}-distance{d:g}-{mode}-s{seed}", f"{robot}-distance-{mode}", d, seed)
+            for mode in MODES
+            for seed in scale.seeds
+        ]
+
     jobs = []
     for robot in ROBOTS:
-        for d in scale.distances_m[robot]:
-            for mode in MODES:
-                for seed in scale.seeds:
-                    jobs.append(TrainJob(f"{robot}-distance{d:g}-{mode}-s{seed}", f"{robot}-distance-{mode}", d, seed))
+        jobs += distance_jobs(robot, scale.distances_m[robot][0])
         for mode in MODES:
             for seed in scale.seeds:
                 jobs.append(TrainJob(f"{robot}-general-{mode}-s{seed}", f"{robot}-general-{mode}", None, seed))
@@ -140,6 +152,9 @@ def train_jobs(scale: Scale) -> list[TrainJob]:
             jobs.append(
                 TrainJob(f"humanoid-general-full-{variant}-s{seed}", "humanoid-general-full", None, seed, variant)
             )
+    for robot in ROBOTS:
+        for d in scale.distances_m[robot][1:]:
+            jobs += distance_jobs(robot, d)
     return jobs
 
 
@@ -240,20 +255,32 @@ def _heatmap_job(run: Path, robot: str, scale: Scale) -> dict[str, Any]:
 
 
 def _mean_std(values: list[float]) -> tuple[float, float]:
+    """Mean and std over seeds (ddof 1); the std is NaN with fewer than two finite values."""
     v = np.array([x for x in values if x == x], dtype=float)
     if v.size == 0:
         return math.nan, math.nan
-    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else math.nan
 
 
-def _fmt(mean: float, std: float, digits: int = 3) -> str:
+def _fmt(mean: float, std: float, digits: int = 3, unit: str = "") -> str:
+    """``mean ± std`` (``–`` without a value; ``mean (1 seed)`` without a spread)."""
     if mean != mean:
         return "–"
-    return f"{mean:.{digits}f} ± {std:.{digits}f}"
+    if std != std:
+        return f"{mean:.{digits}f}{unit} (1 seed)"
+    return f"{mean:.{digits}f} ± {std:.{digits}f}{unit}"
 
 
-def reproduce(scale_name: str, out_dir: str | Path, *, log=print) -> Path:
-    """Run (or continue) the whole pipeline at ``scale_name``; returns the report's path."""
+def _finished(run: Path) -> bool:
+    return (run / "policy.pt").exists() and (run / "metrics.json").exists()
+
+
+def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = True) -> Path:
+    """Run (or continue) the whole pipeline at ``scale_name``; returns the report's path.
+
+    ``train=False`` trains nothing: the runs that have finished are evaluated (or their cached
+    evaluations read) and a partial ``REPORT.md`` is written from them, saying which are missing.
+    """
     if scale_name not in SCALES:
         raise ValueError(f"unknown scale {scale_name!r}; choose one of: {', '.join(SCALES)}")
     scale = SCALES[scale_name]
@@ -263,37 +290,53 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print) -> Path:
         d.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     jobs = train_jobs(scale)
-    log(f"reproduce --scale {scale.name}: {len(jobs)} training runs -> {out}")
+    if train:
+        log(f"reproduce --scale {scale.name}: {len(jobs)} training runs -> {out}")
+    else:
+        log(f"reproduce --scale {scale.name} --report-only: report from the finished runs in {runs_dir}")
     evals: dict[str, dict] = {}
     for i, job in enumerate(jobs, 1):
-        log(f"[{i}/{len(jobs)}] {job.name} ({(time.perf_counter() - t0) / 60:.1f} min so far)")
-        run = _run_training(job, scale, runs_dir, log)
+        if train:
+            log(f"[{i}/{len(jobs)}] {job.name} ({(time.perf_counter() - t0) / 60:.1f} min so far)")
+            run = _run_training(job, scale, runs_dir, log)
+        elif _finished(runs_dir / job.name):
+            run = runs_dir / job.name
+        else:
+            continue
         robot = job.preset.split("-")[0]
         r_range = tr.GENERAL_RANGE_M[robot] if job.distance_m is None else None
         evals[job.name] = _cached(evals_dir / f"{job.name}.json", _eval_job, run, scale, r_range=r_range)
-        write_status(scale_name, out)
+        if train:
+            write_status(scale_name, out)
     heat = {}
     payload = {}
     for robot in ROBOTS:
         for mode in MODES:
             for seed in scale.seeds:
                 name = f"{robot}-general-{mode}-s{seed}"
-                heat[name] = _cached(evals_dir / f"heatmap-{name}.json", _heatmap_job, runs_dir / name, robot, scale)
+                if name in evals:
+                    heat[name] = _cached(
+                        evals_dir / f"heatmap-{name}.json", _heatmap_job, runs_dir / name, robot, scale
+                    )
     for seed in scale.seeds:
         for d in scale.distances_m["humanoid"][:1]:
             name = f"humanoid-distance{d:g}-full-s{seed}"
-            payload[name] = _cached(
-                evals_dir / f"payload-{name}.json",
-                _eval_job,
-                runs_dir / name,
-                scale,
-                payload_kg=PAYLOAD_KG,
-            )
+            if name in evals:
+                payload[name] = _cached(
+                    evals_dir / f"payload-{name}.json",
+                    _eval_job,
+                    runs_dir / name,
+                    scale,
+                    payload_kg=PAYLOAD_KG,
+                )
     figures = _draw(scale, evals, heat, fig_dir)
-    report = _report(scale, evals, heat, payload, figures, out, minutes=(time.perf_counter() - t0) / 60)
+    missing = [job.name for job in jobs if job.name not in evals]
+    report = _report(
+        scale, evals, heat, payload, figures, out, minutes=(time.perf_counter() - t0) / 60, missing=missing
+    )
     path = out / "REPORT.md"
     path.write_text(report)
-    log(f"wrote {path}")
+    log(f"wrote {path}" + (f" (partial: {len(missing)} of {len(jobs)} runs not finished)" if missing else ""))
     return path
 
 
@@ -331,7 +374,8 @@ def status_markdown(scale_name: str, out_dir: str | Path) -> str:
         "",
         f"Continue with the same command (`throwlab reproduce --scale {scale.name}`): finished runs and"
         " evaluations are reused and an interrupted run resumes from its last checkpoint. `REPORT.md`"
-        " and `figures/` are written when every run has finished.",
+        " and `figures/` are written when every run has finished; before that,"
+        f" `throwlab reproduce --scale {scale.name} --report-only` writes them from the finished runs.",
     ]
     return "\n".join(lines) + "\n"
 
@@ -375,7 +419,12 @@ def _draw(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
                 _mean_std(_seed_values(evals, f"{robot}-distance{d:g}-{mode}", scale, "mean_throw_error_m")) for d in ds
             ]
             ax.errorbar(
-                ds, [m for m, _ in stats], yerr=[s for _, s in stats], fmt=style, capsize=3, label=f"{mode} body"
+                ds,
+                [m for m, _ in stats],
+                yerr=[s if s == s else 0.0 for _, s in stats],
+                fmt=style,
+                capsize=3,
+                label=f"{mode} body",
             )
         ax.set_title(robot)
         ax.set_xlabel("target distance (m)")
@@ -419,12 +468,22 @@ def _draw(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
     return figures
 
 
-def _report(scale: Scale, evals, heat, payload, figures, out: Path, *, minutes: float) -> str:
+def _report(scale: Scale, evals, heat, payload, figures, out: Path, *, minutes: float, missing: list[str] = ()) -> str:
     seeds = len(scale.seeds)
-    lines = [
-        f"# throwlab reproduction of Munn et al. — scale `{scale.name}`",
-        "",
-        f"Made by `throwlab reproduce --scale {scale.name} --out {out}` ({minutes:.1f} min for this invocation; "
+    command = f"throwlab reproduce --scale {scale.name} --out {out}"
+    lines = [f"# throwlab reproduction of Munn et al. — scale `{scale.name}`", ""]
+    if missing:
+        total = len(missing) + len(evals)
+        lines += [
+            f"**Partial report: {len(evals)} of {total} training runs have finished.** A cell marked – (or a "
+            "mean without a ± over seeds) waits for its runs; figures show the finished ones. Not finished yet: "
+            + ", ".join(f"`{name}`" for name in missing)
+            + f". `{command}` continues the pipeline (finished runs are reused) and rewrites this report "
+            f"when every run is done; `{command} --report-only` redraws it from the finished runs.",
+            "",
+        ]
+    lines += [
+        f"Made by `{command}{' --report-only' if missing else ''}` ({minutes:.1f} min for this invocation; "
         f"jobs already done were reused). Seeds {list(scale.seeds)}; every evaluation {scale.eval_episodes} "
         "held-out targets (seed 10000), domain randomisation on; E with the policy's mean actions, stability "
         "with sampled actions (the paper's protocol).",
@@ -434,22 +493,26 @@ def _report(scale: Scale, evals, heat, payload, figures, out: Path, *, minutes: 
         lines += ["**Smoke scale: 2 iterations per run — these numbers only show the pipeline works.**", ""]
     lines += ["## Distance task", "", f"![distance error](figures/{figures['distance_error']})", ""]
     lines += [
-        "| robot | distance (m) | E full (m) | E arm (m) | stable full (ours) | stable full (paper) |",
-        "|---|---|---|---|---|---|",
+        "Release speed: the ball's speed when the gripper lets go (mean over throws and seeds); a drag-free "
+        "throw released at ground level needs at least √(g·r) to reach r (≈ 5.4 m/s at 3 m, 11.7 m/s at 14 m, "
+        "18.5 m/s at 35 m), a little less from the hand's height.",
+        "",
+        "| robot | distance (m) | E full (m) | E arm (m) | release speed full / arm (m/s) | stable full (ours) "
+        "| stable full (paper) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for robot in ROBOTS:
         for d in scale.distances_m[robot]:
-            ef = _mean_std(_seed_values(evals, f"{robot}-distance{d:g}-full", scale, "mean_throw_error_m"))
-            ea = _mean_std(_seed_values(evals, f"{robot}-distance{d:g}-arm", scale, "mean_throw_error_m"))
-            st = _mean_std(
-                [
-                    100 * v
-                    for v in _seed_values(evals, f"{robot}-distance{d:g}-full", scale, "stability_rate", "sampled")
-                ]
-            )
+            full, arm = f"{robot}-distance{d:g}-full", f"{robot}-distance{d:g}-arm"
+            ef = _mean_std(_seed_values(evals, full, scale, "mean_throw_error_m"))
+            ea = _mean_std(_seed_values(evals, arm, scale, "mean_throw_error_m"))
+            vf = _mean_std(_seed_values(evals, full, scale, "mean_release_speed_mps"))[0]
+            va = _mean_std(_seed_values(evals, arm, scale, "mean_release_speed_mps"))[0]
+            st = _mean_std([100 * v for v in _seed_values(evals, full, scale, "stability_rate", "sampled")])
             paper = PAPER_STABILITY_PCT.get((robot, d))
+            speeds = " / ".join("–" if v != v else f"{v:.1f}" for v in (vf, va))
             lines.append(
-                f"| {robot} | {d:g} | {_fmt(*ef)} | {_fmt(*ea)} | {_fmt(*st, digits=1)} % | "
+                f"| {robot} | {d:g} | {_fmt(*ef)} | {_fmt(*ea)} | {speeds} | {_fmt(*st, digits=1, unit=' %')} | "
                 + (f"{paper[0]} ± {paper[1]} %" if paper else "–")
                 + " |"
             )
@@ -472,7 +535,7 @@ def _report(scale: Scale, evals, heat, payload, figures, out: Path, *, minutes: 
             paper = [f"{k[2]}: {v[0]} ± {v[1]}" for k, v in PAPER_GENERAL_ERROR_M.items() if k[:2] == (robot, mode)]
             ps = PAPER_STABILITY_PCT[(robot, "general")] if mode == "full" else None
             lines.append(
-                f"| {robot} | {mode} | {_fmt(*e_all)} | {_fmt(*e_st)} | {_fmt(*st, digits=1)} % | "
+                f"| {robot} | {mode} | {_fmt(*e_all)} | {_fmt(*e_st)} | {_fmt(*st, digits=1, unit=' %')} | "
                 f"{'; '.join(paper) or 'na'} | " + (f"{ps[0]} ± {ps[1]} %" if ps else "–") + " |"
             )
     lines += ["", "## Full body − arm only over throwing angles (general policies)", ""]
@@ -504,7 +567,7 @@ def _report(scale: Scale, evals, heat, payload, figures, out: Path, *, minutes: 
         if paper_key and e[0] == e[0] and e_def == e_def and e[0] > 0:
             ours = f"{100 * (e[0] - e_def) / e[0]:+.1f} % / {s_def - st[0]:+.1f} pp"
         lines.append(
-            f"| {label} | {_fmt(*e)} | {_fmt(*st, digits=1)} % | {ours} | "
+            f"| {label} | {_fmt(*e)} | {_fmt(*st, digits=1, unit=' %')} | {ours} | "
             + (f"+{p[0]} % / {p[1]:+} %" if p else "–")
             + " |"
         )
@@ -524,7 +587,40 @@ def _report(scale: Scale, evals, heat, payload, figures, out: Path, *, minutes: 
     ps = _mean_std(
         [100 * payload[f"{base}-s{s}"]["sampled"]["stability_rate"] for s in scale.seeds if f"{base}-s{s}" in payload]
     )
-    lines.append(f"| no payload | {_fmt(*e0)} | {_fmt(*s0, digits=1)} % |")
-    lines.append(f"| +{PAYLOAD_KG} kg | {_fmt(*pe)} | {_fmt(*ps, digits=1)} % |")
+    lines.append(f"| no payload | {_fmt(*e0)} | {_fmt(*s0, digits=1, unit=' %')} |")
+    lines.append(f"| +{PAYLOAD_KG} kg | {_fmt(*pe)} | {_fmt(*ps, digits=1, unit=' %')} |")
     lines += ["", f"({seeds} seed(s) per cell; ± is the std over seeds.)", ""]
+    lines += _differences(scale)
     return "\n".join(lines) + "\n"
+
+
+def _differences(scale: Scale) -> list[str]:
+    """The report's closing section: how this scale's setup differs from the paper's, in numbers."""
+    ours = job_cfg(TrainJob("x", "quadruped_arm-distance-full", 3.0, 0), scale)
+    paper = tr.make_preset("quadruped_arm-distance-full", distance_m=3.0, paper=True, cpu_exploration=False)
+
+    def samples(cfg: tr.TrainCfg) -> int:
+        return cfg.max_iterations * cfg.env.num_envs * cfg.ppo.num_steps_per_env
+
+    ratio = samples(paper) / samples(ours)
+    lines = [
+        "## Where and why these numbers differ from the paper's",
+        "",
+        f"- **Training budget.** Each run here: {ours.max_iterations} PPO iterations × {ours.env.num_envs} envs × "
+        f"{ours.ppo.num_steps_per_env} steps = {samples(ours) / 1e6:.2f} M env steps; the paper's: "
+        f"{paper.max_iterations} × {paper.env.num_envs} × {paper.ppo.num_steps_per_env} = "
+        f"{samples(paper) / 1e6:.0f} M, {ratio:.0f}× more; {ours.ppo.num_learning_epochs} learning epochs per "
+        f"iteration (the paper's {paper.ppo.num_learning_epochs}); {len(SCALES['paper'].seeds)} seeds in the "
+        f"paper, {len(scale.seeds)} here. The adaptive curriculum ramps every unfinished run to its final difficulty over the "
+        "last 100 iterations, so a run that had too few iterations to learn a long throw ends at the target "
+        "distance with the error of a throw it never mastered: the long distances are where the gap shows.",
+        "- **Robots.** The quadruped is ANYmal C (MuJoCo Menagerie) with the Kinova Gen3 6-DoF arm's public "
+        "kinematics, inertias and efforts and a modelled three-finger gripper; the humanoid is a documented "
+        'plausible model of the unpublished 12-DoF "Chuck" (see `src/throwlab/robots/`). Neither is the paper\'s '
+        "exact robot, so release speeds and reachable distances differ.",
+        "- **Simulator.** MuJoCo (CPU, `mujoco.batch`) instead of Isaac Lab / PhysX; contact, gripper release and "
+        "actuator models differ.",
+        "- **Seeds.** ± is the std over seeds as in the paper, but over fewer seeds it is a rough estimate.",
+        "",
+    ]
+    return lines
