@@ -414,18 +414,24 @@ def _draw(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, robot in zip(axes, ROBOTS, strict=True):
         ds = scale.distances_m[robot]
-        for mode, style in (("full", "o-"), ("arm", "s--")):
+        drawn = False
+        for mode, style, label in (("full", "o-", "full body"), ("arm", "s--", "arm only")):
             stats = [
                 _mean_std(_seed_values(evals, f"{robot}-distance{d:g}-{mode}", scale, "mean_throw_error_m")) for d in ds
             ]
+            drawn |= any(m == m for m, _ in stats)
             ax.errorbar(
                 ds,
                 [m for m, _ in stats],
                 yerr=[s if s == s else 0.0 for _, s in stats],
                 fmt=style,
                 capsize=3,
-                label=f"{mode} body",
+                label=label,
             )
+        if not drawn:
+            ax.text(0.5, 0.5, "no finished runs yet", transform=ax.transAxes, ha="center", va="center")
+            ax.set_xlim(0, max(ds) * 1.05)
+            ax.set_ylim(0, 1)
         ax.set_title(robot)
         ax.set_xlabel("target distance (m)")
         ax.set_ylabel("throw error E (m)")
