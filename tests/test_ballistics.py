@@ -5,7 +5,7 @@ import math
 import pytest
 import torch
 
-from throwlab.ballistics import ground_time, min_distance, trajectory
+from throwlab.ballistics import closest_offset, ground_time, min_distance, miss_components, trajectory
 from throwlab.targets import (
     cartesian_to_spherical,
     sample_distance_targets,
@@ -25,6 +25,24 @@ def test_drag_free_parabola_hits_its_landing_point():
     v = math.sqrt(4 * G)
     pos, vel = t([0.0, 0.0, 1e-9]), t([v / math.sqrt(2), 0.0, v / math.sqrt(2)])
     assert float(min_distance(pos, vel, t([4.0, 0.0, 0.0]))[0]) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_closest_offset_of_a_short_and_a_wide_throw_in_the_throw_frame():
+    # Horizontal release from h = 1.25 m at 4 m/s: lands at x = 4 sqrt(2 h / g) after the distance
+    # to a ground target beyond (or beside) the landing point has fallen all the way.
+    h, v = 1.25, 4.0
+    x_land = v * math.sqrt(2 * h / G)
+    pos, vel = t([0.0, 0.0, h], [0.0, 0.0, h]), t([v, 0.0, 0.0], [v, 0.0, 0.0])
+    target = t([x_land + 0.5, 0.0, 0.0], [x_land, 0.3, 0.0])
+    off = closest_offset(pos, vel, target)
+    assert off.tolist()[0] == pytest.approx([-0.5, 0.0, 0.0], abs=1e-9)
+    assert off.tolist()[1] == pytest.approx([0.0, -0.3, 0.0], abs=1e-9)
+    assert torch.linalg.vector_norm(off, dim=1).tolist() == pytest.approx(min_distance(pos, vel, target).tolist())
+    comp = miss_components(off, pos, target)
+    d = math.hypot(x_land, 0.3)
+    assert comp.tolist()[0] == pytest.approx([-0.5, 0.0, 0.0], abs=1e-9)  # 0.5 m short
+    # To the right of the line from the release point to the target, and a little short along it.
+    assert comp.tolist()[1] == pytest.approx([-0.09 / d, -0.3 * x_land / d, 0.0], abs=1e-9)
 
 
 def test_drag_free_parabola_misses_by_the_closest_approach():

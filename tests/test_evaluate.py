@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from throwlab.cli import main, parse_target
-from throwlab.evaluate import evaluate_episodes, evaluate_policy, summary_markdown
+from throwlab.evaluate import evaluate_episodes, evaluate_policy, randomization_sweep, summary_markdown, sweep_markdown
 from throwlab.policies import Policy, load_policy
 from throwlab.reproduce import SCALES, train_jobs
 from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg
@@ -27,6 +27,37 @@ def test_shipped_policy_eval_is_finite_and_predicted_matches_simulated(quad):
     assert r.max_abs_predicted_minus_simulated_m < 0.05
     assert r.mean_abs_predicted_minus_simulated_m > 0.0  # two different measurements, not one copied
     assert r.flights_truncated == 0 and sum(r.failures.values()) == round(48 * (1 - r.stability_rate))
+
+
+def test_miss_components_are_the_predicted_error_split_along_and_across_the_throw(quad):
+    rec = evaluate_episodes(quad, num_episodes=24, seed=7)
+    thrown = ~torch.isnan(rec.throw_error_m)
+    assert thrown.all()
+    # Drag-free prediction: the miss vector's length is E itself, from the same flight-start state.
+    norm = torch.linalg.vector_norm(rec.miss_m, dim=1)
+    assert torch.allclose(norm, rec.throw_error_m.to(norm.dtype), atol=1e-4)
+    # A ground target at 4 m: the ball passes it low and mostly long/short, not up/down.
+    long, left, up = rec.miss_m.abs().mean(0).tolist()
+    assert long > left and long > up
+    r = evaluate_policy(quad, num_episodes=24, seed=7)
+    assert r.mean_miss_long_m == pytest.approx(float(rec.miss_m[:, 0].double().mean()))
+    assert r.std_miss_long_m > 0 and r.std_release_speed_mps > 0
+
+
+def test_randomization_sweep_brackets_the_full_and_the_nominal_evaluation(quad):
+    rows = dict(randomization_sweep(quad, num_episodes=6, seed=3))
+    terms = [f.name for f in dataclasses.fields(DomainRandomizationCfg) if f.name != "enabled"]
+    assert list(rows) == ["all terms", *terms, "none"]
+    full = evaluate_policy(quad, num_episodes=6, seed=3)
+    nominal = evaluate_policy(quad, num_episodes=6, seed=3, domain_randomization=False)
+    assert rows["all terms"].mean_throw_error_m == full.mean_throw_error_m
+    # Every term at zero is the nominal system (the faded displacement observation's noise draws
+    # differ, the generator having also drawn the zero offsets, so only statistically).
+    assert rows["none"].mean_throw_error_m == pytest.approx(nominal.mean_throw_error_m, abs=0.03)
+    # The arm's initial offset alone changes the throws; with nothing randomised they repeat.
+    assert rows["throwing_arm_init_rad"].std_throw_error_m > 3 * rows["none"].std_throw_error_m
+    md = sweep_markdown("p", list(rows.items()), "cmd")
+    assert md.count("\n| ") == len(rows) + 1 and "| throwing_arm_init_rad |" in md
 
 
 def test_sampled_actions_are_seeded_and_differ_from_the_mean(quad):

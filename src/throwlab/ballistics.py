@@ -58,7 +58,8 @@ def _cubic_real_roots(a2: torch.Tensor, a1: torch.Tensor, a0: torch.Tensor) -> t
     return roots
 
 
-def _min_distance_no_drag(pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, g: float) -> torch.Tensor:
+def _closest_offset_no_drag(pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, g: float) -> torch.Tensor:
+    """(N, 3) p(t*) − target at the drag-free flight's closest approach t* ∈ [0, t_ground]."""
     delta = pos - target
     t_end = ground_time(pos[:, 2], vel[:, 2], g)
     # With a = (0, 0, −g): d/dt ‖Δ + v t + a t²/2‖² / 2 = (g²/2) t³ − (3/2) g v_z t² + (v·v − g Δ_z) t + Δ·v
@@ -71,10 +72,20 @@ def _min_distance_no_drag(pos: torch.Tensor, vel: torch.Tensor, target: torch.Te
     t = torch.cat(
         [torch.zeros_like(t_end)[:, None], t_end[:, None], torch.minimum(roots.clamp(min=0.0), t_end[:, None])], dim=1
     )
-    dx = delta[:, 0:1] + vel[:, 0:1] * t
-    dy = delta[:, 1:2] + vel[:, 1:2] * t
-    dz = delta[:, 2:3] + (vel[:, 2:3] - 0.5 * g * t) * t
-    return torch.sqrt((dx * dx + dy * dy + dz * dz).amin(dim=1))
+    offsets = torch.stack(
+        (
+            delta[:, 0:1] + vel[:, 0:1] * t,
+            delta[:, 1:2] + vel[:, 1:2] * t,
+            delta[:, 2:3] + (vel[:, 2:3] - 0.5 * g * t) * t,
+        ),
+        dim=2,
+    )  # (N, candidates, 3)
+    best = (offsets * offsets).sum(2).argmin(dim=1)
+    return offsets[torch.arange(offsets.shape[0]), best]
+
+
+def _min_distance_no_drag(pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, g: float) -> torch.Tensor:
+    return torch.linalg.vector_norm(_closest_offset_no_drag(pos, vel, target, g), dim=1)
 
 
 def _drag_accel(vel: torch.Tensor, drag: float, g: float) -> torch.Tensor:
@@ -173,6 +184,26 @@ def min_distance(
     else:
         e = _min_distance_drag(pos64, vel64, target64, drag, g, dt, max_time_s)
     return e.reshape(batch).to(out_dtype)
+
+
+def closest_offset(pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, *, g: float = GRAVITY_M_S2) -> torch.Tensor:
+    """(..., 3) ``p(t*) − target`` (m): where the drag-free flight from (pos, vel) passes closest to
+    the target, relative to it; its norm is :func:`min_distance` without drag (E)."""
+    pos64, vel64, batch, out_dtype = _prepare(pos, vel, g, 0.0)
+    (target64,) = _as64(target)
+    target64 = torch.broadcast_to(target64, (*batch, 3)).reshape(-1, 3)
+    return _closest_offset_no_drag(pos64, vel64, target64, g).reshape(*batch, 3).to(out_dtype)
+
+
+def miss_components(offset: torch.Tensor, pos: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """(..., 3) (long, left, up) (m) of a miss ``offset`` (from :func:`closest_offset`) in the throw's
+    frame: ``long`` along the horizontal direction from the release point ``pos`` to the target
+    (positive: beyond it), ``left`` perpendicular to it (positive: to the left, z up), ``up`` vertical."""
+    d = (target - pos)[..., :2]
+    u = d / torch.linalg.vector_norm(d, dim=-1, keepdim=True).clamp(min=1e-9)
+    long = (offset[..., :2] * u).sum(-1)
+    left = u[..., 0] * offset[..., 1] - u[..., 1] * offset[..., 0]
+    return torch.stack((long, left, offset[..., 2]), dim=-1)
 
 
 def trajectory(

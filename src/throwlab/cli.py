@@ -292,6 +292,9 @@ class Eval:
     """Target distance range (m), e.g. 3 8 (default: the policy's final training range)."""
     out: str | None = None
     """Write metrics.json and summary.md into this directory."""
+    randomization_sweep: bool = False
+    """Instead: where the error comes from — mean-action evaluations with all randomisation terms,
+    each term alone and none (a Markdown table; randomization_sweep.md with --out)."""
 
     def run(self) -> None:
         import json
@@ -303,6 +306,27 @@ class Eval:
         if self.episodes < 1:
             raise ValueError("episodes must be >= 1")
         policy = load_policy(self.policy)
+        if self.randomization_sweep:
+            from throwlab.evaluate import randomization_sweep, sweep_markdown
+
+            if self.no_randomization:
+                raise ValueError("--randomization-sweep switches the terms itself; drop --no-randomization")
+            command = f"throwlab eval --policy {self.policy} --episodes {self.episodes} --seed {self.seed}"
+            command += f" --r-range {self.r_range[0]:g} {self.r_range[1]:g}" if self.r_range else ""
+            command += " --randomization-sweep"
+            rows = []
+            for label, result in randomization_sweep(
+                policy, num_episodes=self.episodes, seed=self.seed, target_r_range_m=self.r_range
+            ):
+                print(f"{label}: {result.report()}", flush=True)
+                rows.append((label, result))
+            text = sweep_markdown(self.policy, rows, command)
+            print(text, end="")
+            if self.out:
+                Path(self.out).mkdir(parents=True, exist_ok=True)
+                (Path(self.out) / "randomization_sweep.md").write_text(text)
+                print(f"wrote {Path(self.out) / 'randomization_sweep.md'}")
+            return
         modes = ["mean", "sampled"] if self.actions == "both" else [self.actions]
         results = {
             mode: evaluate_policy(

@@ -14,6 +14,7 @@ from typing import Any
 
 import torch
 
+from throwlab import ballistics
 from throwlab.policies import Policy
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 
@@ -66,6 +67,15 @@ class EvalResult:
     accuracy: float = math.nan
     """Mean r_throw = 1 − min(E/r, 1) per episode (0 where not thrown): the curriculum's and the
     tuning objective's accuracy."""
+    std_release_speed_mps: float = math.nan
+    mean_miss_long_m: float = math.nan
+    """Where the drag-free flight passes closest to the target, along the throw (positive: beyond
+    the target; see :func:`throwlab.ballistics.miss_components`): the mean is the bias, the std the
+    spread."""
+    std_miss_long_m: float = math.nan
+    mean_miss_left_m: float = math.nan
+    """The same, across the throw (positive: to the left)."""
+    std_miss_left_m: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -99,6 +109,9 @@ class EpisodeRecords:
     flight_truncated: torch.Tensor
     failure: list[str]
     """Per episode: "" if stable, else one of :data:`FAILURE_REASONS`."""
+    miss_m: torch.Tensor | None = None
+    """(n, 3) (long, left, up) (m) of the drag-free flight's closest approach to the target, from
+    the ball's state when its flight began; NaN where not thrown."""
 
 
 @torch.inference_mode()
@@ -190,6 +203,8 @@ def evaluate_episodes(
     truncated = torch.zeros(n, dtype=torch.bool)
     # Index into FAILURE_REASONS per episode; -1: stable (or not ended yet).
     reason = torch.full((n,), -1, dtype=torch.long)
+    miss = torch.full((n, 3), math.nan)
+    flight_seen = torch.zeros(n, dtype=torch.bool)
     rng_state = torch.get_rng_state()
     if sample_actions:
         torch.manual_seed(seed)
@@ -207,6 +222,16 @@ def evaluate_episodes(
             stable |= first & out.stable
             fell |= first & out.fell
             reason = torch.where(first & ~out.stable, _failure_reason(out), reason)
+            # The step the flight begins (25 cm from the hand) the env's flight tracker holds the
+            # ball's state there: the state the reward's projectile prediction starts from.
+            began = env.state.in_flight & ~flight_seen & active
+            if bool(began.any()):
+                st = env.state
+                start_pos, start_vel = st.flight_last_pos_w[began], st.flight_last_vel_w[began]
+                target = st.target_pos_w[began]
+                offset = ballistics.closest_offset(start_pos, start_vel, target)
+                miss[began] = ballistics.miss_components(offset, start_pos, target).to(miss.dtype)
+                flight_seen |= began
             active &= ~first
             if not bool(active.any()):
                 break
@@ -225,6 +250,7 @@ def evaluate_episodes(
         simulated_error_m=simulated,
         flight_truncated=truncated,
         failure=failure,
+        miss_m=torch.where(torch.isnan(error)[:, None], math.nan, miss),
     )
 
 
@@ -272,6 +298,7 @@ def evaluate_policy(
     diff = (rec.throw_error_m - rec.simulated_error_m).abs()[thrown]
     failures = {reason: rec.failure.count(reason) for reason in FAILURE_REASONS if reason in rec.failure}
     r_throw = torch.where(thrown, 1.0 - torch.clamp(rec.throw_error_m / rec.command[:, 2], max=1.0), 0.0)
+    long, left = (_stats(rec.miss_m[:, k]) for k in (0, 1))
     return EvalResult(
         episodes=num_episodes,
         throws=int(thrown.sum()),
@@ -294,7 +321,60 @@ def evaluate_policy(
         flights_truncated=int(rec.flight_truncated.sum()),
         failures=failures,
         accuracy=float(r_throw.double().mean()),
+        std_release_speed_mps=_stats(rec.release_speed_mps)[1],
+        mean_miss_long_m=long[0],
+        std_miss_long_m=long[1],
+        mean_miss_left_m=left[0],
+        std_miss_left_m=left[1],
     )
+
+
+def randomization_sweep(
+    policy: Policy, *, num_episodes: int = 300, seed: int = 10_000, target_r_range_m: tuple[float, float] | None = None
+) -> list[tuple[str, EvalResult]]:
+    """Where a policy's error comes from: mean-action evaluations with every randomisation term of
+    the policy's config on, then each term alone, then none (the same target seed every time)."""
+    dr = policy.env_cfg.domain_randomization
+    terms = [f.name for f in dataclasses.fields(dr) if f.name != "enabled"]
+    cases = [("all terms", {})] + [(name, {o: 0.0 for o in terms if o != name}) for name in terms]
+    cases.append(("none", {o: 0.0 for o in terms}))
+    out = []
+    for label, zeroed in cases:
+        cfg = dataclasses.replace(policy.env_cfg, domain_randomization=dataclasses.replace(dr, enabled=True, **zeroed))
+        r = evaluate_policy(
+            dataclasses.replace(policy, env_cfg=cfg),
+            num_episodes=num_episodes,
+            seed=seed,
+            target_r_range_m=target_r_range_m,
+        )
+        out.append((label, r))
+    return out
+
+
+def sweep_markdown(policy_name: str, rows: list[tuple[str, EvalResult]], command: str) -> str:
+    """The table of :func:`randomization_sweep`."""
+
+    def pm(mean: float, std: float) -> str:
+        return "–" if mean != mean else f"{mean:.3f} ± {std:.3f}"
+
+    first = rows[0][1]
+    lines = [
+        f"# Error sources of `{policy_name}`: randomisation terms one at a time",
+        "",
+        f"{first.episodes} held-out targets (seed {first.seed}), r in [{first.target_r_range_m[0]:g}, "
+        f"{first.target_r_range_m[1]:g}] m, mean actions; each row switches on only the named term of the "
+        f"policy's randomisation (the paper's Table II), at its training value. Reproduce: `{command}`",
+        "",
+        "| randomisation | E (m) | miss along the throw (m, + beyond) | miss across (m) | release speed (m/s) | stable |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, r in rows:
+        lines.append(
+            f"| {label} | {pm(r.mean_throw_error_m, r.std_throw_error_m)} | {pm(r.mean_miss_long_m, r.std_miss_long_m)} "
+            f"| {pm(r.mean_miss_left_m, r.std_miss_left_m)} | {pm(r.mean_release_speed_mps, r.std_release_speed_mps)} "
+            f"| {100 * r.stability_rate:.1f} % |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def summary_markdown(policy_name: str, results: dict[str, EvalResult], command: str) -> str:
@@ -334,7 +414,17 @@ def summary_markdown(policy_name: str, results: dict[str, EvalResult], command: 
         row("stable (paper's r_stab = 1)", lambda r: f"{100 * r.stability_rate:.1f} %"),
         row("fell", lambda r: f"{100 * r.fall_rate:.1f} %"),
         row("thrown", lambda r: f"{r.throws} / {r.episodes}"),
-        row("release speed (m/s), mean", lambda r: m(r.mean_release_speed_mps)),
+        row(
+            "release speed (m/s): mean ± std", lambda r: f"{m(r.mean_release_speed_mps)} ± {m(r.std_release_speed_mps)}"
+        ),
+        row(
+            "miss along the throw (m, + beyond): mean ± std",
+            lambda r: f"{m(r.mean_miss_long_m)} ± {m(r.std_miss_long_m)}",
+        ),
+        row(
+            "miss across the throw (m, + left): mean ± std",
+            lambda r: f"{m(r.mean_miss_left_m)} ± {m(r.std_miss_left_m)}",
+        ),
         row("flights cut short by the episode end", lambda r: str(r.flights_truncated)),
         row(
             "failures",
@@ -344,6 +434,9 @@ def summary_markdown(policy_name: str, results: dict[str, EvalResult], command: 
         "E predicted: the reward's projectile-motion prediction once the ball is 25 cm from the hand. "
         "E simulated: the closest approach of the simulated ball path to the target until it lands "
         "(MuJoCo's semi-implicit Euler flight sags ~1.5 cm below the exact parabola after 0.6 s). "
+        "Miss: where the drag-free flight from the same state passes closest to the target, along and "
+        "across the horizontal line from the release point to the target; its mean is the policy's bias, "
+        "its std the spread. "
         "Sampled actions are drawn from the policy's Gaussian, as in training; the paper measured "
         "stability that way.",
     ]
