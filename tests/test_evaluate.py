@@ -3,6 +3,7 @@
 import dataclasses
 import json
 import math
+import shutil
 
 import pytest
 import torch
@@ -217,3 +218,12 @@ def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
     assert "Partial report: 9 of 10 training runs have finished" in partial
     assert "`humanoid-general-arm-s0`" in partial and "## Where and why" in partial
     assert not (out / "evals" / "humanoid-general-arm-s0.json").exists()
+    # A clone of results/ has the evaluations but not the runs: the same partial report.
+    shutil.rmtree(out / "runs")
+    assert main(["reproduce", "--scale", "smoke", "--out", str(out), "--report-only"]) == 0
+    capsys.readouterr()
+
+    def tables(text: str) -> list[str]:
+        return [line for line in text.splitlines() if not line.startswith("Made by")]
+
+    assert tables((out / "REPORT.md").read_text()) == tables(partial)

@@ -279,7 +279,8 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
     """Run (or continue) the whole pipeline at ``scale_name``; returns the report's path.
 
     ``train=False`` trains nothing: the runs that have finished are evaluated (or their cached
-    evaluations read) and a partial ``REPORT.md`` is written from them, saying which are missing.
+    evaluations read, which is all a clone of ``results/`` has) and a partial ``REPORT.md`` is
+    written from them, saying which are missing.
     """
     if scale_name not in SCALES:
         raise ValueError(f"unknown scale {scale_name!r}; choose one of: {', '.join(SCALES)}")
@@ -299,7 +300,8 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
         if train:
             log(f"[{i}/{len(jobs)}] {job.name} ({(time.perf_counter() - t0) / 60:.1f} min so far)")
             run = _run_training(job, scale, runs_dir, log)
-        elif _finished(runs_dir / job.name):
+        elif _finished(runs_dir / job.name) or (evals_dir / f"{job.name}.json").exists():
+            # A clone of results/ has the evaluations but not the (uncommitted) runs.
             run = runs_dir / job.name
         else:
             continue
@@ -314,14 +316,14 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
         for mode in MODES:
             for seed in scale.seeds:
                 name = f"{robot}-general-{mode}-s{seed}"
-                if name in evals:
+                if name in evals and (_finished(runs_dir / name) or (evals_dir / f"heatmap-{name}.json").exists()):
                     heat[name] = _cached(
                         evals_dir / f"heatmap-{name}.json", _heatmap_job, runs_dir / name, robot, scale
                     )
     for seed in scale.seeds:
         for d in scale.distances_m["humanoid"][:1]:
             name = f"humanoid-distance{d:g}-full-s{seed}"
-            if name in evals:
+            if name in evals and (_finished(runs_dir / name) or (evals_dir / f"payload-{name}.json").exists()):
                 payload[name] = _cached(
                     evals_dir / f"payload-{name}.json",
                     _eval_job,
