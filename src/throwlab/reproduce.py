@@ -621,7 +621,7 @@ def _differences(scale: Scale) -> list[str]:
         f"iteration (the paper's {paper.ppo.num_learning_epochs}); {len(SCALES['paper'].seeds)} seeds in the "
         f"paper, {len(scale.seeds)} here. The adaptive curriculum ramps every unfinished run to its final difficulty over the "
         "last 100 iterations, so a run that had too few iterations to learn a long throw ends at the target "
-        "distance with the error of a throw it never mastered: the long distances are where the gap shows.",
+        "distance (or the widest range) with the error of a throw it never mastered.",
         "- **Robots.** The quadruped is ANYmal C (MuJoCo Menagerie) with the Kinova Gen3 6-DoF arm's public "
         "kinematics, inertias and efforts and a modelled three-finger gripper; the humanoid is a documented "
         'plausible model of the unpublished 12-DoF "Chuck" (see `src/throwlab/robots/`). Neither is the paper\'s '
