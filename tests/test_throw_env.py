@@ -106,7 +106,7 @@ def test_predicted_error_agrees_with_simulated_flight():
                 sim = env.sim
                 p0 = sim.state.ball_pos_w.clone()
                 v0 = (env.state.target_pos_w.double() - p0 - 0.5 * g * flight_s**2) / flight_s
-                sim._qvel[:, sim._ball_dof : sim._ball_dof + 3] = v0.numpy()
+                sim._qvel[:, sim._adr.ball_dof : sim._adr.ball_dof + 3] = v0.numpy()
         if bool(simulated.state.throw_scored.all()):
             break
     assert bool(predicted.state.throw_scored.all()) and bool(simulated.state.throw_scored.all())
@@ -297,7 +297,7 @@ def test_domain_randomization_spreads_initial_arm_pose_and_masses():
     legs = [env.robot.actuated_joints.index(j) for j in env.robot.body_joints]
     assert 0.2 < float(q[:, arm].abs().max()) <= 0.3 + 1e-9
     assert float(q[:, legs].abs().max()) <= 0.025 + 1e-9
-    masses = np.asarray(env.sim._mass[:, env.sim._base_body])
+    masses = np.asarray(env.sim._mass[:, env.sim._adr.base_body])
     nominal = env.sim.nominal_base_mass_kg
     assert np.all(np.abs(masses - nominal) <= 0.5) and masses.std() > 0.1
 

@@ -49,8 +49,8 @@ def test_state_views_and_commands_match_the_cpu_backend(sims):
     warp.release_ball(ids[:2])
     assert not bool(warp.state.ball_held[0]) and bool(warp.state.ball_held[2])
     warp.set_base_mass(ids[:1], torch.tensor([cpu.nominal_base_mass_kg + 5.0]))
-    assert float(warp._mass[0, warp._base_body]) == pytest.approx(cpu.nominal_base_mass_kg + 5.0)
-    assert float(warp._mass[1, warp._base_body]) == pytest.approx(cpu.nominal_base_mass_kg)
+    assert float(warp._mass[0, warp._adr.base_body]) == pytest.approx(cpu.nominal_base_mass_kg + 5.0)
+    assert float(warp._mass[1, warp._adr.base_body]) == pytest.approx(cpu.nominal_base_mass_kg)
     warp.step(4)
     assert not torch.equal(warp.state.ball_pos_w[:4], before)
     with pytest.raises(ValueError, match="targets must be"):

@@ -66,17 +66,3 @@ def model_addresses(m: mujoco.MjModel, robot: RobotSpec) -> ModelAddresses:
         nominal_base_mass_kg=float(m.body_mass[base_body]),
         ball_radius_m=float(m.geom_size[ball_geoms[0], 0]),
     )
-
-
-class AddressedModel:
-    """Mixin of both backends: the addresses as the private attributes their code uses."""
-
-    robot: RobotSpec
-
-    def _set_addresses(self, m: mujoco.MjModel) -> None:
-        a = model_addresses(m, self.robot)
-        self._qpos_adr, self._dof_adr, self._limits, self._coupled = a.qpos_adr, a.dof_adr, a.limits, a.coupled
-        self._hold, self._hand_site, self._hand_body, self._base_body = a.hold, a.hand_site, a.hand_body, a.base_body
-        self._ball_qpos, self._ball_dof = a.ball_qpos, a.ball_dof
-        self._home_qpos, self._home_ctrl = a.home_qpos, a.home_ctrl
-        self.nominal_base_mass_kg, self.ball_radius_m = a.nominal_base_mass_kg, a.ball_radius_m

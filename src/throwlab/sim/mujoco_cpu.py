@@ -19,7 +19,7 @@ import torch
 
 from throwlab.robots.loader import load_model
 from throwlab.robots.specs import RobotSpec, get_robot_spec
-from throwlab.sim.addresses import AddressedModel
+from throwlab.sim.addresses import model_addresses
 from throwlab.sim.protocol import SimState
 
 log = logging.getLogger(__name__)
@@ -46,7 +46,7 @@ def _ids(env_ids: torch.Tensor | np.ndarray) -> np.ndarray:
     return np.unique(ids).astype(np.int32)
 
 
-class MujocoBatchSim(AddressedModel):
+class MujocoBatchSim:
     """:class:`~throwlab.sim.protocol.Simulator` on ``mujoco.batch.Batch`` (CPU)."""
 
     def __init__(
@@ -84,7 +84,8 @@ class MujocoBatchSim(AddressedModel):
         self._xquat = b.bind("xquat")
         self._mass = b.expand("body_mass")
 
-        self._set_addresses(m)
+        self._adr = model_addresses(m, self.robot)
+        self.nominal_base_mass_kg, self.ball_radius_m = self._adr.nominal_base_mass_kg, self._adr.ball_radius_m
 
         self._warnings = b.warning
         self._warning_count = self._divergence_warnings()
@@ -115,7 +116,7 @@ class MujocoBatchSim(AddressedModel):
 
     def _make_state(self) -> SimState:
         qpos, qvel = _tensor(self._qpos), _tensor(self._qvel)
-        b, d = self._ball_qpos, self._ball_dof
+        b, d = self._adr.ball_qpos, self._adr.ball_dof
         # One "found" sensor per foot, declared one after another in the MJCF.
         feet_adr = np.array([self.model.sensor(f"{g}_contacts").adr[0] for g in self.robot.foot_geoms])
         return SimState(
@@ -124,14 +125,14 @@ class MujocoBatchSim(AddressedModel):
             base_lin_vel_w=qvel[:, 0:3],
             base_ang_vel_b=qvel[:, 3:6],
             base_lin_vel_b=_tensor(self._sensor("base_lin_vel_b")),
-            joint_pos=self._joint_view(self._qpos, self._qpos_adr),
-            joint_vel=self._joint_view(self._qvel, self._dof_adr),
+            joint_pos=self._joint_view(self._qpos, self._adr.qpos_adr),
+            joint_vel=self._joint_view(self._qvel, self._adr.dof_adr),
             hand_pos_w=_tensor(self._sensor("hand_pos_w")),
             hand_quat_w=_tensor(self._sensor("hand_quat_w")),
             hand_lin_vel_w=_tensor(self._sensor("hand_lin_vel_w")),
             ball_pos_w=qpos[:, b : b + 3],
             ball_lin_vel_w=qvel[:, d : d + 3],
-            ball_held=_tensor(self._eq_active[:, self._hold]),
+            ball_held=_tensor(self._eq_active[:, self._adr.hold]),
             robot_floor_contacts=_tensor(self._sensor("robot_floor_contacts")[:, 0]),
             foot_floor_contacts=self._joint_view(self._sensordata, feet_adr),
             foot_quat_w=self._foot_quat_view(),
@@ -144,16 +145,16 @@ class MujocoBatchSim(AddressedModel):
 
     @property
     def home_joint_pos(self) -> torch.Tensor:
-        return torch.as_tensor(self._home_ctrl)
+        return torch.as_tensor(self._adr.home_ctrl)
 
     @property
     def rest_joint_pos(self) -> torch.Tensor:
         """(num_actuators,) joint positions of the settled home keyframe (rad): home under gravity."""
-        return torch.as_tensor(self._home_qpos[self._qpos_adr])
+        return torch.as_tensor(self._adr.home_qpos[self._adr.qpos_adr])
 
     @property
     def joint_pos_limits(self) -> torch.Tensor:
-        return torch.as_tensor(self._limits)
+        return torch.as_tensor(self._adr.limits)
 
     # --- commands ---------------------------------------------------------------------------
 
@@ -164,14 +165,14 @@ class MujocoBatchSim(AddressedModel):
 
     def release_ball(self, env_ids: torch.Tensor) -> None:
         ids = _ids(env_ids)
-        self._eq_active[ids, self._hold] = 0.0
+        self._eq_active[ids, self._adr.hold] = 0.0
 
     def set_base_mass(self, env_ids: torch.Tensor, mass_kg: torch.Tensor) -> None:
         ids = _ids(env_ids)
         mass = np.asarray(mass_kg.detach().cpu(), dtype=np.float64).reshape(-1)
         if mass.shape != ids.shape or not np.all(mass > 0):
             raise ValueError("set_base_mass needs one positive mass per env id")
-        self._mass[ids, self._base_body] = mass
+        self._mass[ids, self._adr.base_body] = mass
         # Subtree masses and the other constants that follow from body_mass.
         self.batch.set_const(ids)
 
@@ -188,19 +189,19 @@ class MujocoBatchSim(AddressedModel):
         b.reset(ids, keyframe=0, stage=mujoco.mjtStage.mjSTAGE_NONE)
         if joint_pos_offset is not None:
             offset = np.asarray(joint_pos_offset.detach().cpu(), dtype=np.float64)
-            q = self._home_qpos[self._qpos_adr] + offset
-            self._qpos[np.ix_(ids, self._qpos_adr)] = np.clip(q, self._limits[:, 0], self._limits[:, 1])
-            for follower, leader in self._coupled:
+            q = self._adr.home_qpos[self._adr.qpos_adr] + offset
+            self._qpos[np.ix_(ids, self._adr.qpos_adr)] = np.clip(q, self._adr.limits[:, 0], self._adr.limits[:, 1])
+            for follower, leader in self._adr.coupled:
                 self._qpos[ids, follower] = self._qpos[ids, leader]
         if base_lin_vel_w is not None:
             self._qvel[ids, 0:3] = np.asarray(base_lin_vel_w.detach().cpu(), dtype=np.float64)
-        self._eq_active[ids, self._hold] = 1.0
-        self._ctrl[ids] = self._home_ctrl
+        self._eq_active[ids, self._adr.hold] = 1.0
+        self._ctrl[ids] = self._adr.home_ctrl
         # The ball goes where the (perturbed) hand now is: kinematics first, then the ball.
         b.forward(ids, stage=mujoco.mjtStage.mjSTAGE_POS)
-        self._qpos[ids, self._ball_qpos : self._ball_qpos + 3] = self._site_xpos[ids, self._hand_site]
-        self._qpos[ids, self._ball_qpos + 3 : self._ball_qpos + 7] = self._xquat[ids, self._hand_body]
-        self._qvel[ids, self._ball_dof : self._ball_dof + 6] = 0.0
+        self._qpos[ids, self._adr.ball_qpos : self._adr.ball_qpos + 3] = self._site_xpos[ids, self._adr.hand_site]
+        self._qpos[ids, self._adr.ball_qpos + 3 : self._adr.ball_qpos + 7] = self._xquat[ids, self._adr.hand_body]
+        self._qvel[ids, self._adr.ball_dof : self._adr.ball_dof + 6] = 0.0
         b.forward(ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
 
     # --- stepping ---------------------------------------------------------------------------

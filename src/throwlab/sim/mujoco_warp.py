@@ -32,7 +32,7 @@ import torch
 
 from throwlab.robots.loader import load_model
 from throwlab.robots.specs import RobotSpec, get_robot_spec
-from throwlab.sim.addresses import AddressedModel
+from throwlab.sim.addresses import model_addresses
 from throwlab.sim.protocol import SimState
 
 try:
@@ -66,7 +66,7 @@ def warp_device(device: str | torch.device) -> tuple[torch.device, str]:
     raise ValueError(f"the MuJoCo Warp backend runs on 'cpu' or 'cuda[:K]', not {device!r}")
 
 
-class MujocoWarpSim(AddressedModel):
+class MujocoWarpSim:
     """N independent simulations of one robot and its ball on MuJoCo Warp."""
 
     def __init__(
@@ -90,8 +90,9 @@ class MujocoWarpSim(AddressedModel):
         wp.init()
 
         # Host-side addresses, as in the CPU backend.
-        self._set_addresses(m)
-        for name, adr in (("actuated joints", self._qpos_adr), ("actuated joint dofs", self._dof_adr)):
+        self._adr = model_addresses(m, self.robot)
+        self.nominal_base_mass_kg, self.ball_radius_m = self._adr.nominal_base_mass_kg, self._adr.ball_radius_m
+        for name, adr in (("actuated joints", self._adr.qpos_adr), ("actuated joint dofs", self._adr.dof_adr)):
             if not np.all(np.diff(adr) == 1):
                 raise ValueError(f"{self.robot.name}: {name} must be contiguous in the model")
 
@@ -120,9 +121,11 @@ class MujocoWarpSim(AddressedModel):
         self._use_graph = cuda_graph and self.device.type == "cuda"
         self._graphs: dict[int, object] = {}
         self.divergences_total = 0
-        self._home_ctrl_t = torch.as_tensor(self._home_ctrl, dtype=self._ctrl.dtype, device=self.device)
-        self._qpos_home_t = torch.as_tensor(self._home_qpos[self._qpos_adr], dtype=self._qpos.dtype, device=self.device)
-        self._limits_t = torch.as_tensor(self._limits, dtype=self._qpos.dtype, device=self.device)
+        self._home_ctrl_t = torch.as_tensor(self._adr.home_ctrl, dtype=self._ctrl.dtype, device=self.device)
+        self._qpos_home_t = torch.as_tensor(
+            self._adr.home_qpos[self._adr.qpos_adr], dtype=self._qpos.dtype, device=self.device
+        )
+        self._limits_t = torch.as_tensor(self._adr.limits, dtype=self._qpos.dtype, device=self.device)
         self._state = self._make_state()
         if self._use_graph:
             # Warm-up: compile every kernel of a physics step (a graph capture cannot); the
@@ -146,9 +149,9 @@ class MujocoWarpSim(AddressedModel):
 
     def _make_state(self) -> SimState:
         qpos, qvel = self._qpos, self._qvel
-        q0, q1 = int(self._qpos_adr[0]), int(self._qpos_adr[-1]) + 1
-        v0, v1 = int(self._dof_adr[0]), int(self._dof_adr[-1]) + 1
-        b, d = self._ball_qpos, self._ball_dof
+        q0, q1 = int(self._adr.qpos_adr[0]), int(self._adr.qpos_adr[-1]) + 1
+        v0, v1 = int(self._adr.dof_adr[0]), int(self._adr.dof_adr[-1]) + 1
+        b, d = self._adr.ball_qpos, self._adr.ball_dof
         feet = list(self.robot.foot_geoms)
         return SimState(
             base_pos_w=qpos[:, 0:3],
@@ -163,7 +166,7 @@ class MujocoWarpSim(AddressedModel):
             hand_lin_vel_w=self._sensor("hand_lin_vel_w"),
             ball_pos_w=qpos[:, b : b + 3],
             ball_lin_vel_w=qvel[:, d : d + 3],
-            ball_held=self._eq_active[:, self._hold],
+            ball_held=self._eq_active[:, self._adr.hold],
             robot_floor_contacts=self._sensor("robot_floor_contacts")[:, 0],
             foot_floor_contacts=self._contiguous_sensors([f"{g}_contacts" for g in feet], 1),
             foot_quat_w=self._contiguous_sensors([f"{g}_quat_w" for g in feet], 4).view(self.num_envs, len(feet), 4),
@@ -177,15 +180,15 @@ class MujocoWarpSim(AddressedModel):
     # Float64 on the sim's device, like every tensor the env derives from them.
     @property
     def home_joint_pos(self) -> torch.Tensor:
-        return torch.as_tensor(self._home_ctrl, device=self.device)
+        return torch.as_tensor(self._adr.home_ctrl, device=self.device)
 
     @property
     def rest_joint_pos(self) -> torch.Tensor:
-        return torch.as_tensor(self._home_qpos[self._qpos_adr], device=self.device)
+        return torch.as_tensor(self._adr.home_qpos[self._adr.qpos_adr], device=self.device)
 
     @property
     def joint_pos_limits(self) -> torch.Tensor:
-        return torch.as_tensor(self._limits, device=self.device)
+        return torch.as_tensor(self._adr.limits, device=self.device)
 
     # --- commands ---------------------------------------------------------------------------
 
@@ -201,14 +204,14 @@ class MujocoWarpSim(AddressedModel):
         self._ctrl.copy_(targets.detach())
 
     def release_ball(self, env_ids: torch.Tensor) -> None:
-        self._eq_active[self._ids(env_ids), self._hold] = False
+        self._eq_active[self._ids(env_ids), self._adr.hold] = False
 
     def set_base_mass(self, env_ids: torch.Tensor, mass_kg: torch.Tensor) -> None:
         ids = self._ids(env_ids)
         mass = torch.as_tensor(mass_kg, dtype=self._mass.dtype).reshape(-1).to(self.device)
         if mass.shape != ids.shape or not bool((mass > 0).all()):
             raise ValueError("set_base_mass needs one positive mass per env id")
-        self._mass[ids, self._base_body] = mass
+        self._mass[ids, self._adr.base_body] = mass
         with self._warp_scope():
             mjw.set_const(self.wp_model, self.wp_data)
         self._position_velocity_stage()
@@ -227,23 +230,23 @@ class MujocoWarpSim(AddressedModel):
         self._reset_keys[ids] = 0
         with self._warp_scope():
             mjw.reset_data_keyframe(m, d, self._reset_keys_wp)
-        q0, q1 = int(self._qpos_adr[0]), int(self._qpos_adr[-1]) + 1
+        q0, q1 = int(self._adr.qpos_adr[0]), int(self._adr.qpos_adr[-1]) + 1
         if joint_pos_offset is not None:
             offset = torch.as_tensor(joint_pos_offset, dtype=self._qpos.dtype).to(self.device)
             q = torch.clamp(self._qpos_home_t + offset, self._limits_t[:, 0], self._limits_t[:, 1])
             self._qpos[ids, q0:q1] = q
-            for follower, leader in self._coupled:
+            for follower, leader in self._adr.coupled:
                 self._qpos[ids, follower] = self._qpos[ids, leader]
         if base_lin_vel_w is not None:
             self._qvel[ids, 0:3] = torch.as_tensor(base_lin_vel_w, dtype=self._qvel.dtype).to(self.device)
-        self._eq_active[ids, self._hold] = True
+        self._eq_active[ids, self._adr.hold] = True
         self._ctrl[ids] = self._home_ctrl_t
         # The ball goes where the (perturbed) hand now is: kinematics first, then the ball.
         with self._warp_scope():
             mjw.kinematics(m, d)
-        b, v = self._ball_qpos, self._ball_dof
-        self._qpos[ids, b : b + 3] = self._site_xpos[ids, self._hand_site]
-        self._qpos[ids, b + 3 : b + 7] = self._xquat[ids, self._hand_body]
+        b, v = self._adr.ball_qpos, self._adr.ball_dof
+        self._qpos[ids, b : b + 3] = self._site_xpos[ids, self._adr.hand_site]
+        self._qpos[ids, b + 3 : b + 7] = self._xquat[ids, self._adr.hand_body]
         self._qvel[ids, v : v + 6] = 0.0
         self._position_velocity_stage()
 
