@@ -275,6 +275,12 @@ def _finished(run: Path) -> bool:
     return (run / "policy.pt").exists() and (run / "metrics.json").exists()
 
 
+def _available(run: Path, cached: Path) -> bool:
+    """An evaluation can be read (``cached``) or made (the run finished); a clone of ``results/``
+    has the evaluations but not the (uncommitted) runs."""
+    return cached.exists() or _finished(run)
+
+
 def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = True) -> Path:
     """Run (or continue) the whole pipeline at ``scale_name``; returns the report's path.
 
@@ -300,8 +306,7 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
         if train:
             log(f"[{i}/{len(jobs)}] {job.name} ({(time.perf_counter() - t0) / 60:.1f} min so far)")
             run = _run_training(job, scale, runs_dir, log)
-        elif _finished(runs_dir / job.name) or (evals_dir / f"{job.name}.json").exists():
-            # A clone of results/ has the evaluations but not the (uncommitted) runs.
+        elif _available(runs_dir / job.name, evals_dir / f"{job.name}.json"):
             run = runs_dir / job.name
         else:
             continue
@@ -316,14 +321,14 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
         for mode in MODES:
             for seed in scale.seeds:
                 name = f"{robot}-general-{mode}-s{seed}"
-                if name in evals and (_finished(runs_dir / name) or (evals_dir / f"heatmap-{name}.json").exists()):
+                if name in evals and _available(runs_dir / name, evals_dir / f"heatmap-{name}.json"):
                     heat[name] = _cached(
                         evals_dir / f"heatmap-{name}.json", _heatmap_job, runs_dir / name, robot, scale
                     )
     for seed in scale.seeds:
         for d in scale.distances_m["humanoid"][:1]:
             name = f"humanoid-distance{d:g}-full-s{seed}"
-            if name in evals and (_finished(runs_dir / name) or (evals_dir / f"payload-{name}.json").exists()):
+            if name in evals and _available(runs_dir / name, evals_dir / f"payload-{name}.json"):
                 payload[name] = _cached(
                     evals_dir / f"payload-{name}.json",
                     _eval_job,
