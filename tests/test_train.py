@@ -218,3 +218,10 @@ def test_torchrun_ranks_get_their_own_gpu_seed_and_run_directory():
     assert (rank, world) == (3, 4)
     assert rank_cfg.env.sim_device == "cuda:1" and rank_cfg.env.seed == 10
     assert rank_cfg.ppo == gpu.ppo and rank_cfg.env.num_envs == gpu.env.num_envs
+
+
+def test_eta_counts_only_the_iterations_since_a_resume():
+    # 400 s before the resume, 200 s for the 20 iterations since: 10 s/it, 100 left -> 1000 s
+    # (dividing the run's 600 s by the 20 iterations would say 3000 s).
+    assert tr.eta_s(600.0 - 400.0, 20, 100) == pytest.approx(1000.0)
+    assert tr.eta_s(50.0, 5, 0) == 0.0 and tr.eta_s(0.0, 0, 100) == 0.0

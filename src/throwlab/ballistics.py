@@ -186,7 +186,9 @@ def min_distance(
     return e.reshape(batch).to(out_dtype)
 
 
-def closest_offset(pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, *, g: float = GRAVITY_M_S2) -> torch.Tensor:
+def closest_offset(
+    pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, *, g: float = GRAVITY_M_S2
+) -> torch.Tensor:
     """(..., 3) ``p(t*) − target`` (m): where the drag-free flight from (pos, vel) passes closest to
     the target, relative to it; its norm is :func:`min_distance` without drag (E)."""
     pos64, vel64, batch, out_dtype = _prepare(pos, vel, g, 0.0)

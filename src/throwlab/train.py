@@ -381,6 +381,18 @@ class EvalRecord:
     final_difficulty: bool
 
 
+def eta_s(elapsed_this_process_s: float, iterations_this_process: int, iterations_left: int) -> float:
+    """Seconds left: t_left = (t_process / n_process) · n_left.
+
+    Only this process's time and iterations count: after ``--resume`` the run's total elapsed time
+    includes the iterations done before (and any pause), which must not be divided by the
+    iterations done since. 0 before the first iteration.
+    """
+    if iterations_this_process <= 0:
+        return 0.0
+    return elapsed_this_process_s / iterations_this_process * max(0, iterations_left)
+
+
 def distributed_rank_cfg(cfg: TrainCfg, environ) -> tuple[TrainCfg, int, int]:
     """(this process's config, global rank, world size) under ``torchrun`` (WORLD_SIZE > 1).
 
@@ -639,8 +651,7 @@ class Trainer:
         if self.quiet:
             return
         done, total = self.iteration, self.cfg.max_iterations
-        per_it = rec.elapsed_s / max(1, len(self.history)) if self.history else 0.0
-        eta = per_it * (total - done)
+        eta = eta_s(rec.elapsed_s - self.elapsed_before_s, len(self.history), total - done)
         err = f"{rec.throw_error_m:5.2f} m" if math.isfinite(rec.throw_error_m) else "  —   "
         line = (
             f"it {done:4d}/{total} | {rec.steps_per_s:6,.0f} steps/s | err {err} | acc {rec.accuracy:.2f} | "
