@@ -5,7 +5,14 @@ import math
 import pytest
 import torch
 
-from throwlab.ballistics import closest_offset, ground_time, min_distance, miss_components, trajectory
+from throwlab.ballistics import (
+    closest_offset,
+    ground_time,
+    landing_distance,
+    min_distance,
+    miss_components,
+    trajectory,
+)
 from throwlab.targets import (
     cartesian_to_spherical,
     sample_distance_targets,
@@ -25,6 +32,22 @@ def test_drag_free_parabola_hits_its_landing_point():
     v = math.sqrt(4 * G)
     pos, vel = t([0.0, 0.0, 1e-9]), t([v / math.sqrt(2), 0.0, v / math.sqrt(2)])
     assert float(min_distance(pos, vel, t([4.0, 0.0, 0.0]))[0]) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_landing_distance_of_an_upward_and_a_horizontal_throw():
+    g = 9.81
+    f64 = dict(dtype=torch.float64)
+    # 5 m/s up and 5 m/s forward from 1.25 m: lands after t = (5 + sqrt(25 + 2 g 1.25)) / g, 5 t
+    # ahead of the release point, which is 1 m in front of the origin.
+    r = landing_distance(
+        torch.tensor([1.0, 0.0, 1.25], **f64), torch.tensor([5.0, 0.0, 5.0], **f64), torch.zeros(2), g=g
+    )
+    assert float(r) == pytest.approx(1.0 + 5.0 * (5.0 + math.sqrt(25.0 + 2 * g * 1.25)) / g, rel=1e-9)
+    # Horizontal throw at 3 m/s from 1.25 m: t = sqrt(2 h / g), sideways along y.
+    r = landing_distance(
+        torch.tensor([0.0, 0.0, 1.25], **f64), torch.tensor([0.0, 3.0, 0.0], **f64), torch.zeros(2), g=g
+    )
+    assert float(r) == pytest.approx(3.0 * math.sqrt(2.5 / g), rel=1e-9)
 
 
 def test_closest_offset_of_a_short_and_a_wide_throw_in_the_throw_frame():

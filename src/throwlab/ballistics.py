@@ -30,6 +30,20 @@ def ground_time(pos_z: torch.Tensor, vel_z: torch.Tensor, g: float) -> torch.Ten
     return torch.where(pos_z > 0, torch.clamp(t, min=0.0), torch.zeros_like(t))
 
 
+def landing_distance(
+    pos: torch.Tensor, vel: torch.Tensor, origin_xy: torch.Tensor, *, g: float = GRAVITY_M_S2
+) -> torch.Tensor:
+    """(...) horizontal distance (m) from ``origin_xy`` to where a drag-free ball lands on z = 0.
+
+    Landing point p_xy + v_xy t_g with t_g = (v_z + √(v_z² + 2 g p_z)) / g; the distance is
+    ‖p_xy + v_xy t_g − origin_xy‖ — the r of a ground target (θ̃ = 0) the throw would reach.
+    """
+    p, v, o = _as64(pos, vel, origin_xy)
+    t = ground_time(p[..., 2], v[..., 2], g)
+    land = p[..., :2] + v[..., :2] * t.unsqueeze(-1)
+    return (land - o).norm(dim=-1).to(torch.as_tensor(pos).dtype)
+
+
 def _cubic_real_roots(a2: torch.Tensor, a1: torch.Tensor, a0: torch.Tensor) -> torch.Tensor:
     """(N, 3) real roots of t³ + a2 t² + a1 t + a0 (a repeated root where fewer are real)."""
     shift = a2 / 3.0

@@ -1,4 +1,4 @@
-"""``throwlab`` command line: train, eval, play, export, sim2sim, replay, bench, render."""
+"""``throwlab`` command line: train, eval, play, export, sim2sim, replay, bench, render, capacity."""
 
 from __future__ import annotations
 
@@ -556,6 +556,40 @@ class Render:
         print(f"wrote {path}")
 
 
+@dataclass(kw_only=True)
+class Capacity:
+    """How far the robot model can throw at all: the best open-loop full-effort swing (CEM search)."""
+
+    robot: RobotName = "quadruped_arm"
+    """Robot to probe."""
+    joints: Literal["arm", "full"] = "arm"
+    """arm: the throwing arm swings; full: every body and arm joint does."""
+    samples: int = 256
+    """Swings per CEM iteration, simulated in parallel."""
+    iterations: int = 30
+    """CEM iterations."""
+    seed: int = 0
+    out: str | None = None
+    """Also write the result as JSON to this path."""
+
+    def run(self) -> None:
+        import json
+        from pathlib import Path
+
+        from throwlab.capacity import CapacityCfg, probe
+
+        cfg = CapacityCfg(
+            robot=self.robot, joints=self.joints, samples=self.samples, iterations=self.iterations, seed=self.seed
+        )
+        result = probe(cfg, out=sys.stdout)
+        print(result.summary())
+        if self.out:
+            path = Path(self.out)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(result.to_dict(), indent=2) + "\n")
+            print(f"wrote {path}")
+
+
 # Command groups: `throwlab GROUP SUBCOMMAND` or `throwlab COMMAND`.
 COMMANDS: dict[str, type | dict[str, type]] = {
     "train": Train,
@@ -568,6 +602,7 @@ COMMANDS: dict[str, type | dict[str, type]] = {
     "tune": {"": Tune, "report": TuneReport},
     "bench": {"sim": BenchSim, "env": BenchEnv, "train": BenchTrain, "deploy": BenchDeploy, "parity": BenchParity},
     "render": Render,
+    "capacity": Capacity,
 }
 
 

@@ -1,0 +1,61 @@
+"""The throwing-capacity probe: open-loop swings on real simulation, scored by their landing distance."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+import torch
+
+from throwlab.capacity import CapacityCfg, _Swinger, probe
+from throwlab.cli import main
+from throwlab.robots.specs import get_robot_spec
+
+
+def slower_arm(factor: float):
+    """The quadruped with its throwing arm's motors' no-load speeds scaled by ``factor``."""
+    spec = get_robot_spec("quadruped_arm")
+    drives = {
+        name: dataclasses.replace(
+            d, motor=dataclasses.replace(d.motor, no_load_speed_rad_s=d.motor.no_load_speed_rad_s * factor)
+        )
+        if name in spec.throwing_arm_joints
+        else d
+        for name, d in spec.drives.items()
+    }
+    return dataclasses.replace(spec, drives=drives)
+
+
+def test_probe_finds_a_throw_and_keeps_its_best_swing(tmp_path):
+    result = probe(CapacityCfg(robot="quadruped_arm", samples=16, iterations=3))
+    # A standing quadruped with its arm at rest throws nothing; a swing must send the ball metres.
+    assert 1.0 < result.best_distance_m < 40.0 and result.speed_at_best_mps > 2.0
+    assert result.max_speed_mps >= result.speed_at_best_mps
+    assert result.best_per_iteration_m == sorted(result.best_per_iteration_m)  # elitism: never worse
+    assert result.best_per_iteration_m[-1] == result.best_distance_m
+    assert len(result.best_swing["joints"]) == 6 and len(result.best_swing["delay_s"]) == 6
+    out = tmp_path / "cap.json"
+    assert main(["capacity", "--robot", "humanoid", "--samples", "8", "--iterations", "1", "--out", str(out)]) == 0
+    saved = json.loads(out.read_text())
+    assert saved["robot"] == "humanoid" and saved["best_distance_m"] > 0.5
+
+
+def test_the_same_swings_throw_shorter_with_slower_arm_motors():
+    cfg = CapacityCfg(robot="quadruped_arm", samples=16, iterations=1)
+    p = torch.rand(16, 18, generator=torch.Generator().manual_seed(1), dtype=torch.float64)
+    nominal, nominal_speed = _Swinger(cfg).score(p)
+    slow, slow_speed = _Swinger(cfg, slower_arm(0.5)).score(p)
+    # The torque-speed line τ ≤ τs (1 − q̇/ω0): halving ω0 halves the torque left at any speed, so
+    # the same swings move the ball slower on average and the best of them lands much shorter.
+    assert slow_speed.mean() < 0.9 * nominal_speed.mean()
+    assert slow.max() < 0.8 * nominal.max()
+
+
+def test_bad_configs_are_rejected_in_one_line():
+    with pytest.raises(ValueError, match="unknown robot"):
+        CapacityCfg(robot="dog")
+    with pytest.raises(ValueError, match="samples >= 8"):
+        CapacityCfg(samples=2)
+    with pytest.raises(ValueError, match="'arm' or 'full'"):
+        CapacityCfg(joints="legs")
