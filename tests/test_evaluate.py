@@ -187,6 +187,10 @@ def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
         assert (out / "figures" / fig).stat().st_size > 1000
     first = capsys.readouterr().out
     assert first.count("  training ") == 10
+    # The capacity probe (no policy) ran once per robot and joint set; the report quotes its result.
+    assert first.count("  probing the throwing capacity") == 4
+    cap = json.loads((out / "evals" / "capacity-humanoid-full.json").read_text())
+    assert f"{cap['best_distance_m']:.1f} m swinging every joint" in report
     # STATUS.md (written after every run) lists all 10 with the numbers of their evaluation files.
     status = (out / "STATUS.md").read_text()
     assert "10 of 10 training runs finished" in status
@@ -206,7 +210,7 @@ def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
         (out / "evals" / stale).unlink()
     assert main(["reproduce", "--scale", "smoke", "--out", str(out)]) == 0
     second = capsys.readouterr().out
-    assert "  training " not in second and second.count("  resuming ") == 1
+    assert "  training " not in second and second.count("  resuming ") == 1 and "probing" not in second
     assert (run / "policy.pt").exists()
     # --report-only trains nothing and writes a partial report from the runs that have finished.
     (run / "policy.pt").unlink()

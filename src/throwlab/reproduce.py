@@ -51,6 +51,7 @@ PAPER_STABILITY_PCT = {
 PAPER_ABLATION_PCT = {"projectile_prediction": (55.2, 84.2), "sparse_stability_reward": (1.0, -3.7)}
 PAPER_FULL_WINS_SHARE = 0.99
 HEATMAP_R_M = {"humanoid": 5.0, "quadruped_arm": 8.0}
+CAPACITY_JOINTS = ("arm", "full")
 PAYLOAD_KG = 1.25
 
 
@@ -69,6 +70,9 @@ class Scale:
     paper: bool = False
     tiny_network: bool = False
     """Smoke only: a small network and short rollouts so the whole pipeline runs in minutes."""
+    capacity_samples: int = 256
+    capacity_iterations: int = 30
+    """CEM budget of the throwing-capacity probe (:mod:`throwlab.capacity`), per robot and joint set."""
 
 
 SCALES = {
@@ -82,6 +86,8 @@ SCALES = {
         heatmap_bins=(4, 2),
         heatmap_throws=1,
         tiny_network=True,
+        capacity_samples=8,
+        capacity_iterations=1,
     ),
     "cpu": Scale(
         name="cpu",
@@ -254,6 +260,13 @@ def _heatmap_job(run: Path, robot: str, scale: Scale) -> dict[str, Any]:
     return {"robot": robot, "r_m": HEATMAP_R_M[robot], "bins": [n_phi, n_theta], "mean_error_m": e.tolist()}
 
 
+def _capacity_job(robot: str, joints: str, scale: Scale) -> dict[str, Any]:
+    from throwlab.capacity import CapacityCfg, probe
+
+    cfg = CapacityCfg(robot=robot, joints=joints, samples=scale.capacity_samples, iterations=scale.capacity_iterations)
+    return probe(cfg).to_dict()
+
+
 def _mean_std(values: list[float]) -> tuple[float, float]:
     """Mean and std over seeds (ddof 1); the std is NaN with fewer than two finite values."""
     v = np.array([x for x in values if x == x], dtype=float)
@@ -336,10 +349,17 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
                     scale,
                     payload_kg=PAYLOAD_KG,
                 )
+    capacity = {}
+    for robot in ROBOTS:
+        for joints in CAPACITY_JOINTS:
+            path = evals_dir / f"capacity-{robot}-{joints}.json"
+            if not path.exists():
+                log(f"  probing the throwing capacity of {robot} ({joints} joints; no policy involved)")
+            capacity[(robot, joints)] = _cached(path, _capacity_job, robot, joints, scale)
     figures = _draw(scale, evals, heat, fig_dir)
     missing = [job.name for job in jobs if job.name not in evals]
     report = _report(
-        scale, evals, heat, payload, figures, out, minutes=(time.perf_counter() - t0) / 60, missing=missing
+        scale, evals, heat, payload, capacity, figures, out, minutes=(time.perf_counter() - t0) / 60, missing=missing
     )
     path = out / "REPORT.md"
     path.write_text(report)
@@ -481,7 +501,9 @@ def _draw(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
     return figures
 
 
-def _report(scale: Scale, evals, heat, payload, figures, out: Path, *, minutes: float, missing: list[str] = ()) -> str:
+def _report(
+    scale: Scale, evals, heat, payload, capacity, figures, out: Path, *, minutes: float, missing: list[str] = ()
+) -> str:
     seeds = len(scale.seeds)
     command = f"throwlab reproduce --scale {scale.name} --out {out}"
     lines = [f"# throwlab reproduction of Munn et al. — scale `{scale.name}`", ""]
@@ -603,11 +625,41 @@ def _report(scale: Scale, evals, heat, payload, figures, out: Path, *, minutes: 
     lines.append(f"| no payload | {_fmt(*e0)} | {_fmt(*s0, digits=1, unit=' %')} |")
     lines.append(f"| +{PAYLOAD_KG} kg | {_fmt(*pe)} | {_fmt(*ps, digits=1, unit=' %')} |")
     lines += ["", f"({seeds} seed(s) per cell; ± is the std over seeds.)", ""]
-    lines += _differences(scale)
+    lines += _differences(scale, capacity)
     return "\n".join(lines) + "\n"
 
 
-def _differences(scale: Scale) -> list[str]:
+def _capacity_line(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) -> str:
+    """The report's bullet on what the robot models can reach at all (the CEM swing probe)."""
+    parts, beyond = [], []
+    for robot in ROBOTS:
+        arm, full = capacity[(robot, "arm")], capacity[(robot, "full")]
+        parts.append(
+            f"{robot} {arm['best_distance_m']:.1f} m with the arm alone (ball {arm['speed_at_best_mps']:.1f} m/s), "
+            f"{full['best_distance_m']:.1f} m swinging every joint (ball {full['speed_at_best_mps']:.1f} m/s)"
+        )
+        reach = max(arm["best_distance_m"], full["best_distance_m"])
+        far = [f"{d:g}" for d in scale.distances_m[robot] if d > reach]
+        if far:
+            beyond.append(f"{robot} {', '.join(far)} m")
+    budget = f"{capacity[(ROBOTS[0], 'arm')]['samples']} × {capacity[(ROBOTS[0], 'arm')]['iterations']}"
+    text = (
+        "- **What the robot models can reach at all.** Without any policy: the farthest ground distance a "
+        "drag-free release would reach during an open-loop full-effort swing (wind-up, then each joint's target "
+        f"jumps after its own delay; robot upright), searched by CEM ({budget} swings, "
+        "`throwlab capacity --robot R --joints arm|full`): " + "; ".join(parts) + ". This is a lower bound on "
+        "what each model can do (a better swing may exist), measured with the training's simulator and actuators."
+    )
+    if beyond:
+        text += (
+            " The probe found no swing reaching " + "; ".join(beyond) + ": these targets may be beyond our models "
+            "altogether (the paper's simulated robots were faster: a 35 m throw needs ≥ √(g·35 m) ≈ 18.5 m/s at "
+            "release), so part of the error there may be the model's, not the training's."
+        )
+    return text
+
+
+def _differences(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) -> list[str]:
     """The report's closing section: how this scale's setup differs from the paper's, in numbers."""
     ours = job_cfg(TrainJob("x", "quadruped_arm-distance-full", 3.0, 0), scale)
     paper = tr.make_preset("quadruped_arm-distance-full", distance_m=3.0, paper=True, cpu_exploration=False)
@@ -631,6 +683,7 @@ def _differences(scale: Scale) -> list[str]:
         "kinematics, inertias and efforts and a modelled three-finger gripper; the humanoid is a documented "
         'plausible model of the unpublished 12-DoF "Chuck" (see `src/throwlab/robots/`). Neither is the paper\'s '
         "exact robot, so release speeds and reachable distances differ.",
+        _capacity_line(scale, capacity),
         "- **Simulator.** MuJoCo (CPU, `mujoco.batch`) instead of Isaac Lab / PhysX; contact, gripper release and "
         "actuator models differ.",
         "- **Seeds.** ± is the std over seeds as in the paper, but over fewer seeds it is a rough estimate.",
