@@ -4,14 +4,15 @@ A trained policy's reach is bounded by two things: what PPO learnt in its budget
 robot model (joint ranges, DC-motor torque-speed lines, inertias) can physically do. This module
 measures the second, independently of any policy, so a short throw can be blamed on the right one.
 
-The swing: from the rest pose the probed joints are driven to a wind-up pose and held there for
+The swing: from the rest pose (home, settled) the probed joints are driven to a wind-up pose and held there for
 ``windup_s``; then each probed joint's target jumps to its swing pose after its own delay (0 to
 ``max_delay_s``), and the swing runs for ``swing_s``. Every other joint holds home, the ball stays
 in the hand (the hold constraint is never released). At every control step, while the robot has
 not fallen (no floor contact other than a foot), the ball's state gives the distance a drag-free
 release there would reach on the ground (:func:`throwlab.ballistics.landing_distance`, from the
 ground point below the base at the start, where the task's targets are measured from). The score
-of a swing is its best such distance; the cross-entropy method searches the 3 numbers per joint
+of a swing is its best such distance, or 0 if the robot falls before ``settle_s`` after the swing
+(a dive is no throw); the cross-entropy method searches the 3 numbers per joint
 (wind-up, swing, delay; each scaled to [0, 1]).
 
 What it finds is a **lower bound** on the model's reach: a better swing may exist (and a policy
@@ -50,6 +51,12 @@ class CapacityCfg:
     """CEM iterations."""
     elite_fraction: float = 0.125
     """Share of the best swings the next sampling distribution is fitted to."""
+    body_amplitude_rad: float = 0.5
+    """``full``: the largest deviation (rad) of a body (leg) joint's targets from home. The legs'
+    ranges are far wider than any motion that keeps the robot on its feet (ANYmal's knees turn
+    ±3π), so the search over them is kept to home ± this."""
+    init_std: float = 0.1
+    """Initial sampling std of the parameters (scaled to [0, 1], mean 0.5 = standing at home)."""
     min_std: float = 0.02
     """Floor on the sampling std (of parameters scaled to [0, 1]), so the search keeps exploring."""
     windup_s: float = 0.6
@@ -58,6 +65,9 @@ class CapacityCfg:
     """Duration (s) of the swing that is scored."""
     max_delay_s: float = 0.25
     """Largest per-joint delay (s) before a joint's target jumps to its swing pose."""
+    settle_s: float = 1.0
+    """Time (s) after the swing, holding the swing pose, that the robot must stay on its feet for the
+    swing to count: a throw that ends in a fall (a dive) is not a throw the task would accept."""
     seed: int = 0
     """Seed of the CEM sampler."""
 
@@ -67,10 +77,14 @@ class CapacityCfg:
             raise ValueError(f"joints must be 'arm' or 'full', got {self.joints!r}")
         if self.samples < 8 or self.iterations < 1:
             raise ValueError(f"need samples >= 8 and iterations >= 1, got {self.samples} and {self.iterations}")
+        if self.body_amplitude_rad < 0:
+            raise ValueError(f"body_amplitude_rad must be >= 0, got {self.body_amplitude_rad}")
+        if not 0.0 < self.min_std <= self.init_std:
+            raise ValueError(f"need 0 < min_std <= init_std, got {self.min_std} and {self.init_std}")
         if not 0.0 < self.elite_fraction <= 0.5:
             raise ValueError(f"elite_fraction must be in (0, 0.5], got {self.elite_fraction}")
-        if min(self.windup_s, self.swing_s) <= 0 or self.max_delay_s < 0:
-            raise ValueError("windup_s and swing_s must be > 0 and max_delay_s >= 0")
+        if min(self.windup_s, self.swing_s) <= 0 or min(self.max_delay_s, self.settle_s) < 0:
+            raise ValueError("windup_s and swing_s must be > 0, max_delay_s and settle_s >= 0")
 
 
 @dataclass
@@ -117,14 +131,25 @@ class _Swinger:
         self.sim = make_simulator("mujoco_cpu", self.spec, cfg.samples)
         limits = self.sim.joint_pos_limits[self.idx].to(torch.float64)
         self.lo, self.hi = limits[:, 0], limits[:, 1]
-        self.home = self.sim.rest_joint_pos.to(torch.float64)
+        self.home = self.sim.home_joint_pos.to(torch.float64)  # the PD targets that hold the robot up
+        body = torch.tensor([self.spec.actuated_joints[j] in self.spec.body_joints for j in self.idx])
+        self.amplitude = torch.where(body, torch.tensor(cfg.body_amplitude_rad, dtype=torch.float64), self.hi - self.lo)
         self.control_dt_s = self.sim.physics_dt_s * CONTROL_DECIMATION
 
     def decode(self, p: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(n, 3k) parameters in [0, 1] → wind-up (rad), swing (rad), delay (s), each (n, k)."""
+        """(n, 3k) parameters in [0, 1] → wind-up (rad), swing (rad), delay (s), each (n, k).
+
+        A pose parameter 0.5 is the home pose; 0 and 1 are home ∓ the joint's amplitude (an arm
+        joint's whole range, a body joint's ``body_amplitude_rad``), clipped to the joint's limits,
+        so the search starts from standing still (mean 0.5).
+        """
         k = len(self.idx)
-        span = self.hi - self.lo
-        return self.lo + span * p[:, :k], self.lo + span * p[:, k : 2 * k], self.cfg.max_delay_s * p[:, 2 * k :]
+        home = self.home[self.idx]
+
+        def pose(x: torch.Tensor) -> torch.Tensor:
+            return torch.minimum(torch.maximum(home + (2.0 * x - 1.0) * self.amplitude, self.lo), self.hi)
+
+        return pose(p[:, :k]), pose(p[:, k : 2 * k]), self.cfg.max_delay_s * p[:, 2 * k :]
 
     def score(self, p: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(best ground distance (m), best ball speed (m/s)) of each swing, robot upright, ball held."""
@@ -152,7 +177,10 @@ class _Swinger:
             speed = torch.nan_to_num(vel.norm(dim=-1), nan=0.0)
             best_m = torch.where(upright, torch.maximum(best_m, dist), best_m)
             best_speed = torch.where(upright, torch.maximum(best_speed, speed), best_speed)
-        return best_m, best_speed
+        for _ in range(round(self.cfg.settle_s / self.control_dt_s)):
+            diverged = sim.step(CONTROL_DECIMATION)
+            upright &= ~sim.state.nonfoot_contact & ~diverged
+        return torch.where(upright, best_m, 0.0), torch.where(upright, best_speed, 0.0)
 
 
 def probe(cfg: CapacityCfg, *, spec: RobotSpec | None = None, out: TextIO | None = None) -> CapacityResult:
@@ -163,7 +191,7 @@ def probe(cfg: CapacityCfg, *, spec: RobotSpec | None = None, out: TextIO | None
     dim = 3 * len(swinger.idx)
     gen = torch.Generator().manual_seed(cfg.seed)
     mean = torch.full((dim,), 0.5, dtype=torch.float64)
-    std = torch.full((dim,), 0.3, dtype=torch.float64)
+    std = torch.full((dim,), cfg.init_std, dtype=torch.float64)
     n_elite = max(2, math.ceil(cfg.elite_fraction * cfg.samples))
     best = (-1.0, 0.0, None)  # (distance, speed, parameters)
     max_speed = 0.0
