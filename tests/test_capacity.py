@@ -39,6 +39,7 @@ def test_probe_finds_a_throw_and_keeps_its_best_swing(tmp_path):
     assert main(["capacity", "--robot", "humanoid", "--samples", "8", "--iterations", "1", "--out", str(out)]) == 0
     saved = json.loads(out.read_text())
     assert saved["robot"] == "humanoid" and saved["best_distance_m"] > 0.5
+    assert saved["config"]["samples"] == 8 and saved["config"]["settle_s"] == 1.0
 
 
 def test_the_same_swings_throw_shorter_with_slower_arm_motors():

@@ -103,6 +103,8 @@ class CapacityResult:
     minutes: float
     best_swing: dict[str, list[Any]] = field(default_factory=dict)
     """The best swing: wind-up and swing targets (rad) and delays (s) per probed joint."""
+    config: dict[str, Any] = field(default_factory=dict)
+    """The :class:`CapacityCfg` it was found with."""
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -235,4 +237,5 @@ def probe(cfg: CapacityCfg, *, spec: RobotSpec | None = None, out: TextIO | None
             "swing_rad": swing[0].tolist(),
             "delay_s": delay[0].tolist(),
         },
+        config=dataclasses.asdict(cfg),
     )

@@ -631,9 +631,6 @@ def _report(
 
 def _capacity_line(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) -> str:
     """The report's bullet on what the robot models can reach at all (the CEM swing probe)."""
-    from throwlab.capacity import CapacityCfg
-
-    probe = CapacityCfg()
     parts, beyond = [], []
     for robot in ROBOTS:
         arm, full = capacity[(robot, "arm")], capacity[(robot, "full")]
@@ -645,12 +642,13 @@ def _capacity_line(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]
         far = [f"{d:g}" for d in scale.distances_m[robot] if d > reach]
         if far:
             beyond.append(f"{robot} {', '.join(far)} m")
-    budget = f"{capacity[(ROBOTS[0], 'arm')]['samples']} × {capacity[(ROBOTS[0], 'arm')]['iterations']}"
+    probe = capacity[(ROBOTS[0], "full")]["config"]
+    budget = f"{probe['samples']} × {probe['iterations']}"
     text = (
         "- **What the robot models can reach at all.** Without any policy: the farthest ground distance a "
         "drag-free release would reach during an open-loop full-effort swing (wind-up, then each joint's target "
-        f"jumps after its own delay; body joints within ±{probe.body_amplitude_rad:g} rad of home; the robot "
-        f"must still stand {probe.settle_s:g} s after the swing), searched by CEM ({budget} swings, "
+        f"jumps after its own delay; body joints within ±{probe['body_amplitude_rad']:g} rad of home; the robot "
+        f"must still stand {probe['settle_s']:g} s after the swing), searched by CEM ({budget} swings, "
         "`throwlab capacity --robot R --joints arm|full`): " + "; ".join(parts) + ". This is a lower bound on "
         "what each model can do (a better swing may exist), measured with the training's simulator and actuators."
     )
