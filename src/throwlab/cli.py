@@ -568,6 +568,10 @@ class Capacity:
     """Swings per CEM iteration, simulated in parallel."""
     iterations: int = 30
     """CEM iterations."""
+    settle_s: float = 1.0
+    """A swing counts only if the robot still stands this long (s) after it."""
+    body_amplitude_rad: float = 0.5
+    """full: the largest deviation (rad) of a body joint's targets from home (legs; the humanoid's other arm)."""
     seed: int = 0
     out: str | None = None
     """Also write the result as JSON to this path."""
@@ -579,7 +583,13 @@ class Capacity:
         from throwlab.capacity import CapacityCfg, probe
 
         cfg = CapacityCfg(
-            robot=self.robot, joints=self.joints, samples=self.samples, iterations=self.iterations, seed=self.seed
+            robot=self.robot,
+            joints=self.joints,
+            samples=self.samples,
+            iterations=self.iterations,
+            settle_s=self.settle_s,
+            body_amplitude_rad=self.body_amplitude_rad,
+            seed=self.seed,
         )
         result = probe(cfg, out=sys.stdout)
         print(result.summary())
