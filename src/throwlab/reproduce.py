@@ -631,17 +631,27 @@ def _report(
 
 def _capacity_line(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) -> str:
     """The report's bullet on what the robot models can reach at all (the CEM swing probe)."""
-    parts, beyond = [], []
+    parts, beyond, within = [], [], []
+
+    def still_improving(result: dict[str, Any]) -> str:
+        history = result["best_per_iteration_m"]
+        gain = history[-1] - history[max(0, len(history) - 6)]
+        return ", still improving at the last iteration" if history[-1] > 0 and gain > 0.01 * history[-1] else ""
+
     for robot in ROBOTS:
         arm, full = capacity[(robot, "arm")], capacity[(robot, "full")]
         parts.append(
-            f"{robot} {arm['best_distance_m']:.1f} m with the arm alone (ball {arm['speed_at_best_mps']:.1f} m/s), "
-            f"{full['best_distance_m']:.1f} m swinging every joint (ball {full['speed_at_best_mps']:.1f} m/s)"
+            f"{robot} {arm['best_distance_m']:.1f} m with the arm alone (ball {arm['speed_at_best_mps']:.1f} m/s"
+            f"{still_improving(arm)}), {full['best_distance_m']:.1f} m swinging every joint (ball "
+            f"{full['speed_at_best_mps']:.1f} m/s{still_improving(full)})"
         )
         reach = max(arm["best_distance_m"], full["best_distance_m"])
         far = [f"{d:g}" for d in scale.distances_m[robot] if d > reach]
+        near = [f"{d:g}" for d in scale.distances_m[robot] if d <= reach]
         if far:
             beyond.append(f"{robot} {', '.join(far)} m")
+        if near:
+            within.append(f"{robot} {', '.join(near)} m")
     probe = capacity[(ROBOTS[0], "full")]["config"]
     budget = f"{probe['samples']} × {probe['iterations']}"
     text = (
@@ -652,6 +662,12 @@ def _capacity_line(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]
         "`throwlab capacity --robot R --joints arm|full`): " + "; ".join(parts) + ". This is a lower bound on "
         "what each model can do (a better swing may exist), measured with the training's simulator and actuators."
     )
+    if within:
+        text += (
+            " Targets the probe did reach: " + "; ".join(within) + ". There the model can throw that far (its "
+            "whole body at least; an open-loop swing, no feedback), so a large error at those distances is the "
+            "training's."
+        )
     if beyond:
         text += (
             " The probe found no swing reaching " + "; ".join(beyond) + ": these targets may be beyond our models "
