@@ -75,3 +75,12 @@ def test_bad_configs_are_rejected_in_one_line():
         CapacityCfg(joints="legs")
     with pytest.raises(ValueError, match="min_std <= init_std"):
         CapacityCfg(init_std=0.01)
+
+
+def test_the_cli_options_have_the_config_defaults():
+    # The CLI mirrors CapacityCfg (it stays import-light, without torch): the defaults must agree.
+    from throwlab.cli import Capacity
+
+    cfg = {f.name: f.default for f in dataclasses.fields(CapacityCfg)}
+    cli = {f.name: f.default for f in dataclasses.fields(Capacity) if f.name in cfg}
+    assert len(cli) == 7 and all(cli[name] == cfg[name] for name in cli)
