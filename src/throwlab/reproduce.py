@@ -624,12 +624,13 @@ def _report(
     )
     lines.append(f"| no payload | {_fmt(*e0)} | {_fmt(*s0, digits=1, unit=' %')} |")
     lines.append(f"| +{PAYLOAD_KG} kg | {_fmt(*pe)} | {_fmt(*ps, digits=1, unit=' %')} |")
+    dr_mass = job_cfg(TrainJob(base, "humanoid-distance-full", d0, 0), scale).env.domain_randomization.base_mass_kg
     lines += [
         "",
         "The paper tested the payload on the real humanoid only, without numbers: with it the robot "
         '"remained stable and achieved comparable accuracy" (at 4 m without payload: 0.80 m average error over '
         "5 trials, 0.06 m best, all stable). Here the same policies are evaluated in simulation with the payload "
-        "added to the torso's mass (training randomised the torso's mass by ±0.5 kg only).",
+        f"added to the torso's mass (training randomised it by ±{dr_mass:g} kg only).",
     ]
     lines += ["", f"({seeds} seed(s) per cell; ± is the std over seeds.)", ""]
     lines += _differences(scale, capacity)
