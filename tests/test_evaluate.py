@@ -169,11 +169,16 @@ def test_reproduce_cpu_plan_covers_every_configuration_once_short_tables_first()
                 assert f"{robot}-general-{mode}-s{seed}" in names
                 for d in distances:
                     assert f"{robot}-distance{d}-{mode}-s{seed}" in names
-    # Everything the general, stability, heat-map, payload and ablation tables need runs before
-    # the long distances of the sweep.
-    first_long = names.index("quadruped_arm-distance14-full-s0")
+    # Everything the general, stability, heat-map and payload tables need runs before the
+    # ablations and the long distances of the sweep; those get a first seed each before any gets
+    # its second.
+    first_long = names.index("humanoid-general-full-simulated_flight-s0")
     assert all(not any(f"distance{d}-" in n for d in (14, 25, 35, 8, 12, 16)) for n in names[:first_long])
-    assert names.index("humanoid-general-full-no_stability_reward-s1") < first_long
+    assert all("general" in n or "distance3-" in n or "distance4-" in n for n in names[:first_long])
+    later = names[first_long:]
+    assert len(later) == 2 * (2 + 2 * 3 * 2)
+    assert all(n.endswith("-s0") for n in later[: len(later) // 2])
+    assert all(n.endswith("-s1") for n in later[len(later) // 2 :])
 
 
 @pytest.mark.slow
@@ -231,3 +236,10 @@ def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
         return [line for line in text.splitlines() if not line.startswith("Made by")]
 
     assert tables((out / "REPORT.md").read_text()) == tables(partial)
+    # Continuing the training from that clone retrains only the run whose evaluations are missing.
+    assert main(["reproduce", "--scale", "smoke", "--out", str(out)]) == 0
+    fourth = capsys.readouterr().out
+    assert fourth.count("  training ") == 1 and "  training humanoid-general-arm-s0 " in fourth
+    assert fourth.count("not retrained") == 9
+    assert "Partial report" not in (out / "REPORT.md").read_text()
+

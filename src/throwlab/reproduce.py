@@ -135,33 +135,46 @@ def train_jobs(scale: Scale) -> list[TrainJob]:
 
     Ordered so that a partly finished reproduction already fills whole tables: each robot's
     shortest distance and the general policies (general table, stability table, heat maps,
-    payload) first, then the ablations, then the longer distances of the sweep. A finished run is
-    found by its name, so the order can change without losing runs.
+    payload) first, with every seed; then, one seed at a time, the ablations and the longer
+    distances of the sweep, so that every cell has a first seed before any has its second. A
+    finished run is found by its name, so the order can change without losing runs.
     """
 
-    def distance_jobs(robot: str, d: float) -> list[TrainJob]:
+    def distance_jobs(robot: str, d: float, seeds: tuple[int, ...]) -> list[TrainJob]:
         return [
             TrainJob(f"{robot}-distance{d:g}-{mode}-s{seed}", f"{robot}-distance-{mode}", d, seed)
             for mode in MODES
-            for seed in scale.seeds
+            for seed in seeds
         ]
 
     jobs = []
     for robot in ROBOTS:
-        jobs += distance_jobs(robot, scale.distances_m[robot][0])
+        jobs += distance_jobs(robot, scale.distances_m[robot][0], scale.seeds)
         for mode in MODES:
             for seed in scale.seeds:
                 jobs.append(TrainJob(f"{robot}-general-{mode}-s{seed}", f"{robot}-general-{mode}", None, seed))
-    # Ablations on the general humanoid policy, as the paper's (its default is the general run above).
-    for variant in ("simulated_flight", "no_stability_reward"):
-        for seed in scale.seeds:
+    for seed in scale.seeds:
+        # Ablations on the general humanoid policy, as the paper's (its default is the general run above).
+        for variant in ("simulated_flight", "no_stability_reward"):
             jobs.append(
                 TrainJob(f"humanoid-general-full-{variant}-s{seed}", "humanoid-general-full", None, seed, variant)
             )
-    for robot in ROBOTS:
-        for d in scale.distances_m[robot][1:]:
-            jobs += distance_jobs(robot, d)
+        for robot in ROBOTS:
+            for d in scale.distances_m[robot][1:]:
+                jobs += distance_jobs(robot, d, (seed,))
     return jobs
+
+
+def _cached_outputs(job: TrainJob, scale: Scale, evals_dir: Path) -> list[Path]:
+    """The evaluation files the pipeline makes from ``job``'s policy: its held-out evaluation, the
+    heat map of a general policy, the payload evaluation of the humanoid's shortest full-body
+    distance. When all exist the run itself is not needed (a clone of ``results/`` has no runs)."""
+    paths = [evals_dir / f"{job.name}.json"]
+    if job.distance_m is None and job.variant == "default":
+        paths.append(evals_dir / f"heatmap-{job.name}.json")
+    if job.preset == "humanoid-distance-full" and job.distance_m == scale.distances_m["humanoid"][0]:
+        paths.append(evals_dir / f"payload-{job.name}.json")
+    return paths
 
 
 def job_cfg(job: TrainJob, scale: Scale) -> tr.TrainCfg:
@@ -316,10 +329,12 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
         log(f"reproduce --scale {scale.name} --report-only: report from the finished runs in {runs_dir}")
     evals: dict[str, dict] = {}
     for i, job in enumerate(jobs, 1):
-        if train:
+        if train and not all(p.exists() for p in _cached_outputs(job, scale, evals_dir)):
             log(f"[{i}/{len(jobs)}] {job.name} ({(time.perf_counter() - t0) / 60:.1f} min so far)")
             run = _run_training(job, scale, runs_dir, log)
         elif _available(runs_dir / job.name, evals_dir / f"{job.name}.json"):
+            if train:
+                log(f"[{i}/{len(jobs)}] {job.name}: its evaluations are in {evals_dir}, not retrained")
             run = runs_dir / job.name
         else:
             continue
