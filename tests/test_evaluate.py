@@ -5,13 +5,14 @@ import json
 import math
 import shutil
 
+import numpy as np
 import pytest
 import torch
 
 from throwlab.cli import main, parse_target
 from throwlab.evaluate import evaluate_episodes, evaluate_policy, randomization_sweep, summary_markdown, sweep_markdown
 from throwlab.policies import Policy, load_policy
-from throwlab.reproduce import SCALES, train_jobs
+from throwlab.reproduce import SCALES, full_minus_arm, full_wins_share, train_jobs
 from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg
 
 
@@ -181,6 +182,30 @@ def test_reproduce_cpu_plan_covers_every_configuration_once_short_tables_first()
     assert all(n.endswith("-s1") for n in later[len(later) // 2 :])
 
 
+def test_heat_map_difference_averages_seed_pairs_and_counts_bins_the_full_body_wins():
+    scale = SCALES["cpu"]
+
+    def heat(e):
+        return {"mean_error_m": e}
+
+    maps = {
+        "humanoid-general-full-s0": heat([[1.0, 2.0], [3.0, 0.5]]),
+        "humanoid-general-arm-s0": heat([[2.0, 1.0], [3.0, 1.0]]),
+        "humanoid-general-full-s1": heat([[1.0, 4.0], [1.0, 0.5]]),
+        "humanoid-general-arm-s1": heat([[1.0, 1.0], [2.0, 1.0]]),
+        # A full-body map without its arm-only partner is no pair.
+        "quadruped_arm-general-full-s0": heat([[0.0]]),
+    }
+    diffs = full_minus_arm(scale, maps)
+    assert list(diffs) == ["humanoid"]
+    diff, pairs = diffs["humanoid"]
+    assert pairs == 2
+    # seed 0: [[-1, 1], [0, -0.5]]; seed 1: [[0, 3], [-1, -0.5]]; mean [[-0.5, 2], [-0.5, -0.5]]
+    assert np.allclose(diff, [[-0.5, 2.0], [-0.5, -0.5]])
+    assert full_wins_share(diff) == 0.75
+    assert full_wins_share(np.zeros((2, 2))) == 0.0  # a tie is no win
+
+
 @pytest.mark.slow
 def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
     out = tmp_path / "smoke"
@@ -188,6 +213,7 @@ def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
     report = (out / "REPORT.md").read_text()
     for section in ("## Distance task", "## General task", "## Ablations", "## Payload", "figures/distance_error.png"):
         assert section in report
+    assert "- humanoid, r = 5 m: the full body is more accurate at **" in report
     for fig in ("distance_error.png", "polar_diff_humanoid.png", "polar_diff_quadruped_arm.png"):
         assert (out / "figures" / fig).stat().st_size > 1000
     first = capsys.readouterr().out
@@ -242,4 +268,3 @@ def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
     assert fourth.count("  training ") == 1 and "  training humanoid-general-arm-s0 " in fourth
     assert fourth.count("not retrained") == 9
     assert "Partial report" not in (out / "REPORT.md").read_text()
-

@@ -486,15 +486,7 @@ def _draw(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
     plt.close(fig)
     figures["distance_error"] = path.name
 
-    for robot in ROBOTS:
-        diffs = []
-        for s in scale.seeds:
-            f, a = heat.get(f"{robot}-general-full-s{s}"), heat.get(f"{robot}-general-arm-s{s}")
-            if f and a:
-                diffs.append(np.array(f["mean_error_m"]) - np.array(a["mean_error_m"]))
-        if not diffs:
-            continue
-        diff = np.mean(diffs, axis=0)  # (n_phi, n_theta)
+    for robot, (diff, _) in full_minus_arm(scale, heat).items():
         n_phi, n_theta = scale.heatmap_bins
         fig = plt.figure(figsize=(5, 5))
         ax = fig.add_subplot(projection="polar")
@@ -503,7 +495,7 @@ def _draw(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
         lim = max(float(np.abs(diff).max()), 1e-6)
         mesh = ax.pcolormesh(phi_edges, theta_edges, diff[:, ::-1].T, cmap="RdBu_r", vmin=-lim, vmax=lim)
         fig.colorbar(mesh, ax=ax, label="E full − E arm (m)")
-        share = float((diff < 0).mean())
+        share = full_wins_share(diff)
         ax.set_title(
             f"{robot}, r = {HEATMAP_R_M[robot]:g} m (radius: polar angle, deg)\nfull body better at "
             f"{100 * share:.0f} % of angles",
@@ -514,6 +506,26 @@ def _draw(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
         plt.close(fig)
         figures[f"polar_{robot}"] = path.name
     return figures
+
+
+def full_minus_arm(scale: Scale, heat: dict[str, dict]) -> dict[str, tuple[np.ndarray, int]]:
+    """Per robot: E_full − E_arm (m) per (φ, θ̃) bin, averaged over the seeds that have both heat
+    maps, and how many seeds that is; robots without such a pair are left out."""
+    out = {}
+    for robot in ROBOTS:
+        diffs = []
+        for s in scale.seeds:
+            f, a = heat.get(f"{robot}-general-full-s{s}"), heat.get(f"{robot}-general-arm-s{s}")
+            if f and a:
+                diffs.append(np.array(f["mean_error_m"]) - np.array(a["mean_error_m"]))
+        if diffs:
+            out[robot] = (np.mean(diffs, axis=0), len(diffs))
+    return out
+
+
+def full_wins_share(diff_m: np.ndarray) -> float:
+    """Share of the bins where the full body is more accurate: mean(E_full − E_arm < 0)."""
+    return float((np.asarray(diff_m) < 0).mean())
 
 
 def _report(
@@ -594,7 +606,15 @@ def _report(
         if key in figures:
             lines.append(f"![{robot}](figures/{figures[key]})")
     lines.append("")
-    lines.append(f"The paper: full body more accurate at > {100 * PAPER_FULL_WINS_SHARE:.0f} % of angles.")
+    n_phi, n_theta = scale.heatmap_bins
+    for robot, (diff, pairs) in full_minus_arm(scale, heat).items():
+        lines.append(
+            f"- {robot}, r = {HEATMAP_R_M[robot]:g} m: the full body is more accurate at "
+            f"**{100 * full_wins_share(diff):.0f} %** of the {n_phi} × {n_theta} (φ, θ̃) bins "
+            f"({scale.heatmap_throws} throws per bin, mean over {pairs} full/arm seed pair(s)); "
+            f"mean E_full − E_arm {float(diff.mean()):+.3f} m."
+        )
+    lines.append(f"- The paper: full body more accurate at > {100 * PAPER_FULL_WINS_SHARE:.0f} % of angles.")
     lines += ["", "## Ablations (general humanoid, full body)", ""]
     lines += [
         "| variant | E (m) | stable | ours: E / stability improvement of the default | paper: accuracy / stability improvement of the default |",
