@@ -218,6 +218,14 @@ def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
         assert (out / "figures" / fig).stat().st_size > 1000
     first = capsys.readouterr().out
     assert first.count("  training ") == 10
+    # A run's heat map and payload evaluation are written right after it, before the next run trains.
+    evals = out / "evals"
+
+    def mtime(name: str) -> int:
+        return (evals / name).stat().st_mtime_ns
+
+    assert mtime("heatmap-quadruped_arm-general-full-s0.json") < mtime("quadruped_arm-general-arm-s0.json")
+    assert mtime("payload-humanoid-distance4-full-s0.json") < mtime("humanoid-distance4-arm-s0.json")
     # The capacity probe (no policy) ran once per robot and joint set; the report quotes its result.
     assert first.count("  probing the throwing capacity") == 4
     cap = json.loads((out / "evals" / "capacity-humanoid-full.json").read_text())

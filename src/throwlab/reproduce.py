@@ -165,14 +165,24 @@ def train_jobs(scale: Scale) -> list[TrainJob]:
     return jobs
 
 
+def _has_heatmap(job: TrainJob) -> bool:
+    """A general policy (not an ablation) gets the polar heat map."""
+    return job.distance_m is None and job.variant == "default"
+
+
+def _has_payload(job: TrainJob, scale: Scale) -> bool:
+    """The humanoid's shortest full-body distance gets the payload evaluation."""
+    return job.preset == "humanoid-distance-full" and job.distance_m == scale.distances_m["humanoid"][0]
+
+
 def _cached_outputs(job: TrainJob, scale: Scale, evals_dir: Path) -> list[Path]:
-    """The evaluation files the pipeline makes from ``job``'s policy: its held-out evaluation, the
-    heat map of a general policy, the payload evaluation of the humanoid's shortest full-body
-    distance. When all exist the run itself is not needed (a clone of ``results/`` has no runs)."""
+    """The evaluation files the pipeline makes from ``job``'s policy: its held-out evaluation and,
+    where it has them, its heat map and payload evaluation. When all exist the run itself is not
+    needed (a clone of ``results/`` has no runs)."""
     paths = [evals_dir / f"{job.name}.json"]
-    if job.distance_m is None and job.variant == "default":
+    if _has_heatmap(job):
         paths.append(evals_dir / f"heatmap-{job.name}.json")
-    if job.preset == "humanoid-distance-full" and job.distance_m == scale.distances_m["humanoid"][0]:
+    if _has_payload(job, scale):
         paths.append(evals_dir / f"payload-{job.name}.json")
     return paths
 
@@ -328,6 +338,8 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
     else:
         log(f"reproduce --scale {scale.name} --report-only: report from the finished runs in {runs_dir}")
     evals: dict[str, dict] = {}
+    heat: dict[str, dict] = {}
+    payload: dict[str, dict] = {}
     for i, job in enumerate(jobs, 1):
         if train and not all(p.exists() for p in _cached_outputs(job, scale, evals_dir)):
             log(f"[{i}/{len(jobs)}] {job.name} ({(time.perf_counter() - t0) / 60:.1f} min so far)")
@@ -341,29 +353,15 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
         robot = job.preset.split("-")[0]
         r_range = tr.GENERAL_RANGE_M[robot] if job.distance_m is None else None
         evals[job.name] = _cached(evals_dir / f"{job.name}.json", _eval_job, run, scale, r_range=r_range)
+        # Right after the run, so that OUT/evals/ holds everything its policy gives when a session stops.
+        if _has_heatmap(job) and _available(run, evals_dir / f"heatmap-{job.name}.json"):
+            heat[job.name] = _cached(evals_dir / f"heatmap-{job.name}.json", _heatmap_job, run, robot, scale)
+        if _has_payload(job, scale) and _available(run, evals_dir / f"payload-{job.name}.json"):
+            payload[job.name] = _cached(
+                evals_dir / f"payload-{job.name}.json", _eval_job, run, scale, payload_kg=PAYLOAD_KG
+            )
         if train:
             write_status(scale_name, out)
-    heat = {}
-    payload = {}
-    for robot in ROBOTS:
-        for mode in MODES:
-            for seed in scale.seeds:
-                name = f"{robot}-general-{mode}-s{seed}"
-                if name in evals and _available(runs_dir / name, evals_dir / f"heatmap-{name}.json"):
-                    heat[name] = _cached(
-                        evals_dir / f"heatmap-{name}.json", _heatmap_job, runs_dir / name, robot, scale
-                    )
-    for seed in scale.seeds:
-        for d in scale.distances_m["humanoid"][:1]:
-            name = f"humanoid-distance{d:g}-full-s{seed}"
-            if name in evals and _available(runs_dir / name, evals_dir / f"payload-{name}.json"):
-                payload[name] = _cached(
-                    evals_dir / f"payload-{name}.json",
-                    _eval_job,
-                    runs_dir / name,
-                    scale,
-                    payload_kg=PAYLOAD_KG,
-                )
     capacity = {}
     for robot in ROBOTS:
         for joints in CAPACITY_JOINTS:
