@@ -17,7 +17,7 @@ from throwlab.deploy.contract import PolicyContract
 from throwlab.deploy.mujoco_robot import MujocoRobot
 from throwlab.deploy.replay import Trajectory, record_trajectory, replay_in_sim
 from throwlab.deploy.runtime import OnnxPolicy, RobotState, tilt_rad
-from throwlab.export import export_policy
+from throwlab.export import _onnx_wrapper, export_policy
 from throwlab.policies import Policy, build_actor, load_policy
 from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg
 from throwlab.train import PPOCfg
@@ -498,3 +498,18 @@ def test_readme_robot_interface_example_runs(quad_export, tmp_path, monkeypatch)
     assert robot.released and not robot.fallen()
     # The throw flew: the ball is on the ground (rolling) more than 3 m ahead.
     assert robot.ball_pos_w[0] > 3.0 and robot.ball_pos_w[2] < robot.ball_radius_m + 0.01
+
+
+def test_onnx_wrapper_calls_either_rsl_rl_signature():
+    # rsl-rl-lib <= 5.5.1: as_onnx(verbose) (required); 5.5.2: as_onnx() (the installed one is
+    # exercised by every export above).
+    class Before:
+        def as_onnx(self, verbose):
+            return ("before", verbose)
+
+    class After:
+        def as_onnx(self):
+            return "after"
+
+    assert _onnx_wrapper(Before()) == ("before", False)
+    assert _onnx_wrapper(After()) == "after"

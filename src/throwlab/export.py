@@ -17,6 +17,7 @@ and refuses to finish if an action differs by more than ``tolerance``.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import warnings
 from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
@@ -149,8 +150,16 @@ def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dic
     )
 
 
+def _onnx_wrapper(actor: torch.nn.Module) -> torch.nn.Module:
+    """rsl_rl's ONNX wrapper of ``actor``: rsl-rl-lib ≤ 5.5.1 takes ``as_onnx(verbose)``, 5.5.2
+    dropped the argument."""
+    if "verbose" in inspect.signature(actor.as_onnx).parameters:
+        return actor.as_onnx(verbose=False)
+    return actor.as_onnx()
+
+
 def _write_onnx(actor: torch.nn.Module, path: Path, recurrent: bool) -> None:
-    model = actor.as_onnx(verbose=False)
+    model = _onnx_wrapper(actor)
     model.to("cpu").eval()
     inputs = model.get_dummy_inputs()
     names_in, names_out = model.input_names, model.output_names
