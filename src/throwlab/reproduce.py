@@ -175,15 +175,16 @@ def _has_payload(job: TrainJob, scale: Scale) -> bool:
     return job.preset == "humanoid-distance-full" and job.distance_m == scale.distances_m["humanoid"][0]
 
 
-def _cached_outputs(job: TrainJob, scale: Scale, evals_dir: Path) -> list[Path]:
-    """The evaluation files the pipeline makes from ``job``'s policy: its held-out evaluation and,
-    where it has them, its heat map and payload evaluation. When all exist the run itself is not
-    needed (a clone of ``results/`` has no runs)."""
-    paths = [evals_dir / f"{job.name}.json"]
+def _output_paths(job: TrainJob, scale: Scale, evals_dir: Path) -> dict[str, Path]:
+    """The evaluation files the pipeline makes from ``job``'s policy, by kind: its held-out
+    evaluation (``"eval"``) and, where it has them, its heat map (``"heatmap"``) and payload
+    evaluation (``"payload"``). When all exist the run itself is not needed (a clone of
+    ``results/`` has no runs)."""
+    paths = {"eval": evals_dir / f"{job.name}.json"}
     if _has_heatmap(job):
-        paths.append(evals_dir / f"heatmap-{job.name}.json")
+        paths["heatmap"] = evals_dir / f"heatmap-{job.name}.json"
     if _has_payload(job, scale):
-        paths.append(evals_dir / f"payload-{job.name}.json")
+        paths["payload"] = evals_dir / f"payload-{job.name}.json"
     return paths
 
 
@@ -341,10 +342,11 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
     heat: dict[str, dict] = {}
     payload: dict[str, dict] = {}
     for i, job in enumerate(jobs, 1):
-        if train and not all(p.exists() for p in _cached_outputs(job, scale, evals_dir)):
+        paths = _output_paths(job, scale, evals_dir)
+        if train and not all(p.exists() for p in paths.values()):
             log(f"[{i}/{len(jobs)}] {job.name} ({(time.perf_counter() - t0) / 60:.1f} min so far)")
             run = _run_training(job, scale, runs_dir, log)
-        elif _available(runs_dir / job.name, evals_dir / f"{job.name}.json"):
+        elif _available(runs_dir / job.name, paths["eval"]):
             if train:
                 log(f"[{i}/{len(jobs)}] {job.name}: its evaluations are in {evals_dir}, not retrained")
             run = runs_dir / job.name
@@ -352,14 +354,12 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
             continue
         robot = job.preset.split("-")[0]
         r_range = tr.GENERAL_RANGE_M[robot] if job.distance_m is None else None
-        evals[job.name] = _cached(evals_dir / f"{job.name}.json", _eval_job, run, scale, r_range=r_range)
+        evals[job.name] = _cached(paths["eval"], _eval_job, run, scale, r_range=r_range)
         # Right after the run, so that OUT/evals/ holds everything its policy gives when a session stops.
-        if _has_heatmap(job) and _available(run, evals_dir / f"heatmap-{job.name}.json"):
-            heat[job.name] = _cached(evals_dir / f"heatmap-{job.name}.json", _heatmap_job, run, robot, scale)
-        if _has_payload(job, scale) and _available(run, evals_dir / f"payload-{job.name}.json"):
-            payload[job.name] = _cached(
-                evals_dir / f"payload-{job.name}.json", _eval_job, run, scale, payload_kg=PAYLOAD_KG
-            )
+        if "heatmap" in paths and _available(run, paths["heatmap"]):
+            heat[job.name] = _cached(paths["heatmap"], _heatmap_job, run, robot, scale)
+        if "payload" in paths and _available(run, paths["payload"]):
+            payload[job.name] = _cached(paths["payload"], _eval_job, run, scale, payload_kg=PAYLOAD_KG)
         if train:
             write_status(scale_name, out)
     capacity = {}
