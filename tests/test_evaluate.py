@@ -10,7 +10,15 @@ import pytest
 import torch
 
 from throwlab.cli import main, parse_target
-from throwlab.evaluate import evaluate_episodes, evaluate_policy, randomization_sweep, summary_markdown, sweep_markdown
+from throwlab.evaluate import (
+    angle_grid_commands,
+    angle_heatmap,
+    evaluate_episodes,
+    evaluate_policy,
+    randomization_sweep,
+    summary_markdown,
+    sweep_markdown,
+)
 from throwlab.policies import Policy, load_policy
 from throwlab.reproduce import SCALES, full_minus_arm, full_wins_share, train_jobs
 from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg
@@ -86,12 +94,12 @@ class _Constant(torch.nn.Module):
         pass
 
 
-def _constant_policy(release: float) -> Policy:
-    cfg = ThrowEnvCfg(num_envs=1, episode_length_s=1.0, stability_wait_s=0.2)
+def _constant_policy(release: float, body_mode: str = "full") -> Policy:
+    cfg = ThrowEnvCfg(num_envs=1, episode_length_s=1.0, stability_wait_s=0.2, body_mode=body_mode)
     env = ThrowEnv(cfg)
     action = torch.zeros(1, env.num_actions)
     action[0, -1] = release
-    knobs = {"target_r_range_m": (4.0, 4.0), "body_action_scale": 1.0, "stability_wait_s": 0.2}
+    knobs = {"target_r_range_m": (4.0, 4.0), "body_action_scale": float(body_mode == "full"), "stability_wait_s": 0.2}
     return Policy(_Constant(action), cfg, knobs, env.observation_layouts(), {})
 
 
@@ -204,6 +212,46 @@ def test_heat_map_difference_averages_seed_pairs_and_counts_bins_the_full_body_w
     assert np.allclose(diff, [[-0.5, 2.0], [-0.5, -0.5]])
     assert full_wins_share(diff) == 0.75
     assert full_wins_share(np.zeros((2, 2))) == 0.0  # a tie is no win
+
+
+def test_angle_grid_commands_are_the_bin_centres_repeated_per_throw():
+    c = angle_grid_commands(2, 2, 2, 5.0)
+    # φ centres π/2, 3π/2; θ̃ centres 0.25, 0.75; φ-major order, each target twice; (θ̃, φ, r) columns.
+    expected = [(t, p, 5.0) for p in (math.pi / 2, 3 * math.pi / 2) for t in (0.25, 0.75) for _ in range(2)]
+    assert torch.allclose(c, torch.tensor(expected))
+    for bad in ((0, 2, 1, 5.0), (2, 2, 0, 5.0), (2, 2, 1, 0.0)):
+        with pytest.raises(ValueError, match="angle grid"):
+            angle_grid_commands(*bad)
+
+
+def test_angle_heatmap_counts_a_bin_never_thrown_as_the_whole_distance():
+    never = angle_heatmap(_constant_policy(-1.0), r_m=4.0, bins=(2, 1), throws=2, seed=1)
+    assert never["mean_error_m"] == [[4.0], [4.0]] and never["bins"] == [2, 1]
+    # Dropping the ball at the feet misses a 4 m target by 3–4.5 m, differently per direction.
+    drop = np.array(angle_heatmap(_constant_policy(2.0), r_m=4.0, bins=(2, 2), throws=1, seed=1)["mean_error_m"])
+    assert drop.shape == (2, 2) and ((drop > 3.0) & (drop < 4.5)).all() and np.ptp(drop) > 0.0
+
+
+def test_cli_heatmap_draws_full_minus_arm_and_refuses_mismatched_policies(tmp_path, capsys, monkeypatch):
+    import throwlab.policies
+
+    policies = {"drop": _constant_policy(2.0), "never-arm": _constant_policy(-1.0, body_mode="arm")}
+    monkeypatch.setattr(throwlab.policies, "load_policy", lambda name: policies[name])
+    out = tmp_path / "hm"
+    args = ["heatmap", "--full", "drop", "--arm", "never-arm", "--r", "4", "--bins", "2", "1", "--throws", "1"]
+    assert main([*args, "--out", str(out)]) == 0
+    # The arm-only policy never throws: E = r = 4 m in every bin. The full body wins where its dropped
+    # ball lands nearer than 4 m to the target.
+    full = json.loads((out / "heatmap-full.json").read_text())["mean_error_m"]
+    arm = json.loads((out / "heatmap-arm.json").read_text())["mean_error_m"]
+    assert arm == [[4.0], [4.0]] and (out / "polar_diff.png").stat().st_size > 0
+    wins = 100 * np.mean(np.array(full) < 4.0)
+    assert f"full body more accurate at {wins:.0f} % of the 2 bins" in capsys.readouterr().out
+    assert main(["heatmap", "--full", "never-arm", "--arm", "never-arm", "--out", str(out)]) == 2
+    assert "--full needs a full-body policy" in capsys.readouterr().err
+    policies["humanoid"] = load_policy("humanoid-distance-4m")
+    assert main(["heatmap", "--full", "humanoid", "--arm", "never-arm", "--out", str(out)]) == 2
+    assert "same robot" in capsys.readouterr().err
 
 
 @pytest.mark.slow

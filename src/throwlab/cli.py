@@ -1,4 +1,4 @@
-"""``throwlab`` command line: train, eval, play, export, sim2sim, replay, bench, render, capacity."""
+"""``throwlab`` command line: train, eval, heatmap, play, export, sim2sim, replay, bench, render, capacity."""
 
 from __future__ import annotations
 
@@ -233,6 +233,59 @@ class Train:
             print(f"training {cfg.preset}: {cfg.env.num_envs} envs, {cfg.max_iterations} iterations -> {run_dir}")
             metrics = tr.train(cfg, run_dir)
         print(tr.summary(metrics))
+
+
+@dataclass(kw_only=True)
+class Heatmap:
+    """Full body − arm only over throwing angles: both policies on an (φ, θ̃) grid at one radius, polar PNG + JSON."""
+
+    full: str
+    """The full-body policy: a shipped policy name or a policy.pt path."""
+    arm: str
+    """The arm-only policy of the same robot."""
+    r: float | None = None
+    """Target distance (m); default: the paper's heat-map radius (5 m humanoid, 8 m quadruped)."""
+    bins: tuple[int, int] = (12, 4)
+    """Bins in azimuth φ and in θ̃ (the cosine of the polar angle)."""
+    throws: int = 3
+    """Throws per bin (the paper: 3), with domain randomisation on and mean actions."""
+    seed: int = 10_000
+    out: str = "heatmap"
+    """Output directory: heatmap-full.json, heatmap-arm.json, polar_diff.png."""
+
+    def run(self) -> None:
+        import json
+        from pathlib import Path
+
+        import numpy as np
+
+        from throwlab.evaluate import angle_heatmap
+        from throwlab.policies import load_policy
+        from throwlab.reproduce import HEATMAP_R_M, draw_polar_diff, full_wins_share
+
+        full, arm = load_policy(self.full), load_policy(self.arm)
+        robots = (full.env_cfg.robot, arm.env_cfg.robot)
+        if robots[0] != robots[1]:
+            raise ValueError(f"--full and --arm must be policies of the same robot; got {robots[0]} and {robots[1]}")
+        for name, policy, mode in ((self.full, full, "full"), (self.arm, arm, "arm")):
+            if policy.env_cfg.body_mode != mode:
+                raise ValueError(f"--{mode} needs a {mode}-body policy; {name} is {policy.env_cfg.body_mode}")
+        r_m = HEATMAP_R_M[robots[0]] if self.r is None else self.r
+        out = Path(self.out)
+        out.mkdir(parents=True, exist_ok=True)
+        n = self.bins[0] * self.bins[1] * self.throws
+        maps = {}
+        for mode, policy in (("full", full), ("arm", arm)):
+            print(f"{mode}: {n} throws at r = {r_m:g} m ({self.bins[0]} × {self.bins[1]} bins × {self.throws})")
+            maps[mode] = angle_heatmap(policy, r_m=r_m, bins=self.bins, throws=self.throws, seed=self.seed)
+            (out / f"heatmap-{mode}.json").write_text(json.dumps(maps[mode], indent=1) + "\n")
+        diff = np.array(maps["full"]["mean_error_m"]) - np.array(maps["arm"]["mean_error_m"])
+        png = draw_polar_diff(diff, f"{robots[0]}, r = {r_m:g} m", out / "polar_diff.png")
+        print(
+            f"full body more accurate at {100 * full_wins_share(diff):.0f} % of the {diff.size} bins; "
+            f"mean E full {np.mean(maps['full']['mean_error_m']):.3f} m, arm {np.mean(maps['arm']['mean_error_m']):.3f} m"
+            f"\nwrote {out / 'heatmap-full.json'}, {out / 'heatmap-arm.json'}, {png}"
+        )
 
 
 @dataclass(kw_only=True)
@@ -605,6 +658,7 @@ COMMANDS: dict[str, type | dict[str, type]] = {
     "train": Train,
     "eval": Eval,
     "play": Play,
+    "heatmap": Heatmap,
     "export": Export,
     "sim2sim": Sim2Sim,
     "replay": Replay,

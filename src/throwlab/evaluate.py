@@ -329,6 +329,38 @@ def evaluate_policy(
     )
 
 
+def angle_grid_commands(n_phi: int, n_theta: int, throws: int, r_m: float) -> torch.Tensor:
+    """(n_φ · n_θ · throws, 3) targets (θ̃, φ rad, r m) on the centres of an n_φ × n_θ grid:
+    φ_i = (i + ½)·2π/n_φ, θ̃_j = (j + ½)/n_θ, each repeated ``throws`` times, all at radius r."""
+    if min(n_phi, n_theta, throws) < 1 or not r_m > 0:
+        raise ValueError(f"angle grid needs >= 1 bin and throw and r > 0; got {n_phi}×{n_theta}, {throws}, {r_m}")
+    phi = (torch.arange(n_phi) + 0.5) * (2 * math.pi / n_phi)
+    theta = (torch.arange(n_theta) + 0.5) / n_theta
+    grid = torch.cartesian_prod(phi, theta).repeat_interleave(throws, dim=0)
+    r = torch.full((grid.shape[0], 1), float(r_m))
+    return torch.cat((grid[:, 1:2], grid[:, 0:1], r), dim=1)
+
+
+def angle_heatmap(
+    policy: Policy, *, r_m: float, bins: tuple[int, int] = (12, 4), throws: int = 3, seed: int = 10_000
+) -> dict[str, Any]:
+    """Mean E (m) per (φ, θ̃) bin of :func:`angle_grid_commands`, randomisation on, mean actions.
+    A throw that never happens counts as missing by the whole distance r."""
+    n_phi, n_theta = bins
+    rec = evaluate_episodes(policy, commands=angle_grid_commands(n_phi, n_theta, throws, r_m), seed=seed)
+    e = rec.throw_error_m.reshape(n_phi, n_theta, throws)
+    e = torch.where(torch.isnan(e), torch.tensor(float(r_m)), e).mean(dim=2)
+    return {
+        "robot": policy.env_cfg.robot,
+        "body_mode": policy.env_cfg.body_mode,
+        "r_m": float(r_m),
+        "bins": [n_phi, n_theta],
+        "throws_per_bin": throws,
+        "seed": seed,
+        "mean_error_m": e.tolist(),
+    }
+
+
 def randomization_sweep(
     policy: Policy, *, num_episodes: int = 300, seed: int = 10_000, target_r_range_m: tuple[float, float] | None = None
 ) -> list[tuple[str, EvalResult]]:

@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
 from throwlab import train as tr
 
@@ -260,28 +259,13 @@ def _eval_job(run: Path, scale: Scale, *, r_range=None, payload_kg: float = 0.0)
     return out
 
 
-def heatmap_commands(robot: str, scale: Scale) -> torch.Tensor:
-    """(n_φ · n_θ · throws, 3) commands on the bin centres at the heat map's radius."""
-    n_phi, n_theta = scale.heatmap_bins
-    phi = (torch.arange(n_phi) + 0.5) * (2 * math.pi / n_phi)
-    theta = (torch.arange(n_theta) + 0.5) / n_theta
-    grid = torch.cartesian_prod(phi, theta)
-    grid = grid.repeat_interleave(scale.heatmap_throws, dim=0)
-    r = torch.full((grid.shape[0], 1), HEATMAP_R_M[robot])
-    return torch.cat((grid[:, 1:2], grid[:, 0:1], r), dim=1)
-
-
 def _heatmap_job(run: Path, robot: str, scale: Scale) -> dict[str, Any]:
-    from throwlab.evaluate import evaluate_episodes
+    from throwlab.evaluate import angle_heatmap
     from throwlab.policies import load_policy
 
-    commands = heatmap_commands(robot, scale)
-    rec = evaluate_episodes(load_policy(run / "policy.pt"), commands=commands, seed=10_000)
-    n_phi, n_theta = scale.heatmap_bins
-    e = rec.throw_error_m.reshape(n_phi, n_theta, scale.heatmap_throws)
-    # An angle never thrown counts as the full distance missed.
-    e = torch.where(torch.isnan(e), torch.tensor(HEATMAP_R_M[robot]), e).mean(dim=2)
-    return {"robot": robot, "r_m": HEATMAP_R_M[robot], "bins": [n_phi, n_theta], "mean_error_m": e.tolist()}
+    return angle_heatmap(
+        load_policy(run / "policy.pt"), r_m=HEATMAP_R_M[robot], bins=scale.heatmap_bins, throws=scale.heatmap_throws
+    )
 
 
 def _capacity_job(robot: str, joints: str, scale: Scale) -> dict[str, Any]:
@@ -444,11 +428,18 @@ def _stable_error(evals, prefix, scale) -> list[float]:
     return out
 
 
-def _draw(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
+def _pyplot():
+    """matplotlib.pyplot on the headless Agg backend (imported only when drawing)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _draw(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
+    plt = _pyplot()
 
     figures = {}
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
@@ -485,25 +476,34 @@ def _draw(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
     figures["distance_error"] = path.name
 
     for robot, (diff, _) in full_minus_arm(scale, heat).items():
-        n_phi, n_theta = scale.heatmap_bins
-        fig = plt.figure(figsize=(5, 5))
-        ax = fig.add_subplot(projection="polar")
-        phi_edges = np.linspace(0, 2 * np.pi, n_phi + 1)
-        theta_edges = np.degrees(np.arccos(np.linspace(0, 1, n_theta + 1)))[::-1]  # polar angle from +z
-        lim = max(float(np.abs(diff).max()), 1e-6)
-        mesh = ax.pcolormesh(phi_edges, theta_edges, diff[:, ::-1].T, cmap="RdBu_r", vmin=-lim, vmax=lim)
-        fig.colorbar(mesh, ax=ax, label="E full − E arm (m)")
-        share = full_wins_share(diff)
-        ax.set_title(
-            f"{robot}, r = {HEATMAP_R_M[robot]:g} m (radius: polar angle, deg)\nfull body better at "
-            f"{100 * share:.0f} % of angles",
-            fontsize=10,
-        )
         path = fig_dir / f"polar_diff_{robot}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        draw_polar_diff(diff, f"{robot}, r = {HEATMAP_R_M[robot]:g} m", path)
         figures[f"polar_{robot}"] = path.name
     return figures
+
+
+def draw_polar_diff(diff_m: np.ndarray, title: str, path: Path) -> Path:
+    """Polar heat map of E_full − E_arm (m) over (φ, θ̃) bins (n_φ, n_θ): angle φ, radius the
+    polar angle from +z in degrees (θ = arccos θ̃); blue where the full body is more accurate."""
+    plt = _pyplot()
+
+    diff_m = np.asarray(diff_m, dtype=float)
+    n_phi, n_theta = diff_m.shape
+    fig = plt.figure(figsize=(5, 5))
+    ax = fig.add_subplot(projection="polar")
+    phi_edges = np.linspace(0, 2 * np.pi, n_phi + 1)
+    theta_edges = np.degrees(np.arccos(np.linspace(0, 1, n_theta + 1)))[::-1]  # polar angle from +z
+    lim = max(float(np.abs(diff_m).max()), 1e-6)
+    mesh = ax.pcolormesh(phi_edges, theta_edges, diff_m[:, ::-1].T, cmap="RdBu_r", vmin=-lim, vmax=lim)
+    fig.colorbar(mesh, ax=ax, label="E full − E arm (m)")
+    ax.set_title(
+        f"{title} (radius: polar angle, deg)\nfull body better at {100 * full_wins_share(diff_m):.0f} % of angles",
+        fontsize=10,
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def full_minus_arm(scale: Scale, heat: dict[str, dict]) -> dict[str, tuple[np.ndarray, int]]:
