@@ -247,6 +247,8 @@ def test_cli_heatmap_draws_full_minus_arm_and_refuses_mismatched_policies(tmp_pa
     assert arm == [[4.0], [4.0]] and (out / "polar_diff.png").stat().st_size > 0
     wins = 100 * np.mean(np.array(full) < 4.0)
     assert f"full body more accurate at {wins:.0f} % of the 2 bins" in capsys.readouterr().out
+    assert main([*args[:7], "--bins", "0", "4", "--out", str(tmp_path / "none")]) == 2
+    assert "bins and throws >= 1" in capsys.readouterr().err and not (tmp_path / "none").exists()
     assert main(["heatmap", "--full", "never-arm", "--arm", "never-arm", "--out", str(out)]) == 2
     assert "--full needs a full-body policy" in capsys.readouterr().err
     policies["humanoid"] = load_policy("humanoid-distance-4m")

@@ -263,6 +263,8 @@ class Heatmap:
         from throwlab.policies import load_policy
         from throwlab.reproduce import HEATMAP_R_M, draw_polar_diff, full_wins_share
 
+        if min(self.bins) < 1 or self.throws < 1 or (self.r is not None and not self.r > 0):
+            raise ValueError(f"heatmap needs bins and throws >= 1 and r > 0; got {self.bins}, {self.throws}, {self.r}")
         full, arm = load_policy(self.full), load_policy(self.arm)
         robots = (full.env_cfg.robot, arm.env_cfg.robot)
         if robots[0] != robots[1]:
