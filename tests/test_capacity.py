@@ -14,8 +14,9 @@ from throwlab.robots.specs import get_robot_spec
 
 
 def slower_arm(factor: float):
-    """The quadruped with its throwing arm's motors' no-load speeds scaled by ``factor``."""
-    spec = get_robot_spec("quadruped_arm")
+    """The quadruped's ``gen3-rated`` model (DC-motor arm) with its throwing arm's no-load speeds
+    scaled by ``factor``."""
+    spec = get_robot_spec("quadruped_arm", "gen3-rated")
     drives = {
         name: dataclasses.replace(
             d, motor=dataclasses.replace(d.motor, no_load_speed_rad_s=d.motor.no_load_speed_rad_s * factor)
@@ -43,7 +44,7 @@ def test_probe_finds_a_throw_and_keeps_its_best_swing(tmp_path):
 
 
 def test_the_same_swings_throw_shorter_with_slower_arm_motors():
-    cfg = CapacityCfg(robot="quadruped_arm", samples=16, iterations=1)
+    cfg = CapacityCfg(robot="quadruped_arm", actuator_model="gen3-rated", samples=16, iterations=1)
     p = torch.rand(16, 18, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
     nominal, nominal_speed = _Swinger(cfg).score(p)
     slow, slow_speed = _Swinger(cfg, slower_arm(0.5)).score(p)
@@ -54,6 +55,20 @@ def test_the_same_swings_throw_shorter_with_slower_arm_motors():
     # the same swings move the ball slower on average and the best of them lands shorter.
     assert slow_speed[both].mean() < 0.85 * nominal_speed[both].mean()
     assert slow[both].max() < 0.85 * nominal[both].max()
+
+
+def test_the_paper_arm_throws_far_faster_than_the_rated_gen3():
+    p = torch.rand(16, 18, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    speed = {}
+    for model in ("paper", "gen3-rated"):
+        cfg = CapacityCfg(robot="quadruped_arm", actuator_model=model, samples=16, iterations=1)
+        swinger = _Swinger(cfg)
+        assert swinger.spec.actuator_model == model
+        distance, speed[model] = swinger.score(p)
+        assert (distance > 0).sum() >= 2  # (the fast arm topples the robot in most random swings)
+    # No speed cap against a torque line that reaches zero at 1.40 / 1.22 rad/s: the same swings
+    # move the ball at least twice as fast with the paper's torque-limited arm.
+    assert speed["paper"].max() > 2 * speed["gen3-rated"].max()
 
 
 def test_a_swing_that_ends_in_a_fall_scores_nothing():
@@ -83,4 +98,4 @@ def test_the_cli_options_have_the_config_defaults():
 
     cfg = {f.name: f.default for f in dataclasses.fields(CapacityCfg)}
     cli = {f.name: f.default for f in dataclasses.fields(Capacity) if f.name in cfg}
-    assert len(cli) == 7 and all(cli[name] == cfg[name] for name in cli)
+    assert len(cli) == 8 and all(cli[name] == cfg[name] for name in cli)

@@ -62,8 +62,10 @@ def test_randomization_sweep_brackets_the_full_and_the_nominal_evaluation(quad):
     nominal = evaluate_policy(quad, num_episodes=6, seed=3, domain_randomization=False)
     assert rows["all terms"].mean_throw_error_m == full.mean_throw_error_m
     # Every term at zero is the nominal system (the faded displacement observation's noise draws
-    # differ, the generator having also drawn the zero offsets, so only statistically).
-    assert rows["none"].mean_throw_error_m == pytest.approx(nominal.mean_throw_error_m, abs=0.03)
+    # differ, the generator having also drawn the zero offsets, so only statistically: within 3
+    # standard errors of 6 episodes).
+    spread = max(rows["none"].std_throw_error_m, nominal.std_throw_error_m)
+    assert rows["none"].mean_throw_error_m == pytest.approx(nominal.mean_throw_error_m, abs=3 * spread / math.sqrt(6))
     # The arm's initial offset alone changes the throws; with nothing randomised they repeat.
     assert rows["throwing_arm_init_rad"].std_throw_error_m > 3 * rows["none"].std_throw_error_m
     md = sweep_markdown("p", list(rows.items()), "cmd")

@@ -348,7 +348,7 @@ def test_config_round_trips_through_json():
     cfg = ThrowEnvCfg(robot="humanoid", task="general", target_r_range_m=(1.0, 5.0))
     data = json.loads(json.dumps(cfg.to_dict()))
     back = ThrowEnvCfg.from_dict(data)
-    assert back == dataclasses.replace(cfg, rewards=cfg.resolved_rewards)
+    assert back == dataclasses.replace(cfg, rewards=cfg.resolved_rewards, actuator_model="paper")
     with pytest.raises(ValueError, match="unknown ThrowEnvCfg keys: nmu_envs"):
         ThrowEnvCfg.from_dict({**data, "nmu_envs": 3})
 

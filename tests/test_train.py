@@ -189,7 +189,7 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
     assert tr.make_preset("quadruped_arm-distance-full", paper=True).env.num_envs == 4096
     cfg = tr.make_preset("humanoid-general-arm")
     assert tr.TrainCfg.from_dict(json.loads(json.dumps(cfg.to_dict()))) == dataclasses.replace(
-        cfg, env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards)
+        cfg, env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards, actuator_model="paper")
     )
 
 

@@ -42,6 +42,8 @@ CONTROL_DECIMATION = 4
 class CapacityCfg:
     robot: str = "quadruped_arm"
     """Registered robot name."""
+    actuator_model: str | None = None
+    """The robot's actuator model (None: its default, ``paper``)."""
     joints: Literal["arm", "full"] = "arm"
     """``arm``: the throwing arm's joints swing; ``full``: every body and arm joint does (the hand
     joints always hold)."""
@@ -72,7 +74,7 @@ class CapacityCfg:
     """Seed of the CEM sampler."""
 
     def __post_init__(self) -> None:
-        get_robot_spec(self.robot)  # raises a one-line error naming the robots
+        get_robot_spec(self.robot, self.actuator_model)  # a one-line error naming the robots or models
         if self.joints not in ("arm", "full"):
             raise ValueError(f"joints must be 'arm' or 'full', got {self.joints!r}")
         if self.samples < 8 or self.iterations < 1:
@@ -101,6 +103,8 @@ class CapacityResult:
     samples: int
     iterations: int
     minutes: float
+    actuator_model: str = ""
+    """The actuator model probed."""
     best_swing: dict[str, list[Any]] = field(default_factory=dict)
     """The best swing: wind-up and swing targets (rad) and delays (s) per probed joint."""
     config: dict[str, Any] = field(default_factory=dict)
@@ -111,7 +115,7 @@ class CapacityResult:
 
     def summary(self) -> str:
         return (
-            f"{self.robot} ({self.joints} joints): an open-loop full-effort swing reaches "
+            f"{self.robot} ({self.joints} joints, {self.actuator_model} actuators): an open-loop full-effort swing reaches "
             f"{self.best_distance_m:.2f} m on the ground (ball at {self.speed_at_best_mps:.2f} m/s; fastest "
             f"{self.max_speed_mps:.2f} m/s) — {self.samples} × {self.iterations} CEM swings, {self.minutes:.1f} min"
         )
@@ -128,7 +132,7 @@ class _Swinger:
 
     def __init__(self, cfg: CapacityCfg, spec: RobotSpec | None = None):
         self.cfg = cfg
-        self.spec = spec or get_robot_spec(cfg.robot)
+        self.spec = spec or get_robot_spec(cfg.robot, cfg.actuator_model)
         self.idx = probed_joints(self.spec, cfg.joints)
         self.sim = make_simulator("mujoco_cpu", self.spec, cfg.samples)
         limits = self.sim.joint_pos_limits[self.idx].to(torch.float64)
@@ -231,6 +235,7 @@ def probe(cfg: CapacityCfg, *, spec: RobotSpec | None = None, out: TextIO | None
         samples=cfg.samples,
         iterations=cfg.iterations,
         minutes=(time.perf_counter() - t0) / 60,
+        actuator_model=swinger.spec.actuator_model,
         best_swing={
             "joints": names,
             "windup_rad": windup[0].tolist(),

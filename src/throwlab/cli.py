@@ -192,6 +192,9 @@ class Train:
     """Physics backend: cpu (mujoco.batch, the default) or warp (MuJoCo Warp, `pip install 'throwlab[gpu]'`)."""
     device: str | None = None
     """Simulation and training device: cpu, cuda or cuda:K (default: cpu for --sim cpu, cuda for --sim warp)."""
+    actuator_model: str | None = None
+    """The robot's actuator model: paper (default: the paper's Isaac Lab setup) or, for quadruped_arm,
+    gen3-rated (the real Kinova Gen3's rated joint speeds). Recorded in the run and its policy."""
 
     def run(self) -> None:
         import dataclasses as dc
@@ -226,11 +229,16 @@ class Train:
                 cfg = dc.replace(cfg, eval_every=self.eval_every)
             if self.stop_at_error is not None:
                 cfg = dc.replace(cfg, stop=dc.replace(cfg.stop, throw_error_m=self.stop_at_error))
+            if self.actuator_model is not None:
+                cfg = dc.replace(cfg, env=dc.replace(cfg.env, actuator_model=self.actuator_model))
             if self.sim is not None or self.device is not None:
                 backend = {"cpu": "mujoco_cpu", "warp": "mujoco_warp", None: cfg.env.sim_backend}[self.sim]
                 cfg = dc.replace(cfg, env=dc.replace(cfg.env, sim_backend=backend, sim_device=self.device))
             run_dir = self.run_dir or tr.new_run_dir(self.runs_dir, cfg.preset)
-            print(f"training {cfg.preset}: {cfg.env.num_envs} envs, {cfg.max_iterations} iterations -> {run_dir}")
+            print(
+                f"training {cfg.preset} ({cfg.env.resolved_actuator_model} actuators): {cfg.env.num_envs} envs, "
+                f"{cfg.max_iterations} iterations -> {run_dir}"
+            )
             metrics = tr.train(cfg, run_dir)
         print(tr.summary(metrics))
 
@@ -350,17 +358,24 @@ class Eval:
     randomization_sweep: bool = False
     """Instead: where the error comes from — mean-action evaluations with all randomisation terms,
     each term alone and none (a Markdown table; randomization_sweep.md with --out)."""
+    actuator_model: str | None = None
+    """Simulate another actuator model than the policy was trained with (e.g. gen3-rated); refused
+    unless --allow-actuator-mismatch (default: the policy's own)."""
+    allow_actuator_mismatch: bool = False
+    """Run a policy on another actuator model than it was trained with (a different robot)."""
 
     def run(self) -> None:
         import json
         from pathlib import Path
 
         from throwlab.evaluate import evaluate_policy, summary_markdown
-        from throwlab.policies import load_policy
+        from throwlab.policies import load_policy, on_actuator_model
 
         if self.episodes < 1:
             raise ValueError("episodes must be >= 1")
-        policy = load_policy(self.policy)
+        policy = on_actuator_model(
+            load_policy(self.policy), self.actuator_model, allow_mismatch=self.allow_actuator_mismatch
+        )
         if self.randomization_sweep:
             from throwlab.evaluate import randomization_sweep, sweep_markdown
 
@@ -403,6 +418,8 @@ class Eval:
             command += " --no-randomization" if self.no_randomization else ""
             command += f" --actions {self.actions}"
             command += f" --r-range {self.r_range[0]:g} {self.r_range[1]:g}" if self.r_range else ""
+            if self.actuator_model:
+                command += f" --actuator-model {self.actuator_model} --allow-actuator-mismatch"
             (out / "metrics.json").write_text(
                 json.dumps(
                     {"policy": self.policy, "command": command, **{m: r.to_dict() for m, r in results.items()}},
@@ -520,13 +537,26 @@ class Sim2Sim:
     episodes: int = 50
     seed: int = 10_000
     """Seed of the held-out targets (the same for both)."""
+    actuator_model: str | None = None
+    """Simulate another actuator model than the policy was trained with (e.g. gen3-rated); refused
+    unless --allow-actuator-mismatch (default: the policy's own)."""
+    allow_actuator_mismatch: bool = False
+    """Run a policy on another actuator model than it was trained with (a different robot)."""
 
     def run(self) -> None:
         from throwlab.deploy.sim2sim import sim_to_sim
 
         if self.episodes < 1:
             raise ValueError("episodes must be >= 1")
-        print(sim_to_sim(self.policy, export_dir=self.export_dir, num_episodes=self.episodes, seed=self.seed).report())
+        result = sim_to_sim(
+            self.policy,
+            export_dir=self.export_dir,
+            num_episodes=self.episodes,
+            seed=self.seed,
+            actuator_model=self.actuator_model,
+            allow_actuator_mismatch=self.allow_actuator_mismatch,
+        )
+        print(result.report())
 
 
 @dataclass(kw_only=True)
@@ -617,6 +647,8 @@ class Capacity:
 
     robot: RobotName = "quadruped_arm"
     """Robot to probe."""
+    actuator_model: str | None = None
+    """The robot's actuator model: paper (default) or, for quadruped_arm, gen3-rated."""
     joints: Literal["arm", "full"] = "arm"
     """arm: the throwing arm swings; full: every body and arm joint does."""
     samples: int = 256
@@ -639,6 +671,7 @@ class Capacity:
 
         cfg = CapacityCfg(
             robot=self.robot,
+            actuator_model=self.actuator_model,
             joints=self.joints,
             samples=self.samples,
             iterations=self.iterations,

@@ -76,6 +76,9 @@ class EvalResult:
     mean_miss_left_m: float = math.nan
     """The same, across the throw (positive: to the left)."""
     std_miss_left_m: float = math.nan
+    actuator_model: str = ""
+    """The actuator model simulated (the policy's own unless overridden, see
+    :func:`throwlab.policies.on_actuator_model`)."""
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -84,7 +87,8 @@ class EvalResult:
         return (
             f"{self.episodes} episodes (targets r in [{self.target_r_range_m[0]:g}, {self.target_r_range_m[1]:g}] m, "
             f"wait {self.stability_wait_s:g} s, DR {'on' if self.domain_randomization else 'off'}, "
-            f"{'sampled' if self.sample_actions else 'mean'} actions, seed {self.seed}): "
+            f"{'sampled' if self.sample_actions else 'mean'} actions, seed {self.seed}"
+            f"{f', actuators {self.actuator_model}' if self.actuator_model else ''}): "
             f"throw error {self.mean_throw_error_m:.3f} ± {self.std_throw_error_m:.3f} m "
             f"(median {self.median_throw_error_m:.3f}; simulated flight {self.mean_simulated_error_m:.3f}), "
             f"stable {100 * self.stability_rate:.1f} %, fell {100 * self.fall_rate:.1f} %, {self.throws} thrown"
@@ -326,6 +330,7 @@ def evaluate_policy(
         std_miss_long_m=long[1],
         mean_miss_left_m=left[0],
         std_miss_left_m=left[1],
+        actuator_model=policy.env_cfg.resolved_actuator_model,
     )
 
 
@@ -352,6 +357,7 @@ def angle_heatmap(
     e = torch.where(torch.isnan(e), torch.tensor(float(r_m)), e).mean(dim=2)
     return {
         "robot": policy.env_cfg.robot,
+        "actuator_model": policy.env_cfg.resolved_actuator_model,
         "body_mode": policy.env_cfg.body_mode,
         "r_m": float(r_m),
         "bins": [n_phi, n_theta],

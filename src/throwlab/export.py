@@ -116,11 +116,15 @@ def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dic
         joint_pos_limits_rad=tuple((float(lo), float(hi)) for lo, hi in env.joint_limits),
         kp_nm_per_rad=tuple(spec.drives[j].kp_nm_per_rad for j in joints),
         kd_nms_per_rad=tuple(spec.drives[j].kd_nms_per_rad for j in joints),
+        actuator_model=spec.actuator_model,
         dc_motors={
             j: {
                 "stall_torque_nm": spec.drives[j].motor.stall_torque_nm,
                 "continuous_torque_nm": spec.drives[j].motor.continuous_torque_nm,
-                "no_load_speed_rad_s": spec.drives[j].motor.no_load_speed_rad_s,
+                # JSON has no infinity: null is a torque-limited drive (no speed cap).
+                "no_load_speed_rad_s": spec.drives[j].motor.no_load_speed_rad_s
+                if spec.drives[j].motor.speed_capped
+                else None,
             }
             for j in joints
         },

@@ -5,6 +5,11 @@ A run is a list of jobs, each with its own directory under ``OUT/runs/`` (traini
 checkpoints resumes from its latest one, so a killed reproduction continues where it stopped.
 Figures go to ``OUT/figures/``, the report to ``OUT/REPORT.md`` with the command that made it.
 
+Every result records the robot's actuator model (:data:`throwlab.robots.specs.ACTUATOR_MODELS`).
+An evaluation, heat map, capacity probe or run made with another model than the pipeline's (for
+the quadruped: any made before models were recorded, with its retired 10 / 12 rad/s arm) is stale:
+it is moved to ``OUT/evals/stale/`` or ``OUT/runs/stale/`` and made again.
+
 Scales: ``smoke`` (a few minutes; used by a test; its numbers mean nothing), ``cpu`` (what this
 project runs on a 2-core machine and commits under ``results/``), ``paper`` (the paper's 4096 envs,
 1500 iterations and 5 seeds, for a GPU machine).
@@ -23,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from throwlab import train as tr
+from throwlab.robots.specs import UNRECORDED_ACTUATOR_MODEL, get_robot_spec
 
 ROBOTS = ("quadruped_arm", "humanoid")
 MODES = ("full", "arm")
@@ -275,6 +281,42 @@ def _capacity_job(robot: str, joints: str, scale: Scale) -> dict[str, Any]:
     return probe(cfg).to_dict()
 
 
+def recorded_actuator_model(data: dict[str, Any], robot: str) -> str | None:
+    """The actuator model an evaluation, heat map or capacity file (or a run's ``config.json``) was
+    made with; a file from before models were recorded has the robot's unrecorded model (None for
+    the quadruped's retired arm)."""
+    for part in (data, data.get("mean"), data.get("env")):
+        if isinstance(part, dict) and part.get("actuator_model"):
+            return str(part["actuator_model"])
+    return UNRECORDED_ACTUATOR_MODEL[robot]
+
+
+def _is_stale(path: Path, robot: str, model: str) -> bool:
+    """``path`` exists but was made with another actuator model than ``model`` (unreadable: not stale,
+    the reader reports it)."""
+    if not path.exists():
+        return False
+    try:
+        return recorded_actuator_model(json.loads(path.read_text()), robot) != model
+    except (OSError, json.JSONDecodeError, AttributeError):
+        return False
+
+
+def _retire_stale(paths: list[Path], run: Path | None, robot: str, out: Path, log) -> None:
+    """Move outputs (and the run) made with another actuator model than the robot's default to
+    ``OUT/evals/stale/`` and ``OUT/runs/stale/``, so the pipeline makes them again."""
+    model = get_robot_spec(robot).actuator_model
+    moves = [(p, out / "evals" / "stale" / p.name) for p in paths if _is_stale(p, robot, model)]
+    if run is not None and _is_stale(run / "config.json", robot, model):
+        moves.append((run, out / "runs" / "stale" / run.name))
+    for src, dest in moves:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        if dest.exists():
+            dest = dest.with_name(f"{dest.stem}-{int(time.time())}{dest.suffix}")
+        src.replace(dest)
+        log(f"  {src} was made with another actuator model than {model!r}: moved to {dest}")
+
+
 def _mean_std(values: list[float]) -> tuple[float, float]:
     """Mean and std over seeds (ddof 1); the std is NaN with fewer than two finite values."""
     v = np.array([x for x in values if x == x], dtype=float)
@@ -327,6 +369,12 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
     payload: dict[str, dict] = {}
     for i, job in enumerate(jobs, 1):
         paths = _output_paths(job, scale, evals_dir)
+        robot = job.preset.split("-")[0]
+        model = get_robot_spec(robot).actuator_model
+        if train:
+            _retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log)
+        elif any(_is_stale(p, robot, model) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
+            continue  # made with another actuator model: missing from this report
         if train and not all(p.exists() for p in paths.values()):
             log(f"[{i}/{len(jobs)}] {job.name} ({(time.perf_counter() - t0) / 60:.1f} min so far)")
             run = _run_training(job, scale, runs_dir, log)
@@ -336,7 +384,6 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
             run = runs_dir / job.name
         else:
             continue
-        robot = job.preset.split("-")[0]
         r_range = tr.GENERAL_RANGE_M[robot] if job.distance_m is None else None
         evals[job.name] = _cached(paths["eval"], _eval_job, run, scale, r_range=r_range)
         # Right after the run, so that OUT/evals/ holds everything its policy gives when a session stops.
@@ -350,6 +397,7 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
     for robot in ROBOTS:
         for joints in CAPACITY_JOINTS:
             path = evals_dir / f"capacity-{robot}-{joints}.json"
+            _retire_stale([path], None, robot, out, log)
             if not path.exists():
                 log(f"  probing the throwing capacity of {robot} ({joints} joints; no policy involved)")
             capacity[(robot, joints)] = _cached(path, _capacity_job, robot, joints, scale)
@@ -373,7 +421,8 @@ def status_markdown(scale_name: str, out_dir: str | Path) -> str:
     rows = []
     for job in jobs:
         path = out / "evals" / f"{job.name}.json"
-        if not path.exists():
+        robot = job.preset.split("-")[0]
+        if not path.exists() or _is_stale(path, robot, get_robot_spec(robot).actuator_model):
             continue
         try:
             e = json.loads(path.read_text())
@@ -526,6 +575,17 @@ def full_wins_share(diff_m: np.ndarray) -> float:
     return float((np.asarray(diff_m) < 0).mean())
 
 
+def _full_beats_arm(evals, full: str, arm: str, scale: Scale) -> str:
+    """Per seed with both policies: "s0 yes (0.21 < 0.25)" where the full body's E is lower."""
+    parts = []
+    for s in scale.seeds:
+        f, a = evals.get(f"{full}-s{s}"), evals.get(f"{arm}-s{s}")
+        if f and a:
+            ef, ea = f["mean"]["mean_throw_error_m"], a["mean"]["mean_throw_error_m"]
+            parts.append(f"s{s} {'yes' if ef < ea else 'no'} ({ef:.2f} {'<' if ef < ea else '≥'} {ea:.2f})")
+    return "; ".join(parts) or "–"
+
+
 def _report(
     scale: Scale, evals, heat, payload, capacity, figures, out: Path, *, minutes: float, missing: list[str] = ()
 ) -> str:
@@ -546,7 +606,9 @@ def _report(
         f"Made by `{command}{' --report-only' if missing else ''}` ({minutes:.1f} min for this invocation; "
         f"jobs already done were reused). Seeds {list(scale.seeds)}; every evaluation {scale.eval_episodes} "
         "held-out targets (seed 10000), domain randomisation on; E with the policy's mean actions, stability "
-        "with sampled actions (the paper's protocol).",
+        "with sampled actions (the paper's protocol). Actuator models: "
+        + ", ".join(f"{robot} `{get_robot_spec(robot).actuator_model}`" for robot in ROBOTS)
+        + " (the paper's simulated drives; see `docs/actuators.md`).",
         "",
     ]
     if scale.name == "smoke":
@@ -557,9 +619,12 @@ def _report(
         "throw released at ground level needs at least √(g·r) to reach r (≈ 5.4 m/s at 3 m, 11.7 m/s at 14 m, "
         "18.5 m/s at 35 m), a little less from the hand's height.",
         "",
-        "| robot | distance (m) | E full (m) | E arm (m) | release speed full / arm (m/s) | stable full (ours) "
-        "| stable full (paper) |",
-        "|---|---|---|---|---|---|---|",
+        '"Full < arm, per seed": in each seed, whether the full-body policy is more accurate than the arm-only '
+        "policy of the same seed (the paper's claim), with both errors.",
+        "",
+        "| robot | distance (m) | E full (m) | E arm (m) | full < arm, per seed | release speed full / arm (m/s) "
+        "| stable full (ours) | stable full (paper) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for robot in ROBOTS:
         for d in scale.distances_m[robot]:
@@ -572,7 +637,8 @@ def _report(
             paper = PAPER_STABILITY_PCT.get((robot, d))
             speeds = " / ".join("–" if v != v else f"{v:.1f}" for v in (vf, va))
             lines.append(
-                f"| {robot} | {d:g} | {_fmt(*ef)} | {_fmt(*ea)} | {speeds} | {_fmt(*st, digits=1, unit=' %')} | "
+                f"| {robot} | {d:g} | {_fmt(*ef)} | {_fmt(*ea)} | {_full_beats_arm(evals, full, arm, scale)} | "
+                f"{speeds} | {_fmt(*st, digits=1, unit=' %')} | "
                 + (f"{paper[0]} ± {paper[1]} %" if paper else "–")
                 + " |"
             )
@@ -667,7 +733,50 @@ def _report(
     ]
     lines += ["", f"({seeds} seed(s) per cell; ± is the std over seeds.)", ""]
     lines += _differences(scale, capacity)
+    lines += _against_stale(evals, capacity, out)
     return "\n".join(lines) + "\n"
+
+
+def _against_stale(evals, capacity, out: Path) -> list[str]:
+    """The report's last section: each result against the one it replaced (``OUT/evals/stale/``,
+    made with another actuator model), for the runs and probes that have been made again."""
+    stale_dir = out / "evals" / "stale"
+    rows = []
+    for path in sorted(stale_dir.glob("*.json")) if stale_dir.is_dir() else []:
+        name = path.stem
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            continue
+        robot = name.removeprefix("capacity-").split("-")[0]
+        was = recorded_actuator_model(old, robot) or "retired (10 / 12 rad/s arm)"
+        if name in evals and "mean" in old:
+            new, old = evals[name]["mean"], old["mean"]
+            rows.append(
+                f"| {name} | {was} | {old['mean_throw_error_m']:.3f} → **{new['mean_throw_error_m']:.3f}** m | "
+                f"{old['mean_release_speed_mps']:.1f} → {new['mean_release_speed_mps']:.1f} m/s |"
+            )
+        elif name.startswith("capacity-"):
+            joints = name.rsplit("-", 1)[1]
+            new = capacity.get((robot, joints))
+            if new and "best_distance_m" in old:
+                rows.append(
+                    f"| {name} (probe reach) | {was} | {old['best_distance_m']:.1f} → **{new['best_distance_m']:.1f}** m | "
+                    f"{old['speed_at_best_mps']:.1f} → {new['speed_at_best_mps']:.1f} m/s |"
+                )
+    if not rows:
+        return []
+    return [
+        "## Against the results these replace",
+        "",
+        "Each result made again with the current actuator models, against the one it replaced (kept in "
+        "`evals/stale/`): held-out E with mean actions (capacity probes: their reach), and the release speed.",
+        "",
+        "| run | replaced model | E (m) | release speed |",
+        "|---|---|---|---|",
+        *rows,
+        "",
+    ]
 
 
 def _capacity_line(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) -> str:
@@ -712,8 +821,8 @@ def _capacity_line(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]
     if beyond:
         text += (
             " The probe found no swing reaching " + "; ".join(beyond) + ": these targets may be beyond our models "
-            "altogether (the paper's simulated robots were faster: a 35 m throw needs ≥ √(g·35 m) ≈ 18.5 m/s at "
-            "release), so part of the error there may be the model's, not the training's."
+            "altogether (a 35 m throw needs ≥ √(g·35 m) ≈ 18.5 m/s at release, a 16 m throw ≥ 12.5 m/s), so part "
+            "of the error there may be the model's, not the training's."
         )
     return text
 
@@ -741,10 +850,12 @@ def _differences(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) 
         "- **Robots.** The quadruped is ANYmal C (MuJoCo Menagerie) with the Kinova Gen3 6-DoF arm's public "
         "kinematics, inertias and efforts and a modelled three-finger gripper; the humanoid is a documented "
         'plausible model of the unpublished 12-DoF "Chuck" (see `src/throwlab/robots/`). Neither is the paper\'s '
-        "exact robot, so release speeds and reachable distances differ.",
+        "exact robot, so release speeds and reachable distances differ. Their actuators follow the paper's "
+        "simulated ones (the quadruped's arm torque-limited at 39 / 9 N·m with no speed cap, as Isaac Lab's "
+        "implicit actuator; DC motors elsewhere); where they differ is in `docs/actuators.md`.",
         _capacity_line(scale, capacity),
-        "- **Simulator.** MuJoCo (CPU, `mujoco.batch`) instead of Isaac Lab / PhysX; contact, gripper release and "
-        "actuator models differ.",
+        "- **Simulator.** MuJoCo (CPU, `mujoco.batch`) instead of Isaac Lab / PhysX; the contact and gripper "
+        "release models differ.",
         "- **Seeds.** ± is the std over seeds as in the paper, but over fewer seeds it is a rough estimate.",
         "",
     ]

@@ -212,12 +212,14 @@ def make_preset(
     max_iterations: int | None = None,
     seed: int = 0,
     cpu_exploration: bool = True,
+    actuator_model: str | None = None,
 ) -> TrainCfg:
     """The paper's experiment ``robot-task-mode``; ``distance_m`` is the distance task's (maximum)
     target (default 4 m). ``paper=True`` restores the paper's 4096 envs (a GPU-scale setting).
 
     ``cpu_exploration`` (CPU quadruped distance presets only): :data:`CPU_QUADRUPED_DISTANCE_PPO`
-    instead of the paper's action std 0.5 and desired KL 0.01 (see there)."""
+    instead of the paper's action std 0.5 and desired KL 0.01 (see there). ``actuator_model``: the
+    robot's (None: its default, ``paper``)."""
     try:
         robot, task, mode = name.split("-")
     except ValueError:
@@ -252,6 +254,7 @@ def make_preset(
     state = cur.initial_state(cc)
     env = ThrowEnvCfg(
         robot=robot,
+        actuator_model=actuator_model,
         task=task,  # type: ignore[arg-type]
         body_mode=mode,  # type: ignore[arg-type]
         num_envs=envs,

@@ -55,8 +55,12 @@ class PolicyContract:
     joint_pos_limits_rad: tuple[tuple[float, float], ...]
     kp_nm_per_rad: tuple[float, ...]
     kd_nms_per_rad: tuple[float, ...]
-    dc_motors: dict[str, dict[str, float]]
-    """Per joint: stall_torque_nm, continuous_torque_nm, no_load_speed_rad_s (Isaac Lab DCMotor)."""
+    actuator_model: str
+    """The robot's actuator model the policy was trained with (``throwlab.robots.specs.ACTUATOR_MODELS``);
+    a robot that declares another is refused by :func:`throwlab.deploy.runtime.run_loop`."""
+    dc_motors: dict[str, dict[str, float | None]]
+    """Per joint: stall_torque_nm, continuous_torque_nm, no_load_speed_rad_s (Isaac Lab DCMotor);
+    no_load_speed_rad_s null: a torque-limited drive, τ = clip(τ_pd, ±continuous_torque_nm), no speed cap."""
     control_dt_s: float
     physics_dt_s: float
 
@@ -102,6 +106,8 @@ class PolicyContract:
     def __post_init__(self) -> None:
         if self.format != FORMAT:
             raise ValueError(f"metadata format {self.format!r} is not {FORMAT!r}")
+        if not (isinstance(self.actuator_model, str) and self.actuator_model):
+            raise ValueError(f"metadata actuator_model must be a non-empty string, got {self.actuator_model!r}")
         n = len(self.joint_names)
         for name in ("home_joint_pos_rad", "joint_pos_limits_rad", "kp_nm_per_rad", "kd_nms_per_rad"):
             if len(getattr(self, name)) != n:

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from throwlab.deploy.runtime import RobotState
-from throwlab.robots.specs import get_robot_spec
+from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import make_simulator
 from throwlab.tasks.throw.observations import foot_pitch_w_rad, projected_gravity_b
 from throwlab.tasks.throw.rewards import fallen
@@ -22,8 +22,17 @@ from throwlab.tasks.throw.rewards import fallen
 class MujocoRobot:
     """A simulated robot the runtime drives one control period at a time (a SteppedRobot)."""
 
-    def __init__(self, robot: str, *, release_delay_s: float = 0.1, backend: str = "mujoco_cpu") -> None:
-        self.spec = get_robot_spec(robot)
+    def __init__(
+        self,
+        robot: str,
+        *,
+        actuator_model: str | None = None,
+        release_delay_s: float = 0.1,
+        backend: str = "mujoco_cpu",
+    ) -> None:
+        self.spec = get_robot_spec(robot, actuator_model)
+        self.actuator_model = self.spec.actuator_model
+        """The actuator model simulated (run_loop refuses a policy trained for another)."""
         self.sim = make_simulator(backend, self.spec, 1, num_threads=1)
         self.release_delay_s = float(release_delay_s)
         self.physics_dt_s = self.sim.physics_dt_s
@@ -33,8 +42,15 @@ class MujocoRobot:
         self.reset()
 
     @classmethod
-    def from_contract(cls, contract) -> MujocoRobot:
-        robot = cls(contract.robot, release_delay_s=contract.release_delay_s)
+    def from_contract(
+        cls, contract, *, actuator_model: str | None = None, allow_actuator_mismatch: bool = False
+    ) -> MujocoRobot:
+        """The contract's robot with its actuator model, or ``actuator_model`` (a mismatch needs the flag)."""
+        simulated = actuator_model or contract.actuator_model
+        check_actuator_model(
+            contract.actuator_model, simulated, what="the exported policy", allow_mismatch=allow_actuator_mismatch
+        )
+        robot = cls(contract.robot, actuator_model=simulated, release_delay_s=contract.release_delay_s)
         if tuple(robot.joint_names) != tuple(contract.joint_names):
             raise ValueError("the policy's joint order does not match this robot's")
         return robot

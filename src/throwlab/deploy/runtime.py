@@ -35,6 +35,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from throwlab.deploy.contract import PolicyContract, load_contract
+from throwlab.robots.specs import check_actuator_model
 
 log = logging.getLogger(__name__)
 
@@ -87,6 +88,10 @@ class RobotInterface(Protocol):
     def command_release(self) -> None:
         """Open the hand (the ball leaves it about ``release_delay_s`` later)."""
         ...
+
+    # Optional: a robot may declare ``actuator_model: str`` (the name of the actuator model it
+    # is or simulates, e.g. MujocoRobot's). :func:`run_loop` then refuses a policy trained for
+    # another model before it sends a single target.
 
 
 @runtime_checkable
@@ -450,11 +455,19 @@ def run_loop(
     ticks: int,
     realtime: bool | None = None,
     on_tick=None,
+    allow_actuator_mismatch: bool = False,
 ) -> LoopStats:
     """Run ``ticks`` control periods. ``realtime`` None: real time unless the robot is a SteppedRobot.
 
     ``on_tick(tick, output)`` is called after each tick's targets are written (e.g. to record).
+    A robot that declares an ``actuator_model`` other than the contract's is refused (ValueError,
+    before any target is written) unless ``allow_actuator_mismatch``.
     """
+    declared = getattr(robot, "actuator_model", None)
+    if isinstance(declared, str):
+        check_actuator_model(
+            controller.contract.actuator_model, declared, what="the policy", allow_mismatch=allow_actuator_mismatch
+        )
     period = controller.period_s
     stepped = isinstance(robot, SteppedRobot)
     realtime = (not stepped) if realtime is None else realtime

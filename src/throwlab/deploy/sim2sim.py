@@ -119,6 +119,7 @@ def run_throw(
     joint_pos_offset_rad: np.ndarray | None = None,
     record: bool = False,
     until_landed: bool = False,
+    allow_actuator_mismatch: bool = False,
 ) -> ThrowRecord:
     """One throw from the home pose at ``target`` (θ̃, φ rad, r m).
 
@@ -144,7 +145,9 @@ def run_throw(
                 rec.release_tick = tick
 
     for tick in range(max_ticks):
-        run_loop(robot, controller, ticks=1, realtime=False, on_tick=on_tick)
+        run_loop(
+            robot, controller, ticks=1, realtime=False, on_tick=on_tick, allow_actuator_mismatch=allow_actuator_mismatch
+        )
         rec.ticks = tick + 1
         scorer.update(tick)
         rec.max_tilt_rad = max(rec.max_tilt_rad, tilt_rad(robot.read_state().projected_gravity_b))
@@ -201,11 +204,16 @@ def sim_to_sim(
     num_episodes: int = 50,
     seed: int = 10_000,
     safety: SafetyCfg | None = None,
+    actuator_model: str | None = None,
+    allow_actuator_mismatch: bool = False,
 ) -> SimToSimResult:
-    """``throwlab eval`` (domain randomisation off) vs the exported policy on MujocoRobot, same targets."""
+    """``throwlab eval`` (domain randomisation off) vs the exported policy on MujocoRobot, same targets.
+
+    Both run on the policy's actuator model, or on ``actuator_model`` (a mismatch needs the flag).
+    """
     from throwlab.evaluate import evaluate_episodes
     from throwlab.export import export_policy, policy_fingerprint
-    from throwlab.policies import load_policy
+    from throwlab.policies import load_policy, on_actuator_model
 
     policy = load_policy(policy_name_or_path)
     if export_dir is None:
@@ -216,11 +224,20 @@ def sim_to_sim(
         raise ValueError(
             f"{export_dir} holds an export of another policy (preset {contract.preset!r}); export this one"
         )
-    rec = evaluate_episodes(policy, num_episodes=num_episodes, seed=seed, domain_randomization=False)
+    robot = MujocoRobot.from_contract(
+        contract, actuator_model=actuator_model, allow_actuator_mismatch=allow_actuator_mismatch
+    )
+    simulated = on_actuator_model(policy, actuator_model, allow_mismatch=allow_actuator_mismatch)
+    rec = evaluate_episodes(simulated, num_episodes=num_episodes, seed=seed, domain_randomization=False)
     controller = load_exported(export_dir, safety=safety, seed=seed)
-    robot = MujocoRobot.from_contract(contract)
     throws = [
-        run_throw(robot, controller, tuple(float(v) for v in cmd), stability_wait_s=rec.stability_wait_s)
+        run_throw(
+            robot,
+            controller,
+            tuple(float(v) for v in cmd),
+            stability_wait_s=rec.stability_wait_s,
+            allow_actuator_mismatch=allow_actuator_mismatch,
+        )
         for cmd in rec.command
     ]
     deploy_e = np.array([t.throw_error_m for t in throws])

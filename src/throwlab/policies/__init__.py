@@ -17,6 +17,7 @@ from typing import Any
 import torch
 from tensordict import TensorDict
 
+from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.tasks.throw import ThrowEnvCfg
 
 FORMAT = "throwlab-policy-1"
@@ -73,6 +74,24 @@ def save_policy(path: str | Path, runner, env, difficulty: dict[str, Any], meta:
     torch.save(data, tmp)
     tmp.replace(path)
     return path
+
+
+def on_actuator_model(policy: Policy, actuator_model: str | None, *, allow_mismatch: bool = False) -> Policy:
+    """The policy set to run on ``actuator_model`` (None: its own, the policy itself).
+
+    Another model than the one it was trained with is a different robot: refused with a one-line
+    error unless ``allow_mismatch`` (then warned). The trained model stays in ``meta``.
+    """
+    trained = policy.env_cfg.resolved_actuator_model
+    if actuator_model is None or actuator_model == trained:
+        return policy
+    get_robot_spec(policy.env_cfg.robot, actuator_model)  # a model the robot has
+    check_actuator_model(trained, actuator_model, what="the policy", allow_mismatch=allow_mismatch)
+    return dataclasses.replace(
+        policy,
+        env_cfg=dataclasses.replace(policy.env_cfg, actuator_model=actuator_model),
+        meta={**policy.meta, "trained_actuator_model": trained},
+    )
 
 
 def shipped_path(name: str) -> Path:

@@ -2,12 +2,14 @@
 
 The loader adds, from the spec:
 
-* one native MuJoCo ``dcmotor`` actuator per actuated joint. With ``input="pos"``, controller
-  gains (kp, kd) in torque space, nominal (V, tau_s, omega_0), Vmax = V and saturation tau_c,
-  MuJoCo's DC motor delivers ``clip(clip(kp (q* - q) - kd qdot, tau_s(-1 - qdot/omega_0),
-  tau_s(1 - qdot/omega_0)), -tau_c, tau_c)``, which equals Isaac Lab's ``DCMotor`` at every
-  (q, qdot) (:func:`throwlab.sim.actuators.dc_motor_torque` is the reference; the tests compare
-  the two). It is evaluated inside every physics step, at the physics rate.
+* one native MuJoCo actuator per actuated joint, from the spec's actuator model. A DC motor
+  (finite no-load speed) is a ``dcmotor``: with ``input="pos"``, controller gains (kp, kd) in
+  torque space, nominal (V, tau_s, omega_0), Vmax = V and saturation tau_c, MuJoCo's DC motor
+  delivers ``clip(clip(kp (q* - q) - kd qdot, tau_s(-1 - qdot/omega_0), tau_s(1 - qdot/omega_0)),
+  -tau_c, tau_c)``, which equals Isaac Lab's ``DCMotor`` at every (q, qdot). A torque-limited drive
+  (no speed cap, Isaac Lab's implicit actuator) is a position servo ``kp (q* - q) - kd qdot`` with
+  force range ±tau_c. :func:`throwlab.sim.actuators.dc_motor_torque` is the reference of both; the
+  tests compare. Either is evaluated inside every physics step, at the physics rate.
 * a ``home`` keyframe: the home joint targets, the base lifted so the feet touch the floor,
   then settled for ``settle_s`` seconds under PD at zero action, so that a reset starts at rest
   rather than dropping onto the floor. The ball is placed at the hand site and its hold constraint is on.
@@ -22,7 +24,7 @@ import functools
 import mujoco
 import numpy as np
 
-from throwlab.robots.specs import ROBOTS, RobotSpec, get_robot_spec
+from throwlab.robots.specs import ACTUATOR_MODELS, ROBOTS, RobotSpec, get_robot_spec
 
 # Any positive terminal voltage gives the same torque-speed line; only K = V/omega_0 and
 # R = K V / tau_s enter, and the controller's Vmax clamp is set to the same V.
@@ -39,6 +41,11 @@ def _add_actuators(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
         act.name = joint
         act.target = joint
         act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        if not motor.speed_capped:
+            act.set_to_position(kp=drive.kp_nm_per_rad, kv=drive.kd_nms_per_rad)
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.forcerange = [-motor.continuous_torque_nm, motor.continuous_torque_nm]
+            continue
         act.set_to_dcmotor(
             motorconst=[0.0, 0.0],
             resistance=0.0,
@@ -152,19 +159,25 @@ def _build_xml(robot: RobotSpec, settle_s: float) -> str:
 
 
 @functools.lru_cache(maxsize=8)
-def _registered_xml(robot_name: str, settle_s: float) -> str:
-    return _build_xml(get_robot_spec(robot_name), settle_s)
+def _registered_xml(robot_name: str, actuator_model: str, settle_s: float) -> str:
+    return _build_xml(get_robot_spec(robot_name, actuator_model), settle_s)
+
+
+def _is_registered(robot: RobotSpec) -> bool:
+    if robot.name not in ROBOTS or robot.actuator_model not in ACTUATOR_MODELS[robot.name]:
+        return False
+    return robot == get_robot_spec(robot.name, robot.actuator_model)
 
 
 def load_model(robot: RobotSpec | str, *, settle_s: float = 5.0) -> mujoco.MjModel:
     """Compile the robot's MJCF with its actuators and ``home`` keyframe (ball hold active).
 
-    Registered specs are compiled (and settled) once per process; a modified spec, e.g. from
-    ``dataclasses.replace``, is compiled afresh.
+    Registered specs (any registered actuator model) are compiled (and settled) once per process;
+    a modified spec, e.g. from ``dataclasses.replace``, is compiled afresh.
     """
     robot = get_robot_spec(robot) if isinstance(robot, str) else robot
-    if robot == ROBOTS.get(robot.name):
-        xml = _registered_xml(robot.name, float(settle_s))
+    if _is_registered(robot):
+        xml = _registered_xml(robot.name, robot.actuator_model, float(settle_s))
     else:
         xml = _build_xml(robot, float(settle_s))
     model = mujoco.MjModel.from_xml_string(xml)  # names were checked by _build_xml

@@ -1,33 +1,60 @@
-"""Robot specifications: joint groups, home pose, PD gains and DC-motor parameters per robot.
+"""Robot specifications: joint groups, home pose, PD gains and actuator models per robot.
 
 A :class:`RobotSpec` is the single source of the numbers that the MJCF files leave out: the
-loader (:mod:`throwlab.robots.loader`) adds one native MuJoCo ``dcmotor`` actuator per entry of
+loader (:mod:`throwlab.robots.loader`) adds one native MuJoCo actuator per entry of
 ``actuated_joints`` from these numbers and a ``home`` keyframe from ``home_joint_pos``.
+
+Each robot has named **actuator models** (:data:`ACTUATOR_MODELS`): the PD gains and motor of
+every joint, one declaration per model. ``paper`` — the default — is what the paper's Isaac Lab
+setup simulated; the quadruped also has ``gen3-rated``, its arm at the real Kinova Gen3's rated
+joint speeds. A spec carries the name of its model (:attr:`RobotSpec.actuator_model`), and
+:func:`get_robot_spec` builds the spec of any registered (robot, model) pair. The fidelity
+review of every actuator — the paper's setup, ours, the sources and where they differ — is in
+``docs/actuators.md``.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
+import sys
 from dataclasses import dataclass, field
 from importlib import resources
 
 
 @dataclass(frozen=True, kw_only=True)
 class DCMotorParams:
-    """Isaac Lab ``DCMotor`` parameters of one joint, at the joint (after the gearbox)."""
+    """Isaac Lab ``DCMotor`` parameters of one joint, at the joint (after the gearbox).
+
+    ``no_load_speed_rad_s = inf`` with ``stall_torque_nm = continuous_torque_nm`` is the
+    torque-limited drive of an Isaac Lab ``ImplicitActuator``: the DC motor's torque-speed lines
+    τs(±1 − q̇/ω0) become ±τs, so τ = clip(τ_pd, ±τc) at every speed (no speed cap).
+    """
 
     stall_torque_nm: float
     """Stall torque tau_s (N*m): the torque-speed line's value at zero speed."""
     continuous_torque_nm: float
     """Continuous torque limit tau_c (N*m) ("effort_limit" in Isaac Lab)."""
     no_load_speed_rad_s: float
-    """No-load speed omega_0 (rad/s): the torque-speed line's zero ("velocity_limit")."""
+    """No-load speed omega_0 (rad/s): the torque-speed line's zero ("velocity_limit"); ``inf``: no
+    torque-speed line, the torque is clipped at ±tau_c whatever the speed."""
     source: str
     """Where the numbers come from."""
 
     def __post_init__(self) -> None:
-        if min(self.stall_torque_nm, self.continuous_torque_nm, self.no_load_speed_rad_s) <= 0:
-            raise ValueError(f"DC motor parameters must be positive, got {self}")
+        values = (self.stall_torque_nm, self.continuous_torque_nm, self.no_load_speed_rad_s)
+        if not (min(values) > 0 and math.isfinite(self.stall_torque_nm) and math.isfinite(self.continuous_torque_nm)):
+            raise ValueError(f"DC motor torques must be finite and > 0 and the no-load speed > 0, got {self}")
+        if not self.speed_capped and self.stall_torque_nm != self.continuous_torque_nm:
+            raise ValueError(
+                f"a torque-limited drive (no_load_speed_rad_s=inf) needs stall = continuous torque, got {self}"
+            )
+
+    @property
+    def speed_capped(self) -> bool:
+        """False for a torque-limited drive (``no_load_speed_rad_s = inf``)."""
+        return math.isfinite(self.no_load_speed_rad_s)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -39,6 +66,18 @@ class JointDrive:
     kd_nms_per_rad: float
     """Velocity gain (N*m*s/rad)."""
     motor: DCMotorParams
+
+
+@dataclass(frozen=True, kw_only=True)
+class ActuatorModel:
+    """One named way of simulating every actuated joint of a robot."""
+
+    name: str
+    """Registry name, recorded in runs, policy files and exports (e.g. ``paper``)."""
+    description: str
+    """What it models, in one sentence."""
+    drives: dict[str, JointDrive]
+    """PD gains and motor of every actuated joint."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -58,7 +97,9 @@ class RobotSpec:
     home_joint_pos: dict[str, float]
     """PD targets of the home pose (rad), for every actuated joint."""
     drives: dict[str, JointDrive]
-    """PD gains and DC motor of every actuated joint."""
+    """PD gains and DC motor of every actuated joint (those of ``actuator_model``)."""
+    actuator_model: str
+    """Name of the actuator model ``drives`` come from (:data:`ACTUATOR_MODELS`)."""
     base_body: str
     """The floating base body (the IMU is on it)."""
     hand_site: str
@@ -115,21 +156,38 @@ _ANYDRIVE = DCMotorParams(
     no_load_speed_rad_s=7.5,
     source="Isaac Lab ANYDRIVE_3_SIMPLE_ACTUATOR_CFG (DCMotorCfg for ANYmal C/D legs)",
 )
-# Kinova Gen3 efforts are the URDF's (39 N*m large, 9 N*m small joints). Its rated joint speeds
-# (1.40 / 1.22 rad/s) cap the hand near 1.5 m/s, less than the ~5.5 m/s the paper's shortest
-# (3 m) throw needs, let alone its 35 m throws; the paper's simulated arm was therefore far
-# faster than the real one. We take 10 / 12 rad/s no-load speeds, documented as our choice.
-_KINOVA_LARGE = DCMotorParams(
+# The paper's arm: Isaac Lab's Kinova Gen3 asset drives it with an ImplicitActuatorCfg (effort
+# limits 39 / 9 N*m, the URDF's) and Isaac Lab does not apply velocity_limit to implicit actuators
+# in simulation (isaaclab/actuators/actuator_pd.py; IsaacLab #1284, PRs #1873 and #2952), so the
+# simulated arm was limited by its 20/1 PD gains and its torque limits alone.
+_KINOVA_LARGE_PAPER = DCMotorParams(
     stall_torque_nm=39.0,
     continuous_torque_nm=39.0,
-    no_load_speed_rad_s=10.0,
-    source="torque: ros_kortex Gen3 6-DoF URDF effort 39 N*m; speed: throwlab choice (see specs.py)",
+    no_load_speed_rad_s=math.inf,
+    source="Isaac Lab KINOVA_GEN3 ImplicitActuatorCfg: effort 39 N*m (ros_kortex Gen3 6-DoF URDF), no speed cap",
 )
-_KINOVA_SMALL = DCMotorParams(
+_KINOVA_SMALL_PAPER = DCMotorParams(
     stall_torque_nm=9.0,
     continuous_torque_nm=9.0,
-    no_load_speed_rad_s=12.0,
-    source="torque: ros_kortex Gen3 6-DoF URDF effort 9 N*m; speed: throwlab choice (see specs.py)",
+    no_load_speed_rad_s=math.inf,
+    source="Isaac Lab KINOVA_GEN3 ImplicitActuatorCfg: effort 9 N*m (ros_kortex Gen3 6-DoF URDF), no speed cap",
+)
+# The real Gen3's rated joint speeds, 80 / 70 deg/s = 1.3963 / 1.2217 rad/s (ros2_kortex
+# gen3_macro.xacro velocity limits), as the no-load speed of a DC-motor line through the URDF's
+# efforts: the drive gives its full effort at rest and none at the rated speed, which it cannot
+# exceed. A conservative model of a speed-limited arm (the real controller holds full torque closer
+# to its limit); it caps the hand near 1.5 m/s, so not even the paper's 3 m throw is possible.
+_KINOVA_LARGE_RATED = DCMotorParams(
+    stall_torque_nm=39.0,
+    continuous_torque_nm=39.0,
+    no_load_speed_rad_s=math.radians(80.0),
+    source="torque: ros_kortex Gen3 6-DoF URDF effort 39 N*m; speed: ros2_kortex gen3_macro.xacro 80 deg/s",
+)
+_KINOVA_SMALL_RATED = DCMotorParams(
+    stall_torque_nm=9.0,
+    continuous_torque_nm=9.0,
+    no_load_speed_rad_s=math.radians(70.0),
+    source="torque: ros_kortex Gen3 6-DoF URDF effort 9 N*m; speed: ros2_kortex gen3_macro.xacro 70 deg/s",
 )
 _GRIPPER_SERVO = DCMotorParams(
     stall_torque_nm=4.1,
@@ -163,6 +221,37 @@ _QUAD_HOME = {
     "finger_1": 0.6,  # closed around the ball
 }
 
+
+def _quadruped_drives(kinova_large: DCMotorParams, kinova_small: DCMotorParams) -> dict[str, JointDrive]:
+    """PD 80/1 legs (ANYdrive DC motors), 20/1 arm (the given Kinova drives), gripper servo."""
+    return {
+        **{j: JointDrive(kp_nm_per_rad=80.0, kd_nms_per_rad=1.0, motor=_ANYDRIVE) for j in _QUAD_LEGS},
+        **{
+            j: JointDrive(kp_nm_per_rad=20.0, kd_nms_per_rad=1.0, motor=kinova_large)
+            for j in ("joint_1", "joint_2", "joint_3")
+        },
+        **{
+            j: JointDrive(kp_nm_per_rad=20.0, kd_nms_per_rad=1.0, motor=kinova_small)
+            for j in ("joint_4", "joint_5", "joint_6")
+        },
+        "finger_1": JointDrive(kp_nm_per_rad=20.0, kd_nms_per_rad=1.0, motor=_GRIPPER_SERVO),
+    }
+
+
+_QUAD_MODELS = (
+    ActuatorModel(
+        name="paper",
+        description="the paper's Isaac Lab setup: ANYdrive DC-motor legs, a torque-limited arm (39 / 9 N*m, "
+        "no speed cap, Isaac Lab's implicit actuator)",
+        drives=_quadruped_drives(_KINOVA_LARGE_PAPER, _KINOVA_SMALL_PAPER),
+    ),
+    ActuatorModel(
+        name="gen3-rated",
+        description="the real Kinova Gen3's rated joint speeds (1.40 / 1.22 rad/s) as DC-motor no-load speeds",
+        drives=_quadruped_drives(_KINOVA_LARGE_RATED, _KINOVA_SMALL_RATED),
+    ),
+)
+
 QUADRUPED_ARM = RobotSpec(
     name="quadruped_arm",
     mjcf_file="quadruped_arm.xml",
@@ -170,18 +259,8 @@ QUADRUPED_ARM = RobotSpec(
     arm_joints=_QUAD_ARM,
     hand_joints=("finger_1",),
     home_joint_pos=_QUAD_HOME,
-    drives={
-        **{j: JointDrive(kp_nm_per_rad=80.0, kd_nms_per_rad=1.0, motor=_ANYDRIVE) for j in _QUAD_LEGS},
-        **{
-            j: JointDrive(kp_nm_per_rad=20.0, kd_nms_per_rad=1.0, motor=_KINOVA_LARGE)
-            for j in ("joint_1", "joint_2", "joint_3")
-        },
-        **{
-            j: JointDrive(kp_nm_per_rad=20.0, kd_nms_per_rad=1.0, motor=_KINOVA_SMALL)
-            for j in ("joint_4", "joint_5", "joint_6")
-        },
-        "finger_1": JointDrive(kp_nm_per_rad=20.0, kd_nms_per_rad=1.0, motor=_GRIPPER_SERVO),
-    },
+    drives=_QUAD_MODELS[0].drives,
+    actuator_model=_QUAD_MODELS[0].name,
     base_body="base",
     hand_site="hand",
     hand_body="gripper",
@@ -236,6 +315,21 @@ _HUM_HOME = {
     "finger_1": 0.5,  # closed around the ball
 }
 
+_HUM_MODELS = (
+    ActuatorModel(
+        name="paper",
+        description="the paper's setup: mini-cheetah DC motors (Isaac Lab DCMotor), PD 40/1 legs and 10/1 arms",
+        drives={
+            **{j: JointDrive(kp_nm_per_rad=40.0, kd_nms_per_rad=1.0, motor=_CHEETAH) for j in _HUM_LEGS},
+            **{
+                j: JointDrive(kp_nm_per_rad=10.0, kd_nms_per_rad=1.0, motor=_CHEETAH)
+                for j in _HUM_LEFT_ARM + _HUM_RIGHT_ARM
+            },
+            "finger_1": JointDrive(kp_nm_per_rad=10.0, kd_nms_per_rad=0.1, motor=_HAND_SERVO),
+        },
+    ),
+)
+
 HUMANOID = RobotSpec(
     name="humanoid",
     mjcf_file="humanoid.xml",
@@ -244,14 +338,8 @@ HUMANOID = RobotSpec(
     arm_joints=_HUM_RIGHT_ARM,
     hand_joints=("finger_1",),
     home_joint_pos=_HUM_HOME,
-    drives={
-        **{j: JointDrive(kp_nm_per_rad=40.0, kd_nms_per_rad=1.0, motor=_CHEETAH) for j in _HUM_LEGS},
-        **{
-            j: JointDrive(kp_nm_per_rad=10.0, kd_nms_per_rad=1.0, motor=_CHEETAH)
-            for j in _HUM_LEFT_ARM + _HUM_RIGHT_ARM
-        },
-        "finger_1": JointDrive(kp_nm_per_rad=10.0, kd_nms_per_rad=0.1, motor=_HAND_SERVO),
-    },
+    drives=_HUM_MODELS[0].drives,
+    actuator_model=_HUM_MODELS[0].name,
     base_body="torso",
     hand_site="hand",
     hand_body="right_hand",
@@ -265,11 +353,60 @@ HUMANOID = RobotSpec(
 )
 
 ROBOTS: dict[str, RobotSpec] = {spec.name: spec for spec in (QUADRUPED_ARM, HUMANOID)}
+"""Every robot with its default actuator model (``paper``)."""
+
+ACTUATOR_MODELS: dict[str, dict[str, ActuatorModel]] = {
+    "quadruped_arm": {m.name: m for m in _QUAD_MODELS},
+    "humanoid": {m.name: m for m in _HUM_MODELS},
+}
+"""Per robot, its actuator models by name; the first is the default."""
+
+UNRECORDED_ACTUATOR_MODEL: dict[str, str | None] = {"quadruped_arm": None, "humanoid": "paper"}
+"""The model of a run, policy file or export written before actuator models were recorded: the
+humanoid's drives never changed (``paper``); the quadruped's arm then had 10 / 12 rad/s no-load
+speeds, a throwlab choice that modelled no real or simulated arm and was retired (None)."""
 
 
-def get_robot_spec(name: str) -> RobotSpec:
-    """The spec registered under ``name``; a clear error for an unknown robot."""
+def actuator_model_names(robot: str) -> tuple[str, ...]:
+    return tuple(ACTUATOR_MODELS[get_robot_spec(robot).name])
+
+
+def get_robot_spec(name: str, actuator_model: str | None = None) -> RobotSpec:
+    """The spec registered under ``name`` with the named actuator model (None: the default).
+
+    A clear one-line error for an unknown robot or a model the robot does not have.
+    """
     try:
-        return ROBOTS[name]
+        spec = ROBOTS[name]
     except KeyError:
         raise ValueError(f"unknown robot {name!r}; choose one of: {', '.join(ROBOTS)}") from None
+    if actuator_model is None or actuator_model == spec.actuator_model:
+        return spec
+    return _with_model(name, actuator_model)
+
+
+@functools.cache
+def _with_model(name: str, actuator_model: str) -> RobotSpec:
+    models = ACTUATOR_MODELS[name]
+    if actuator_model not in models:
+        raise ValueError(f"unknown actuator model {actuator_model!r} for {name}; choose one of: {', '.join(models)}")
+    model = models[actuator_model]
+    return dataclasses.replace(ROBOTS[name], drives=model.drives, actuator_model=model.name)
+
+
+def check_actuator_model(trained: str, simulated: str, *, what: str, allow_mismatch: bool = False) -> None:
+    """Refuse to run something made for one actuator model on another (unless explicitly allowed).
+
+    ``trained``: the model a policy (or env config) was made for; ``simulated``: the simulator's or
+    robot's. A mismatch is a different robot, so it is never silent: a one-line error, or with
+    ``allow_mismatch`` a one-line warning on stderr.
+    """
+    if trained == simulated:
+        return
+    message = (
+        f"{what} was made for the actuator model {trained!r} but would run on {simulated!r}; "
+        "that is a different robot (pass --allow-actuator-mismatch to do it anyway)"
+    )
+    if not allow_mismatch:
+        raise ValueError(message)
+    print(f"warning: {message.split(' (pass')[0]}", file=sys.stderr)

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from throwlab.robots.specs import ROBOTS
+from throwlab.robots.specs import ROBOTS, UNRECORDED_ACTUATOR_MODEL, get_robot_spec
 from throwlab.sim import BACKENDS
 
 Task = Literal["distance", "general"]
@@ -82,6 +82,9 @@ class ThrowEnvCfg:
 
     robot: str = "quadruped_arm"
     """Robot (``quadruped_arm`` | ``humanoid``)."""
+    actuator_model: str | None = None
+    """The robot's actuator model (:data:`throwlab.robots.specs.ACTUATOR_MODELS`: ``paper``, or the
+    quadruped's ``gen3-rated``); None: the robot's default, ``paper``. Recorded resolved."""
     task: Task = "distance"
     """``distance``: targets on the ground straight ahead (θ̃ = φ = 0); ``general``: anywhere in the
     hemisphere, θ̃ ∈ ``theta_tilde_range``, φ ∈ ``phi_range_rad``."""
@@ -170,6 +173,7 @@ class ThrowEnvCfg:
     def __post_init__(self) -> None:
         if self.robot not in ROBOTS:
             raise ValueError(f"unknown robot {self.robot!r}; choose one of: {', '.join(ROBOTS)}")
+        get_robot_spec(self.robot, self.actuator_model)  # a one-line error for a model the robot lacks
         if self.task not in ("distance", "general"):
             raise ValueError(f"unknown task {self.task!r}; choose 'distance' or 'general'")
         if self.body_mode not in ("full", "arm"):
@@ -208,10 +212,14 @@ class ThrowEnvCfg:
     def resolved_rewards(self) -> RewardWeights:
         return self.rewards if self.rewards is not None else default_reward_weights(self.robot)
 
+    @property
+    def resolved_actuator_model(self) -> str:
+        return get_robot_spec(self.robot, self.actuator_model).actuator_model
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict with the defaults that depend on the robot filled in."""
-        out = dataclasses.asdict(dataclasses.replace(self, rewards=self.resolved_rewards))
-        return out
+        resolved = dataclasses.replace(self, rewards=self.resolved_rewards, actuator_model=self.resolved_actuator_model)
+        return dataclasses.asdict(resolved)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ThrowEnvCfg:
@@ -221,6 +229,8 @@ class ThrowEnvCfg:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown ThrowEnvCfg keys: {', '.join(unknown)}")
+        if "actuator_model" not in data:
+            data["actuator_model"] = unrecorded_actuator_model(str(data.get("robot", "quadruped_arm")))
         if isinstance(data.get("rewards"), dict):
             data["rewards"] = RewardWeights(**data["rewards"])
         if isinstance(data.get("domain_randomization"), dict):
@@ -229,6 +239,19 @@ class ThrowEnvCfg:
             if isinstance(data.get(key), list):
                 data[key] = tuple(data[key])
         return cls(**data)
+
+
+def unrecorded_actuator_model(robot: str) -> str:
+    """The actuator model of a file written before models were recorded, or a one-line error."""
+    get_robot_spec(robot)
+    model = UNRECORDED_ACTUATOR_MODEL[robot]
+    if model is None:
+        raise ValueError(
+            f"this {robot} file (run config, policy or export) predates recorded actuator models: it was trained with throwlab's "
+            "retired 10 / 12 rad/s Kinova arm, which no simulator here runs any more; retrain it "
+            "(the default arm is now 'paper', the paper's torque-limited arm)"
+        )
+    return model
 
 
 def check_r_range(r_range_m: tuple[float, float]) -> None:

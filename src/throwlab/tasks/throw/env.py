@@ -32,7 +32,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from throwlab import ballistics
-from throwlab.robots.specs import get_robot_spec
+from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import Simulator, make_simulator
 from throwlab.targets import sample_distance_targets, sample_general_targets, target_position_w
 from throwlab.tasks.throw import observations as obs_terms
@@ -141,7 +141,7 @@ class ThrowEnv(VecEnv):
 
     def __init__(self, cfg: ThrowEnvCfg, sim: Simulator | None = None) -> None:
         self.cfg = cfg
-        self.robot = get_robot_spec(cfg.robot)
+        self.robot = get_robot_spec(cfg.robot, cfg.actuator_model)
         self.sim = (
             sim
             if sim is not None
@@ -151,6 +151,7 @@ class ThrowEnv(VecEnv):
         )
         if self.sim.num_envs != cfg.num_envs or self.sim.robot.name != cfg.robot:
             raise ValueError("the simulator's robot and number of envs must match the config")
+        check_actuator_model(cfg.resolved_actuator_model, self.sim.robot.actuator_model, what="the env")
         self.num_envs = cfg.num_envs
         self.device = self.sim.device
         self.generator = torch.Generator(device="cpu").manual_seed(cfg.seed)

@@ -1,0 +1,144 @@
+"""Actuator models as a recorded choice: every run, policy file and export names its model, and
+running a policy on another model than it was trained with is refused unless explicitly allowed."""
+
+import json
+
+import pytest
+import torch
+
+from throwlab.cli import main
+from throwlab.deploy import load_exported, run_loop
+from throwlab.deploy.contract import load_contract
+from throwlab.deploy.mujoco_robot import MujocoRobot
+from throwlab.export import export_policy
+from throwlab.policies import load_policy, on_actuator_model
+from throwlab.reproduce import recorded_actuator_model
+from throwlab.robots.specs import get_robot_spec
+from throwlab.sim import make_simulator
+from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
+from throwlab.train import make_preset
+
+
+def test_configs_record_the_resolved_actuator_model():
+    assert ThrowEnvCfg().to_dict()["actuator_model"] == "paper"
+    assert ThrowEnvCfg(actuator_model="gen3-rated").to_dict()["actuator_model"] == "gen3-rated"
+    assert make_preset("quadruped_arm-general-full", actuator_model="gen3-rated").to_dict()["env"][
+        "actuator_model"
+    ] == ("gen3-rated")
+    assert ThrowEnvCfg.from_dict(ThrowEnvCfg(actuator_model="gen3-rated").to_dict()).actuator_model == "gen3-rated"
+    with pytest.raises(ValueError, match="unknown actuator model 'gen3-rated' for humanoid"):
+        ThrowEnvCfg(robot="humanoid", actuator_model="gen3-rated")
+
+
+def test_files_from_before_models_were_recorded():
+    old_humanoid = ThrowEnvCfg(robot="humanoid").to_dict()
+    del old_humanoid["actuator_model"]
+    # The humanoid's drives never changed: such a file is the paper model.
+    assert ThrowEnvCfg.from_dict(old_humanoid).resolved_actuator_model == "paper"
+    old_quadruped = ThrowEnvCfg().to_dict()
+    del old_quadruped["actuator_model"]
+    # The quadruped's arm then was the retired 10 / 12 rad/s one: refused, never silently 'paper'.
+    with pytest.raises(ValueError, match="retired 10 / 12 rad/s Kinova arm"):
+        ThrowEnvCfg.from_dict(old_quadruped)
+    assert recorded_actuator_model({"mean": {"mean_throw_error_m": 1.0}}, "quadruped_arm") is None
+    assert recorded_actuator_model({"mean": {"actuator_model": "paper"}}, "quadruped_arm") == "paper"
+    assert recorded_actuator_model({"env": {"robot": "humanoid"}}, "humanoid") == "paper"
+
+
+def test_env_refuses_a_simulator_of_another_model():
+    cfg = ThrowEnvCfg(num_envs=2)
+    sim = make_simulator("mujoco_cpu", get_robot_spec("quadruped_arm", "gen3-rated"), 2, num_threads=1)
+    with pytest.raises(ValueError, match="made for the actuator model 'paper' but would run on 'gen3-rated'"):
+        ThrowEnv(cfg, sim=sim)
+    env = ThrowEnv(ThrowEnvCfg(num_envs=2, actuator_model="gen3-rated"), sim=sim)
+    assert env.robot.actuator_model == "gen3-rated"
+
+
+def test_the_two_quadruped_models_are_different_robots():
+    """Same targets, same actions: the torque-limited arm moves the hand far faster than the rated one."""
+    speeds = {}
+    for model in ("paper", "gen3-rated"):
+        env = ThrowEnv(ThrowEnvCfg(num_envs=4, seed=1, actuator_model=model))
+        env.reset()
+        column = list(env.action_joint_names).index("joint_2")
+        action = torch.zeros(4, env.num_actions)
+        action[:, column] = 3.0  # swing the shoulder by +1.5 rad
+        top = 0.0
+        for _ in range(15):
+            env.step(action)
+            top = max(top, float(env.sim.state.joint_vel[:, env.action_joint_ids[column]].abs().max()))
+        speeds[model] = top
+    # Past its 80 deg/s (1.40 rad/s) no-load speed the rated motor only brakes; gravity can carry the
+    # arm a little beyond it, never past the corner 2 · 1.40 rad/s where braking reaches its limit.
+    assert speeds["gen3-rated"] < 2 * 1.3963
+    assert speeds["paper"] > 2 * speeds["gen3-rated"]
+
+
+def test_policy_on_another_model_needs_the_override(capsys):
+    policy = load_policy("quadruped_arm-distance-4m")
+    assert policy.env_cfg.resolved_actuator_model == "paper"
+    assert on_actuator_model(policy, None) is policy and on_actuator_model(policy, "paper") is policy
+    with pytest.raises(ValueError, match="--allow-actuator-mismatch"):
+        on_actuator_model(policy, "gen3-rated")
+    moved = on_actuator_model(policy, "gen3-rated", allow_mismatch=True)
+    assert moved.env_cfg.actuator_model == "gen3-rated" and moved.meta["trained_actuator_model"] == "paper"
+    assert "warning:" in capsys.readouterr().err
+    # The CLI: a one-line error without the flag, an evaluation on the other model with it.
+    args = ["eval", "--policy", "quadruped_arm-distance-4m", "--episodes", "2", "--actions", "mean"]
+    assert main([*args, "--actuator-model", "gen3-rated"]) == 2
+    assert "--allow-actuator-mismatch" in capsys.readouterr().err
+    assert main([*args, "--actuator-model", "gen3-rated", "--allow-actuator-mismatch"]) == 0
+    assert "actuators gen3-rated" in capsys.readouterr().out
+
+
+def test_export_records_the_model_and_deploy_refuses_another(tmp_path):
+    export_policy("quadruped_arm-distance-4m", tmp_path)
+    contract = load_contract(tmp_path)
+    meta = json.loads((tmp_path / "metadata.json").read_text())
+    assert contract.actuator_model == meta["actuator_model"] == "paper"
+    # The paper arm is torque-limited: JSON null for "no speed cap"; the legs keep their DC motor line.
+    assert meta["dc_motors"]["joint_2"] == {
+        "stall_torque_nm": 39.0,
+        "continuous_torque_nm": 39.0,
+        "no_load_speed_rad_s": None,
+    }
+    assert meta["dc_motors"]["LF_KFE"]["no_load_speed_rad_s"] == 7.5
+    with pytest.raises(ValueError, match="made for the actuator model 'paper' but would run on 'gen3-rated'"):
+        MujocoRobot.from_contract(contract, actuator_model="gen3-rated")
+    # A robot that declares another model is refused by the loop before any target is written.
+    controller = load_exported(tmp_path)
+    robot = MujocoRobot("quadruped_arm", actuator_model="gen3-rated")
+    before = robot.sim.state.joint_pos.clone()
+    with pytest.raises(ValueError, match="another actuator model|would run on 'gen3-rated'"):
+        run_loop(robot, controller, ticks=3, realtime=False)
+    assert torch.equal(robot.sim.state.joint_pos, before)
+    stats = run_loop(robot, controller, ticks=3, realtime=False, allow_actuator_mismatch=True)
+    assert stats.ticks == 3
+    # An export from before models were recorded lacks the key: a one-line error.
+    del meta["actuator_model"]
+    (tmp_path / "metadata.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="metadata lacks actuator_model"):
+        load_contract(tmp_path)
+
+
+def test_reproduce_retires_results_of_another_actuator_model(tmp_path):
+    from throwlab.reproduce import _retire_stale
+
+    evals = tmp_path / "evals"
+    evals.mkdir()
+    old_quad = evals / "quadruped_arm-distance14-full-s0.json"
+    old_quad.write_text(json.dumps({"mean": {"mean_throw_error_m": 9.2}}))  # before models were recorded
+    new_quad = evals / "quadruped_arm-distance3-full-s0.json"
+    new_quad.write_text(json.dumps({"mean": {"mean_throw_error_m": 0.2, "actuator_model": "paper"}}))
+    old_hum = evals / "humanoid-distance4-full-s0.json"
+    old_hum.write_text(json.dumps({"mean": {"mean_throw_error_m": 0.2}}))
+    run = tmp_path / "runs" / "quadruped_arm-distance14-full-s0"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps({"env": {"robot": "quadruped_arm", "actuator_model": "gen3-rated"}}))
+    lines = []
+    _retire_stale([old_quad, new_quad], run, "quadruped_arm", tmp_path, lines.append)
+    _retire_stale([old_hum], None, "humanoid", tmp_path, lines.append)
+    assert not old_quad.exists() and (evals / "stale" / old_quad.name).exists()
+    assert not run.exists() and (tmp_path / "runs" / "stale" / run.name / "config.json").exists()
+    assert new_quad.exists() and old_hum.exists()
+    assert len(lines) == 2 and all("another actuator model than 'paper'" in line for line in lines)
