@@ -367,10 +367,6 @@ humanoid's drives never changed (``paper``); the quadruped's arm then had 10 / 1
 speeds, a throwlab choice that modelled no real or simulated arm and was retired (None)."""
 
 
-def actuator_model_names(robot: str) -> tuple[str, ...]:
-    return tuple(ACTUATOR_MODELS[get_robot_spec(robot).name])
-
-
 def get_robot_spec(name: str, actuator_model: str | None = None) -> RobotSpec:
     """The spec registered under ``name`` with the named actuator model (None: the default).
 
