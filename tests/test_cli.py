@@ -1,5 +1,8 @@
 """The command line, run as a user would (in-process)."""
 
+import dataclasses
+import json
+
 import pytest
 
 from throwlab.cli import main
@@ -52,3 +55,40 @@ def test_bench_train_reports_when_the_target_is_not_reached(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "bench train: quadruped_arm-distance-full, 16 envs" in out
     assert "not reached in 2 iterations" in out and "PPO update:" in out
+
+
+def test_bench_train_general_evaluates_on_the_paper_range_and_writes_the_curve(tmp_path, capsys):
+    import csv
+
+    run = tmp_path / "g"
+    args = ["bench", "train", "--task", "general", "--robot", "humanoid", "--num-envs", "16"]
+    args += ["--max-iterations", "2", "--eval-every", "1", "--run-dir", str(run)]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "bench train --task general: humanoid-general-full, 16 envs, seed 0" in out
+    assert "held-out E <= 0.9 m (mean actions) with >= 85% stable (sampled actions) on 1-5 m targets" in out
+    assert "not reached in 2 iterations" in out and "evaluations and setup" in out
+    rows = list(csv.DictReader(open(run / "eval.csv")))
+    assert len(rows) == 2 and all(0.0 <= float(r["sampled_stability"]) <= 1.0 for r in rows)
+    assert all(float(r["sampled_throw_error_m"]) == float(r["sampled_throw_error_m"]) for r in rows)  # finite
+    assert (run / "bench_curve.png").stat().st_size > 10_000
+    cfg = json.loads((run / "config.json").read_text())
+    # Evaluated on the paper's 1–5 m whatever the curriculum's range, as deployed, stability sampled.
+    assert cfg["eval_r_range_m"] == [1.0, 5.0] and cfg["eval_sampled"] and cfg["eval_deployed"]
+    assert cfg["stop"] == {
+        "throw_error_m": 0.9,
+        "stability": 0.85,
+        "require_final_difficulty": False,
+        "max_minutes": 60.0,
+    }
+
+
+def test_training_budget_stops_a_run(tmp_path):
+    from throwlab import train as tr
+
+    cfg = tr.make_preset("humanoid-general-full", num_envs=16, max_iterations=50)
+    cfg = dataclasses.replace(cfg, stop=tr.StopCfg(max_minutes=1e-6))
+    metrics = tr.train(cfg, tmp_path / "r", quiet=True)
+    assert metrics["iterations"] == 1 and metrics["stopped_early"]
+    with pytest.raises(ValueError, match="max_minutes must be > 0"):
+        tr.StopCfg(max_minutes=0)

@@ -127,34 +127,58 @@ class BenchParity:
 
 @dataclass(kw_only=True)
 class BenchTrain:
-    """Minutes and env steps until the default run first reaches 0.3 m mean error with >= 90 % stable."""
+    """Minutes and env steps until a run first meets its bar: the default 4 m run 0.3 m with >= 90 %
+    stable, or (--task general) the robot's general preset the paper's E on its general range."""
 
+    task: Literal["distance", "general"] = "distance"
+    """distance: PRESET (default the 4 m quadruped run); general: ROBOT's general full-body preset,
+    held-out E on the paper's range (quadruped 3–8 m, humanoid 1–5 m), stability with sampled actions."""
+    robot: RobotName = "quadruped_arm"
+    """--task general: the robot."""
     preset: str = "quadruped_arm-distance-full"
-    throw_error: float = 0.3
-    """Target mean throw error (m)."""
-    stability: float = 0.9
-    """Target share of stable episodes."""
+    """--task distance: the preset."""
+    throw_error: float | None = None
+    """Target mean throw error (m) (default: 0.3; general: quadruped 0.55, humanoid 0.90)."""
+    stability: float | None = None
+    """Target share of stable episodes (default: 0.9; general, sampled actions: quadruped 0.90, humanoid 0.85)."""
     max_iterations: int | None = None
-    """Iterations of the run (default: the preset's, 200); not reached by then is reported as such."""
+    """Iterations of the run (default: the preset's, 200; general: 1500); not reached by then is reported as such."""
+    minutes: float = 60.0
+    """--task general: the training budget (min, evaluations excluded)."""
+    eval_every: int | None = None
+    """Evaluate every N iterations (default: 10; general: 25)."""
     num_envs: int | None = None
     seed: int = 0
     run_dir: str | None = None
     """Keep the run here (default: a temporary directory)."""
 
     def run(self) -> None:
-        from throwlab.bench import bench_train
+        from throwlab.bench import bench_train, bench_train_general
 
-        print(
-            bench_train(
-                preset=self.preset,
+        if self.task == "general":
+            text = bench_train_general(
+                self.robot,
                 throw_error_m=self.throw_error,
                 stability=self.stability,
+                max_minutes=self.minutes,
+                max_iterations=self.max_iterations or 1500,
+                num_envs=self.num_envs,
+                seed=self.seed,
+                run_dir=self.run_dir,
+                eval_every=self.eval_every or 25,
+            )
+        else:
+            text = bench_train(
+                preset=self.preset,
+                throw_error_m=0.3 if self.throw_error is None else self.throw_error,
+                stability=0.9 if self.stability is None else self.stability,
                 max_iterations=self.max_iterations,
                 num_envs=self.num_envs,
                 seed=self.seed,
                 run_dir=self.run_dir,
+                eval_every=self.eval_every or 10,
             )
-        )
+        print(text)
 
 
 @dataclass(kw_only=True)
@@ -339,7 +363,18 @@ class Play:
 
 
 @dataclass(kw_only=True)
-class Eval:
+class ActuatorOverride:
+    """Options of the commands that can run a policy on another actuator model than its own."""
+
+    actuator_model: str | None = None
+    """Simulate another actuator model than the policy was trained with (e.g. gen3-rated); refused
+    unless --allow-actuator-mismatch (default: the policy's own)."""
+    allow_actuator_mismatch: bool = False
+    """Run a policy on another actuator model than it was trained with (a different robot)."""
+
+
+@dataclass(kw_only=True)
+class Eval(ActuatorOverride):
     """Evaluate a policy on held-out targets: E predicted and simulated, stability, failures (JSON + Markdown)."""
 
     policy: str = "quadruped_arm-distance-4m"
@@ -358,11 +393,6 @@ class Eval:
     randomization_sweep: bool = False
     """Instead: where the error comes from — mean-action evaluations with all randomisation terms,
     each term alone and none (a Markdown table; randomization_sweep.md with --out)."""
-    actuator_model: str | None = None
-    """Simulate another actuator model than the policy was trained with (e.g. gen3-rated); refused
-    unless --allow-actuator-mismatch (default: the policy's own)."""
-    allow_actuator_mismatch: bool = False
-    """Run a policy on another actuator model than it was trained with (a different robot)."""
 
     def run(self) -> None:
         import json
@@ -527,7 +557,7 @@ class Export:
 
 
 @dataclass(kw_only=True)
-class Sim2Sim:
+class Sim2Sim(ActuatorOverride):
     """Run the exported ONNX policy through the deploy runtime on MujocoRobot and compare with throwlab eval."""
 
     policy: str = "quadruped_arm-distance-4m"
@@ -537,11 +567,6 @@ class Sim2Sim:
     episodes: int = 50
     seed: int = 10_000
     """Seed of the held-out targets (the same for both)."""
-    actuator_model: str | None = None
-    """Simulate another actuator model than the policy was trained with (e.g. gen3-rated); refused
-    unless --allow-actuator-mismatch (default: the policy's own)."""
-    allow_actuator_mismatch: bool = False
-    """Run a policy on another actuator model than it was trained with (a different robot)."""
 
     def run(self) -> None:
         from throwlab.deploy.sim2sim import sim_to_sim

@@ -29,6 +29,7 @@ from rsl_rl.env import VecEnv
 
 from throwlab import curriculum as cur
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
+from throwlab.tasks.throw.cfg import check_r_range
 
 CHECKPOINT_GLOB = "model_*.pt"
 
@@ -117,6 +118,13 @@ class StopCfg:
     """... with at least this share of stable episodes ..."""
     require_final_difficulty: bool = True
     """... and the curriculum at its final difficulty (full body, final wait, full distance range)."""
+    max_minutes: float | None = None
+    """Stop once the run's training time (evaluations excluded) reaches this many minutes (a
+    wall-clock budget, e.g. ``throwlab bench train --task general``), whether or not the target was met."""
+
+    def __post_init__(self) -> None:
+        if self.max_minutes is not None and not self.max_minutes > 0:
+            raise ValueError(f"max_minutes must be > 0, got {self.max_minutes}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -143,6 +151,15 @@ class TrainCfg:
     """Episodes (held-out targets, domain randomisation on) per evaluation."""
     eval_seed: int = 20_000
     """Seed of the evaluation targets (training uses the env seed)."""
+    eval_r_range_m: tuple[float, float] | None = None
+    """Target distance range (m) of the periodic evaluation (None: the curriculum's current range;
+    the general benchmark fixes the paper's, e.g. 3–8 m for the quadruped)."""
+    eval_sampled: bool = False
+    """Also evaluate with actions sampled from the policy's Gaussian, and judge the stop target's
+    stability by them (the paper's protocol for stability)."""
+    eval_deployed: bool = False
+    """Evaluate with the privileged displacement observation replaced by noise in every env, as a
+    deployed policy sees it, even while the training's fade is still in progress."""
     notes: str = ""
     """Where this preset departs from the paper, and why."""
 
@@ -155,6 +172,8 @@ class TrainCfg:
             raise ValueError("rollout_torch_threads must be >= 1 and update_torch_threads >= 0")
         if self.eval_every < 0 or self.eval_episodes < 1:
             raise ValueError("eval_every must be >= 0 and eval_episodes >= 1")
+        if self.eval_r_range_m is not None:
+            check_r_range(self.eval_r_range_m)
 
     def to_dict(self) -> dict[str, Any]:
         data = dataclasses.asdict(self)
@@ -178,6 +197,8 @@ class TrainCfg:
                 cc[key] = tuple(cc[key])
         data["curriculum"] = cur.CurriculumCfg(**cc)
         data["stop"] = StopCfg(**data.get("stop", {}))
+        if isinstance(data.get("eval_r_range_m"), list):
+            data["eval_r_range_m"] = tuple(data["eval_r_range_m"])
         return cls(**data)
 
 
@@ -382,6 +403,10 @@ class EvalRecord:
     throw_error_std_m: float
     stability: float
     final_difficulty: bool
+    sampled_throw_error_m: float = math.nan
+    """With ``TrainCfg.eval_sampled``: E (m) with actions sampled from the policy's Gaussian."""
+    sampled_stability: float = math.nan
+    """With ``TrainCfg.eval_sampled``: the stable share with sampled actions."""
 
 
 def eta_s(elapsed_this_process_s: float, iterations_this_process: int, iterations_left: int) -> float:
@@ -572,6 +597,11 @@ class Trainer:
             if cfg.stop.throw_error_m is not None:
                 self.save()
                 raise StopTraining
+        if cfg.stop.max_minutes is not None and rec.elapsed_s >= 60.0 * cfg.stop.max_minutes and not last:
+            if not self.quiet:
+                print(f"  training budget of {cfg.stop.max_minutes:g} min reached: stopping", file=self.out, flush=True)
+            self.save()
+            raise StopTraining
 
     def _threshold(self) -> float:
         stop = self.cfg.stop
@@ -588,7 +618,8 @@ class Trainer:
             return False
         ok = math.isfinite(ev.throw_error_m) and ev.throw_error_m <= self._threshold()
         final = ev.final_difficulty or not self.cfg.stop.require_final_difficulty
-        return ok and ev.stability >= self.cfg.stop.stability and final
+        stability = ev.sampled_stability if self.cfg.eval_sampled else ev.stability
+        return ok and stability >= self.cfg.stop.stability and final
 
     def _at_final_difficulty(self) -> bool:
         """The env's difficulty during the iteration just run is the curriculum's last."""
@@ -601,13 +632,19 @@ class Trainer:
         return True
 
     def _evaluate(self, rec: IterationRecord, at_final: bool) -> EvalRecord:
-        """Deterministic policy, held-out targets, domain randomisation on, at the current difficulty."""
+        """Deterministic policy (and sampled, with ``eval_sampled``), held-out targets, domain
+        randomisation on, at the current difficulty (its range replaced by ``eval_r_range_m``, its
+        privileged-observation blend by 1 with ``eval_deployed``)."""
         from throwlab.evaluate import evaluate_policy
         from throwlab.policies import Policy, build_actor
 
         t0 = time.perf_counter()
         self._threads(self.cfg.rollout_torch_threads)
         knobs = self.env.difficulty.as_kwargs()
+        if self.cfg.eval_r_range_m is not None:
+            knobs["target_r_range_m"] = tuple(self.cfg.eval_r_range_m)
+        if self.cfg.eval_deployed:
+            knobs["privileged_noise_blend"] = 1.0
         # Building the copy draws initial weights from torch's global generator: put it back after,
         # so that evaluating does not change the training run's random stream.
         rng = torch.get_rng_state()
@@ -619,6 +656,11 @@ class Trainer:
         )
         policy = Policy(actor, self.cfg.env, knobs, layouts, {})
         result = evaluate_policy(policy, num_episodes=self.cfg.eval_episodes, seed=self.cfg.eval_seed)
+        sampled = (
+            evaluate_policy(policy, num_episodes=self.cfg.eval_episodes, seed=self.cfg.eval_seed, sample_actions=True)
+            if self.cfg.eval_sampled
+            else None
+        )
         torch.set_rng_state(rng)
         ev = EvalRecord(
             iteration=rec.iteration,
@@ -628,13 +670,20 @@ class Trainer:
             throw_error_std_m=result.std_throw_error_m,
             stability=result.stability_rate,
             final_difficulty=at_final,
+            sampled_throw_error_m=sampled.mean_throw_error_m if sampled else math.nan,
+            sampled_stability=sampled.stability_rate if sampled else math.nan,
         )
         self.evals.append(ev)
         self._write_csv(ev, self.run_dir / "eval.csv")
         if not self.quiet:
             print(
                 f"  eval @ it {ev.iteration + 1}: err {ev.throw_error_m:.3f} ± {ev.throw_error_std_m:.3f} m, "
-                f"stable {ev.stability:.2f} ({self.cfg.eval_episodes} held-out targets, deterministic)",
+                f"stable {ev.stability:.2f} ({self.cfg.eval_episodes} held-out targets, deterministic)"
+                + (
+                    f"; sampled actions: err {ev.sampled_throw_error_m:.3f} m, stable {ev.sampled_stability:.2f}"
+                    if sampled
+                    else ""
+                ),
                 file=self.out,
                 flush=True,
             )
