@@ -513,3 +513,152 @@ def test_onnx_wrapper_calls_either_rsl_rl_signature():
 
     assert _onnx_wrapper(Before()) == ("before", False)
     assert _onnx_wrapper(After()) == "after"
+
+
+# --- a runtime that cannot fail open ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "match"),
+    [
+        ("home_joint_pos_rad", "nan0", "home_joint_pos_rad must be finite"),
+        ("home_joint_pos_rad", "far0", "home_joint_pos_rad of LF_HAA .* outside its range"),
+        ("release_threshold", float("nan"), "release_threshold must be finite"),
+        ("release_threshold", "high", "release_threshold must be numbers"),
+        ("control_dt_s", 0.0, "control_dt_s must be > 0"),
+        ("kp_nm_per_rad", "neg0", "kp_nm_per_rad must be >= 0"),
+        ("privileged_noise_blend", 1.5, "privileged_noise_blend must be <= 1"),
+        ("displacement_samples_m", [float("inf")], "displacement_samples_m must be finite"),
+        ("joint_pos_limits_rad", "flip0", "every low must be < its high"),
+        ("dc_motors", "speed0", "no_load_speed_rad_s must be > 0"),
+    ],
+)
+def test_a_contract_with_a_bad_number_is_refused_at_load(quad_export, tmp_path, key, value, match):
+    data = json.loads((quad_export[0] / "metadata.json").read_text())
+    if value == "nan0":
+        data[key][0] = float("nan")
+    elif value == "far0":
+        data[key][0] = 10.0
+    elif value == "neg0":
+        data[key][0] = -1.0
+    elif value == "flip0":
+        data[key][0] = data[key][0][::-1]
+    elif value == "speed0":
+        data[key]["LF_HAA"]["no_load_speed_rad_s"] = 0.0
+    else:
+        data[key] = value
+    (tmp_path / "metadata.json").write_text(json.dumps(data))  # NaN and Infinity as JSON allows
+    with pytest.raises(ValueError, match=match):
+        load_contract(tmp_path)
+
+
+def test_an_onnx_file_of_another_robot_is_refused(quad_export, tmp_path):
+    import shutil
+
+    export_policy("humanoid-distance-4m", tmp_path / "humanoid")
+    mixed = tmp_path / "mixed"
+    shutil.copytree(quad_export[0], mixed)
+    shutil.copyfile(tmp_path / "humanoid" / "policy.onnx", mixed / "policy.onnx")
+    with pytest.raises(ValueError, match="belongs to another policy"):
+        load_exported(mixed)
+
+
+def test_the_trajectory_player_holds_on_a_malformed_reading(quad_export):
+    from throwlab.deploy.runtime import TrajectoryPlayer
+
+    contract = load_contract(quad_export[0])
+    home = np.asarray(contract.home_joint_pos_rad)
+    player = TrajectoryPlayer(contract, np.tile(home, (10, 1)), release_tick=5)
+    robot = _Faulty(MujocoRobot.from_contract(contract))
+    run_loop(robot, player, ticks=2, realtime=False)
+    robot.alter = lambda s: dataclasses.replace(s, stamp_s="soon")
+    run_loop(robot, player, ticks=2, realtime=False)  # raised out of run_loop before
+    assert [f.kind for f in player.faults] == ["runtime_error"] and player.monitor.holding
+    for targets in robot.written[2:]:
+        np.testing.assert_array_equal(targets, home)
+    player2 = TrajectoryPlayer(contract, np.tile(home, (10, 1)), release_tick=5)
+    robot2 = _Faulty(robot.robot)
+    robot2.read_state = lambda: {"joint_pos_rad": home}
+    run_loop(robot2, player2, ticks=1, realtime=False)
+    assert [f.kind for f in player2.faults] == ["runtime_error"]
+
+
+def test_implausible_readings_hold_the_pose(quad_controller):
+    for alter in (
+        lambda s: dataclasses.replace(s, joint_vel_rad_s=np.full_like(s.joint_vel_rad_s, 1e6)),
+        lambda s: dataclasses.replace(s, base_lin_vel_b_mps=np.array([50.0, 0.0, 0.0])),
+        lambda s: dataclasses.replace(s, stamp_s=s.stamp_s + 5.0),
+    ):
+        robot = _start(quad_controller)
+        robot.alter = alter
+        run_loop(robot, quad_controller, ticks=1, realtime=False)
+        assert quad_controller.faults[-1].kind == "implausible_state"
+        _assert_holds_home(quad_controller, robot, ticks=5)
+
+
+def test_a_slow_driver_is_an_overrun_that_holds(quad_export):
+    import time
+
+    controller = load_exported(quad_export[0])
+    robot = _Faulty(MujocoRobot.from_contract(controller.contract))
+    controller.reset((0.0, 0.0, 4.0))
+    slow = robot.read_state
+
+    def read_state():
+        time.sleep(0.1)  # 100 ms: the "50 Hz" loop would run at 10 Hz
+        return slow()
+
+    robot.read_state = read_state
+    run_loop(robot, controller, ticks=3, realtime=True)
+    assert [f.kind for f in controller.faults] == ["overrun"] and controller.holding
+    np.testing.assert_array_equal(robot.written[-1], controller.contract.home_joint_pos_rad)
+
+
+def test_whatever_the_readings_the_targets_are_finite_and_inside_the_limits(quad_export):
+    """Property: arbitrary readings and policy outputs never produce a non-finite or out-of-range
+    target, and every fault holds the home pose."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    contract = load_contract(quad_export[0])
+    n, a = len(contract.joint_names), contract.num_actions
+    limits = np.asarray(contract.joint_pos_limits_rad)
+    home = np.asarray(contract.home_joint_pos_rad)
+    value = st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True, width=64),
+        st.floats(min_value=-5, max_value=5),
+    )
+
+    def vec(k):
+        return st.one_of(st.lists(value, min_size=k, max_size=k).map(np.array), st.lists(value, max_size=4))
+
+    reading = st.one_of(
+        st.none(),
+        st.builds(
+            RobotState,
+            joint_pos_rad=vec(n),
+            joint_vel_rad_s=vec(n),
+            base_lin_vel_b_mps=vec(3),
+            projected_gravity_b=vec(3),
+            stamp_s=st.one_of(st.floats(allow_nan=True), st.text(max_size=2)),
+        ),
+        st.dictionaries(st.text(max_size=3), value, max_size=2),
+    )
+    actions = st.lists(value, min_size=a, max_size=a).map(np.array)
+
+    @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(st.lists(st.tuples(reading, actions), min_size=1, max_size=12))
+    def run(ticks):
+        outputs = iter([act for _, act in ticks])
+        controller = ThrowController(contract, lambda obs: next(outputs))
+        controller.reset((0.0, 0.0, 4.0))
+        for state, _ in ticks:
+            out = controller.tick(state)
+            t = out.joint_targets_rad
+            assert t.shape == (n,) and np.isfinite(t).all()
+            assert (t >= limits[:, 0] - 1e-12).all() and (t <= limits[:, 1] + 1e-12).all()
+            if controller.faults:
+                assert out.holding and controller.holding
+                np.testing.assert_array_equal(t, home)
+
+    run()

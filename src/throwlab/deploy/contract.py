@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -106,6 +107,7 @@ class PolicyContract:
     def __post_init__(self) -> None:
         if self.format != FORMAT:
             raise ValueError(f"metadata format {self.format!r} is not {FORMAT!r}")
+        self._check_numbers()
         if not (isinstance(self.actuator_model, str) and self.actuator_model):
             raise ValueError(f"metadata actuator_model must be a non-empty string, got {self.actuator_model!r}")
         n = len(self.joint_names)
@@ -139,6 +141,50 @@ class PolicyContract:
             )
         if not self.displacement_samples_m:
             raise ValueError("metadata displacement_samples_m is empty")
+
+    def _check_numbers(self) -> None:
+        """Every number the runtime acts on is finite and in range, or the contract is refused: a
+        NaN home pose would make every safety hold write NaN targets, a NaN threshold never release."""
+        n = len(self.joint_names)
+        limits = _numbers("joint_pos_limits_rad", [v for pair in self.joint_pos_limits_rad for v in pair])
+        if len(limits) != 2 * n:
+            raise ValueError(f"metadata joint_pos_limits_rad must hold {n} (low, high) pairs")
+        lo, hi = limits[0::2], limits[1::2]
+        if any(a >= b for a, b in zip(lo, hi, strict=True)):
+            raise ValueError("metadata joint_pos_limits_rad: every low must be < its high")
+        home = _numbers("home_joint_pos_rad", self.home_joint_pos_rad)
+        for j, q in enumerate(home):
+            if not lo[j] <= q <= hi[j]:
+                raise ValueError(f"metadata home_joint_pos_rad of {self.joint_names[j]} ({q}) lies outside its range")
+        _numbers("kp_nm_per_rad", self.kp_nm_per_rad, low=0.0)
+        _numbers("kd_nms_per_rad", self.kd_nms_per_rad, low=0.0)
+        _numbers("action_scale_rad", self.action_scale_rad)
+        for j, q in zip(self.hand_joints, _numbers("hand_open_pos_rad", self.hand_open_pos_rad), strict=False):
+            k = self.joint_names.index(j) if j in self.joint_names else -1
+            if k >= 0 and not lo[k] <= q <= hi[k]:
+                raise ValueError(f"metadata hand_open_pos_rad of {j} ({q}) lies outside its range")
+        _numbers("control_dt_s", [self.control_dt_s], low=0.0, strict=True)
+        _numbers("physics_dt_s", [self.physics_dt_s], low=0.0, strict=True)
+        _numbers("release_threshold", [self.release_threshold])
+        _numbers("release_delay_s", [self.release_delay_s], low=0.0)
+        _numbers("zero_actions_after_s", [self.zero_actions_after_s], low=0.0)
+        _numbers("privileged_noise_blend", [self.privileged_noise_blend], low=0.0, high=1.0)
+        _numbers("displacement_samples_m", self.displacement_samples_m, low=0.0)
+        b_lo, b_hi = _numbers("base_height_range_m", self.base_height_range_m, low=0.0)
+        if not b_lo < b_hi:
+            raise ValueError("metadata base_height_range_m must be (low, high) with low < high")
+        _numbers("observation term scales", [t.scale for t in self.observation_terms])
+        if not isinstance(self.dc_motors, dict) or set(self.dc_motors) != set(self.joint_names):
+            raise ValueError("metadata dc_motors must hold one entry per joint")
+        for joint, motor in self.dc_motors.items():
+            try:
+                torques = [motor["stall_torque_nm"], motor["continuous_torque_nm"]]
+                speed = motor["no_load_speed_rad_s"]
+            except (KeyError, TypeError):
+                raise ValueError(f"metadata dc_motors[{joint!r}] lacks its torques or no-load speed") from None
+            _numbers(f"dc_motors[{joint!r}] torques", torques, low=0.0, strict=True)
+            if speed is not None:
+                _numbers(f"dc_motors[{joint!r}] no_load_speed_rad_s", [speed], low=0.0, strict=True)
 
     @property
     def num_actions(self) -> int:
@@ -205,6 +251,24 @@ class PolicyContract:
         tmp.write_text(json.dumps(self.to_dict(), indent=1, ensure_ascii=False))
         tmp.replace(path)
         return path
+
+
+def _numbers(
+    name: str, values, *, low: float | None = None, high: float | None = None, strict: bool = False
+) -> list[float]:
+    """``values`` as floats, each finite and within [low, high] (``strict``: > low), or a one-line error."""
+    values = list(values)
+    if any(isinstance(v, bool) or not isinstance(v, numbers.Real) for v in values):
+        raise ValueError(f"metadata {name} must be numbers, got {values!r}")
+    out = [float(v) for v in values]
+    for v in out:
+        if not math.isfinite(v):
+            raise ValueError(f"metadata {name} must be finite, got {v}")
+        if low is not None and (v <= low if strict else v < low):
+            raise ValueError(f"metadata {name} must be {'>' if strict else '>='} {low:g}, got {v}")
+        if high is not None and v > high:
+            raise ValueError(f"metadata {name} must be <= {high:g}, got {v}")
+    return out
 
 
 def load_contract(directory_or_file: str | Path) -> PolicyContract:

@@ -3,7 +3,8 @@
 One control tick (:meth:`ThrowController.tick`):
 
 1. Check the robot state: missing or not newer than the last one (stale) for more than
-   ``SafetyCfg.max_stale_ticks`` ticks, non-finite values, base tilt beyond the limit or a joint
+   ``SafetyCfg.max_stale_ticks`` ticks, non-finite values, implausible ones (joint or base speeds,
+   a jump of the stamp beyond ``SafetyCfg``'s limits), base tilt beyond the limit or a joint
    beyond its range → **hold**: home-pose targets from then on, the fault reported; the policy is
    not run again until :meth:`ThrowController.reset`. A stale tick within the tolerance repeats
    the last targets.
@@ -20,7 +21,11 @@ One control tick (:meth:`ThrowController.tick`):
 :func:`run_loop` drives a controller and a :class:`RobotInterface` at the contract's rate,
 in real time (sleeping to the next period; jitter measured) or, for a :class:`SteppedRobot`
 such as :class:`throwlab.deploy.mujoco_robot.MujocoRobot`, by advancing its simulation one
-period per tick. Nothing that a robot or the policy raises leaves the loop.
+period per tick; in real time a tick that starts more than ``SafetyCfg.max_late_periods``
+periods after the previous one (a slow driver) holds too. Nothing that a robot or the policy
+raises leaves the loop. The contract is validated when it is loaded
+(:class:`throwlab.deploy.contract.PolicyContract`: every number finite and in range, the ONNX
+graph's sizes the contract's), so a hold always writes finite targets inside the joint limits.
 """
 
 from __future__ import annotations
@@ -50,6 +55,8 @@ FAULT_KINDS = (
     "nan_action",
     "write_error",
     "runtime_error",
+    "implausible_state",
+    "overrun",
 )
 
 
@@ -110,10 +117,23 @@ class SafetyCfg:
     """Base tilt (angle between the base z axis and up) beyond which the pose is held."""
     joint_limit_margin_rad: float = 0.1
     """A measured joint this far beyond its range holds the pose (targets are always clipped)."""
+    max_joint_vel_rad_s: float = 100.0
+    """A joint velocity reading faster than this (rad/s) is implausible (the fastest throws here
+    swing the arm at ~20 rad/s): a sensor fault, the pose is held."""
+    max_base_lin_vel_mps: float = 10.0
+    """A base velocity reading faster than this (m/s) is implausible for a robot throwing in place."""
+    max_stamp_jump_s: float = 1.0
+    """A reading stamped this much later than the previous one (s) is implausible mid-throw."""
+    max_late_periods: float = 3.0
+    """Real-time loops: a tick that starts more than this many control periods after the previous
+    one is an overrun (the "50 Hz" loop is not keeping its rate): the pose is held."""
 
     def __post_init__(self) -> None:
         if self.max_stale_ticks < 0 or not (0 < self.max_tilt_rad <= math.pi) or self.joint_limit_margin_rad < 0:
             raise ValueError("max_stale_ticks >= 0, 0 < max_tilt_rad <= pi and joint_limit_margin_rad >= 0 required")
+        limits = (self.max_joint_vel_rad_s, self.max_base_lin_vel_mps, self.max_stamp_jump_s)
+        if not all(math.isfinite(v) and v > 0 for v in limits) or not self.max_late_periods >= 1:
+            raise ValueError("the plausibility limits must be finite and > 0, and max_late_periods >= 1")
 
 
 @dataclass(frozen=True)
@@ -149,6 +169,18 @@ class OnnxPolicy:
         if inputs != list(contract.onnx_inputs):
             raise ValueError(f"{onnx_path}: inputs {inputs} do not match the metadata's {list(contract.onnx_inputs)}")
         self.obs_dim, self.num_actions = contract.observation_dim, contract.num_actions
+        # The graph's own shapes must be the contract's: an ONNX file of another robot or task has
+        # the same input names but other sizes (its last dimension; a symbolic one is not checked).
+        for what, arg, size in (
+            ("input obs", self.session.get_inputs()[0], self.obs_dim),
+            ("output actions", self.session.get_outputs()[0], self.num_actions),
+        ):
+            last = arg.shape[-1] if arg.shape else None
+            if isinstance(last, int) and last != size:
+                raise ValueError(
+                    f"{onnx_path}: its {what} has size {last}, the metadata's policy {size}: "
+                    "the ONNX file belongs to another policy"
+                )
         self.recurrent = contract.recurrent
         self.reset()
 
@@ -217,6 +249,18 @@ class SafetyMonitor:
             )
         if not (np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(v).all() and np.isfinite(g).all()):
             return "nan_state", "non-finite joint or IMU reading"
+        fastest = int(np.argmax(np.abs(qd)))
+        if abs(qd[fastest]) > self.safety.max_joint_vel_rad_s:
+            return (
+                "implausible_state",
+                f"{self.joint_names[fastest]} velocity {qd[fastest]:.3g} rad/s beyond "
+                f"{self.safety.max_joint_vel_rad_s:g} rad/s",
+            )
+        if float(np.linalg.norm(v)) > self.safety.max_base_lin_vel_mps:
+            return (
+                "implausible_state",
+                f"base speed {np.linalg.norm(v):.3g} m/s beyond {self.safety.max_base_lin_vel_mps:g} m/s",
+            )
         margin = self.safety.joint_limit_margin_rad
         beyond = (q < self.limits[:, 0] - margin) | (q > self.limits[:, 1] + margin)
         if beyond.any():
@@ -236,8 +280,12 @@ class SafetyMonitor:
             if self.stale_ticks > self.safety.max_stale_ticks:
                 return self.hold(tick, "stale_state", f"no fresh state for {self.stale_ticks} control periods")
             return TickOutput(last_targets.copy(), False, False)
+        stamp = float(state.stamp_s)
+        jump = stamp - self.last_stamp
         self.stale_ticks = 0
-        self.last_stamp = float(state.stamp_s)
+        self.last_stamp = stamp
+        if not math.isfinite(stamp) or (math.isfinite(jump) and jump > self.safety.max_stamp_jump_s):
+            return self.hold(tick, "implausible_state", f"reading stamped {jump:.3g} s after the previous one")
         problem = self.problem(state)
         return self.hold(tick, *problem) if problem else None
 
@@ -421,8 +469,16 @@ class TrajectoryPlayer:
         return self.monitor.hold(self.tick_count, kind, message)
 
     def tick(self, state: RobotState | None) -> TickOutput:
+        """One period of the recording; never raises (anything unforeseen holds the pose)."""
+        try:
+            return self._tick(state)
+        except Exception as err:  # a malformed reading, a bug: hold, do not crash
+            return self.hold("runtime_error", f"{type(err).__name__}: {err}")
+        finally:
+            self.tick_count += 1
+
+    def _tick(self, state: RobotState | None) -> TickOutput:
         k = self.tick_count
-        self.tick_count += 1
         screened = self.monitor.screen(k, state, self.last_targets)
         if screened is not None:
             return screened
@@ -478,6 +534,11 @@ def run_loop(
         start = time.perf_counter()
         if realtime and last_start is not None:
             stats.periods_s.append(start - last_start)
+            late = start - last_start
+            if late > controller.monitor.safety.max_late_periods * period:
+                controller.hold(
+                    "overrun", f"tick started {1e3 * late:.0f} ms after the previous one ({1e3 * period:.0f} ms period)"
+                )
         last_start = start
         try:
             state = robot.read_state()
