@@ -92,3 +92,52 @@ def test_training_budget_stops_a_run(tmp_path):
     assert metrics["iterations"] == 1 and metrics["stopped_early"]
     with pytest.raises(ValueError, match="max_minutes must be > 0"):
         tr.StopCfg(max_minutes=0)
+
+
+def test_explicit_zeros_and_bad_sizes_are_one_line_errors_before_any_work(tmp_path, capsys):
+    assert main(["train", "--num-envs", "0", "--run-dir", str(tmp_path / "a")]) == 2
+    assert "num_envs must be >= 1" in capsys.readouterr().err
+    assert main(["train", "--max-iterations", "0", "--run-dir", str(tmp_path / "b")]) == 2
+    assert "max_iterations must be >= 1" in capsys.readouterr().err
+    assert main(["render", "--width", "0", "--out", str(tmp_path / "r.png")]) == 2
+    assert "must be positive integers" in capsys.readouterr().err and not (tmp_path / "r.png").exists()
+    assert main(["play", "--width", "0", "--out", str(tmp_path / "p.mp4")]) == 2
+    assert "must be positive integers" in capsys.readouterr().err and not (tmp_path / "p.mp4").exists()
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    assert main(["eval", "--episodes", "2", "--out", str(blocker / "out")]) == 2
+    assert f"cannot write into {blocker / 'out'}" in capsys.readouterr().err
+
+
+def test_a_damaged_policy_file_is_a_clear_error(tmp_path):
+    import torch
+
+    from throwlab.policies import load_policy, shipped_path
+
+    data = torch.load(shipped_path("humanoid-distance-4m"), weights_only=False)
+    del data["difficulty"]
+    torch.save(data, tmp_path / "p.pt")
+    with pytest.raises(ValueError, match="damaged policy file: it lacks difficulty"):
+        load_policy(tmp_path / "p.pt")
+
+
+def test_run_directories_are_never_silently_reused(tmp_path, capsys):
+    from throwlab import train as tr
+
+    run = tmp_path / "run"
+    args = ["train", "--preset", "humanoid-general-full", "--num-envs", "16", "--max-iterations", "2"]
+    assert main([*args, "--run-dir", str(run)]) == 0
+    metrics = (run / "metrics.json").read_text()
+    capsys.readouterr()
+    # A second run into it is refused (a later --resume would continue the old checkpoints).
+    assert main([*args, "--run-dir", str(run)]) == 2
+    assert "already holds a run" in capsys.readouterr().err
+    # --resume cannot honour other flags: refused, not ignored.
+    assert main(["train", "--resume", str(run), "--num-envs", "8"]) == 2
+    assert "drop --num-envs" in capsys.readouterr().err
+    # Resuming a finished run says so and changes nothing.
+    assert main(["train", "--resume", str(run)]) == 0
+    assert "has finished (2 iterations); nothing to resume" in capsys.readouterr().out
+    assert (run / "metrics.json").read_text() == metrics
+    # --overwrite deletes the old run first.
+    assert tr.prepare_run_dir(run, overwrite=True) == run and not run.exists()

@@ -18,6 +18,19 @@ from throwlab.tune import TuneCfg  # noqa: E402  (light: imports optuna lazily)
 RobotName = Literal["quadruped_arm", "humanoid"]
 
 
+def writable_dir(path: str) -> None:
+    """Create ``path`` and check that files can be written there, before any long work starts."""
+    import tempfile
+    from pathlib import Path
+
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as err:
+        raise ValueError(f"cannot write into {path}: {err.strerror or err}") from None
+
+
 def parse_target(text: str) -> tuple[float, float, float]:
     """ "θ̃,φ,r" (commas or spaces) → a checked (θ̃, φ rad, r m)."""
     parts = text.replace(",", " ").split()
@@ -161,7 +174,7 @@ class BenchTrain:
                 throw_error_m=self.throw_error,
                 stability=self.stability,
                 max_minutes=self.minutes,
-                max_iterations=self.max_iterations or 1500,
+                max_iterations=1500 if self.max_iterations is None else self.max_iterations,
                 num_envs=self.num_envs,
                 seed=self.seed,
                 run_dir=self.run_dir,
@@ -205,7 +218,10 @@ class Train:
     run_dir: str | None = None
     """Explicit run directory (default: RUNS_DIR/PRESET-TIMESTAMP)."""
     resume: str | None = None
-    """Continue the run in this directory from its latest checkpoint."""
+    """Continue the run in this directory from its latest checkpoint (as it was configured; only
+    --max-iterations may change)."""
+    overwrite: bool = False
+    """--run-dir: delete a run already there instead of refusing."""
     stop_at_error: float | None = None
     """Stop once the mean throw error <= this (m) with >= 90 % stable episodes at final difficulty."""
     eval_every: int = 0
@@ -227,6 +243,17 @@ class Train:
         from throwlab import train as tr
 
         if self.resume is not None:
+            defaults = Train(resume=self.resume, max_iterations=self.max_iterations)
+            ignored = [
+                f"--{f.name.replace('_', '-')}"
+                for f in dc.fields(self)
+                if f.name not in ("resume", "max_iterations") and getattr(self, f.name) != getattr(defaults, f.name)
+            ]
+            if ignored:
+                raise ValueError(
+                    f"--resume continues {self.resume} as it was configured: drop {', '.join(ignored)} "
+                    "(only --max-iterations may change), or start a new run"
+                )
             metrics = tr.resume(self.resume, max_iterations=self.max_iterations)
         else:
             if self.config is not None:
@@ -258,7 +285,11 @@ class Train:
             if self.sim is not None or self.device is not None:
                 backend = {"cpu": "mujoco_cpu", "warp": "mujoco_warp", None: cfg.env.sim_backend}[self.sim]
                 cfg = dc.replace(cfg, env=dc.replace(cfg.env, sim_backend=backend, sim_device=self.device))
-            run_dir = self.run_dir or tr.new_run_dir(self.runs_dir, cfg.preset)
+            run_dir = (
+                tr.prepare_run_dir(self.run_dir, overwrite=self.overwrite)
+                if self.run_dir
+                else tr.new_run_dir(self.runs_dir, cfg.preset)
+            )
             print(
                 f"training {cfg.preset} ({cfg.env.resolved_actuator_model} actuators): {cfg.env.num_envs} envs, "
                 f"{cfg.max_iterations} iterations -> {run_dir}"
@@ -403,6 +434,8 @@ class Eval(ActuatorOverride):
 
         if self.episodes < 1:
             raise ValueError("episodes must be >= 1")
+        if self.out:
+            writable_dir(self.out)
         policy = on_actuator_model(
             load_policy(self.policy), self.actuator_model, allow_mismatch=self.allow_actuator_mismatch
         )

@@ -74,6 +74,9 @@ def record_throw(
     """
     import imageio.v2 as imageio
 
+    from throwlab.render import check_image_size
+
+    check_image_size(width, height)
     policy = load_policy(policy_name_or_path)
     env = make_play_env(policy, seed=seed, distance_m=distance_m, target=target)
     sim = env.sim

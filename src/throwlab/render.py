@@ -14,8 +14,15 @@ from throwlab.robots.specs import get_robot_spec
 _VIEWS = {"quadruped_arm": (2.4, 0.45, 135.0, -15.0), "humanoid": (1.5, 0.35, 150.0, -10.0)}
 
 
+def check_image_size(width: int, height: int) -> None:
+    """A one-line error for an image size MuJoCo's offscreen renderer cannot make (before any work)."""
+    if not (isinstance(width, int) and isinstance(height, int) and width > 0 and height > 0):
+        raise ValueError(f"image width and height must be positive integers (pixels), got {width} × {height}")
+
+
 def render_home(robot: str, *, width: int = 640, height: int = 480) -> np.ndarray:
     """(height, width, 3) uint8 image of the robot in its home keyframe holding the ball."""
+    check_image_size(width, height)
     spec = get_robot_spec(robot)
     model = load_model(spec)
     data = mujoco.MjData(model)

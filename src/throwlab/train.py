@@ -247,7 +247,8 @@ def make_preset(
         raise ValueError(f"unknown preset {name!r}; choose one of: {', '.join(preset_names())}") from None
     if name not in preset_names():
         raise ValueError(f"unknown preset {name!r}; choose one of: {', '.join(preset_names())}")
-    envs = num_envs or (PAPER_NUM_ENVS if paper else CPU_NUM_ENVS)
+    # An explicit 0 is an error (ThrowEnvCfg, TrainCfg), never a silent default.
+    envs = num_envs if num_envs is not None else (PAPER_NUM_ENVS if paper else CPU_NUM_ENVS)
     epochs = 5 if paper else CPU_LEARNING_EPOCHS
     notes = (
         f"{envs} envs (the paper: 4096 on a GPU; 512 keep a 2-core CPU iteration at a few seconds) and "
@@ -284,7 +285,7 @@ def make_preset(
         body_action_scale=state.body_action_scale if mode == "full" else 0.0,
         stability_wait_s=state.stability_wait_s,
     )
-    iterations = max_iterations or (1500 if paper else 200)
+    iterations = max_iterations if max_iterations is not None else (1500 if paper else 200)
     ppo = PPOCfg(num_learning_epochs=epochs)
     if cpu_exploration and not paper and robot == "quadruped_arm" and task == "distance":
         ppo = dataclasses.replace(ppo, **CPU_QUADRUPED_DISTANCE_PPO)
@@ -305,7 +306,7 @@ def make_preset(
 def quick(cfg: TrainCfg, *, max_iterations: int | None = None) -> TrainCfg:
     """A short variant of a preset that still visibly learns: 60 iterations of the same schedule (the
     final 100-iteration ramp then spans the whole run; the privileged observation is not faded)."""
-    return dataclasses.replace(cfg, max_iterations=max_iterations or 60, save_every=20)
+    return dataclasses.replace(cfg, max_iterations=60 if max_iterations is None else max_iterations, save_every=20)
 
 
 def summary(metrics: dict[str, Any]) -> str:
@@ -831,6 +832,24 @@ def latest_checkpoint(run_dir: str | Path) -> Path:
     return files[-1]
 
 
+def prepare_run_dir(run_dir: str | Path, *, overwrite: bool = False) -> Path:
+    """A directory for a new run: refused (one line) if it already holds a run, unless
+    ``overwrite``, which deletes that run first; a later ``--resume`` would otherwise continue the
+    old run's checkpoints under the new config."""
+    import shutil
+
+    path = Path(run_dir)
+    held = [name for name in ("config.json", "checkpoints", "progress.csv", "policy.pt") if (path / name).exists()]
+    if held:
+        if not overwrite:
+            raise ValueError(
+                f"{path} already holds a run ({', '.join(held)}); continue it with --resume {path}, "
+                "choose another --run-dir, or pass --overwrite to delete it"
+            )
+        shutil.rmtree(path)
+    return path
+
+
 def new_run_dir(root: str | Path, preset: str) -> Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     path = Path(root) / f"{preset}-{stamp}"
@@ -851,6 +870,15 @@ def train(
         trainer.close()
 
 
+def _finished_metrics(run_dir: Path) -> dict[str, Any] | None:
+    """The run's metrics.json if it has one that can be read (a finished or early-stopped run)."""
+    try:
+        data = json.loads((run_dir / "metrics.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
 def resume(run_dir: str | Path, *, max_iterations: int | None = None, out: TextIO | None = None) -> dict[str, Any]:
     """Continue the run in ``run_dir`` from its latest checkpoint (optionally to a new iteration count)."""
     run_dir = Path(run_dir)
@@ -863,6 +891,15 @@ def resume(run_dir: str | Path, *, max_iterations: int | None = None, out: TextI
         raise ValueError(f"{config} is not a valid training config: {err}") from None
     if max_iterations is not None:
         cfg = dataclasses.replace(cfg, max_iterations=max_iterations)
+    finished = _finished_metrics(run_dir)
+    if finished is not None and finished.get("iterations", 0) >= cfg.max_iterations:
+        # Nothing left to run: the finished run (its config, metrics and policy) stays as it is.
+        print(
+            f"{run_dir} has finished ({finished['iterations']} iterations); nothing to resume "
+            "(--max-iterations N with N larger continues it)",
+            file=out or sys.stdout,
+        )
+        return finished
     trainer = Trainer(cfg, run_dir, out=out)
     try:
         trainer.load(latest_checkpoint(run_dir))

@@ -113,10 +113,31 @@ def load_policy(name_or_path: str | Path) -> Policy:
         raise ValueError(f"{path} is not a throwlab policy file (format {FORMAT})")
     # Evaluation, play and export run on the CPU backend whatever the policy was trained on (a
     # GPU run on MuJoCo Warp uses the same MJCF; the backends' parity is tested).
+    missing = [k for k in _POLICY_KEYS if k not in data]
+    if missing:
+        raise ValueError(f"{path} is a damaged policy file: it lacks {', '.join(missing)}")
     env_cfg = dataclasses.replace(ThrowEnvCfg.from_dict(data["env_cfg"]), sim_backend="mujoco_cpu", sim_device=None)
     layouts = data["observation_layouts"]
-    actor = build_actor(data["actor_cfg"], data["obs_groups"], layouts, data["num_actions"], data["actor_state_dict"])
-    return Policy(actor, env_cfg, data["difficulty"], layouts, data["meta"], dict(data["actor_cfg"]))
+    try:
+        actor = build_actor(
+            data["actor_cfg"], data["obs_groups"], layouts, data["num_actions"], data["actor_state_dict"]
+        )
+    except (KeyError, TypeError, RuntimeError, ValueError) as err:  # weights and config that do not fit
+        raise ValueError(f"{path} is a damaged policy file: its actor cannot be rebuilt ({err})") from None
+    return Policy(actor, env_cfg, dict(data["difficulty"]), layouts, data["meta"], dict(data["actor_cfg"]))
+
+
+_POLICY_KEYS = (
+    "actor_cfg",
+    "obs_groups",
+    "num_actions",
+    "actor_state_dict",
+    "env_cfg",
+    "difficulty",
+    "observation_layouts",
+    "meta",
+)
+"""What :func:`save_policy` writes (besides ``format``)."""
 
 
 def build_actor(
