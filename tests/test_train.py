@@ -225,3 +225,46 @@ def test_eta_counts_only_the_iterations_since_a_resume():
     # (dividing the run's 600 s by the 20 iterations would say 3000 s).
     assert tr.eta_s(600.0 - 400.0, 20, 100) == pytest.approx(1000.0)
     assert tr.eta_s(50.0, 5, 0) == 0.0 and tr.eta_s(0.0, 0, 100) == 0.0
+
+
+@pytest.mark.parametrize(("sig", "code"), [("SIGTERM", 143), ("SIGINT", 130), ("SIGKILL", -9)])
+def test_a_stopped_run_keeps_an_exact_checkpoint_and_resumes(tmp_path, sig, code):
+    """A real `throwlab train` process is stopped mid-run. SIGTERM/SIGINT: it finishes the iteration
+    under way and saves a checkpoint equal, to the bit, to the uninterrupted run's at that iteration;
+    SIGKILL: the last periodic checkpoint stands. `--resume` drops the progress rows written after
+    the checkpoint and completes the run. (The continuation is not bit-identical to an uninterrupted
+    run: a checkpoint holds the learner, the curriculum and the random generators, not the physics
+    state of the envs mid-episode, so the resumed rollouts start from fresh episodes.)"""
+    import signal
+    import subprocess
+    import sys
+
+    cfg = dataclasses.replace(tiny(8), save_every=3)
+    (tmp_path / "cfg.json").write_text(json.dumps(cfg.to_dict()))
+    tr.train(dataclasses.replace(cfg, save_every=1), tmp_path / "whole", quiet=True)
+    run = tmp_path / "stopped"
+    cmd = [sys.executable, "-m", "throwlab.cli", "train", "--config", str(tmp_path / "cfg.json"), "--run-dir", str(run)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    for line in proc.stdout:  # stop it once iteration 4 of 8 has been reported
+        if line.startswith("it    4/8"):
+            proc.send_signal(getattr(signal, sig))
+            break
+    out = proc.stdout.read()
+    assert proc.wait(timeout=120) == code, out
+    ckpt = torch.load(tr.latest_checkpoint(run), weights_only=False)
+    k = ckpt["infos"]["throwlab_iteration"]
+    rows = [int(r["iteration"]) for r in csv.DictReader(open(run / "progress.csv"))]
+    if sig == "SIGKILL":
+        assert k == 3 and rows[:4] == [0, 1, 2, 3]  # the periodic checkpoint; row 3 is orphaned
+    else:
+        assert f"{sig}: stopped after iteration {k}" in out and 4 <= k < 8
+        assert rows == list(range(k))
+    assert not (run / "policy.pt").exists() and not (run / "metrics.json").exists()
+    whole = torch.load(tmp_path / "whole" / "checkpoints" / f"model_{k - 1:05d}.pt", weights_only=False)
+    for part in ("actor_state_dict", "critic_state_dict"):
+        assert all(torch.equal(whole[part][n], ckpt[part][n]) for n in whole[part])
+    assert whole["optimizer_state_dict"]["param_groups"] == ckpt["optimizer_state_dict"]["param_groups"]
+    assert main(["train", "--resume", str(run)]) == 0
+    rows = [int(r["iteration"]) for r in csv.DictReader(open(run / "progress.csv"))]
+    assert rows == list(range(8))  # rows after the checkpoint were dropped, then made once
+    assert json.loads((run / "metrics.json").read_text())["iterations"] == 8

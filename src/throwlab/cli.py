@@ -797,9 +797,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError, RuntimeError) as err:
         print(f"throwlab: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("throwlab: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:  # training stops at an iteration boundary: Interrupted has its code
+        print(f"throwlab: interrupted{f' ({err.signal_name})' if hasattr(err, 'signal_name') else ''}", file=sys.stderr)
+        return getattr(err, "exit_code", 130)
     return 0
 
 

@@ -18,6 +18,7 @@ import dataclasses
 import json
 import math
 import os
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -329,6 +330,15 @@ def summary(metrics: dict[str, Any]) -> str:
 # --- the run ----------------------------------------------------------------------------------
 
 
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped the run at an iteration boundary; its checkpoint is exactly
+    "after iteration k" and ``--resume`` continues as if it had not stopped."""
+
+    def __init__(self, signal_name: str, exit_code: int, message: str) -> None:
+        super().__init__(message)
+        self.signal_name, self.exit_code = signal_name, exit_code
+
+
 class StopTraining(Exception):  # noqa: N818 (a signal, not an error)
     """Raised at an iteration boundary to end a run early (target met)."""
 
@@ -496,6 +506,7 @@ class Trainer:
         self._t_rollout_end: float | None = None
         self._t_run_start = time.perf_counter()
         self._csv_path = self.run_dir / "progress.csv"
+        self._stop_signal: int | None = None
 
     # --- curriculum and threads ---
 
@@ -592,6 +603,15 @@ class Trainer:
         if self.on_iteration is not None and self.on_iteration(rec):
             self.save()
             raise StopTraining
+        if self._stop_signal is not None and not last:
+            # The iteration is whole (rollout and update): save exactly "after iteration k".
+            name = signal.Signals(self._stop_signal).name
+            path = self.save()
+            raise Interrupted(
+                name,
+                128 + self._stop_signal,
+                f"{name}: stopped after iteration {self.iteration}; saved {path}. Continue with --resume {self.run_dir}",
+            )
         met = self._eval_met(evaluation) if cfg.eval_every else self._target_met(rec, at_final)
         if self.first_target_met is None and met:
             self.first_target_met = evaluation if cfg.eval_every else rec
@@ -756,8 +776,39 @@ class Trainer:
         if infos.get("first_target_met"):
             first = infos["first_target_met"]
             self.first_target_met = EvalRecord(**first) if "final_difficulty" in first else IterationRecord(**first)
+        # Rows written after this checkpoint (a run killed between checkpoints) are redone: drop them.
+        for path in (self._csv_path, self.run_dir / "eval.csv"):
+            _truncate_csv(path, self.iteration)
 
     # --- the loop ---
+
+    def _on_signal(self, signum: int, frame) -> None:
+        """First SIGINT/SIGTERM: finish the iteration under way, save, stop. A second: stop at once,
+        keeping the last checkpoint (the half-done iteration is lost, never saved half-applied)."""
+        if self._stop_signal is not None:
+            raise KeyboardInterrupt
+        self._stop_signal = signum
+        print(
+            f"\n{signal.Signals(signum).name}: stopping after the current iteration (send it again to stop at once)",
+            file=self.out,
+            flush=True,
+        )
+
+    @contextlib.contextmanager
+    def _signals_stop_at_boundary(self):
+        """SIGINT and SIGTERM (what `timeout`, schedulers and container stops send) stop the run at
+        the next iteration boundary; only the main thread can install handlers (else: unchanged)."""
+        previous = {}
+        try:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                previous[sig] = signal.signal(sig, self._on_signal)
+        except ValueError:  # not the main thread
+            pass
+        try:
+            yield
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
     def run(self) -> dict[str, Any]:
         remaining = self.cfg.max_iterations - self.iteration
@@ -765,15 +816,22 @@ class Trainer:
         self._t_run_start = time.perf_counter()
         if remaining > 0:
             try:
-                with contextlib.redirect_stdout(self._rsl_log):
+                with self._signals_stop_at_boundary(), contextlib.redirect_stdout(self._rsl_log):
                     self.runner.learn(num_learning_iterations=remaining)
-                # The last iteration's update has finished inside learn(): book it.
-                self._finish_iteration(time.perf_counter())
+                    # The last iteration's update has finished inside learn(): book it.
+                    self._finish_iteration(time.perf_counter())
             except StopTraining:
                 stopped_early = True
+            except Interrupted as stop:
+                print(f"\n{stop}", file=self.out, flush=True)
+                raise
             except KeyboardInterrupt:
-                path = self.save() if self.history else None
-                print(f"\ninterrupted; saved {path}. Continue with --resume {self.run_dir}", file=self.out)
+                last = latest_checkpoint(self.run_dir) if list(self.ckpt_dir.glob(CHECKPOINT_GLOB)) else None
+                print(
+                    f"\nstopped at once; the iteration under way is lost. Last checkpoint: {last}"
+                    + (f". Continue with --resume {self.run_dir}" if last else ""),
+                    file=self.out,
+                )
                 raise
         metrics = self._write_metrics(stopped_early)
         self.save_policy()
@@ -868,6 +926,24 @@ def train(
         return trainer.run()
     finally:
         trainer.close()
+
+
+def _truncate_csv(path: Path, next_iteration: int) -> None:
+    """Keep the rows of ``path`` (a progress or eval CSV) for iterations before ``next_iteration``."""
+    if not path.exists():
+        return
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        return
+    col = rows[0].index("iteration") if "iteration" in rows[0] else 0
+    kept = [rows[0]] + [r for r in rows[1:] if r and int(r[col]) < next_iteration]
+    if len(kept) == len(rows):
+        return
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as f:
+        csv.writer(f).writerows(kept)
+    tmp.replace(path)
 
 
 def _finished_metrics(run_dir: Path) -> dict[str, Any] | None:
