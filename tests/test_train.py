@@ -268,3 +268,27 @@ def test_a_stopped_run_keeps_an_exact_checkpoint_and_resumes(tmp_path, sig, code
     rows = [int(r["iteration"]) for r in csv.DictReader(open(run / "progress.csv"))]
     assert rows == list(range(8))  # rows after the checkpoint were dropped, then made once
     assert json.loads((run / "metrics.json").read_text())["iterations"] == 8
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "message"),
+    [
+        (("env", "num_envs"), 16.5, "config field env.num_envs must be an integer, got 16.5"),
+        (("ppo", "learning_rate"), "fast", "config field ppo.learning_rate must be a number, got 'fast'"),
+        (("ppo",), None, "config field ppo must be an object, got NoneType"),
+        (("env", "task"), "juggle", "config field env.task must be one of 'distance', 'general'"),
+        (("env", "rewards", "throw"), "x", "config field env.rewards.throw must be a number"),
+        (("curriculum", "final_range_m"), [1], "config field curriculum.final_range_m must be a list of 2"),
+        (("stop", "wait"), 1, "unknown stop keys: wait"),
+    ],
+)
+def test_a_config_file_with_a_wrong_value_is_one_line_naming_the_field(tmp_path, capsys, path, value, message):
+    data = json.loads(json.dumps(tiny(2).to_dict()))
+    part = data
+    for key in path[:-1]:
+        part = part[key]
+    part[path[-1]] = value
+    (tmp_path / "cfg.json").write_text(json.dumps(data))
+    assert main(["train", "--config", str(tmp_path / "cfg.json"), "--run-dir", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and not (tmp_path / "r").exists()

@@ -29,6 +29,7 @@ import torch
 from rsl_rl.env import VecEnv
 
 from throwlab import curriculum as cur
+from throwlab.config_check import coerce_fields, section
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 from throwlab.tasks.throw.cfg import check_r_range
 
@@ -188,18 +189,14 @@ class TrainCfg:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown TrainCfg keys: {', '.join(unknown)}")
-        data["env"] = ThrowEnvCfg.from_dict(data["env"])
-        ppo = data.get("ppo", {})
-        ppo["hidden_dims"] = tuple(ppo.get("hidden_dims", PPOCfg.hidden_dims))
-        data["ppo"] = PPOCfg(**ppo)
-        cc = data.get("curriculum", {})
-        for key in ("start_range_m", "final_range_m"):
-            if key in cc:
-                cc[key] = tuple(cc[key])
-        data["curriculum"] = cur.CurriculumCfg(**cc)
-        data["stop"] = StopCfg(**data.get("stop", {}))
-        if isinstance(data.get("eval_r_range_m"), list):
-            data["eval_r_range_m"] = tuple(data["eval_r_range_m"])
+        data = coerce_fields(cls, data)
+        data["env"] = ThrowEnvCfg.from_dict(section(data, "env", ""))
+        for key, sub in (("ppo", PPOCfg), ("curriculum", cur.CurriculumCfg), ("stop", StopCfg)):
+            part = section(data, key, "")
+            unknown = sorted(set(part) - {f.name for f in dataclasses.fields(sub)})
+            if unknown:
+                raise ValueError(f"unknown {key} keys: {', '.join(unknown)}")
+            data[key] = sub(**coerce_fields(sub, part, f"{key}."))
         return cls(**data)
 
 

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from throwlab.config_check import coerce_fields, section
 from throwlab.robots.specs import ROBOTS, UNRECORDED_ACTUATOR_MODEL, get_robot_spec
 from throwlab.sim import BACKENDS
 
@@ -231,13 +232,14 @@ class ThrowEnvCfg:
             raise ValueError(f"unknown ThrowEnvCfg keys: {', '.join(unknown)}")
         if "actuator_model" not in data:
             data["actuator_model"] = unrecorded_actuator_model(str(data.get("robot", "quadruped_arm")))
-        if isinstance(data.get("rewards"), dict):
-            data["rewards"] = RewardWeights(**data["rewards"])
-        if isinstance(data.get("domain_randomization"), dict):
-            data["domain_randomization"] = DomainRandomizationCfg(**data["domain_randomization"])
-        for key in ("target_r_range_m", "theta_tilde_range", "phi_range_rad", "base_height_range_m"):
-            if isinstance(data.get(key), list):
-                data[key] = tuple(data[key])
+        data = coerce_fields(cls, data, "env.")
+        for key, sub in (("rewards", RewardWeights), ("domain_randomization", DomainRandomizationCfg)):
+            if data.get(key) is not None:
+                part = section(data, key, "env.")
+                unknown = sorted(set(part) - {f.name for f in dataclasses.fields(sub)})
+                if unknown:
+                    raise ValueError(f"unknown env.{key} keys: {', '.join(unknown)}")
+                data[key] = sub(**coerce_fields(sub, part, f"env.{key}."))
         return cls(**data)
 
 
