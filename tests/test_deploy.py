@@ -453,6 +453,9 @@ def test_cli_deploy_commands(quad_export, tmp_path, capsys):
     assert main(["bench", "deploy", "--export-dir", str(out), "--calls", "20", "--seconds", "0.1"]) == 0
     assert "inference per step" in capsys.readouterr().out
     assert main(["replay", "--trajectory", str(tmp_path / "missing.json")]) == 2
+    # --policy is not ignored: an export of another policy is refused.
+    assert main(["replay", "--policy", "humanoid-distance-4m", "--export-dir", str(out)]) == 2
+    assert "holds an export of another policy" in capsys.readouterr().err
     assert main(["sim2sim", "--export-dir", str(tmp_path), "--episodes", "3"]) == 2
     assert "throwlab export" in capsys.readouterr().err
 

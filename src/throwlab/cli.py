@@ -623,8 +623,9 @@ class Replay:
 
     trajectory: str | None = None
     """Replay this trajectory file instead of recording a new one."""
-    policy: str = "quadruped_arm-distance-4m"
-    """Policy to record with (shipped name or policy.pt), exported to --export-dir."""
+    policy: str | None = None
+    """Policy to record with (shipped name or policy.pt), exported to --export-dir if that has no
+    export (default: the export's own policy, or the shipped 4 m quadruped policy to export)."""
     export_dir: str = "export"
     """The policy's export (written by `throwlab export`; created here if missing)."""
     target: tuple[float, float, float] | None = None
@@ -645,8 +646,17 @@ class Replay:
             if not (Path(self.export_dir) / METADATA_FILE).exists():
                 from throwlab.export import export_policy
 
-                export_policy(self.policy, self.export_dir)
+                export_policy(self.policy or "quadruped_arm-distance-4m", self.export_dir)
             contract = load_contract(self.export_dir)
+            if self.policy is not None:
+                from throwlab.export import policy_fingerprint
+                from throwlab.policies import load_policy
+
+                if policy_fingerprint(load_policy(self.policy)) != contract.policy_sha256:
+                    raise ValueError(
+                        f"{self.export_dir} holds an export of another policy (preset {contract.preset!r}), "
+                        f"not {self.policy}; give another --export-dir or drop --policy"
+                    )
             target = self.target or (0.0, 0.0, float(contract.trained_difficulty["target_r_range_m"][1]))
             traj, rec = record_trajectory(self.export_dir, target)
             traj.save(self.out)
