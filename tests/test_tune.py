@@ -1,6 +1,7 @@
 """Tuning: a tiny Optuna study end to end — 2 workers on SQLite, resume after an interruption, the
 report and best preset — and the same study on a real PostgreSQL server the test starts."""
 
+import dataclasses
 import json
 import os
 import shutil
@@ -91,7 +92,7 @@ def test_objective_and_trial_config_at_hand_computed_points(tmp_path):
     assert loaded.env.rewards == w and loaded.max_iterations == 200 and loaded.env.num_envs == tr.CPU_NUM_ENVS
 
 
-def test_tiny_study_two_workers_resume_and_report(tmp_path, capsys):
+def test_tiny_study_two_workers_resume_and_report(tmp_path, capsys, monkeypatch):
     cfg = tiny(tmp_path)
     result = tune(cfg, log=lambda *_: None)
     study = optuna.load_study(study_name="tiny", storage=cfg.storage_url)
@@ -102,12 +103,25 @@ def test_tiny_study_two_workers_resume_and_report(tmp_path, capsys):
     assert study.trials[0].params == pytest.approx(default_params(cfg.preset))
     # Two processes ran trials: their run directories exist.
     assert len(list((tmp_path / "tiny").glob("trial-*"))) == len(study.get_trials())
-    # Interrupt: a trial left RUNNING (its process died) and the study asked for more trials.
+    # Interrupt: a trial left RUNNING by a worker that died (its heartbeat stopped), and one of a
+    # live worker (heartbeat fresh); the study asked for more trials.
+    import time
+
+    import throwlab.tune as tune_module
+
+    monkeypatch.setattr(tune_module, "GRACE_S", 5)
+    storage = tune_module._storage(cfg)
+    study = optuna.load_study(study_name="tiny", storage=storage)
     orphan = study.ask()
+    storage.record_heartbeat(orphan._trial_id)
     assert orphan.number == len(study.get_trials()) - 1
+    time.sleep(5.5)
+    live = study.ask()
+    storage.record_heartbeat(live._trial_id)
     more = tiny(tmp_path, trials=5, workers=1)
     tune(more, log=print)
-    assert "1 interrupted trial(s) marked failed" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "1 running in other workers, 1 trial(s) of dead workers marked failed" in out
     study = optuna.load_study(study_name="tiny", storage=cfg.storage_url)
     assert len(_finished(study)) >= 5
     assert study.trials[orphan.number].state == optuna.trial.TrialState.FAIL
@@ -217,3 +231,23 @@ def test_tiny_study_on_postgresql(tmp_path, postgres_url):
     assert not (tmp_path / "tiny.db").exists()  # nothing went to SQLite
     text, best = report(cfg)
     assert best and "postgresql" in text
+
+
+def test_bad_storage_missing_study_and_mismatched_workers_are_one_line_errors(tmp_path, capsys):
+    from throwlab.tune import _study
+
+    for url in ("notaurl", "postgresql+nodriver://u@localhost/db", f"sqlite:///{tmp_path}/file.db/sub/x.db"):
+        (tmp_path / "file.db").write_text("")
+        assert main(["tune", "report", "--study", "s", "--storage", url]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("throwlab: error: cannot open the tuning storage") and err.count("\n") == 1
+    assert main(["tune", "report", "--study", "missing", "--out-dir", str(tmp_path)]) == 2
+    assert "no study 'missing'" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="must be letters, digits"):
+        TuneCfg(study="a/b")
+    cfg = tiny(tmp_path)
+    _study(cfg, create=True)
+    with pytest.raises(
+        ValueError, match="runs with preset 'quadruped_arm-distance-full' .not 'quadruped_arm-general-full'."
+    ):
+        _study(dataclasses.replace(cfg, preset="quadruped_arm-general-full"), create=True)

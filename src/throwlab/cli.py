@@ -526,9 +526,9 @@ class TuneReport(Tune):
     def run(self) -> None:
         from pathlib import Path
 
-        from throwlab.tune import compare, compare_markdown, report, write_best_preset
+        from throwlab.tune import compare, compare_markdown, report, study_cfg, write_best_preset
 
-        tcfg = self.cfg()
+        tcfg = study_cfg(self.cfg())  # the study's own preset and budget
         text, best = report(tcfg)
         if best is not None and self.compare_seeds > 0:
             result = compare(tcfg, best, seeds=tuple(100 + k for k in range(self.compare_seeds)))

@@ -6,9 +6,12 @@ stable episodes clipped at 0.75, measured on held-out targets at the end. Every 
 reports the training rollouts' value of the same objective, so a pruner (Optuna's median
 pruner) can stop bad trials early. ``workers`` processes share the study's storage and ask for
 trials asynchronously; a SQLite file is the embedded default, and a PostgreSQL URL
-(``postgresql://user@host/db``) runs one study across machines. A killed study resumes where it
-stopped: finished trials stay, trials that were running when it died are marked failed, and the
-study runs until it has ``trials`` finished (complete or pruned) trials.
+(``postgresql://user@host/db``) runs one study across machines. Every running trial records a
+heartbeat in the storage; a trial whose heartbeat stopped (its worker died) is marked failed by
+whichever worker next starts or asks for a trial, never a live worker's trial, so workers may join
+a running study at any time. A killed study resumes where it stopped: finished trials stay, and
+the study runs until it has ``trials`` finished (complete or pruned) trials. A study records its
+preset and per-trial budget; a worker with others is refused.
 """
 
 from __future__ import annotations
@@ -81,6 +84,19 @@ class TuneCfg:
     def __post_init__(self) -> None:
         if self.trials < 1 or self.workers < 1 or self.iterations < 1 or self.num_envs < 1 or self.eval_episodes < 1:
             raise ValueError("trials, workers, iterations, num_envs and eval_episodes must be >= 1")
+        if not self.study or not all(c.isalnum() or c in "-_." for c in self.study):
+            raise ValueError(f"study name {self.study!r} must be letters, digits, '-', '_' or '.' (it names a file)")
+
+    @property
+    def budget(self) -> dict[str, Any]:
+        """What makes trials of one study comparable; recorded in the study, checked on joining."""
+        return {
+            "preset": self.preset,
+            "iterations": self.iterations,
+            "num_envs": self.num_envs,
+            "eval_episodes": self.eval_episodes,
+            "tiny_network": self.tiny_network,
+        }
 
     @property
     def storage_url(self) -> str:
@@ -203,21 +219,68 @@ def _objective(trial, tcfg: TuneCfg) -> float:
     return objective_value(result.accuracy, result.stability_rate)
 
 
+HEARTBEAT_S = 10
+"""Seconds between a running trial's heartbeats in the storage."""
+GRACE_S = 60
+"""A running trial whose last heartbeat is older than this (s) belongs to a dead worker: failed."""
+
+
+def _storage(tcfg: TuneCfg):
+    """The study's RDB storage with heartbeats, or a one-line error for a URL that cannot be used."""
+    import optuna
+
+    url = tcfg.storage_url
+    try:
+        if url.startswith("sqlite:///"):
+            Path(url.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
+        return optuna.storages.RDBStorage(url, heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S)
+    except Exception as err:  # SQLAlchemy, driver import and connection errors come in many types
+        reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ValueError(f"cannot open the tuning storage {url}: {reason}") from None
+
+
+def study_cfg(tcfg: TuneCfg) -> TuneCfg:
+    """``tcfg`` with the preset and budget the existing study records (for reports of a study)."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    try:
+        study = optuna.load_study(study_name=tcfg.study, storage=_storage(tcfg))
+    except KeyError:
+        raise ValueError(f"no study {tcfg.study!r} in {tcfg.storage_url}; run `throwlab tune` first") from None
+    recorded = study.user_attrs.get("budget") or {}
+    return dataclasses.replace(tcfg, **{k: v for k, v in recorded.items() if k in tcfg.budget})
+
+
 def _study(tcfg: TuneCfg, *, create: bool):
     import optuna
 
     sampler = optuna.samplers.TPESampler(seed=None if tcfg.workers > 1 else tcfg.seed, constant_liar=True)
     pruner = optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=max(1, tcfg.iterations // 3))
+    storage = _storage(tcfg)
     if create:
-        return optuna.create_study(
+        study = optuna.create_study(
             study_name=tcfg.study,
-            storage=tcfg.storage_url,
+            storage=storage,
             direction="maximize",
             sampler=sampler,
             pruner=pruner,
             load_if_exists=True,
         )
-    return optuna.load_study(study_name=tcfg.study, storage=tcfg.storage_url, sampler=sampler, pruner=pruner)
+    else:
+        try:
+            study = optuna.load_study(study_name=tcfg.study, storage=storage, sampler=sampler, pruner=pruner)
+        except KeyError:
+            raise ValueError(f"no study {tcfg.study!r} in {tcfg.storage_url}; run `throwlab tune` first") from None
+    recorded = study.user_attrs.get("budget")
+    if recorded is None and create:
+        study.set_user_attr("budget", tcfg.budget)
+    elif recorded is not None and recorded != tcfg.budget:
+        diff = ", ".join(f"{k} {recorded.get(k)!r} (not {v!r})" for k, v in tcfg.budget.items() if recorded.get(k) != v)
+        raise ValueError(
+            f"study {tcfg.study!r} runs with {diff}: join it with the same settings, or name a new --study"
+        )
+    return study
 
 
 def _finished(study) -> int:
@@ -264,14 +327,18 @@ def tune(tcfg: TuneCfg, *, log=print) -> dict[str, Any]:
     if not study.get_trials(deepcopy=False):
         # The first trial is the preset's own settings: the baseline the tuned ones must beat.
         study.enqueue_trial(default_params(tcfg.preset), user_attrs={"baseline": True})
-    # Trials that were running when a previous invocation was killed will never finish: fail them.
-    stale = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.RUNNING]
-    for t in stale:
-        study._storage.set_trial_state_values(t._trial_id, state=optuna.trial.TrialState.FAIL)
+    # Trials whose worker died (no heartbeat for GRACE_S) never finish: fail them. A live worker's
+    # running trial keeps its heartbeat and is left alone (Optuna also does this in every ask).
+    running_state = (optuna.trial.TrialState.RUNNING,)
+    before = len(study.get_trials(deepcopy=False, states=running_state))
+    optuna.storages.fail_stale_trials(study)
+    running = len(study.get_trials(deepcopy=False, states=running_state))
+    stale = before - running
     done = _finished(study)
     log(
         f"tune {tcfg.study}: {done}/{tcfg.trials} trials finished"
-        + (f", {len(stale)} interrupted trial(s) marked failed" if stale else "")
+        + (f", {running} running in other workers" if running else "")
+        + (f", {stale} trial(s) of dead workers marked failed" if stale else "")
         + f"; {tcfg.workers} worker(s), storage {tcfg.storage_url}"
     )
     if done < tcfg.trials:
