@@ -141,3 +141,16 @@ def test_run_directories_are_never_silently_reused(tmp_path, capsys):
     assert (run / "metrics.json").read_text() == metrics
     # --overwrite deletes the old run first.
     assert tr.prepare_run_dir(run, overwrite=True) == run and not run.exists()
+
+
+def test_outputs_are_checked_for_writability_before_the_work(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    for args in (
+        ["capacity", "--out", str(blocker / "cap.json")],
+        ["export", "--out", str(blocker / "export")],
+        ["play", "--out", str(blocker / "t.mp4")],
+        ["heatmap", "--full", "x", "--arm", "y", "--out", str(blocker / "hm")],
+    ):
+        assert main(args) == 2, args
+        assert "cannot write into" in capsys.readouterr().err

@@ -328,6 +328,7 @@ class Heatmap:
 
         if min(self.bins) < 1 or self.throws < 1 or (self.r is not None and not self.r > 0):
             raise ValueError(f"heatmap needs bins and throws >= 1 and r > 0; got {self.bins}, {self.throws}, {self.r}")
+        writable_dir(self.out)
         full, arm = load_policy(self.full), load_policy(self.arm)
         robots = (full.env_cfg.robot, arm.env_cfg.robot)
         if robots[0] != robots[1]:
@@ -374,11 +375,14 @@ class Play:
     height: int = 480
 
     def run(self) -> None:
+        from pathlib import Path
+
         from throwlab.play import open_viewer, record_throw
 
         if self.viewer:
             open_viewer(self.policy, seed=self.seed, distance_m=self.distance)
             return
+        writable_dir(str(Path(self.video or self.out).resolve().parent))
         out = record_throw(
             self.policy,
             self.video or self.out,
@@ -578,6 +582,7 @@ class Export:
     def run(self) -> None:
         from throwlab.export import export_policy
 
+        writable_dir(self.out)
         result = export_policy(self.policy, self.out)
         c = result.contract
         print(
@@ -737,6 +742,8 @@ class Capacity:
 
         from throwlab.capacity import CapacityCfg, probe
 
+        if self.out:
+            writable_dir(str(Path(self.out).resolve().parent))
         cfg = CapacityCfg(
             robot=self.robot,
             actuator_model=self.actuator_model,
