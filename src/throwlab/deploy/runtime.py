@@ -118,8 +118,8 @@ class SafetyCfg:
     joint_limit_margin_rad: float = 0.1
     """A measured joint this far beyond its range holds the pose (targets are always clipped)."""
     max_joint_vel_rad_s: float = 100.0
-    """A joint velocity reading faster than this (rad/s) is implausible (the fastest throws here
-    swing the arm at ~20 rad/s): a sensor fault, the pose is held."""
+    """A joint velocity reading faster than this (rad/s) is implausible (the shipped policies' fastest
+    joint reaches 31.5 rad/s, the general quadruped policy's wrist): a sensor fault, the pose is held."""
     max_base_lin_vel_mps: float = 10.0
     """A base velocity reading faster than this (m/s) is implausible for a robot throwing in place."""
     max_stamp_jump_s: float = 1.0
