@@ -154,3 +154,12 @@ def test_outputs_are_checked_for_writability_before_the_work(tmp_path, capsys):
     ):
         assert main(args) == 2, args
         assert "cannot write into" in capsys.readouterr().err
+
+
+def test_paired_ratio_is_the_median_of_per_round_ratios():
+    from throwlab.bench import PairedRatio
+
+    # Rounds of (reference, measured) seconds: ratios 1.0, 0.5 (a noisy round), 0.9 → median 0.9.
+    r = PairedRatio.of([1.0, 1.0, 0.9], [1.0, 2.0, 1.0])
+    assert (r.median, r.low, r.high, r.rounds) == (0.9, 0.5, 1.0, 3)
+    assert str(r) == "0.900 (median of 3 paired rounds; range 0.500–1.000)"

@@ -16,36 +16,60 @@ from throwlab.sim.mujoco_cpu import MujocoBatchSim
 
 
 @dataclass(frozen=True)
+class PairedRatio:
+    """Speed ratio of two sides timed in alternating rounds: the median of the per-round ratios
+    (each round's pair shares the machine's state of the moment) and their range."""
+
+    median: float
+    low: float
+    high: float
+    rounds: int
+
+    @classmethod
+    def of(cls, reference_s: list[float], measured_s: list[float]) -> PairedRatio:
+        """Ratios reference time / measured time per round: > 1 means the measured side is faster."""
+        ratios = np.asarray(reference_s) / np.asarray(measured_s)
+        return cls(float(np.median(ratios)), float(ratios.min()), float(ratios.max()), len(ratios))
+
+    def __str__(self) -> str:
+        return f"{self.median:.3f} (median of {self.rounds} paired rounds; range {self.low:.3f}–{self.high:.3f})"
+
+
+@dataclass(frozen=True)
 class SimBenchResult:
     robot: str
     num_envs: int
     num_threads: int
     decimation: int
     raw_steps_per_s: float
+    """Best round."""
     layer_steps_per_s: float
+    """Best round."""
+    paired: PairedRatio
 
     @property
     def ratio(self) -> float:
-        return self.layer_steps_per_s / self.raw_steps_per_s
+        return self.paired.median
 
     def report(self) -> str:
         return (
             f"robot={self.robot} envs={self.num_envs} threads={self.num_threads} decimation={self.decimation}\n"
-            f"  raw mujoco.batch      {self.raw_steps_per_s:12,.0f} physics steps/s\n"
-            f"  throwlab simulator    {self.layer_steps_per_s:12,.0f} physics steps/s "
-            f"(DC motors, targets, state views, divergence checks)\n"
-            f"  ratio simulator/raw   {self.ratio:12.3f}"
+            f"  raw mujoco.batch      {self.raw_steps_per_s:12,.0f} physics steps/s (best round)\n"
+            f"  throwlab simulator    {self.layer_steps_per_s:12,.0f} physics steps/s (best round; "
+            f"DC motors, targets, state views, divergence checks)\n"
+            f"  ratio simulator/raw   {self.paired}"
         )
 
 
 def bench_sim(
-    robot: str, num_envs: int, *, num_threads: int = 0, decimation: int = 4, rounds: int = 5, calls_per_round: int = 20
+    robot: str, num_envs: int, *, num_threads: int = 0, decimation: int = 4, rounds: int = 11, calls_per_round: int = 20
 ) -> SimBenchResult:
     """Physics steps/s of raw ``mujoco.batch`` and of :class:`MujocoBatchSim` on the same model.
 
     Both run the same compiled model (native DC motors included) on the same number of threads
     from the home keyframe with targets at home; the two are timed in alternating rounds so that
-    machine noise hits both alike, and the best round of each is kept.
+    machine noise hits both alike; the rates are each side's best round, the ratio the median of
+    the per-round ratios, with their range (one noisy round moves it little).
     """
     sim = MujocoBatchSim(robot, num_envs, num_threads=num_threads)
     model = load_model(robot)
@@ -73,12 +97,20 @@ def bench_sim(
         return time.perf_counter() - t0
 
     run_raw(), run_layer()  # warm up: thread pools, caches
-    raw_best, layer_best = np.inf, np.inf
+    raw_s, layer_s = [], []
     for _ in range(rounds):
-        raw_best = min(raw_best, run_raw())
-        layer_best = min(layer_best, run_layer())
+        raw_s.append(run_raw())
+        layer_s.append(run_layer())
     steps = num_envs * decimation * calls_per_round
-    return SimBenchResult(robot, num_envs, sim.batch.nthread, decimation, steps / raw_best, steps / layer_best)
+    return SimBenchResult(
+        robot,
+        num_envs,
+        sim.batch.nthread,
+        decimation,
+        steps / min(raw_s),
+        steps / min(layer_s),
+        PairedRatio.of(raw_s, layer_s),
+    )
 
 
 @dataclass(frozen=True)
@@ -93,20 +125,21 @@ class EnvBenchResult:
     episodes: int
     divergences: int
     torch_threads: int
+    paired: PairedRatio
 
     @property
     def ratio(self) -> float:
-        return self.env_steps_per_s / self.raw_env_steps_per_s
+        return self.paired.median
 
     def report(self) -> str:
         return (
             f"robot={self.robot} envs={self.num_envs} threads={self.num_threads} decimation={self.decimation} "
             f"torch_threads={self.torch_threads} (random actions, no policy)\n"
             f"  raw mujoco.batch      {self.raw_env_steps_per_s:12,.0f} env steps/s "
-            f"({self.raw_env_steps_per_s * self.decimation:,.0f} physics steps/s)\n"
+            f"({self.raw_env_steps_per_s * self.decimation:,.0f} physics steps/s; best round)\n"
             f"  ThrowEnv.step         {self.env_steps_per_s:12,.0f} env steps/s "
-            f"(actions, release, scoring, rewards, resets, observations)\n"
-            f"  ratio env/raw         {self.ratio:12.3f}\n"
+            f"(best round; actions, release, scoring, rewards, resets, observations)\n"
+            f"  ratio env/raw         {self.paired}\n"
             f"  physics share of env  {self.physics_share:12.3f}   "
             f"({self.episodes} episodes ended, {self.divergences} divergences)"
         )
@@ -117,7 +150,7 @@ def bench_env(
     num_envs: int,
     *,
     num_threads: int = 0,
-    rounds: int = 5,
+    rounds: int = 11,
     steps_per_round: int = 20,
     action_std: float = 0.5,
     seed: int = 0,
@@ -127,8 +160,8 @@ def bench_env(
 
     The raw side runs the same compiled model at the same decimation with the same joint targets
     the env would send for the same random actions (home + scaled action), without resets, so
-    the ratio is the cost of everything the task adds around physics. Rounds alternate and the
-    best of each side is kept. Actions ~ N(0, action_std²), PPO's initial exploration noise.
+    the ratio is the cost of everything the task adds around physics. Rounds alternate; the rates
+    are each side's best round, the ratio the median of the per-round ratios with their range. Actions ~ N(0, action_std²), PPO's initial exploration noise.
 
     ``torch_threads`` is torch's intra-op thread count while the env steps (restored after): the
     env's tensors are small, and with more than one thread torch's OpenMP workers spin on the
@@ -184,12 +217,12 @@ def _bench_env(
 
     run_raw(), run_env()  # warm up
     env.pop_stats()
-    raw_best, env_best, share = np.inf, np.inf, 0.0
+    raw_s, env_s, shares = [], [], []
     for _ in range(rounds):
-        raw_best = min(raw_best, run_raw())
+        raw_s.append(run_raw())
         elapsed, physics = run_env()
-        if elapsed < env_best:
-            env_best, share = elapsed, physics / elapsed
+        env_s.append(elapsed)
+        shares.append(physics / elapsed)
     stats = env.pop_stats()
     steps = num_envs * steps_per_round
     return EnvBenchResult(
@@ -197,12 +230,13 @@ def _bench_env(
         num_envs,
         raw.nthread,
         env.decimation,
-        steps / raw_best,
-        steps / env_best,
-        share,
+        steps / min(raw_s),
+        steps / min(env_s),
+        float(np.median(shares)),
         stats.episodes,
         env.divergences_total,
         torch.get_num_threads(),
+        PairedRatio.of(raw_s, env_s),
     )
 
 

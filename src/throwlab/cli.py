@@ -55,8 +55,9 @@ class BenchSim:
     """Worker threads (0: all CPUs)."""
     decimation: int = 4
     """Physics steps per call (4 x 5 ms = one 50 Hz control step)."""
-    rounds: int = 5
-    """Alternating timing rounds; the best of each side is kept."""
+    rounds: int = 11
+    """Alternating timing rounds: the rates are each side's best, the ratio the median of the
+    per-round ratios with their range."""
 
     def run(self) -> None:
         from throwlab.bench import bench_sim
@@ -80,8 +81,9 @@ class BenchEnv:
     """Number of parallel envs."""
     num_threads: int = 0
     """Worker threads (0: all CPUs)."""
-    rounds: int = 5
-    """Alternating timing rounds; the best of each side is kept."""
+    rounds: int = 11
+    """Alternating timing rounds: the rates are each side's best, the ratio the median of the
+    per-round ratios with their range."""
     steps_per_round: int = 20
     """50 Hz env steps per round."""
     torch_threads: int = 1
