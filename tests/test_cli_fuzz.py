@@ -1,0 +1,114 @@
+"""Generated arguments and files for every command: a clean exit or a one-line error, never a traceback.
+
+The work each command would start (training, evaluation, probing, exporting, rendering …) is replaced
+by a sentinel that stops the command once its arguments have been parsed and checked, so the fuzzing
+exercises exactly the layer between a user's input and the library: parsing, validation, loading
+files. Whatever escapes ``throwlab.cli.main`` other than the sentinel (or argparse's usage exit) is
+a bug.
+"""
+
+import dataclasses
+import json
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from throwlab import cli
+
+
+class Reached(Exception):  # noqa: N818 (a signal, not an error)
+    """The command got past its checks to the real work."""
+
+
+HEAVY = {
+    "throwlab.train": ["train", "resume"],
+    "throwlab.evaluate": ["evaluate_policy", "angle_heatmap", "randomization_sweep"],
+    "throwlab.capacity": ["probe"],
+    "throwlab.export": ["export_policy"],
+    "throwlab.reproduce": ["reproduce", "write_status"],
+    "throwlab.tune": ["tune", "report", "study_cfg"],
+    "throwlab.play": ["record_throw", "open_viewer"],
+    "throwlab.deploy.sim2sim": ["sim_to_sim"],
+    "throwlab.deploy.replay": ["record_trajectory", "replay_in_sim"],
+    "throwlab.bench": [
+        "bench_sim",
+        "bench_env",
+        "bench_train",
+        "bench_train_general",
+        "bench_deploy",
+        "bench_parity",
+        "bench_env_warp",
+    ],
+    "throwlab.render": ["render_home"],
+}
+
+
+@pytest.fixture
+def sentinels(monkeypatch):
+    import importlib
+
+    def reached(*args, **kwargs):
+        raise Reached
+
+    for module, names in HEAVY.items():
+        mod = importlib.import_module(module)
+        for name in names:
+            if hasattr(mod, name):
+                monkeypatch.setattr(mod, name, reached)
+
+
+def _commands():
+    out = []
+    for name, entry in cli.COMMANDS.items():
+        for sub, cls in entry.items() if isinstance(entry, dict) else [(None, entry)]:
+            out.append(([name] + ([sub] if sub else []), cls))
+    return out
+
+
+COMMANDS = _commands()
+
+
+def _values(tmp):
+    files = {
+        "missing": str(tmp / "missing.pt"),
+        "garbage": str(tmp / "garbage.pt"),
+        "json": str(tmp / "bad.json"),
+        "dir": str(tmp),
+        "under_file": str(tmp / "garbage.pt" / "x"),
+    }
+    return st.one_of(
+        st.sampled_from(["0", "-1", "1", "2", "1e9", "nan", "inf", "-inf", "0.5", "", "x", "[]", "null"]),
+        st.sampled_from(list(files.values())),
+        st.sampled_from(["humanoid", "quadruped_arm", "humanoid-distance-4m", "paper", "gen3-rated", "general"]),
+        st.text(alphabet="abc/.-_01", max_size=6),
+    )
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_no_command_ends_in_a_traceback(tmp_path, sentinels, data, capsys):
+    (tmp_path / "garbage.pt").write_bytes(b"\x00not a policy")
+    (tmp_path / "bad.json").write_text(json.dumps({"env": {"num_envs": "many"}, "ppo": None}))
+    capsys.readouterr()  # this example's output only
+    words, cls = data.draw(st.sampled_from(COMMANDS))
+    flags = [f"--{f.name.replace('_', '-')}" for f in dataclasses.fields(cls)]
+    args = list(words)
+    for flag in data.draw(st.lists(st.sampled_from(flags), max_size=4, unique=True)):
+        args.append(flag)
+        field = next(f for f in dataclasses.fields(cls) if f.name == flag[2:].replace("-", "_"))
+        if "bool" in str(field.type) and "None" not in str(field.type):
+            continue
+        count = 3 if "tuple[float, float, float]" in str(field.type) else 2 if "tuple" in str(field.type) else 1
+        args += [data.draw(_values(tmp_path)) for _ in range(count)]
+    try:
+        code = cli.main(args)
+    except Reached:
+        return
+    except SystemExit as exit_:  # the parser's own usage error
+        assert exit_.code in (0, 2), args
+        return
+    assert code in (0, 2, 130), args
+    if code == 2:
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err and err[0].startswith("throwlab"), (args, err)
