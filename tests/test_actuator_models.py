@@ -142,3 +142,29 @@ def test_reproduce_retires_results_of_another_actuator_model(tmp_path):
     assert not run.exists() and (tmp_path / "runs" / "stale" / run.name / "config.json").exists()
     assert new_quad.exists() and old_hum.exists()
     assert len(lines) == 2 and all("another actuator model than 'paper'" in line for line in lines)
+
+
+def test_the_report_lists_each_result_against_the_one_it_replaced(tmp_path):
+    from throwlab.reproduce import _against_stale
+
+    stale = tmp_path / "evals" / "stale"
+    stale.mkdir(parents=True)
+    old_eval = {"mean": {"mean_throw_error_m": 9.437, "mean_release_speed_mps": 5.58}}
+    (stale / "quadruped_arm-distance14-full-s0.json").write_text(json.dumps(old_eval))
+    (stale / "heatmap-quadruped_arm-general-full-s0.json").write_text(json.dumps({"mean_error_m": [[1.0]]}))
+    (stale / "capacity-quadruped_arm-arm.json").write_text(
+        json.dumps({"best_distance_m": 9.65, "speed_at_best_mps": 8.93})
+    )
+    evals = {
+        "quadruped_arm-distance14-full-s0": {
+            "mean": {"mean_throw_error_m": 1.655, "mean_release_speed_mps": 11.01, "actuator_model": "paper"}
+        }
+    }
+    capacity = {("quadruped_arm", "arm"): {"best_distance_m": 36.68, "speed_at_best_mps": 18.53}}
+    text = "\n".join(_against_stale(evals, capacity, tmp_path))
+    assert (
+        "| quadruped_arm-distance14-full-s0 | retired (10 / 12 rad/s arm) | 9.437 → **1.655** m | 5.6 → 11.0 m/s |"
+        in text
+    )
+    assert "| capacity-quadruped_arm-arm (probe reach) | retired (10 / 12 rad/s arm) | 9.7 → **36.7** m |" in text
+    assert "heatmap" not in text

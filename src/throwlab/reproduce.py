@@ -748,7 +748,12 @@ def _against_stale(evals, capacity, out: Path) -> list[str]:
             old = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError):
             continue
-        robot = name.removeprefix("capacity-").split("-")[0]
+        kind, _, rest = (
+            name.partition("-") if name.startswith(("capacity-", "heatmap-", "payload-")) else ("", "", name)
+        )
+        robot = rest.split("-")[0]
+        if robot not in ROBOTS or kind in ("heatmap", "payload"):
+            continue  # heat maps and payload evaluations are compared in their own sections
         was = recorded_actuator_model(old, robot) or "retired (10 / 12 rad/s arm)"
         if name in evals and "mean" in old:
             new, old = evals[name]["mean"], old["mean"]
