@@ -400,9 +400,8 @@ def check_actuator_model(trained: str, simulated: str, *, what: str, allow_misma
     if trained == simulated:
         return
     message = (
-        f"{what} was made for the actuator model {trained!r} but would run on {simulated!r}; "
-        "that is a different robot (pass --allow-actuator-mismatch to do it anyway)"
+        f"{what} was made for the actuator model {trained!r} but would run on {simulated!r}; that is a different robot"
     )
     if not allow_mismatch:
-        raise ValueError(message)
-    print(f"warning: {message.split(' (pass')[0]}", file=sys.stderr)
+        raise ValueError(f"{message} (pass --allow-actuator-mismatch to do it anyway)")
+    print(f"warning: {message}", file=sys.stderr)
