@@ -8,6 +8,7 @@ import torch
 from throwlab.ballistics import (
     closest_offset,
     ground_time,
+    hitting_velocity,
     landing_distance,
     min_distance,
     miss_components,
@@ -66,6 +67,46 @@ def test_closest_offset_of_a_short_and_a_wide_throw_in_the_throw_frame():
     assert comp.tolist()[0] == pytest.approx([-0.5, 0.0, 0.0], abs=1e-9)  # 0.5 m short
     # To the right of the line from the release point to the target, and a little short along it.
     assert comp.tolist()[1] == pytest.approx([-0.09 / d, -0.3 * x_land / d, 0.0], abs=1e-9)
+
+
+def test_hitting_velocity_for_a_target_straight_ahead_at_a_known_range():
+    """From rest, a target R = 5 m ahead at release height: the minimum-speed throw is at 45° with
+    speed √(g R) = 7.0036 m/s, i.e. (√(g R / 2), 0, √(g R / 2)); a target straight up 2 m needs
+    v_z = √(2 g h) = 6.264 m/s (the apex) as the nearest to rest, since ‖v(t)‖² = (h/t + g t/2)² is
+    least at t = √(2h/g)."""
+    v = hitting_velocity(t([0.0, 0.0, 1.0]), t([5.0, 0.0, 1.0]), t([0.0, 0.0, 0.0]))[0]
+    assert v.tolist() == pytest.approx([math.sqrt(G * 2.5), 0.0, math.sqrt(G * 2.5)], abs=1e-6)
+    v = hitting_velocity(t([0.0, 0.0, 1.0]), t([0.0, 0.0, 3.0]), t([0.0, 0.0, 0.0]))[0]
+    assert v.tolist() == pytest.approx([0.0, 0.0, math.sqrt(2 * G * 2.0)], abs=1e-6)
+
+
+def test_hitting_velocity_is_the_current_one_when_that_already_hits():
+    """A 60° throw of 8 m/s from 1 m lands at a point the formula gives; from that state the nearest
+    hitting velocity is the throw's own, and a 0.5 m/s error along x shows up as −0.5 m/s."""
+    v0 = t([8.0 * math.cos(math.pi / 3), 0.0, 8.0 * math.sin(math.pi / 3)])[0]
+    tg = (float(v0[2]) + math.sqrt(float(v0[2]) ** 2 + 2 * G * 1.0)) / G
+    target, pos = t([float(v0[0]) * tg, 0.0, 0.0])[0], t([0.0, 0.0, 1.0])[0]
+    assert hitting_velocity(pos, target, v0).tolist() == pytest.approx(v0.tolist(), abs=1e-6)
+    off = v0 + t([0.5, 0.0, 0.0])[0]
+    v = hitting_velocity(pos, target, off)
+    assert float(min_distance(pos, v, target)) < 1e-5
+    assert float((v - v0).norm()) < 0.5  # nearer than the throw it came from
+
+
+def test_hitting_velocity_is_the_nearest_of_the_family():
+    """Against a dense scan of flight times: no velocity of the family is nearer, and every answer hits."""
+    gen = torch.Generator().manual_seed(0)
+    n = 200
+    pos = torch.rand(n, 3, generator=gen, dtype=torch.float64) + t([0.0, 0.0, 0.5])
+    target = 4 * torch.randn(n, 3, generator=gen, dtype=torch.float64)
+    target[:, 2] = target[:, 2].abs()
+    near = 3 * torch.randn(n, 3, generator=gen, dtype=torch.float64)
+    v = hitting_velocity(pos, target, near)
+    assert float(min_distance(pos, v, target).max()) < 1e-4
+    times = torch.logspace(math.log10(0.05), math.log10(4.0), 20000, dtype=torch.float64)
+    family = (target - pos)[:, None, :] / times[None, :, None] + t([0.0, 0.0, G / 2]) * times[None, :, None]
+    scan = ((family - near[:, None, :]) ** 2).sum(-1).min(1).values
+    assert float((((v - near) ** 2).sum(-1) - scan).max()) < 1e-4
 
 
 def test_drag_free_parabola_misses_by_the_closest_approach():

@@ -79,8 +79,35 @@ def test_bench_train_general_evaluates_on_the_paper_range_and_writes_the_curve(t
         "throw_error_m": 0.9,
         "stability": 0.85,
         "require_final_difficulty": False,
+        "stop_at_target": True,
         "max_minutes": 60.0,
     }
+    assert cfg["env"]["observe_release_guidance"]  # the preset's efficiency change (docs/efficiency.md)
+
+
+def test_bench_train_general_runs_a_given_config_on_past_the_bar(tmp_path, capsys):
+    """--config benchmarks a variant (here the paper's observations, written by a first run, with a
+    release threshold every action passes) and --continue-after-bar records the first iteration at
+    the bar and trains on to the end."""
+    first = tmp_path / "paper-obs"
+    args = ["bench", "train", "--task", "general", "--robot", "humanoid", "--num-envs", "16", "--max-iterations", "1"]
+    assert main(args + ["--eval-every", "1", "--run-dir", str(first), "--no-efficiency-changes"]) == 0
+    assert not json.loads((first / "config.json").read_text())["env"]["observe_release_guidance"]
+    variant = json.loads((first / "config.json").read_text())
+    variant["env"]["release_threshold"] = -1.0  # every episode throws at once, even with the mean actions
+    (tmp_path / "variant.json").write_text(json.dumps(variant))
+    again = tmp_path / "again"
+    args = ["bench", "train", "--task", "general", "--robot", "humanoid", "--config", str(tmp_path / "variant.json")]
+    args += ["--max-iterations", "2", "--eval-every", "1", "--throw-error", "100", "--stability", "0"]
+    assert main(args + ["--continue-after-bar", "--run-dir", str(again)]) == 0
+    out = capsys.readouterr().out
+    assert "reached at iteration 1:" in out
+    cfg = json.loads((again / "config.json").read_text())
+    assert not cfg["env"]["observe_release_guidance"] and cfg["stop"]["stop_at_target"] is False
+    assert json.loads((again / "metrics.json").read_text())["iterations"] == 2
+    quad = ["bench", "train", "--task", "general", "--robot", "quadruped_arm", "--config", str(first / "config.json")]
+    assert main(quad + ["--run-dir", str(tmp_path / "x")]) == 2
+    assert "the benchmark needs quadruped_arm's general task" in capsys.readouterr().err
 
 
 def test_training_budget_stops_a_run(tmp_path):

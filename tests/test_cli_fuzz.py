@@ -87,7 +87,8 @@ def _values(tmp):
 
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
-def test_no_command_ends_in_a_traceback(tmp_path, sentinels, data, capsys):
+def test_no_command_ends_in_a_traceback(tmp_path, sentinels, data, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # relative output paths (e.g. "x", "0") land here, not in the checkout
     (tmp_path / "garbage.pt").write_bytes(b"\x00not a policy")
     (tmp_path / "bad.json").write_text(json.dumps({"env": {"num_envs": "many"}, "ppo": None}))
     capsys.readouterr()  # this example's output only

@@ -239,6 +239,55 @@ def test_runtime_builds_switched_observations_like_the_env(tmp_path):
     np.testing.assert_array_equal(out.joint_targets_rad, np.asarray(contract.home_joint_pos_rad))
 
 
+def test_runtime_builds_the_ballistic_guidance_like_the_env(tmp_path):
+    """A general-task policy that observes the release-velocity error: the runtime computes it from
+    the reading's ball state in the command frame and its own target, entry for entry the env's,
+    through a release (zero from the tick the ball has left); a reading without it holds the pose."""
+    cfg = ThrowEnvCfg(
+        num_envs=1,
+        seed=6,
+        task="general",
+        target_r_range_m=(3.0, 8.0),
+        domain_randomization=DomainRandomizationCfg(enabled=False),
+        observe_release_guidance=True,
+    )
+    env = ThrowEnv(cfg)
+    rsl = PPOCfg(hidden_dims=(16,)).to_rsl_rl(save_interval=1)
+    layouts = env.observation_layouts()
+    torch.manual_seed(2)
+    actor = build_actor(rsl["actor"], rsl["obs_groups"], layouts, env.num_actions, None)
+    knobs = {"body_action_scale": 1.0, "privileged_noise_blend": 0.0, "target_r_range_m": (3.0, 8.0)}
+    export_policy(Policy(actor, cfg, knobs, layouts, {"preset": "guided"}, rsl["actor"]), tmp_path)
+    contract = load_contract(tmp_path)
+    term = contract.term("release_velocity_error")
+    assert term.stop - term.start == 3 and term.unit == "m/s"
+    obs = env.reset()
+    gen = np.random.default_rng(3)
+    actions = gen.normal(0.0, 0.8, (20, contract.num_actions)).astype(np.float32).astype(np.float64)
+    actions[:, -1] = -1.0
+    actions[4, -1] = 2.0  # the ball leaves at tick 9
+    controller = ThrowController(contract, _Scripted(actions))
+    robot = MujocoRobot.from_contract(contract)
+    controller.reset(tuple(env.state.command[0].tolist()))
+    keep = np.ones(contract.observation_dim, dtype=bool)
+    keep[contract.term("displacement_if_released").start] = False
+    seen = []
+    for k in range(20):
+        out_k = controller.tick(robot.read_state())
+        np.testing.assert_allclose(controller.last_obs[keep], obs["policy"][0].numpy()[keep], atol=1e-4)
+        seen.append(controller.last_obs[term.start : term.stop].copy())
+        robot.write_joint_targets(out_k.joint_targets_rad)
+        if out_k.release:
+            robot.command_release()
+        robot.advance(contract.control_dt_s)
+        obs = env.step(torch.as_tensor(actions[k], dtype=torch.float32)[None])[0]
+    assert np.abs(seen[0]).max() > 1.0 and not np.any(seen[-1]) and controller.release_tick == 9
+    controller.reset((0.5, 0.0, 4.0))
+    out = controller.tick(dataclasses.replace(robot.read_state(), ball_vel_c_mps=None))
+    assert out.holding and controller.faults[-1].kind == "missing_reading"
+    assert "ball_vel_c_mps" in controller.faults[-1].message
+
+
 # --- safety -----------------------------------------------------------------------------------
 
 

@@ -453,6 +453,35 @@ def test_observation_switches_change_the_policy_group_only():
     env.step(torch.zeros(2, env.num_actions))
 
 
+def test_release_guidance_is_the_velocity_the_held_ball_lacks_in_the_command_frame():
+    """The switch adds Δv (3, m/s) to the policy group only; at rest, for a target on the ground
+    straight ahead, Δv is the minimum-speed throw from the held ball's position (no y component,
+    equal to the one the ballistics give); releasing with v_ball + Δv hits the target; it is 0
+    once the ball has left the hand."""
+    from throwlab.ballistics import hitting_velocity
+
+    env = make_env(num_envs=2, observe_release_guidance=True, target_r_range_m=(5.0, 5.0))
+    base = make_env(num_envs=2)
+    term = env.layouts["policy"].term("release_velocity_error")
+    assert env.layouts["policy"].dim == base.layouts["policy"].dim + 3
+    assert "release_velocity_error" not in [t.name for t in base.layouts["critic"].terms]
+    s, st = env.sim.state, env.state
+    dv = env.get_observations()["policy"][:, term.start : term.stop].double()
+    assert float(st.command_yaw_rad.abs().max()) < 1e-3
+    ball, vel = s.ball_pos_w.double(), s.ball_lin_vel_w.double()
+    expected = hitting_velocity(ball, st.target_pos_w.double(), vel) - vel
+    assert torch.allclose(dv, expected, atol=1e-4)
+    assert float(dv[:, 1].abs().max()) < 0.05 and float(dv[:, 0].min()) > 3.0 and float(dv[:, 2].min()) > 3.0
+    assert float(min_distance(ball, vel + dv, st.target_pos_w.double()).max()) < 1e-3
+    # The command frame: a base turned by ψ₀ = 90° sees the same throw along its own x axis.
+    st.command_yaw_rad[:] = math.pi / 2
+    turned = env._compute_observations()["policy"][:, term.start : term.stop].double()
+    assert torch.allclose(turned, torch.stack((expected[:, 1], -expected[:, 0], expected[:, 2]), -1), atol=1e-4)
+    for a in throw_actions(env, release_at=3, steps=12):
+        obs = env.step(a)[0]["policy"]
+    assert bool(env.state.released.all()) and float(obs[:, term.start : term.stop].abs().max()) == 0.0
+
+
 def test_foot_pitch_observation_is_each_foots_world_pitch():
     """The switch adds one entry per foot: the world pitch of the foot geom, checked against the
     rotation matrix MuJoCo's own kinematics gives for the same pose (asin(−R[2, 0]))."""

@@ -248,3 +248,17 @@ def trajectory(
         points = torch.stack([pos64, *ends], dim=1)
     points[..., 2] = points[..., 2].clamp(min=0.0)
     return points.reshape(*batch, points.shape[1], 3).to(out_dtype)
+
+
+def hitting_velocity(
+    pos: torch.Tensor, target: torch.Tensor, near_vel: torch.Tensor, *, g: float = GRAVITY_M_S2
+) -> torch.Tensor:
+    """(..., 3) the drag-free release velocity (m/s) from ``pos`` through ``target`` nearest
+    ``near_vel``: :func:`throwlab.guidance.hitting_velocity` (numpy, shared with the torch-free
+    deploy runtime) on torch tensors, returned in ``pos``'s dtype and device."""
+    from throwlab import guidance
+
+    p = torch.as_tensor(pos)
+    arrays = [torch.as_tensor(x).detach().to("cpu", torch.float64).numpy() for x in (pos, target, near_vel)]
+    v = guidance.hitting_velocity(*arrays, g=g)
+    return torch.from_numpy(v).to(p.device, p.dtype)

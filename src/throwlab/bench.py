@@ -430,12 +430,16 @@ def bench_train_general(
     throw_error_m: float | None = None,
     stability: float | None = None,
     max_minutes: float = 60.0,
-    max_iterations: int = 1500,
+    max_iterations: int | None = None,
     num_envs: int | None = None,
     seed: int = 0,
     run_dir: str | None = None,
     eval_every: int = 25,
     eval_episodes: int = 256,
+    continue_after_bar: bool = False,
+    efficiency_changes: bool = True,
+    threads: int = 0,
+    config=None,
 ) -> str:
     """Training minutes and env steps until the robot's general full-body preset first meets the bar.
 
@@ -444,8 +448,12 @@ def bench_train_general(
     current range, domain randomisation on, the privileged displacement observation replaced by
     noise as a deployed policy sees it: E with the mean actions, stability with sampled actions.
     Evaluation time is excluded from the training minutes and reported separately. The run stops
-    at the bar or at ``max_minutes`` of training; ``max_iterations`` sets the curriculum's schedule
-    (its final 100-iteration ramp and the privileged observation's fade). Writes the curve as
+    at the bar (or, with ``continue_after_bar``, trains on) or at ``max_minutes`` of training;
+    ``max_iterations`` sets the curriculum's schedule (its final 100-iteration ramp and the
+    privileged observation's fade). ``threads``: physics and PPO-update threads (0: all CPUs; 1
+    lets two benchmarks share a 2-core machine, each on one core). ``config``: a
+    :class:`~throwlab.train.TrainCfg` of the robot's general task to benchmark instead of the preset
+    (a variant; ``max_iterations`` None keeps its own). Writes the curve as
     ``eval.csv`` and ``bench_curve.png`` in the run directory (bar default: :data:`GENERAL_BAR`).
     """
     import dataclasses
@@ -457,21 +465,43 @@ def bench_train_general(
 
     if robot not in GENERAL_BAR:
         raise ValueError(f"unknown robot {robot!r}; choose one of: {', '.join(GENERAL_BAR)}")
+    if threads < 0:
+        raise ValueError(f"threads must be >= 0 (0: all CPUs), got {threads}")
     bar_e, bar_stable = GENERAL_BAR[robot]
     bar_e = bar_e if throw_error_m is None else throw_error_m
     bar_stable = bar_stable if stability is None else stability
     preset = f"{robot}-general-full"
-    cfg = tr.make_preset(preset, num_envs=num_envs, max_iterations=max_iterations, seed=seed)
+    if config is None:
+        cfg = tr.make_preset(
+            preset,
+            num_envs=num_envs,
+            max_iterations=1500 if max_iterations is None else max_iterations,
+            seed=seed,
+            efficiency_changes=efficiency_changes,
+        )
+    else:
+        if config.env.robot != robot or config.env.task != "general":
+            raise ValueError(
+                f"the config trains {config.env.robot}'s {config.env.task} task; the benchmark needs {robot}'s general task"
+            )
+        cfg = config if max_iterations is None else dataclasses.replace(config, max_iterations=max_iterations)
+        preset = config.preset
     cfg = dataclasses.replace(
         cfg,
         stop=tr.StopCfg(
-            throw_error_m=bar_e, stability=bar_stable, require_final_difficulty=False, max_minutes=max_minutes
+            throw_error_m=bar_e,
+            stability=bar_stable,
+            require_final_difficulty=False,
+            max_minutes=max_minutes,
+            stop_at_target=not continue_after_bar,
         ),
         eval_every=eval_every,
         eval_episodes=eval_episodes,
         eval_r_range_m=tr.GENERAL_RANGE_M[robot],
         eval_sampled=True,
         eval_deployed=True,
+        env=dataclasses.replace(cfg.env, num_threads=threads),
+        update_torch_threads=threads,
     )
     directory = Path(run_dir or tempfile.mkdtemp(prefix="throwlab-bench-general-"))
     t0 = time.perf_counter()
@@ -480,7 +510,8 @@ def bench_train_general(
     lo, hi = tr.GENERAL_RANGE_M[robot]
     first = metrics["first_target_met"]
     head = (
-        f"bench train --task general: {preset}, {cfg.env.num_envs} envs, seed {seed}; bar: held-out E <= {bar_e:g} m "
+        f"bench train --task general: {preset}, {cfg.env.num_envs} envs, seed {seed}, "
+        f"{'all CPU' if threads == 0 else threads} thread{'' if threads == 1 else 's'}; bar: held-out E <= {bar_e:g} m "
         f"(mean actions) with >= {bar_stable:.0%} stable (sampled actions) on {lo:g}-{hi:g} m targets"
     )
     if first:

@@ -160,6 +160,16 @@ class BenchTrain:
     """Iterations of the run (default: the preset's, 200; general: 1500); not reached by then is reported as such."""
     minutes: float = 60.0
     """--task general: the training budget (min, evaluations excluded)."""
+    continue_after_bar: bool = False
+    """--task general: record when the bar is first met and train on to the budget (a finished policy)."""
+    threads: int = 0
+    """--task general: physics and PPO-update threads (0: all CPUs; 1: two benchmarks share 2 cores)."""
+    config: str | None = None
+    """--task general: a training config (JSON, e.g. a run's config.json) of ROBOT's general task to
+    benchmark instead of its preset (its seed, envs and schedule; --max-iterations may change)."""
+    efficiency_changes: bool = True
+    """--task general: the preset's ballistic guidance (and humanoid stability weight); --no-efficiency-changes
+    benchmarks the paper's observations and rewards (docs/efficiency.md)."""
     eval_every: int | None = None
     """Evaluate every N iterations (default: 10; general: 25)."""
     num_envs: int | None = None
@@ -171,16 +181,22 @@ class BenchTrain:
         from throwlab.bench import bench_train, bench_train_general
 
         if self.task == "general":
+            from throwlab.train import load_config
+
             text = bench_train_general(
                 self.robot,
+                config=None if self.config is None else load_config(self.config),
                 throw_error_m=self.throw_error,
                 stability=self.stability,
                 max_minutes=self.minutes,
-                max_iterations=1500 if self.max_iterations is None else self.max_iterations,
+                max_iterations=self.max_iterations,
                 num_envs=self.num_envs,
                 seed=self.seed,
                 run_dir=self.run_dir,
                 eval_every=self.eval_every or 25,
+                continue_after_bar=self.continue_after_bar,
+                efficiency_changes=self.efficiency_changes,
+                threads=self.threads,
             )
         else:
             text = bench_train(
@@ -237,10 +253,12 @@ class Train:
     actuator_model: str | None = None
     """The robot's actuator model: paper (default: the paper's Isaac Lab setup) or, for quadruped_arm,
     gen3-rated (the real Kinova Gen3's rated joint speeds). Recorded in the run and its policy."""
+    efficiency_changes: bool = True
+    """General presets on the CPU: the ballistic guidance observation and, for the humanoid, a stability
+    weight of 0.5 (docs/efficiency.md); --no-efficiency-changes trains the paper's observations and rewards."""
 
     def run(self) -> None:
         import dataclasses as dc
-        import json
 
         from throwlab import train as tr
 
@@ -259,10 +277,7 @@ class Train:
             metrics = tr.resume(self.resume, max_iterations=self.max_iterations)
         else:
             if self.config is not None:
-                try:
-                    cfg = tr.TrainCfg.from_dict(json.loads(open(self.config).read()))
-                except (json.JSONDecodeError, TypeError, KeyError) as err:
-                    raise ValueError(f"{self.config} is not a valid training config: {err}") from None
+                cfg = tr.load_config(self.config)
                 if self.max_iterations is not None:
                     cfg = dc.replace(cfg, max_iterations=self.max_iterations)
             else:
@@ -273,6 +288,7 @@ class Train:
                     num_envs=self.num_envs,
                     max_iterations=self.max_iterations,
                     seed=self.seed,
+                    efficiency_changes=self.efficiency_changes,
                 )
             if self.gru:
                 cfg = dc.replace(cfg, ppo=dc.replace(cfg.ppo, gru=True))
@@ -699,6 +715,27 @@ class BenchDeploy:
 
 
 @dataclass(kw_only=True)
+class Plot:
+    """Learning curves of training runs side by side (held-out and training error, stability, curriculum) as PNG."""
+
+    runs: tyro.conf.Positional[tuple[str, ...]]
+    """Run directories (runs that differ only in their seed are drawn as one mean with its min-max band)."""
+    out: str = "curves.png"
+    """Output PNG path."""
+    x: Literal["iterations", "env_steps", "minutes"] = "env_steps"
+    """Horizontal axis (minutes: training time, evaluations excluded)."""
+    title: str | None = None
+
+    def run(self) -> None:
+        from throwlab.plot import plot_runs
+
+        writable_dir(os.path.dirname(os.path.abspath(self.out)))
+        path, summary = plot_runs(list(self.runs), self.out, x=self.x, title=self.title)
+        print(summary)
+        print(f"wrote {path}")
+
+
+@dataclass(kw_only=True)
 class Render:
     """Render a robot in its home pose holding the ball to a PNG (headless)."""
 
@@ -779,6 +816,7 @@ COMMANDS: dict[str, type | dict[str, type]] = {
     "bench": {"sim": BenchSim, "env": BenchEnv, "train": BenchTrain, "deploy": BenchDeploy, "parity": BenchParity},
     "render": Render,
     "capacity": Capacity,
+    "plot": Plot,
 }
 
 

@@ -201,8 +201,10 @@ def job_cfg(job: TrainJob, scale: Scale) -> tr.TrainCfg:
         num_envs=scale.num_envs,
         max_iterations=scale.iterations,
         seed=job.seed,
-        # The reproduction keeps the paper's PPO exploration (std 0.5, KL 0.01) for every run.
+        # The reproduction keeps the paper's method for every run: its PPO exploration (std 0.5,
+        # KL 0.01) and its observations and rewards (no ballistic guidance, docs/efficiency.md).
         cpu_exploration=False,
+        efficiency_changes=False,
     )
     if scale.tiny_network:
         cfg = dataclasses.replace(

@@ -29,14 +29,19 @@ def cartesian_to_spherical(point: torch.Tensor) -> tuple[torch.Tensor, torch.Ten
     return theta_tilde, phi, r
 
 
+def heading_rad(base_quat_w: torch.Tensor) -> torch.Tensor:
+    """(N,) yaw ψ (rad) of quaternions (w, x, y, z), ZYX Euler: atan2(2(w z + x y), 1 − 2(y² + z²))."""
+    w, x, y, z = base_quat_w.unbind(-1)
+    return torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
 def target_position_w(base_pos_w: torch.Tensor, base_quat_w: torch.Tensor, command: torch.Tensor) -> torch.Tensor:
     """(N, 3) world position of commands (N, 3) (θ̃, φ, r) given at a reset.
 
     The command's frame: origin on the ground below the base, x along the base's heading (yaw of
     ``base_quat_w``, (w, x, y, z)), z up; the target's height is r θ̃ above the ground.
     """
-    w, x, y, z = base_quat_w.unbind(-1)
-    yaw = torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    yaw = heading_rad(base_quat_w)
     local = spherical_to_cartesian(*command.unbind(-1))
     c, s = torch.cos(yaw), torch.sin(yaw)
     return torch.stack(

@@ -31,7 +31,7 @@ from rsl_rl.env import VecEnv
 from throwlab import curriculum as cur
 from throwlab.config_check import coerce_fields, section
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
-from throwlab.tasks.throw.cfg import check_r_range
+from throwlab.tasks.throw.cfg import check_r_range, default_reward_weights
 
 CHECKPOINT_GLOB = "model_*.pt"
 
@@ -120,6 +120,9 @@ class StopCfg:
     """... with at least this share of stable episodes ..."""
     require_final_difficulty: bool = True
     """... and the curriculum at its final difficulty (full body, final wait, full distance range)."""
+    stop_at_target: bool = True
+    """Stop there (False: record the first iteration that met it, ``first_target_met``, and train on
+    to the budget, e.g. to ship the finished policy of a benchmark run)."""
     max_minutes: float | None = None
     """Stop once the run's training time (evaluations excluded) reaches this many minutes (a
     wall-clock budget, e.g. ``throwlab bench train --task general``), whether or not the target was met."""
@@ -200,6 +203,15 @@ class TrainCfg:
         return cls(**data)
 
 
+def load_config(path: str | Path) -> TrainCfg:
+    """A training config from a JSON file (a run's ``config.json``, ``throwlab tune report``'s), or a
+    one-line error."""
+    try:
+        return TrainCfg.from_dict(json.loads(Path(path).read_text()))
+    except (json.JSONDecodeError, TypeError, KeyError, AttributeError) as err:
+        raise ValueError(f"{path} is not a valid training config: {err}") from None
+
+
 # --- presets ----------------------------------------------------------------------------------
 
 PAPER_DISTANCES_M = {"humanoid": (4.0, 8.0, 12.0, 16.0), "quadruped_arm": (3.0, 14.0, 25.0, 35.0)}
@@ -222,6 +234,15 @@ def preset_names() -> list[str]:
 CPU_QUADRUPED_DISTANCE_PPO = {"init_noise_std": 0.8, "final_noise_std": 0.25, "desired_kl": 0.02}
 
 
+# The CPU general presets' departures from the paper, measured in docs/efficiency.md: the
+# ballistic guidance observation (both robots); for the quadruped the distance presets'
+# exploration (CPU_QUADRUPED_DISTANCE_PPO); for the humanoid a stability weight of 0.5 instead
+# of the paper's 0.05 (its balance collapsed as accuracy rose: 57 % stable at 600 iterations,
+# results/humanoid-general-600).
+CPU_GENERAL_ENV = {"observe_release_guidance": True}
+CPU_HUMANOID_GENERAL_STABILITY_WEIGHT = 0.5
+
+
 def make_preset(
     name: str = "quadruped_arm-distance-full",
     *,
@@ -231,14 +252,17 @@ def make_preset(
     max_iterations: int | None = None,
     seed: int = 0,
     cpu_exploration: bool = True,
+    efficiency_changes: bool = True,
     actuator_model: str | None = None,
 ) -> TrainCfg:
     """The paper's experiment ``robot-task-mode``; ``distance_m`` is the distance task's (maximum)
     target (default 4 m). ``paper=True`` restores the paper's 4096 envs (a GPU-scale setting).
 
     ``cpu_exploration`` (CPU quadruped distance presets only): :data:`CPU_QUADRUPED_DISTANCE_PPO`
-    instead of the paper's action std 0.5 and desired KL 0.01 (see there). ``actuator_model``: the
-    robot's (None: its default, ``paper``)."""
+    instead of the paper's action std 0.5 and desired KL 0.01 (see there). ``efficiency_changes``
+    (CPU general presets only): :data:`CPU_GENERAL_ENV`, the quadruped's
+    :data:`CPU_QUADRUPED_DISTANCE_PPO` and the humanoid's :data:`CPU_HUMANOID_GENERAL_STABILITY_WEIGHT`. ``actuator_model``: the robot's
+    (None: its default, ``paper``)."""
     try:
         robot, task, mode = name.split("-")
     except ValueError:
@@ -283,9 +307,23 @@ def make_preset(
         body_action_scale=state.body_action_scale if mode == "full" else 0.0,
         stability_wait_s=state.stability_wait_s,
     )
+    if efficiency_changes and not paper and task == "general":
+        env = dataclasses.replace(env, **CPU_GENERAL_ENV)
+        notes += (
+            " Ballistic guidance observed (the release velocity the held ball lacks to hit the target, "
+            "docs/efficiency.md): the general task learns in fewer env steps."
+        )
+        if robot == "humanoid":
+            weights = dataclasses.replace(env.resolved_rewards, stability=CPU_HUMANOID_GENERAL_STABILITY_WEIGHT)
+            env = dataclasses.replace(env, rewards=weights)
+            notes += (
+                f" Stability weight {CPU_HUMANOID_GENERAL_STABILITY_WEIGHT:g} instead of the paper's "
+                f"{default_reward_weights(robot).stability:.3f}: its balance collapsed as accuracy rose."
+            )
     iterations = max_iterations if max_iterations is not None else (1500 if paper else 200)
     ppo = PPOCfg(num_learning_epochs=epochs)
-    if cpu_exploration and not paper and robot == "quadruped_arm" and task == "distance":
+    general_cpu = efficiency_changes and not paper and task == "general"
+    if not paper and robot == "quadruped_arm" and ((cpu_exploration and task == "distance") or general_cpu):
         ppo = dataclasses.replace(ppo, **CPU_QUADRUPED_DISTANCE_PPO)
         notes += (
             " Exploration for 512 envs: initial action std 0.8, capped linearly down to 0.25 over the run, "
@@ -612,7 +650,7 @@ class Trainer:
         met = self._eval_met(evaluation) if cfg.eval_every else self._target_met(rec, at_final)
         if self.first_target_met is None and met:
             self.first_target_met = evaluation if cfg.eval_every else rec
-            if cfg.stop.throw_error_m is not None:
+            if cfg.stop.throw_error_m is not None and cfg.stop.stop_at_target:
                 self.save()
                 raise StopTraining
         if cfg.stop.max_minutes is not None and rec.elapsed_s >= 60.0 * cfg.stop.max_minutes and not last:

@@ -31,6 +31,7 @@ KNOWN_TERMS = (
     "displacement_if_released",
     "base_roll",
     "foot_pitch_w",
+    "release_velocity_error",
 )
 
 
@@ -130,6 +131,10 @@ class PolicyContract:
             if t.start != stop or t.stop <= t.start:
                 raise ValueError(f"metadata observation term {t.name!r} is not contiguous ({t.start}:{t.stop})")
             stop = t.stop
+            if t.name == "release_velocity_error" and t.stop - t.start != 3:
+                raise ValueError(
+                    f"metadata observation term 'release_velocity_error' has {t.stop - t.start} entries, expected 3"
+                )
             if t.name == "foot_pitch_w" and t.stop - t.start != len(self.foot_names):
                 raise ValueError(
                     f"metadata observation term 'foot_pitch_w' has {t.stop - t.start} entries, "

@@ -15,6 +15,7 @@ import torch
 from throwlab.deploy.runtime import RobotState
 from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import make_simulator
+from throwlab.targets import heading_rad
 from throwlab.tasks.throw.observations import foot_pitch_w_rad, projected_gravity_b
 from throwlab.tasks.throw.rewards import fallen
 
@@ -59,6 +60,11 @@ class MujocoRobot:
         """Home pose (settled), ball in hand; optional (J,) joint offsets (domain randomisation)."""
         offset = None if joint_pos_offset_rad is None else torch.as_tensor(joint_pos_offset_rad).reshape(1, -1)
         self.sim.reset(torch.tensor([0]), joint_pos_offset=offset)
+        s = self.sim.state
+        # The throw's command frame, fixed here (a throw starts at a reset): origin on the ground
+        # below the base, x along its heading.
+        self._frame_origin_w = np.array([float(s.base_pos_w[0, 0]), float(s.base_pos_w[0, 1]), 0.0])
+        self._frame_yaw_rad = float(heading_rad(s.base_quat_w[:1])[0])
         self._release_at_s: float | None = None
         self.released = False
         self.release_speed_mps = float("nan")
@@ -75,7 +81,14 @@ class MujocoRobot:
             projected_gravity_b=projected_gravity_b(s.base_quat_w[:1])[0].numpy(),
             stamp_s=float(s.time_s[0]),
             foot_pitch_w_rad=foot_pitch_w_rad(s.foot_quat_w[:1])[0].numpy(),
+            ball_pos_c_m=self._to_command_frame(self.ball_pos_w - self._frame_origin_w),
+            ball_vel_c_mps=self._to_command_frame(self.ball_vel_w),
         )
+
+    def _to_command_frame(self, vec_w: np.ndarray) -> np.ndarray:
+        """(3,) a world-frame vector rotated by −ψ₀ about z (the throw's command frame)."""
+        c, s = np.cos(self._frame_yaw_rad), np.sin(self._frame_yaw_rad)
+        return np.array([c * vec_w[0] + s * vec_w[1], -s * vec_w[0] + c * vec_w[1], vec_w[2]])
 
     def write_joint_targets(self, targets_rad: np.ndarray) -> None:
         targets = np.asarray(targets_rad, dtype=np.float64).reshape(1, -1)

@@ -9,9 +9,9 @@ One control tick (:meth:`ThrowController.tick`):
    not run again until :meth:`ThrowController.reset`. A stale tick within the tolerance repeats
    the last targets.
 2. Observation from the contract's terms (IMU velocity, command, joints, previous action,
-   released flag, a sample of the displacement's distribution; base roll and feet pitch for
-   policies that observe them); a reading the policy needs but the state lacks, or a
-   non-finite observation → hold.
+   released flag, a sample of the displacement's distribution; base roll, feet pitch and the
+   ballistic guidance for policies that observe them); a reading the policy needs but the state
+   lacks, or a non-finite observation → hold.
 3. Policy (ONNX Runtime); an exception or a non-finite action → hold.
 4. Actions zeroed ``zero_actions_after_s`` after the ball left the hand; the release command
    the first tick the last action exceeds the threshold (the ball counts as released
@@ -39,6 +39,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from throwlab import guidance
 from throwlab.deploy.contract import PolicyContract, load_contract
 from throwlab.robots.specs import check_actuator_model
 
@@ -78,6 +79,14 @@ class RobotState:
     """(F,) pitch of each foot in the world frame (rad, positive toes down), in the contract's
     ``foot_names`` order; needed only by a policy that observes ``foot_pitch_w`` (from the base
     orientation estimate and the legs' forward kinematics)."""
+    ball_pos_c_m: np.ndarray | None = None
+    """(3,) the held ball's position (m) in the throw's command frame: origin on the ground below
+    the base when the throw started (:meth:`ThrowController.reset`), x along the base's heading
+    then, z up; from the arm's forward kinematics and the base's pose estimate. Needed only by a
+    policy that observes ``release_velocity_error`` (the ballistic guidance)."""
+    ball_vel_c_mps: np.ndarray | None = None
+    """(3,) the held ball's velocity (m/s) in the same frame (forward kinematics with the joint
+    velocities, plus the base's velocity estimate); with ``ball_pos_c_m``."""
 
 
 @runtime_checkable
@@ -318,6 +327,7 @@ class ThrowController:
         self.samples = np.asarray(c.displacement_samples_m, dtype=np.float32)
         self.terms = [(t.name, slice(t.start, t.stop), t.scale) for t in c.observation_terms]
         self.needs_foot_pitch = any(t.name == "foot_pitch_w" for t in c.observation_terms)
+        self.needs_guidance = any(t.name == "release_velocity_error" for t in c.observation_terms)
         self.clipped_ticks = 0
         self.reset((0.0, 0.0, 1.0))
 
@@ -337,6 +347,7 @@ class ThrowController:
         if not (0.0 <= theta <= 1.0) or not (r > 0 and math.isfinite(r)) or not math.isfinite(phi):
             raise ValueError(f"target must have 0 <= theta_tilde <= 1, finite phi and r > 0; got {target}")
         self.command = command_obs(theta, phi, r)
+        self.target_c = guidance.target_point_c(theta, phi, r)
         self.tick_count = 0
         self.prev_action = np.zeros(self.contract.num_actions, dtype=np.float64)
         self.release_cmd_tick = -1
@@ -371,10 +382,16 @@ class ThrowController:
             # Roll from the IMU's gravity direction: atan2(−g_y, −g_z), the ZYX roll of the base.
             "base_roll": (math.atan2(-float(state.projected_gravity_b[1]), -float(state.projected_gravity_b[2])),),
             "foot_pitch_w": state.foot_pitch_w_rad,
+            "release_velocity_error": lambda: (
+                np.zeros(3)
+                if self.released
+                else guidance.release_velocity_error(state.ball_pos_c_m, state.ball_vel_c_mps, self.target_c)
+            ),
         }
         obs = np.empty(self.contract.observation_dim, dtype=np.float32)
         for name, cols, scale in self.terms:
-            obs[cols] = scale * np.asarray(values[name], dtype=np.float64)
+            value = values[name]
+            obs[cols] = scale * np.asarray(value() if callable(value) else value, dtype=np.float64)
         return obs
 
     def joint_targets(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -410,6 +427,14 @@ class ThrowController:
                     f"the policy observes foot_pitch_w: RobotState.foot_pitch_w_rad must be the pitch (rad) "
                     f"of {', '.join(feet)}; got {None if pitch is None else np.shape(pitch)}",
                 )
+        if self.needs_guidance and not self.released:
+            for name in ("ball_pos_c_m", "ball_vel_c_mps"):
+                if np.shape(getattr(state, name)) != (3,):
+                    return self.hold(
+                        "missing_reading",
+                        f"the policy observes release_velocity_error: RobotState.{name} must be the held ball's "
+                        f"(3,) state in the throw's command frame; got {getattr(state, name)!r}",
+                    )
         obs = self.observation(state)
         self.last_obs = obs
         if not np.isfinite(obs).all():

@@ -161,6 +161,10 @@ class ThrowEnvCfg:
     """Policy observes each foot's pitch in the world frame (rad), RobotSpec.foot_geoms order
     (paper: "global foot pitch", off; a tuned switch)."""
 
+    observe_release_guidance: bool = False
+    """Policy observes the ballistic guidance Δv (m/s), the release-velocity error of the held ball
+    in the command frame (beyond the paper: :func:`~throwlab.tasks.throw.observations.release_velocity_error_c`)."""
+
     body_action_scale: float = 1.0
     """Initial factor in [0, 1] on body actions (the quadruped curriculum ramps it 0 → 1); arm-only
     mode has no body actions, so it is ignored there."""

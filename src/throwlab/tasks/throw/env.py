@@ -34,7 +34,7 @@ from tensordict import TensorDict
 from throwlab import ballistics
 from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import Simulator, make_simulator
-from throwlab.targets import sample_distance_targets, sample_general_targets, target_position_w
+from throwlab.targets import heading_rad, sample_distance_targets, sample_general_targets, target_position_w
 from throwlab.tasks.throw import observations as obs_terms
 from throwlab.tasks.throw import randomization
 from throwlab.tasks.throw.cfg import ThrowEnvCfg, check_r_range, check_unit_interval, check_wait
@@ -207,6 +207,7 @@ class ThrowEnv(VecEnv):
             (cfg.observe_displacement, ("displacement_if_released", 1, 1.0, 0.0, "m")),
             (cfg.observe_body_roll, ("base_roll", 1, 1.0, 0.0, "rad")),
             (cfg.observe_foot_pitch, ("foot_pitch_w", len(spec.foot_geoms), 1.0, 0.0, "rad")),
+            (cfg.observe_release_guidance, ("release_velocity_error", 3, 1.0, 0.0, "m/s")),
         ]
         policy_spec += [term for on, term in switchable if on]
         # The critic: the policy's terms without noise (first, so that the policy group is the
@@ -215,7 +216,9 @@ class ThrowEnv(VecEnv):
         critic_spec = [(n, d, sc, 0.0, u) for n, d, sc, _, u in policy_spec]
         # (The roll is already in the critic's projected gravity; the feet's pitch follows from
         # the base orientation and the joint positions it observes.)
-        critic_spec += [term for on, term in switchable if not on and term[0] not in ("base_roll", "foot_pitch_w")]
+        # (The guidance, too, follows from the ball's state and the command the critic sees.)
+        off_policy_only = ("base_roll", "foot_pitch_w", "release_velocity_error")
+        critic_spec += [term for on, term in switchable if not on and term[0] not in off_policy_only]
         critic_spec += [
             ("base_height", 1, 1.0, 0.0, "m"),
             ("projected_gravity_b", 3, 1.0, 0.0, "1"),
@@ -387,6 +390,7 @@ class ThrowEnv(VecEnv):
         st.command[:] = command
         st.command_obs[:] = obs_terms.command_obs(command)
         st.target_pos_w[:] = target_position_w(s.base_pos_w.to(torch.float32), s.base_quat_w.to(torch.float32), command)
+        st.command_yaw_rad[:] = heading_rad(s.base_quat_w.to(torch.float32))
         self._obs = self._compute_observations()
         return self._obs
 
@@ -523,6 +527,7 @@ class ThrowEnv(VecEnv):
             s.base_pos_w[env_ids].to(torch.float32), s.base_quat_w[env_ids].to(torch.float32), command.to(self.device)
         )
         st.target_pos_w[env_ids] = target
+        st.command_yaw_rad[env_ids] = heading_rad(s.base_quat_w[env_ids].to(torch.float32))
 
     def _compute_observations(self) -> TensorDict:
         """Both groups from one concatenation: the policy group is the critic's first terms plus noise."""
@@ -541,6 +546,9 @@ class ThrowEnv(VecEnv):
             )[:, None],
             "base_roll": lambda: base_roll_rad(s.base_quat_w)[:, None],
             "foot_pitch_w": lambda: obs_terms.foot_pitch_w_rad(s.foot_quat_w),
+            "release_velocity_error": lambda: obs_terms.release_velocity_error_c(
+                s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w, st.command_yaw_rad, st.released
+            ),
             "base_height": lambda: s.base_pos_w[:, 2:3],
             "projected_gravity_b": lambda: obs_terms.projected_gravity_b(s.base_quat_w),
             "base_ang_vel_b": lambda: s.base_ang_vel_b,

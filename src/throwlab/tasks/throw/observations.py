@@ -10,7 +10,10 @@ Groups:
   positions relative to home, joint velocities, the previous action, the ball-released flag and
   the displacement E the throw would score if the ball left the hand now (privileged; the
   curriculum replaces it by noise of the same distribution); switchable: the base roll and each
-  foot's pitch in the world frame (off by default, as in the paper's tuned policy).
+  foot's pitch in the world frame (off by default, as in the paper's tuned policy), and the
+  ballistic guidance (beyond the paper, off by default): the release-velocity error, what the held
+  ball's velocity lacks to hit the target, computable on a robot from forward kinematics and the
+  base-velocity estimate.
 - ``critic``: the policy terms without noise and with the true E, plus privileged terms only a
   simulator knows: base height, gravity in the base frame, base angular velocity, ball position
   relative to the hand and ball velocity, times since reset and release, and the curriculum's
@@ -21,7 +24,7 @@ from __future__ import annotations
 
 import torch
 
-from throwlab.ballistics import min_distance
+from throwlab.ballistics import hitting_velocity, min_distance
 from throwlab.obs_layout import ObsLayout, ObsTerm, build_layout
 
 __all__ = ["ObsLayout", "ObsTerm", "build_layout"]  # re-exported: the layout lives in a torch-free module
@@ -65,6 +68,28 @@ def displacement_if_released_m(
     """(N,) E (m) of a drag-free flight from the ball's state now (paper Eq. 1): the throw's error if
     the ball left the hand at this instant (for a held ball, its velocity is the hand's)."""
     return min_distance(ball_pos_w, ball_vel_w, target_w)
+
+
+def release_velocity_error_c(
+    ball_pos_w: torch.Tensor,
+    ball_vel_w: torch.Tensor,
+    target_w: torch.Tensor,
+    command_yaw_rad: torch.Tensor,
+    released: torch.Tensor,
+) -> torch.Tensor:
+    """(N, 3) Δv = R_z(−ψ₀) (v_hit − v_ball) (m/s) in the command frame (heading ψ₀ at the reset),
+    0 once the ball has left the hand.
+
+    v_hit is the drag-free release velocity from the ball's position that passes through the
+    target, the one nearest the ball's velocity now (:func:`throwlab.ballistics.hitting_velocity`;
+    for a ball at rest the minimum-speed throw). Releasing when Δv = 0 hits the target, so the
+    term tells the policy which way and how much faster the hand must move, where the privileged
+    E only says how far it would miss.
+    """
+    dv = hitting_velocity(ball_pos_w, target_w, ball_vel_w) - ball_vel_w
+    c, s = torch.cos(command_yaw_rad), torch.sin(command_yaw_rad)
+    dv_c = torch.stack((c * dv[:, 0] + s * dv[:, 1], -s * dv[:, 0] + c * dv[:, 1], dv[:, 2]), dim=-1)
+    return torch.where(released[:, None], 0.0, dv_c)
 
 
 def blend_with_noise(value: torch.Tensor, blend: float, generator: torch.Generator) -> torch.Tensor:

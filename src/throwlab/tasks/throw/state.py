@@ -22,6 +22,8 @@ class ThrowState:
     """(N, 4) the command as observed, (θ̃, cos φ, sin φ, r); fixed for the episode."""
     target_pos_w: torch.Tensor
     """(N, 3) target point A (m), world frame (the start frame shifted to the base's start position)."""
+    command_yaw_rad: torch.Tensor
+    """(N,) heading ψ₀ (rad) of the base at the reset: the command frame's x axis, in the world."""
     step: torch.Tensor
     """(N,) long: control steps since reset (rsl_rl's ``episode_length_buf``)."""
     action: torch.Tensor
@@ -66,6 +68,7 @@ class ThrowState:
             command=f(3),
             command_obs=f(4),
             target_pos_w=f(3),
+            command_yaw_rad=f(),
             step=i(),
             action=f(num_actions),
             release_cmd_step=i() - 1,
