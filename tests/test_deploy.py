@@ -192,6 +192,18 @@ def test_runtime_reproduces_the_env_step_for_step(quad_export):
     assert not controller.faults and not controller.holding
 
 
+def _export_untrained(cfg: ThrowEnvCfg, out, *, torch_seed: int):
+    """An untrained small actor for ``cfg``'s observations, exported to ``out``: (env, contract)."""
+    env = ThrowEnv(cfg)
+    rsl = PPOCfg(hidden_dims=(16,)).to_rsl_rl(save_interval=1)
+    layouts = env.observation_layouts()
+    torch.manual_seed(torch_seed)
+    actor = build_actor(rsl["actor"], rsl["obs_groups"], layouts, env.num_actions, None)
+    knobs = {"body_action_scale": 1.0, "privileged_noise_blend": 0.0, "target_r_range_m": tuple(cfg.target_r_range_m)}
+    export_policy(Policy(actor, cfg, knobs, layouts, {"preset": "untrained"}, rsl["actor"]), out)
+    return env, load_contract(out)
+
+
 def test_runtime_builds_switched_observations_like_the_env(tmp_path):
     """A policy trained without ball-released/displacement and with body roll and feet pitch: the
     runtime's vector equals the env's entry for entry (roll from the IMU's gravity vector, feet
@@ -205,14 +217,7 @@ def test_runtime_builds_switched_observations_like_the_env(tmp_path):
         observe_body_roll=True,
         observe_foot_pitch=True,
     )
-    env = ThrowEnv(cfg)
-    rsl = PPOCfg(hidden_dims=(16,)).to_rsl_rl(save_interval=1)
-    layouts = env.observation_layouts()
-    torch.manual_seed(1)
-    actor = build_actor(rsl["actor"], rsl["obs_groups"], layouts, env.num_actions, None)
-    knobs = {"body_action_scale": 1.0, "privileged_noise_blend": 0.0, "target_r_range_m": (4.0, 4.0)}
-    export_policy(Policy(actor, cfg, knobs, layouts, {"preset": "switched"}, rsl["actor"]), tmp_path)
-    contract = load_contract(tmp_path)
+    env, contract = _export_untrained(cfg, tmp_path, torch_seed=1)
     assert [t.name for t in contract.observation_terms][-2:] == ["base_roll", "foot_pitch_w"]
     assert contract.foot_names == ("LF_foot", "RF_foot", "LH_foot", "RH_foot")
     with pytest.raises(ValueError, match="'foot_pitch_w' has 4 entries, expected 3"):
@@ -251,14 +256,7 @@ def test_runtime_builds_the_ballistic_guidance_like_the_env(tmp_path):
         domain_randomization=DomainRandomizationCfg(enabled=False),
         observe_release_guidance=True,
     )
-    env = ThrowEnv(cfg)
-    rsl = PPOCfg(hidden_dims=(16,)).to_rsl_rl(save_interval=1)
-    layouts = env.observation_layouts()
-    torch.manual_seed(2)
-    actor = build_actor(rsl["actor"], rsl["obs_groups"], layouts, env.num_actions, None)
-    knobs = {"body_action_scale": 1.0, "privileged_noise_blend": 0.0, "target_r_range_m": (3.0, 8.0)}
-    export_policy(Policy(actor, cfg, knobs, layouts, {"preset": "guided"}, rsl["actor"]), tmp_path)
-    contract = load_contract(tmp_path)
+    env, contract = _export_untrained(cfg, tmp_path, torch_seed=2)
     term = contract.term("release_velocity_error")
     assert term.stop - term.start == 3 and term.unit == "m/s"
     obs = env.reset()
