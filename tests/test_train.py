@@ -175,13 +175,24 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
         assert "4096" in cfg.notes
         paper = tr.make_preset(name, paper=True).ppo
         assert (paper.init_noise_std, paper.final_noise_std, paper.desired_kl) == (0.5, None, 0.01)
-        # The CPU quadruped distance presets explore more (and say so); the others keep the paper's.
-        if name.startswith("quadruped_arm-distance"):
+        # The CPU quadruped presets explore more (and say so); the humanoid's keep the paper's.
+        if name.startswith("quadruped_arm"):
             assert (cfg.ppo.init_noise_std, cfg.ppo.final_noise_std, cfg.ppo.desired_kl) == (0.8, 0.25, 0.02)
             assert "initial action std 0.8" in cfg.notes and "`--paper` restores" in cfg.notes
-            assert tr.make_preset(name, cpu_exploration=False).ppo == dataclasses.replace(paper, num_learning_epochs=3)
+            off = {"cpu_exploration": False} if "distance" in name else {"efficiency_changes": False}
+            assert tr.make_preset(name, **off).ppo == dataclasses.replace(paper, num_learning_epochs=3)
         else:
             assert cfg.ppo.init_noise_std == 0.5 and cfg.ppo.final_noise_std is None and cfg.ppo.desired_kl == 0.01
+        # The CPU general presets observe the ballistic guidance; the paper's setup and the distance
+        # presets do not; the humanoid's general presets weigh stability 0.5 instead of 0.051.
+        general = "-general-" in name
+        assert cfg.env.observe_release_guidance == general and ("Ballistic guidance" in cfg.notes) == general
+        assert not tr.make_preset(name, paper=True).env.observe_release_guidance
+        assert not tr.make_preset(name, efficiency_changes=False).env.observe_release_guidance
+        stability = cfg.env.resolved_rewards.stability
+        assert stability == (
+            0.5 if general and name.startswith("humanoid") else 0.1 if "quadruped" in name else 2.54 * 0.02
+        )
     assert tr.make_preset("humanoid-general-full").curriculum.final_range_m == (1.0, 5.0)
     assert tr.make_preset("quadruped_arm-general-full").curriculum.final_range_m == (1.0, 8.0)
     assert tr.make_preset("quadruped_arm-distance-full", distance_m=25.0).env.target_r_range_m == (25.0, 25.0)
