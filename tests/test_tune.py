@@ -53,8 +53,12 @@ def test_default_params_are_the_presets_own():
     q = default_params("quadruped_arm-distance-full")  # λ = (1, 0.1, 0): scale 1.1, stability share 1/11
     assert q["reward_scale"] == pytest.approx(1.1) and q["stability_reward_share"] == pytest.approx(1 / 11)
     assert q["roll_reward_share"] == 0.0 and q["observe_displacement"] and not q["observe_body_roll"]
-    h = default_params("humanoid-general-full")
+    h = default_params("humanoid-distance-full")  # the paper's tuned humanoid weights
     assert (h["reward_scale"], h["stability_reward_share"], h["roll_reward_share"]) == pytest.approx((2.54, 0.02, 0.17))
+    # The CPU general humanoid preset weighs stability 0.5: λ = (2.0574, 0.5, 0.4318), scale 2.9892.
+    h = default_params("humanoid-general-full")
+    expected = (2.9892, 0.5 / 2.9892, 0.4318 / 2.9892)
+    assert (h["reward_scale"], h["stability_reward_share"], h["roll_reward_share"]) == pytest.approx(expected)
 
 
 def test_objective_and_trial_config_at_hand_computed_points(tmp_path):
@@ -115,7 +119,9 @@ def test_tiny_study_two_workers_resume_and_report(tmp_path, capsys, monkeypatch)
     orphan = study.ask()
     storage.record_heartbeat(orphan._trial_id)
     assert orphan.number == len(study.get_trials()) - 1
-    time.sleep(5.5)
+    # Past the 5 s grace: SQLite's clock (CURRENT_TIMESTAMP, which Optuna compares heartbeats with)
+    # has a resolution of 1 s, so 5.5 s can read as 4.
+    time.sleep(7.0)
     live = study.ask()
     storage.record_heartbeat(live._trial_id)
     more = tiny(tmp_path, trials=5, workers=1)
