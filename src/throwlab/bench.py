@@ -521,7 +521,9 @@ def bench_train_general(
         )
     else:
         result = f"  not reached in {metrics['iterations']} iterations, {metrics['minutes']:.1f} min of training"
-    curve = _read_eval_csv(directory / "eval.csv")
+    from throwlab.plot import read_rows
+
+    curve = read_rows(directory / "eval.csv")
     if curve:
 
         def e(row: dict[str, float]) -> str:
@@ -543,18 +545,6 @@ def bench_train_general(
     )
     files = f"  curve: {directory / 'eval.csv'}" + (f", {png}" if png else "")
     return "\n".join((head, result, timing, files))
-
-
-def _read_eval_csv(path) -> list[dict[str, float]]:
-    import csv
-
-    if not path.exists():
-        return []
-    with open(path, newline="") as f:
-        return [
-            {k: float(v) if v not in ("True", "False") else float(v == "True") for k, v in row.items()}
-            for row in csv.DictReader(f)
-        ]
 
 
 def _draw_bench_curve(curve: list[dict[str, float]], path, bar_e: float, bar_stable: float, *, title: str):

@@ -36,7 +36,8 @@ class RunCurves:
     label: str
 
 
-def _rows(path: Path) -> list[dict[str, float]]:
+def read_rows(path: Path) -> list[dict[str, float]]:
+    """A run's CSV (``progress.csv``, ``eval.csv``) as numbers: True/False → 1/0, text → NaN; [] if absent."""
     if not path.exists():
         return []
     out = []
@@ -71,11 +72,11 @@ def load_run(directory: str | Path) -> RunCurves:
         config = json.loads((d / "config.json").read_text()) if (d / "config.json").exists() else {}
     except (OSError, ValueError) as err:
         raise ValueError(f"cannot read {d / 'config.json'}: {err}") from None
-    progress = _rows(d / "progress.csv")
+    progress = read_rows(d / "progress.csv")
     if not progress:
         raise ValueError(f"{d / 'progress.csv'} has no iterations yet")
     label = re.sub(r"-s\d+(?=-|$)", "", d.name)
-    return RunCurves(d, progress, _rows(d / "eval.csv"), json.dumps(_without_seeds(config), sort_keys=True), label)
+    return RunCurves(d, progress, read_rows(d / "eval.csv"), json.dumps(_without_seeds(config), sort_keys=True), label)
 
 
 def _x(row: dict[str, float], x: XAxis) -> float:
