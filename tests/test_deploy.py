@@ -286,6 +286,25 @@ def test_runtime_builds_the_ballistic_guidance_like_the_env(tmp_path):
     assert "ball_vel_c_mps" in controller.faults[-1].message
 
 
+def test_each_terms_readings_are_declared_once_and_checked_until_release():
+    from throwlab.deploy.contract import KNOWN_TERMS
+    from throwlab.deploy.runtime import TERM_READINGS
+
+    fields = {f.name for f in dataclasses.fields(RobotState)}
+    assert set(TERM_READINGS) <= set(KNOWN_TERMS)
+    assert all(r.term == term and r.field in fields for term, rs in TERM_READINGS.items() for r in rs)
+    pos, vel = TERM_READINGS["release_velocity_error"]
+    state = RobotState(np.zeros(3), np.zeros(3), np.zeros(3), np.array([0.0, 0.0, -1.0]), 0.0, ball_pos_c_m=np.zeros(3))
+    assert pos.check(state, None, released=False) == ""
+    assert (
+        "ball_vel_c_mps must be the held ball's velocity (m/s) in the throw's command frame (3,); got None"
+        in vel.check(state, None, released=False)
+    )
+    assert vel.check(state, None, released=True) == ""  # the term is 0 once the ball has left
+    bad = dataclasses.replace(state, ball_vel_c_mps=np.zeros(2))
+    assert "got (2,)" in vel.check(bad, None, released=False)
+
+
 # --- safety -----------------------------------------------------------------------------------
 
 

@@ -105,6 +105,38 @@ def _constant_policy(release: float, body_mode: str = "full") -> Policy:
     return Policy(_Constant(action), cfg, knobs, env.observation_layouts(), {})
 
 
+class _ReleaseAtStep(torch.nn.Module):
+    """An 'actor' that holds still and commands the release on its k-th call (0-based)."""
+
+    def __init__(self, num_actions: int, k: int) -> None:
+        super().__init__()
+        self.num_actions, self.k, self.calls = num_actions, k, 0
+
+    def forward(self, obs, stochastic_output: bool = False):
+        action = torch.zeros(obs["policy"].shape[0], self.num_actions)
+        action[:, -1] = 2.0 if self.calls == self.k else 0.0
+        self.calls += 1
+        return action
+
+    def reset(self, dones=None):
+        pass
+
+
+def test_release_command_time_is_the_step_the_policy_commanded_it():
+    cfg = ThrowEnvCfg(num_envs=1, episode_length_s=1.0, stability_wait_s=0.2)
+    env = ThrowEnv(cfg)
+    knobs = {"target_r_range_m": (4.0, 4.0), "body_action_scale": 1.0, "stability_wait_s": 0.2}
+    policy = Policy(_ReleaseAtStep(env.num_actions, 7), cfg, knobs, env.observation_layouts(), {})
+    rec = evaluate_episodes(policy, num_episodes=3, seed=1)
+    assert torch.allclose(rec.release_command_s, torch.full((3,), 7 * 0.02))
+    result = evaluate_policy(
+        Policy(_ReleaseAtStep(env.num_actions, 0), cfg, knobs, env.observation_layouts(), {}), num_episodes=3, seed=1
+    )
+    assert result.mean_release_command_s == 0.0 and result.median_release_command_s == 0.0
+    never = evaluate_episodes(_constant_policy(-1.0), num_episodes=2, seed=1)
+    assert torch.isnan(never.release_command_s).all()
+
+
 def test_failure_reasons_at_hand_made_policies():
     never = evaluate_episodes(_constant_policy(-1.0), num_episodes=6, seed=1)
     assert never.failure == ["no_release"] * 6 and torch.isnan(never.throw_error_m).all()
@@ -159,6 +191,38 @@ def test_summary_markdown_table_has_one_column_per_mode(quad):
     md = summary_markdown("p", {"mean": r, "x": dataclasses.replace(r, failures={"no_release": 2})}, "cmd")
     header = [line for line in md.splitlines() if line.startswith("| |")][0]
     assert header.count("|") == 4 and "no_release 2" in md
+    assert r.by_distance == () and "By target distance" not in md  # the 4 m policy: one distance
+    wide = evaluate_policy(quad, num_episodes=4, seed=1, target_r_range_m=(3.0, 5.0))
+    md = summary_markdown("p", {"mean": wide}, "cmd")
+    assert len(wide.by_distance) == 5 and "| 4.6–5 |" in md
+
+
+def test_error_by_distance_bins_the_range_equally_and_closes_the_last_bin():
+    from throwlab.evaluate import EpisodeRecords, _by_distance
+
+    n = 5
+    r = torch.tensor([1.0, 2.9, 3.0, 5.0, 5.0])
+    nan = math.nan
+    rec = EpisodeRecords(
+        command=torch.stack([torch.full((n,), 0.5), torch.zeros(n), r], dim=1),
+        throw_error_m=torch.tensor([0.1, 0.2, 0.4, nan, 1.0]),
+        release_speed_mps=torch.tensor([5.0, 6.0, 7.0, nan, 9.0]),
+        stable=torch.ones(n, dtype=torch.bool),
+        fell=torch.zeros(n, dtype=torch.bool),
+        target_r_range_m=(1.0, 5.0),
+        stability_wait_s=1.0,
+        simulated_error_m=torch.zeros(n),
+        flight_truncated=torch.zeros(n, dtype=torch.bool),
+        failure=[""] * n,
+        miss_m=torch.tensor([[-0.1, 0, 0], [0.2, 0, 0], [0.0, 0, 0], [nan, nan, nan], [-1.0, 0, 0]]),
+    )
+    bins = _by_distance(rec)
+    assert [b["episodes"] for b in bins] == [1, 0, 2, 0, 2]
+    assert [b["r_low_m"] for b in bins] + [bins[-1]["r_high_m"]] == pytest.approx([1.0, 1.8, 2.6, 3.4, 4.2, 5.0])
+    assert bins[2]["mean_throw_error_m"] == pytest.approx(0.3) and bins[2]["mean_miss_long_m"] == pytest.approx(0.1)
+    assert bins[4]["mean_throw_error_m"] == pytest.approx(1.0) and bins[4]["mean_release_speed_mps"] == 9.0
+    assert math.isnan(bins[1]["mean_throw_error_m"])
+    assert _by_distance(dataclasses.replace(rec, target_r_range_m=(4.0, 4.0))) == ()
 
 
 def test_play_target_parsing():

@@ -11,7 +11,7 @@ import torch
 
 from throwlab.ballistics import min_distance
 from throwlab.tasks.throw import DomainRandomizationCfg, RewardWeights, ThrowEnv, ThrowEnvCfg
-from throwlab.tasks.throw.rewards import roll_reward, throw_reward
+from throwlab.tasks.throw.rewards import base_tilt_rad, fallen, roll_reward, throw_reward
 
 NO_DR = DomainRandomizationCfg(enabled=False)
 
@@ -185,6 +185,30 @@ def test_stability_reward_needs_standing_through_the_wait():
     assert stats.falls == 2 and stats.stable == 0
 
 
+def test_base_tilt_is_the_angle_of_the_base_z_axis_from_up_and_a_fall_beyond_the_limit():
+    def quat(axis, angle):
+        a = torch.tensor(axis, dtype=torch.float64) * math.sin(angle / 2)
+        return torch.cat([torch.tensor([math.cos(angle / 2)], dtype=torch.float64), a])
+
+    q = torch.stack([quat([1, 0, 0], 0.5), quat([0, 1, 0], -1.2), quat([0, 0, 1], 2.0), quat([1, 0, 0], math.pi)])
+    assert torch.allclose(base_tilt_rad(q), torch.tensor([0.5, 1.2, 0.0, math.pi], dtype=torch.float64), atol=1e-6)
+    no_contact, height = torch.zeros(4, dtype=torch.bool), torch.full((4,), 0.5)
+    assert not fallen(no_contact, height, (0.3, 1.0)).any()
+    assert fallen(no_contact, height, (0.3, 1.0), base_tilt_rad(q), 1.0).tolist() == [False, True, False, True]
+    with pytest.raises(ValueError, match="needs base_tilt"):
+        fallen(no_contact, height, (0.3, 1.0), None, 1.0)
+    # On real simulation: a roll of 1.5 rad/s tips the standing quadruped past 0.05 rad but not
+    # over; only the env with the tilt limit counts it as a fall (and ends the episode).
+    falls = {}
+    for limit in (None, 0.05):
+        env = make_env(num_envs=2, max_base_tilt_rad=limit)
+        env.sim._qvel[:, 3] = 1.5
+        for _ in range(10):
+            env.step(torch.zeros(2, env.num_actions))
+        falls[limit] = env.pop_stats().falls
+    assert falls == {None: 0, 0.05: 2}
+
+
 def test_roll_reward_formula_and_humanoid_pays_it_every_step():
     assert float(roll_reward(torch.tensor(0.0))) == pytest.approx((math.e - 1) / (1 + math.exp(3.0)))
     assert float(roll_reward(torch.tensor(0.1))) == pytest.approx(0.0, abs=1e-7)
@@ -330,6 +354,8 @@ def test_every_preset_builds_and_steps(robot, task, mode):
         ({"num_envs": 0}, "num_envs"),
         ({"stability_wait_s": 3.0}, "stability wait"),
         ({"body_action_scale": 1.5}, "body_action_scale"),
+        ({"max_base_tilt_rad": 0.0}, "max_base_tilt_rad"),
+        ({"max_base_tilt_rad": 4.0}, "max_base_tilt_rad"),
     ],
 )
 def test_invalid_config_fails_at_construction(overrides, message):

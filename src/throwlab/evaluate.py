@@ -28,6 +28,35 @@ FAILURE_REASONS = (
 )
 
 
+DISTANCE_BINS = 5
+"""Equal-width target-distance bins of :attr:`EvalResult.by_distance`."""
+
+
+def _by_distance(rec: EpisodeRecords) -> tuple[dict[str, float], ...]:
+    """Per bin of the target distance r (the last bin closed): episodes, mean E, mean miss along
+    the throw, mean release speed."""
+    lo, hi = rec.target_r_range_m
+    if not hi > lo:
+        return ()
+    r = rec.command[:, 2].double()
+    edges = torch.linspace(lo, hi, DISTANCE_BINS + 1, dtype=torch.float64)
+    index = torch.clamp(torch.bucketize(r, edges, right=True) - 1, 0, DISTANCE_BINS - 1)
+    rows = []
+    for k in range(DISTANCE_BINS):
+        sel = index == k
+        rows.append(
+            {
+                "r_low_m": float(edges[k]),
+                "r_high_m": float(edges[k + 1]),
+                "episodes": int(sel.sum()),
+                "mean_throw_error_m": _stats(rec.throw_error_m[sel])[0],
+                "mean_miss_long_m": _stats(rec.miss_m[sel, 0])[0] if rec.miss_m is not None else math.nan,
+                "mean_release_speed_mps": _stats(rec.release_speed_mps[sel])[0],
+            }
+        )
+    return tuple(rows)
+
+
 def _stats(values: torch.Tensor) -> tuple[float, float, float]:
     """(mean, std, median) of the finite entries; NaN where there are none (std: fewer than 2)."""
     v = values[~torch.isnan(values)].double()
@@ -76,6 +105,14 @@ class EvalResult:
     mean_miss_left_m: float = math.nan
     """The same, across the throw (positive: to the left)."""
     std_miss_left_m: float = math.nan
+    mean_release_command_s: float = math.nan
+    """When the policy commanded the release (s after the episode's start; the ball leaves
+    ``release_delay_s`` later): a throw's wind-up time, over the episodes that commanded one."""
+    median_release_command_s: float = math.nan
+    by_distance: tuple[dict[str, float], ...] = ()
+    """E by target distance: the range split into :data:`DISTANCE_BINS` equal bins (none for a
+    single distance), each ``{r_low_m, r_high_m, episodes, mean_throw_error_m, mean_miss_long_m,
+    mean_release_speed_mps}`` (NaN where nothing was thrown)."""
     actuator_model: str = ""
     """The actuator model simulated (the policy's own unless overridden, see
     :func:`throwlab.policies.on_actuator_model`)."""
@@ -91,7 +128,8 @@ class EvalResult:
             f"{f', actuators {self.actuator_model}' if self.actuator_model else ''}): "
             f"throw error {self.mean_throw_error_m:.3f} ± {self.std_throw_error_m:.3f} m "
             f"(median {self.median_throw_error_m:.3f}; simulated flight {self.mean_simulated_error_m:.3f}), "
-            f"stable {100 * self.stability_rate:.1f} %, fell {100 * self.fall_rate:.1f} %, {self.throws} thrown"
+            f"stable {100 * self.stability_rate:.1f} %, fell {100 * self.fall_rate:.1f} %, {self.throws} thrown, "
+            f"release commanded {self.median_release_command_s:.2f} s after the start (median)"
         )
 
 
@@ -116,6 +154,8 @@ class EpisodeRecords:
     miss_m: torch.Tensor | None = None
     """(n, 3) (long, left, up) (m) of the drag-free flight's closest approach to the target, from
     the ball's state when its flight began; NaN where not thrown."""
+    release_command_s: torch.Tensor | None = None
+    """(n,) when the release was commanded (s after the episode's start); NaN where never."""
 
 
 @torch.inference_mode()
@@ -209,6 +249,7 @@ def evaluate_episodes(
     reason = torch.full((n,), -1, dtype=torch.long)
     miss = torch.full((n, 3), math.nan)
     flight_seen = torch.zeros(n, dtype=torch.bool)
+    release_cmd_s = torch.full((n,), math.nan)
     rng_state = torch.get_rng_state()
     if sample_actions:
         torch.manual_seed(seed)
@@ -217,6 +258,12 @@ def evaluate_episodes(
             obs, _, dones, _ = env.step(policy.sample(obs) if sample_actions else policy(obs))
             policy.reset(dones)
             out = env.last_outcomes
+            # The release command is recorded before the env resets an ended episode's state
+            # (the command precedes the episode's end by at least the release delay).
+            commanded = active & torch.isnan(release_cmd_s) & (env.state.release_cmd_step >= 0)
+            release_cmd_s = torch.where(
+                commanded, env.state.release_cmd_step.to(release_cmd_s.dtype) * env.control_dt_s, release_cmd_s
+            )
             first = out.ended & active
             thrown = first & out.thrown
             error = torch.where(thrown, out.throw_error_m, error)
@@ -255,6 +302,7 @@ def evaluate_episodes(
         flight_truncated=truncated,
         failure=failure,
         miss_m=torch.where(torch.isnan(error)[:, None], math.nan, miss),
+        release_command_s=release_cmd_s,
     )
 
 
@@ -326,6 +374,9 @@ def evaluate_policy(
         failures=failures,
         accuracy=float(r_throw.double().mean()),
         std_release_speed_mps=_stats(rec.release_speed_mps)[1],
+        mean_release_command_s=_stats(rec.release_command_s)[0],
+        median_release_command_s=_stats(rec.release_command_s)[2],
+        by_distance=_by_distance(rec),
         mean_miss_long_m=long[0],
         std_miss_long_m=long[1],
         mean_miss_left_m=left[0],
@@ -456,6 +507,10 @@ def summary_markdown(policy_name: str, results: dict[str, EvalResult], command: 
             "release speed (m/s): mean ± std", lambda r: f"{m(r.mean_release_speed_mps)} ± {m(r.std_release_speed_mps)}"
         ),
         row(
+            "release commanded (s after the start): mean / median",
+            lambda r: f"{m(r.mean_release_command_s)} / {m(r.median_release_command_s)}",
+        ),
+        row(
             "miss along the throw (m, + beyond): mean ± std",
             lambda r: f"{m(r.mean_miss_long_m)} ± {m(r.std_miss_long_m)}",
         ),
@@ -478,4 +533,23 @@ def summary_markdown(policy_name: str, results: dict[str, EvalResult], command: 
         "Sampled actions are drawn from the policy's Gaussian, as in training; the paper measured "
         "stability that way.",
     ]
+    if first.by_distance:
+        lines += [
+            "",
+            "By target distance (" + ", ".join(f"{c} actions" for c in cols) + "): E (m) / miss along the throw (m) / "
+            "release speed (m/s)",
+            "",
+            "| r (m) | episodes | " + " | ".join(cols) + " |",
+            "|---|---|" + "---|" * len(cols),
+        ]
+        for k, b in enumerate(first.by_distance):
+            cells = [results[c].by_distance[k] for c in cols]
+            lines.append(
+                f"| {b['r_low_m']:g}–{b['r_high_m']:g} | {b['episodes']} | "
+                + " | ".join(
+                    f"{m(x['mean_throw_error_m'])} / {m(x['mean_miss_long_m'])} / {m(x['mean_release_speed_mps'])}"
+                    for x in cells
+                )
+                + " |"
+            )
     return "\n".join(lines) + "\n"

@@ -33,6 +33,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
@@ -87,6 +88,52 @@ class RobotState:
     ball_vel_c_mps: np.ndarray | None = None
     """(3,) the held ball's velocity (m/s) in the same frame (forward kinematics with the joint
     velocities, plus the base's velocity estimate); with ``ball_pos_c_m``."""
+
+
+@dataclass(frozen=True)
+class TermReading:
+    """An optional :class:`RobotState` field an observation term is built from."""
+
+    term: str
+    """The observation term (:data:`~throwlab.deploy.contract.KNOWN_TERMS`)."""
+    field: str
+    """The :class:`RobotState` attribute."""
+    what: str
+    """What the field must hold, for the one-line error."""
+    size: Callable[[PolicyContract], int]
+    """Its length for a contract."""
+    until_release: bool = False
+    """Needed only while the ball is held (the term is 0 once it has left the hand)."""
+
+    def check(self, state: RobotState, contract: PolicyContract, released: bool) -> str:
+        """'' if the reading has the field in the right shape, else why the pose is held."""
+        if self.until_release and released:
+            return ""
+        value, shape = getattr(state, self.field), (self.size(contract),)
+        if value is not None and np.shape(value) == shape:
+            return ""
+        got = None if value is None else np.shape(value)
+        return f"the policy observes {self.term}: RobotState.{self.field} must be {self.what} {shape}; got {got}"
+
+
+# The optional readings each observation term needs, one declaration per term (the required
+# fields, joint state and IMU, are the SafetyMonitor's). A reading without one holds the pose.
+TERM_READINGS: dict[str, tuple[TermReading, ...]] = {
+    "foot_pitch_w": (
+        TermReading(
+            "foot_pitch_w",
+            "foot_pitch_w_rad",
+            "the pitch (rad) of each foot in foot_names order",
+            lambda c: len(c.foot_names),
+        ),
+    ),
+    "release_velocity_error": tuple(
+        TermReading(
+            "release_velocity_error", name, f"the held ball's {what} in the throw's command frame", lambda c: 3, True
+        )
+        for name, what in (("ball_pos_c_m", "position (m)"), ("ball_vel_c_mps", "velocity (m/s)"))
+    ),
+}
 
 
 @runtime_checkable
@@ -326,8 +373,7 @@ class ThrowController:
         self.zero_ticks = c.steps(c.zero_actions_after_s)
         self.samples = np.asarray(c.displacement_samples_m, dtype=np.float32)
         self.terms = [(t.name, slice(t.start, t.stop), t.scale) for t in c.observation_terms]
-        self.needs_foot_pitch = any(t.name == "foot_pitch_w" for t in c.observation_terms)
-        self.needs_guidance = any(t.name == "release_velocity_error" for t in c.observation_terms)
+        self.readings = [r for t in c.observation_terms for r in TERM_READINGS.get(t.name, ())]
         self.clipped_ticks = 0
         self.reset((0.0, 0.0, 1.0))
 
@@ -418,23 +464,10 @@ class ThrowController:
             if screened.holding:
                 self.last_targets = self.home.copy()
             return screened
-        if self.needs_foot_pitch:
-            feet = self.contract.foot_names
-            pitch = state.foot_pitch_w_rad
-            if pitch is None or np.shape(pitch) != (len(feet),):
-                return self.hold(
-                    "missing_reading",
-                    f"the policy observes foot_pitch_w: RobotState.foot_pitch_w_rad must be the pitch (rad) "
-                    f"of {', '.join(feet)}; got {None if pitch is None else np.shape(pitch)}",
-                )
-        if self.needs_guidance and not self.released:
-            for name in ("ball_pos_c_m", "ball_vel_c_mps"):
-                if np.shape(getattr(state, name)) != (3,):
-                    return self.hold(
-                        "missing_reading",
-                        f"the policy observes release_velocity_error: RobotState.{name} must be the held ball's "
-                        f"(3,) state in the throw's command frame; got {getattr(state, name)!r}",
-                    )
+        for reading in self.readings:
+            problem = reading.check(state, self.contract, self.released)
+            if problem:
+                return self.hold("missing_reading", problem)
         obs = self.observation(state)
         self.last_obs = obs
         if not np.isfinite(obs).all():

@@ -150,6 +150,10 @@ class ThrowEnvCfg:
     """End the episode when a non-foot link touches the ground or the base height leaves range."""
     base_height_range_m: tuple[float, float] | None = None
     """Base heights (m) counted as standing; None: the robot's spec."""
+    max_base_tilt_rad: float | None = None
+    """Also a fall: the base tilting beyond this angle (rad) between its z axis and up, the limit
+    beyond which the deploy runtime holds the home pose (``SafetyCfg.max_tilt_rad``); None: the
+    paper's fall test (contact and height only)."""
 
     observe_ball_released: bool = True
     """Policy observes the ball-released flag (paper: on; a tuned switch)."""
@@ -206,6 +210,8 @@ class ThrowEnvCfg:
         check_unit_interval("body_action_scale", self.body_action_scale)
         check_unit_interval("privileged_noise_blend", self.privileged_noise_blend)
         check_wait(self.stability_wait_s)
+        if self.max_base_tilt_rad is not None and not (0 < self.max_base_tilt_rad <= math.pi):
+            raise ValueError(f"max_base_tilt_rad must be in (0, pi] rad or None, got {self.max_base_tilt_rad}")
         if self.base_height_range_m is not None and not (
             0 <= self.base_height_range_m[0] < self.base_height_range_m[1]
         ):

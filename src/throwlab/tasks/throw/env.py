@@ -38,7 +38,14 @@ from throwlab.targets import heading_rad, sample_distance_targets, sample_genera
 from throwlab.tasks.throw import observations as obs_terms
 from throwlab.tasks.throw import randomization
 from throwlab.tasks.throw.cfg import ThrowEnvCfg, check_r_range, check_unit_interval, check_wait
-from throwlab.tasks.throw.rewards import base_roll_rad, fallen, roll_reward, stability_reward, throw_reward
+from throwlab.tasks.throw.rewards import (
+    base_roll_rad,
+    base_tilt_rad,
+    fallen,
+    roll_reward,
+    stability_reward,
+    throw_reward,
+)
 from throwlab.tasks.throw.state import ThrowState
 
 # A ball centre this close to its resting height counts as on the ground (m).
@@ -313,7 +320,8 @@ class ThrowEnv(VecEnv):
         r_throw, scored_now = self._score_throws()
         scored_now &= ~diverged
         s = sim.state
-        st.fell |= fallen(s.nonfoot_contact, s.base_pos_w[:, 2], self.height_range_m)
+        tilt = base_tilt_rad(s.base_quat_w) if self.cfg.max_base_tilt_rad is not None else None
+        st.fell |= fallen(s.nonfoot_contact, s.base_pos_w[:, 2], self.height_range_m, tilt, self.cfg.max_base_tilt_rad)
         wait_steps = _steps(self.difficulty.stability_wait_s, self.control_dt_s, "", exact=False)
         finished = st.throw_scored & (st.step - st.release_step >= wait_steps)
         terminated = finished | (st.fell & self.cfg.terminate_on_fall)

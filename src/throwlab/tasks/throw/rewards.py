@@ -36,9 +36,26 @@ def roll_reward(roll_rad: torch.Tensor) -> torch.Tensor:
     return (torch.exp(1.0 - a / 0.1) - 1.0) / (1.0 + torch.exp(-10.0 * (a - 0.3)))
 
 
+def base_tilt_rad(base_quat_w: torch.Tensor) -> torch.Tensor:
+    """Angle (rad) between the base z axis and up: arccos(1 − 2(x² + y²)), the z component of the
+    base z axis in the world; quat (w, x, y, z). The deploy runtime's tilt, from the same axis."""
+    w, x, y, z = base_quat_w.unbind(-1)
+    return torch.arccos(torch.clamp(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))
+
+
 def fallen(
-    robot_nonfoot_contact: torch.Tensor, base_height_m: torch.Tensor, height_range_m: tuple[float, float]
+    robot_nonfoot_contact: torch.Tensor,
+    base_height_m: torch.Tensor,
+    height_range_m: tuple[float, float],
+    base_tilt: torch.Tensor | None = None,
+    max_tilt_rad: float | None = None,
 ) -> torch.Tensor:
-    """Fall: a non-foot link touches the ground, or base height ∉ [low, high] (m)."""
+    """Fall: a non-foot link touches the ground, or base height ∉ [low, high] (m), or (where
+    ``max_tilt_rad`` is given) the base tilt exceeds it (rad)."""
     lo, hi = height_range_m
-    return robot_nonfoot_contact | (base_height_m < lo) | (base_height_m > hi)
+    out = robot_nonfoot_contact | (base_height_m < lo) | (base_height_m > hi)
+    if max_tilt_rad is not None:
+        if base_tilt is None:
+            raise ValueError("max_tilt_rad needs base_tilt")
+        out = out | (base_tilt > max_tilt_rad)
+    return out
