@@ -192,6 +192,24 @@ def test_runtime_reproduces_the_env_step_for_step(quad_export):
     assert not controller.faults and not controller.holding
 
 
+def test_runtime_ignores_release_commands_before_the_minimum_release_time(quad_export):
+    out, _ = quad_export
+    contract = dataclasses.replace(load_contract(out), min_release_time_s=0.1)
+    actions = np.zeros((12, contract.num_actions))
+    actions[[2, 6], -1] = 2.0  # tick 2: before the 5 ticks, ignored; tick 6 commands it
+    controller = ThrowController(contract, _Scripted(actions))
+    robot = MujocoRobot.from_contract(contract)
+    controller.reset((0.5, 0.0, 4.0))
+    released_at = []
+    for k in range(12):
+        if controller.tick(robot.read_state()).release:
+            released_at.append(k)
+        robot.advance(contract.control_dt_s)
+    assert released_at == [6] and controller.release_cmd_tick == 6 and controller.release_tick == 11
+    with pytest.raises(ValueError, match="min_release_time_s"):
+        dataclasses.replace(contract, min_release_time_s=-0.1)
+
+
 def _export_untrained(cfg: ThrowEnvCfg, out, *, torch_seed: int):
     """An untrained small actor for ``cfg``'s observations, exported to ``out``: (env, contract)."""
     env = ThrowEnv(cfg)

@@ -51,6 +51,21 @@ def test_ball_held_until_exactly_release_delay_after_command():
     assert gap[-1] > 0.05
 
 
+def test_release_commands_before_the_minimum_release_time_are_ignored():
+    env = make_env(num_envs=2, min_release_time_s=0.1)
+    assert env.min_release_steps == 5
+    # Env 0 commands the release at step 2 only (ignored, never released); env 1 at steps 2 and 5.
+    for k in range(12):
+        a = torch.zeros(2, env.num_actions)
+        a[:, -1] = 2.0 if k == 2 else 0.0
+        a[1, -1] = 2.0 if k in (2, 5) else 0.0
+        env.step(a)
+    assert env.state.release_cmd_step.tolist() == [-1, 5]
+    assert env.state.released.tolist() == [False, True] and int(env.state.release_step[1]) == 10
+    with pytest.raises(ValueError, match="min_release_time_s"):
+        make_env(min_release_time_s=0.03)
+
+
 def test_release_below_threshold_never_releases():
     env = make_env()
     a = torch.zeros(env.num_envs, env.num_actions)

@@ -136,6 +136,7 @@ def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dic
         hand_open_pos_rad=tuple(float(v) for v in env.hand_open_pos),
         release_threshold=cfg.release_threshold,
         release_delay_s=cfg.release_delay_s,
+        min_release_time_s=cfg.min_release_time_s,
         zero_actions_after_s=cfg.zero_actions_after_s,
         foot_names=tuple(spec.foot_geoms),
         observation_dim=int(layout["dim"]),

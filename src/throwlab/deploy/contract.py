@@ -104,6 +104,9 @@ class PolicyContract:
     base_height_range_m: tuple[float, float]
     policy_sha256: str
     """Fingerprint of the exported weights (:func:`throwlab.export.policy_fingerprint`)."""
+    min_release_time_s: float = 0.0
+    """A release command counts only from this long after the throw's start (earlier ones are
+    ignored, as in training; 0 in exports that predate it)."""
 
     def __post_init__(self) -> None:
         if self.format != FORMAT:
@@ -172,6 +175,7 @@ class PolicyContract:
         _numbers("physics_dt_s", [self.physics_dt_s], low=0.0, strict=True)
         _numbers("release_threshold", [self.release_threshold])
         _numbers("release_delay_s", [self.release_delay_s], low=0.0)
+        _numbers("min_release_time_s", [self.min_release_time_s], low=0.0)
         _numbers("zero_actions_after_s", [self.zero_actions_after_s], low=0.0)
         _numbers("privileged_noise_blend", [self.privileged_noise_blend], low=0.0, high=1.0)
         _numbers("displacement_samples_m", self.displacement_samples_m, low=0.0)

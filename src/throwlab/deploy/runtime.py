@@ -14,7 +14,8 @@ One control tick (:meth:`ThrowController.tick`):
    lacks, or a non-finite observation → hold.
 3. Policy (ONNX Runtime); an exception or a non-finite action → hold.
 4. Actions zeroed ``zero_actions_after_s`` after the ball left the hand; the release command
-   the first tick the last action exceeds the threshold (the ball counts as released
+   the first tick the last action exceeds the threshold, from ``min_release_time_s`` after the
+   throw's start (the ball counts as released
    ``release_delay_s`` later); joint targets = home + scale · action, fingers open once the
    release is commanded, clipped to the joint ranges (clips are counted).
 
@@ -370,6 +371,7 @@ class ThrowController:
         self.hand_ids = np.array([names.index(j) for j in c.hand_joints], dtype=np.int64)
         self.hand_open = np.asarray(c.hand_open_pos_rad, dtype=np.float64)
         self.delay_ticks = c.steps(c.release_delay_s)
+        self.min_release_ticks = c.steps(c.min_release_time_s)
         self.zero_ticks = c.steps(c.zero_actions_after_s)
         self.samples = np.asarray(c.displacement_samples_m, dtype=np.float32)
         self.terms = [(t.name, slice(t.start, t.stop), t.scale) for t in c.observation_terms]
@@ -483,7 +485,11 @@ class ThrowController:
         k = self.tick_count
         if self.released and k - self.release_tick >= self.zero_ticks:
             action = np.zeros_like(action)
-        release = bool(action[-1] > self.contract.release_threshold) and self.release_cmd_tick < 0
+        release = (
+            bool(action[-1] > self.contract.release_threshold)
+            and self.release_cmd_tick < 0
+            and k >= self.min_release_ticks
+        )
         if release:
             self.release_cmd_tick = k
         if self.release_cmd_tick >= 0 and not self.released and k - self.release_cmd_tick >= self.delay_ticks:

@@ -123,6 +123,10 @@ class ThrowEnvCfg:
     """The release action commands the release when it exceeds this value."""
     release_delay_s: float = 0.1
     """The ball leaves the hand this long (s) after the release command (the real hand's opening)."""
+    min_release_time_s: float = 0.0
+    """A release command counts only from this time (s) after the episode's start; earlier ones are
+    ignored, so the throw has at least this long to wind up (0: the paper's, from the first step).
+    A whole number of control steps."""
     zero_actions_after_s: float = 0.25
     """Actions are zeroed (targets return to home) this long (s) after the ball leaves the hand; takes
     effect at the first 50 Hz step at or after it."""
@@ -204,7 +208,13 @@ class ThrowEnvCfg:
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        for name in ("release_delay_s", "zero_actions_after_s", "flight_start_distance_m", "drag_per_m"):
+        for name in (
+            "release_delay_s",
+            "min_release_time_s",
+            "zero_actions_after_s",
+            "flight_start_distance_m",
+            "drag_per_m",
+        ):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         check_unit_interval("body_action_scale", self.body_action_scale)

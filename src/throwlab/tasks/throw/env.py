@@ -4,7 +4,7 @@ One 50 Hz step:
 
 1. Actions: relative joint targets around home, ``a · scale`` (body columns also times the
    curriculum's body-action scale), clipped to the joint ranges; the last action is the release,
-   commanded when it exceeds 1. 250 ms after the ball left the hand every action is zeroed, so
+   commanded when it exceeds 1 (from ``min_release_time_s`` after the start, default at once). 250 ms after the ball left the hand every action is zeroed, so
    the targets return to home. The hand's fingers open when the release is commanded.
 2. The ball leaves the hand exactly ``release_delay_s`` (100 ms) after the command: the hold
    constraint is switched off before the physics steps of the control step that begins then.
@@ -168,6 +168,7 @@ class ThrowEnv(VecEnv):
         self.decimation = _steps(cfg.control_dt_s, self.sim.physics_dt_s, "control_dt_s", exact=True)
         self.max_episode_length = _steps(cfg.episode_length_s, cfg.control_dt_s, "episode_length_s", exact=False)
         self.release_delay_steps = _steps(cfg.release_delay_s, cfg.control_dt_s, "release_delay_s", exact=True)
+        self.min_release_steps = _steps(cfg.min_release_time_s, cfg.control_dt_s, "min_release_time_s", exact=True)
         self.zero_actions_after_steps = _steps(cfg.zero_actions_after_s, cfg.control_dt_s, "", exact=False)
 
         # Action map: one column per driven joint (body joints first in full mode), then release.
@@ -299,7 +300,11 @@ class ThrowEnv(VecEnv):
         zeroed = st.released & (st.step - st.release_step >= self.zero_actions_after_steps)
         action = torch.where(zeroed[:, None], 0.0, action)
         st.action[:] = action
-        commanded = (action[:, -1] > self.cfg.release_threshold) & (st.release_cmd_step < 0)
+        commanded = (
+            (action[:, -1] > self.cfg.release_threshold)
+            & (st.release_cmd_step < 0)
+            & (st.step >= self.min_release_steps)
+        )
         st.release_cmd_step[:] = torch.where(commanded, st.step, st.release_cmd_step)
 
         # 2. The ball leaves the hand release_delay_s after the command.
