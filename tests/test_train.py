@@ -174,7 +174,10 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
         assert cfg.ppo.lam == 0.93 and cfg.ppo.num_mini_batches == 6
         assert "4096" in cfg.notes
         paper = tr.make_preset(name, paper=True).ppo
-        assert (paper.init_noise_std, paper.final_noise_std, paper.desired_kl) == (0.5, None, 0.01)
+        assert (paper.init_noise_std, paper.final_noise_std, paper.desired_kl, paper.gamma) == (0.5, None, 0.01, 0.99)
+        # The quadruped's CPU general presets discount less (γ 0.998); every other preset keeps 0.99.
+        assert cfg.ppo.gamma == (0.998 if name.startswith("quadruped_arm-general") else 0.99)
+        assert ("Discount γ = 0.998" in cfg.notes) == name.startswith("quadruped_arm-general")
         # The CPU quadruped presets explore more (and say so); the humanoid's keep the paper's.
         if name.startswith("quadruped_arm"):
             assert (cfg.ppo.init_noise_std, cfg.ppo.final_noise_std, cfg.ppo.desired_kl) == (0.8, 0.25, 0.02)

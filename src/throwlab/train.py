@@ -241,6 +241,11 @@ CPU_QUADRUPED_DISTANCE_PPO = {"init_noise_std": 0.8, "final_noise_std": 0.25, "d
 # results/humanoid-general-600).
 CPU_GENERAL_ENV = {"observe_release_guidance": True}
 CPU_HUMANOID_GENERAL_STABILITY_WEIGHT = 0.5
+# The quadruped's general preset also discounts less: γ = 0.998 instead of 0.99. A throw's reward
+# comes once, a few steps after the release command, so γ^t taxes every step of wind-up (0.99^15
+# = 0.86, 0.998^15 = 0.97) and the paper's γ taught a release at the first step; with 0.998 the
+# held-out error at 600 iterations fell from 1.52 to 0.94 m (seed 0, docs/efficiency.md).
+CPU_QUADRUPED_GENERAL_GAMMA = 0.998
 
 
 def make_preset(
@@ -261,7 +266,8 @@ def make_preset(
     ``cpu_exploration`` (CPU quadruped distance presets only): :data:`CPU_QUADRUPED_DISTANCE_PPO`
     instead of the paper's action std 0.5 and desired KL 0.01 (see there). ``efficiency_changes``
     (CPU general presets only): :data:`CPU_GENERAL_ENV`, the quadruped's
-    :data:`CPU_QUADRUPED_DISTANCE_PPO` and the humanoid's :data:`CPU_HUMANOID_GENERAL_STABILITY_WEIGHT`. ``actuator_model``: the robot's
+    :data:`CPU_QUADRUPED_DISTANCE_PPO` and :data:`CPU_QUADRUPED_GENERAL_GAMMA`, the humanoid's
+    :data:`CPU_HUMANOID_GENERAL_STABILITY_WEIGHT`. ``actuator_model``: the robot's
     (None: its default, ``paper``)."""
     try:
         robot, task, mode = name.split("-")
@@ -330,6 +336,12 @@ def make_preset(
             "and desired KL 0.02 (the paper's tuned value, its Table III) instead of std 0.5 and KL 0.01 "
             "(measured on the default run: held-out 0.26 m at final difficulty at iteration 139, vs not "
             "reached in 200 iterations); `--paper` restores the paper's."
+        )
+    if general_cpu and robot == "quadruped_arm":
+        ppo = dataclasses.replace(ppo, gamma=CPU_QUADRUPED_GENERAL_GAMMA)
+        notes += (
+            f" Discount γ = {CPU_QUADRUPED_GENERAL_GAMMA:g} instead of 0.99: the paper's taxes every step "
+            "of a throw's wind-up and taught a release at the first step."
         )
     # The privileged displacement observation fades to noise over the final 100 iterations, so
     # the policy learns with it and ends without it (the paper fades it over 100 iterations and
