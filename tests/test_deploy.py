@@ -551,15 +551,14 @@ def test_sim_to_sim_refuses_an_export_of_another_policy(quad_export):
         sim_to_sim("humanoid-distance-4m", export_dir=quad_export[0], num_episodes=2)
 
 
-def test_readme_robot_interface_example_runs(quad_export, tmp_path, monkeypatch):
-    """The README's "Deploy to your robot" code, with its driver objects backed by MujocoRobot."""
+def test_deploy_docs_robot_interface_example_runs(quad_export, tmp_path, monkeypatch):
+    """docs/deploy.md's robot-interface code, with its driver objects backed by MujocoRobot."""
     import re
     from pathlib import Path
     from types import SimpleNamespace
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = readme[readme.index("## Deploy to your robot") :]
-    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    page = (Path(__file__).resolve().parents[1] / "docs" / "deploy.md").read_text()
+    code = re.search(r"```python\n(.*?)```", page, re.S).group(1)
     robot = MujocoRobot.from_contract(load_contract(quad_export[0]))
 
     def set_targets(targets):  # a real robot moves on its own; the sim moves one period per write
@@ -580,7 +579,7 @@ def test_readme_robot_interface_example_runs(quad_export, tmp_path, monkeypatch)
     monkeypatch.chdir(tmp_path)
     (tmp_path / "export").symlink_to(quad_export[0])
     scope = dict(names)
-    exec(compile(code, "README.md", "exec"), scope)
+    exec(compile(code, "docs/deploy.md", "exec"), scope)
     assert scope["controller"].faults == [] and scope["stats"].ticks == 150
     assert robot.released and not robot.fallen()
     # The throw flew: the ball is on the ground (rolling) more than 3 m ahead.

@@ -230,7 +230,7 @@ class Train:
     gru: bool = False
     """GRU actor and critic instead of MLPs."""
     quick: bool = False
-    """A short run that still visibly learns (the README's main job): 60 iterations, ~2.6 min."""
+    """A short run that still visibly learns (the README's main job): 60 iterations, ~2 min on 2 cores."""
     runs_dir: str = "runs"
     """Where run directories are created."""
     run_dir: str | None = None
