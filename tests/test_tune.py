@@ -1,5 +1,6 @@
 """Tuning: a tiny Optuna study end to end — 2 workers on SQLite, resume after an interruption, the
-report and best preset — and the same study on a real PostgreSQL server the test starts."""
+report and best preset — and separate worker processes joining and dying on one study, on SQLite
+and on a real PostgreSQL server the test starts."""
 
 import dataclasses
 import json
@@ -23,6 +24,7 @@ from throwlab.tune import (
     objective_value,
     params_digest,
     report,
+    study_cfg,
     trial_cfg,
     tune,
     write_best_preset,
@@ -228,17 +230,6 @@ def postgres_url():
         shutil.rmtree(data, ignore_errors=True)
 
 
-@pytest.mark.slow
-def test_tiny_study_on_postgresql(tmp_path, postgres_url):
-    cfg = tiny(tmp_path, storage=postgres_url)
-    tune(cfg, log=lambda *_: None)
-    study = optuna.load_study(study_name="tiny", storage=postgres_url)
-    assert len(_finished(study)) >= 3
-    assert not (tmp_path / "tiny.db").exists()  # nothing went to SQLite
-    text, best = report(cfg)
-    assert best and "postgresql" in text
-
-
 def test_bad_storage_missing_study_and_mismatched_workers_are_one_line_errors(tmp_path, capsys):
     from throwlab.tune import _study
 
@@ -257,3 +248,80 @@ def test_bad_storage_missing_study_and_mismatched_workers_are_one_line_errors(tm
         ValueError, match="runs with preset 'quadruped_arm-distance-full' .not 'quadruped_arm-general-full'."
     ):
         _study(dataclasses.replace(cfg, preset="quadruped_arm-general-full"), create=True)
+
+
+def _worker_cmd(tmp_path, storage: str, trials: int) -> list[str]:
+    """One `throwlab tune` process with one worker: a machine joining the study."""
+    import sys
+
+    return [
+        sys.executable, "-m", "throwlab.cli", "tune", "--preset", "quadruped_arm-distance-full",
+        "--study", "shared", "--trials", str(trials), "--workers", "1", "--iterations", "2",
+        "--num-envs", "16", "--eval-episodes", "4", "--out-dir", str(tmp_path), "--tiny-network",
+        "--storage", storage,
+    ]  # fmt: skip
+
+
+def _trials_of(storage: str, pid: int, states=None):
+    try:
+        study = optuna.load_study(study_name="shared", storage=storage)
+    except KeyError:  # not created yet
+        return []
+    return [
+        t
+        for t in study.get_trials(deepcopy=False, states=states)
+        if str(t.user_attrs.get("worker", "")).endswith(f":{pid}")
+    ]
+
+
+def _wait_until(condition, timeout_s: float, what: str) -> None:
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.2)
+
+
+def _workers_join_and_one_dies(tmp_path, storage: str) -> None:
+    """Workers A and B share a study; B is killed (SIGKILL) in the middle of a trial; C joins later.
+    Every trial of the live workers finishes, the study reaches its count, and only B's trial is
+    left unfinished (running until its heartbeat's grace runs out, then failed by a later worker)."""
+    import signal
+
+    trials = 4
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    running = (optuna.trial.TrialState.RUNNING,)
+    log = open(tmp_path / "workers.log", "w")
+    a = subprocess.Popen(_worker_cmd(tmp_path, storage, trials), stdout=log, stderr=log, env=env)
+    # A enqueues and claims the baseline before B starts (SQLite cannot lock a waiting trial).
+    _wait_until(lambda: _trials_of(storage, a.pid, running), 120, "worker A's first trial")
+    b = subprocess.Popen(_worker_cmd(tmp_path, storage, trials), stdout=log, stderr=log, env=env)
+    _wait_until(lambda: _trials_of(storage, b.pid, running), 120, "worker B's first trial")
+    b.send_signal(signal.SIGKILL)
+    b.wait(timeout=30)
+    c = subprocess.Popen(_worker_cmd(tmp_path, storage, trials), stdout=log, stderr=log, env=env)
+    assert a.wait(timeout=600) == 0 and c.wait(timeout=600) == 0, (tmp_path / "workers.log").read_text()[-2000:]
+    study = optuna.load_study(study_name="shared", storage=storage)
+    assert len(_finished(study)) >= trials
+    finished = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+    for pid in (a.pid, c.pid):
+        assert _trials_of(storage, pid), f"worker {pid} ran no trial"
+        assert all(t.state in finished for t in _trials_of(storage, pid)), [t.state for t in _trials_of(storage, pid)]
+    dead = _trials_of(storage, b.pid)
+    assert dead and all(t.state in (*running, optuna.trial.TrialState.FAIL) for t in dead)
+    # Every trial is some worker's: none was lost or run twice.
+    assert all(t.user_attrs.get("worker") for t in study.get_trials() if t.state != optuna.trial.TrialState.WAITING)
+
+
+@pytest.mark.slow
+def test_workers_join_and_die_on_sqlite(tmp_path):
+    _workers_join_and_one_dies(tmp_path, f"sqlite:///{tmp_path / 'shared.db'}")
+
+
+@pytest.mark.slow
+def test_workers_join_and_die_on_postgresql(tmp_path, postgres_url):
+    _workers_join_and_one_dies(tmp_path, postgres_url)
+    assert not list(tmp_path.glob("*.db"))  # nothing went to SQLite
+    text, best = report(study_cfg(TuneCfg(study="shared", storage=postgres_url, out_dir=str(tmp_path))))
+    assert best and "postgresql" in text

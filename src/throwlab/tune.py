@@ -21,6 +21,7 @@ import json
 import math
 import multiprocessing as mp
 import os
+import socket
 import statistics
 import time
 from collections import Counter
@@ -198,6 +199,8 @@ def _objective(trial, tcfg: TuneCfg) -> float:
     from throwlab.evaluate import evaluate_policy
     from throwlab.policies import load_policy
 
+    # Which process on which machine ran the trial (a study's workers may be anywhere).
+    trial.set_user_attr("worker", f"{socket.gethostname()}:{os.getpid()}")
     params = suggest(trial)
     cfg = trial_cfg(params, tcfg, seed=tcfg.seed + trial.number)
     run = Path(tcfg.out_dir) / tcfg.study / f"trial-{trial.number:04d}"
