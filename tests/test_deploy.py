@@ -116,24 +116,6 @@ def test_malformed_metadata_is_a_clear_error(quad_export, tmp_path):
         load_contract(tmp_path)
 
 
-def test_runtime_runs_without_torch(quad_export):
-    out, _ = quad_export
-    code = (
-        "import sys; sys.modules['torch'] = None\n"
-        "import numpy as np\n"
-        "from throwlab.deploy.runtime import RobotState, load_exported\n"
-        f"c = load_exported({str(out)!r})\n"
-        "home = np.array(c.contract.home_joint_pos_rad)\n"
-        "s = RobotState(home, np.zeros_like(home), np.zeros(3), np.array([0.0, 0.0, -1.0]), 0.0)\n"
-        "out = c.tick(s)\n"
-        "assert not out.holding and np.isfinite(out.joint_targets_rad).all(), out\n"
-        "assert 'torch' not in [m for m in sys.modules if sys.modules[m] is not None]\n"
-        "print('ok')\n"
-    )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr[-2000:]
-
-
 # --- the runtime's contract against ThrowEnv --------------------------------------------------
 
 
@@ -748,3 +730,66 @@ def test_whatever_the_readings_the_targets_are_finite_and_inside_the_limits(quad
                 np.testing.assert_array_equal(t, home)
 
     run()
+
+
+_TORCH_FREE_SCRIPT = r"""
+import sys
+
+import numpy as np
+
+BLOCKED = ("torch", "tensordict", "rsl_rl", "mujoco", "warp", "mujoco_warp", "matplotlib", "optuna")
+
+
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in BLOCKED:
+            raise ImportError(f"{name} is not installed here")
+
+
+sys.meta_path.insert(0, Block())
+import throwlab.deploy as d
+
+controller = d.load_exported(sys.argv[1])
+c = controller.contract
+home = np.asarray(c.home_joint_pos_rad)
+
+
+class Robot:  # a robot holding still at home, level
+    def __init__(self):
+        self.t, self.targets, self.released = 0.0, [], False
+
+    def read_state(self):
+        self.t += 0.02
+        zero = np.zeros(len(home))
+        return d.RobotState(home.copy(), zero, np.zeros(3), np.array([0.0, 0.0, -1.0]), self.t)
+
+    def write_joint_targets(self, targets_rad):
+        self.targets.append(np.array(targets_rad))
+
+    def command_release(self):
+        self.released = True
+
+
+robot = Robot()
+controller.reset((0.0, 0.0, 4.0))
+d.run_loop(robot, controller, ticks=10, realtime=False)
+limits = np.asarray(c.joint_pos_limits_rad)
+written = np.stack(robot.targets)
+assert len(written) == 10 and np.isfinite(written).all()
+assert (written >= limits[:, 0] - 1e-9).all() and (written <= limits[:, 1] + 1e-9).all()
+assert not controller.holding, controller.faults
+leaked = sorted(m for m in sys.modules if m.split(".")[0] in BLOCKED)
+assert not leaked, leaked
+print("ok", len(written), "ticks")
+"""
+
+
+def test_the_deploy_runtime_runs_an_export_without_torch_or_mujoco(quad_export, tmp_path):
+    """`import throwlab.deploy` and a real 10-tick throw loop on an export, in a process where torch,
+    mujoco, rsl_rl, warp, matplotlib and optuna cannot be imported (a robot's computer)."""
+    out, _ = quad_export
+    script = tmp_path / "deploy_without_torch.py"
+    script.write_text(_TORCH_FREE_SCRIPT)
+    run = subprocess.run([sys.executable, str(script), str(out)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip() == "ok 10 ticks"
