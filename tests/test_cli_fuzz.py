@@ -29,8 +29,8 @@ HEAVY = {
     "throwlab.reproduce": ["reproduce", "write_status"],
     "throwlab.tune": ["tune", "report", "study_cfg"],
     "throwlab.play": ["record_throw", "open_viewer"],
-    "throwlab.deploy.sim2sim": ["sim_to_sim"],
-    "throwlab.deploy.replay": ["record_trajectory", "replay_in_sim"],
+    "throwlab.sim2sim.throws": ["sim_to_sim"],
+    "throwlab.sim2sim.replay": ["record_trajectory", "replay_in_sim"],
     "throwlab.bench": [
         "bench_sim",
         "bench_env",

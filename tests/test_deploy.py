@@ -14,11 +14,11 @@ from tensordict import TensorDict
 
 from throwlab.deploy import SafetyCfg, ThrowController, load_contract, load_exported, run_loop
 from throwlab.deploy.contract import PolicyContract
-from throwlab.deploy.mujoco_robot import MujocoRobot
-from throwlab.deploy.replay import Trajectory, record_trajectory, replay_in_sim
 from throwlab.deploy.runtime import OnnxPolicy, RobotState, tilt_rad
 from throwlab.export import _onnx_wrapper, export_policy
 from throwlab.policies import Policy, build_actor, load_policy
+from throwlab.sim2sim.mujoco_robot import MujocoRobot
+from throwlab.sim2sim.replay import Trajectory, record_trajectory, replay_in_sim
 from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg
 from throwlab.train import PPOCfg
 
@@ -476,7 +476,7 @@ def test_bad_targets_are_rejected(quad_controller):
 
 @pytest.mark.slow
 def test_sim_to_sim_matches_eval_on_the_same_targets(quad_export):
-    from throwlab.deploy.sim2sim import sim_to_sim
+    from throwlab.sim2sim.throws import sim_to_sim
 
     out, _ = quad_export
     result = sim_to_sim("quadruped_arm-distance-4m", export_dir=out, num_episodes=40, seed=777)
@@ -527,7 +527,7 @@ def test_cli_deploy_commands(quad_export, tmp_path, capsys):
 
 
 def test_sim_to_sim_refuses_an_export_of_another_policy(quad_export):
-    from throwlab.deploy.sim2sim import sim_to_sim
+    from throwlab.sim2sim.throws import sim_to_sim
 
     with pytest.raises(ValueError, match="another policy"):
         sim_to_sim("humanoid-distance-4m", export_dir=quad_export[0], num_episodes=2)

@@ -607,10 +607,10 @@ def bench_deploy(
     """
     import tempfile
 
-    from throwlab.deploy.mujoco_robot import MujocoRobot
     from throwlab.deploy.runtime import load_exported, run_loop
-    from throwlab.deploy.sim2sim import run_throw
     from throwlab.export import export_policy
+    from throwlab.sim2sim.mujoco_robot import MujocoRobot
+    from throwlab.sim2sim.throws import run_throw
 
     directory = export_dir or tempfile.mkdtemp(prefix="throwlab-export-")
     if export_dir is None:

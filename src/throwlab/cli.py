@@ -625,7 +625,7 @@ class Sim2Sim(ActuatorOverride):
     """Seed of the held-out targets (the same for both)."""
 
     def run(self) -> None:
-        from throwlab.deploy.sim2sim import sim_to_sim
+        from throwlab.sim2sim.throws import sim_to_sim
 
         if self.episodes < 1:
             raise ValueError("episodes must be >= 1")
@@ -659,7 +659,7 @@ class Replay:
     def run(self) -> None:
         from pathlib import Path
 
-        from throwlab.deploy.replay import Trajectory, record_trajectory, replay_in_sim
+        from throwlab.sim2sim.replay import Trajectory, record_trajectory, replay_in_sim
 
         if self.trajectory:
             traj = Trajectory.load(self.trajectory)

@@ -1,8 +1,8 @@
-"""Deploy an exported throwing policy: the contract, a safe 50 Hz runtime, a MuJoCo robot.
+"""Deploy an exported throwing policy: the contract (``metadata.json``) and a safe 50 Hz runtime.
 
-``throwlab.deploy.contract`` and ``throwlab.deploy.runtime`` need only numpy and onnxruntime
-(no torch), so they run on a robot's computer as they are; ``throwlab.deploy.mujoco_robot`` and
-``throwlab.deploy.sim2sim`` use throwlab's simulator.
+This package needs only numpy and onnxruntime (no torch, no MuJoCo; a test runs it where neither
+can be imported), so it runs on a robot's computer as it is. The simulated robot it is tested on
+(``MujocoRobot``), sim-to-sim and open-loop replay live in :mod:`throwlab.sim2sim`.
 """
 
 from throwlab.deploy.contract import METADATA_FILE, PolicyContract, load_contract

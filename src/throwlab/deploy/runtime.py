@@ -21,7 +21,7 @@ One control tick (:meth:`ThrowController.tick`):
 
 :func:`run_loop` drives a controller and a :class:`RobotInterface` at the contract's rate,
 in real time (sleeping to the next period; jitter measured) or, for a :class:`SteppedRobot`
-such as :class:`throwlab.deploy.mujoco_robot.MujocoRobot`, by advancing its simulation one
+such as :class:`throwlab.sim2sim.mujoco_robot.MujocoRobot`, by advancing its simulation one
 period per tick; in real time a tick that starts more than ``SafetyCfg.max_late_periods``
 periods after the previous one (a slow driver) holds too. Nothing that a robot or the policy
 raises leaves the loop. The contract is validated when it is loaded

@@ -46,10 +46,10 @@ from throwlab.tasks.throw.rewards import (
     stability_reward,
     throw_reward,
 )
+from throwlab.tasks.throw.scoring import ball_on_ground, flight_started
 from throwlab.tasks.throw.state import ThrowState
 
 # A ball centre this close to its resting height counts as on the ground (m).
-_GROUND_TOLERANCE_M = 2e-3
 _JOINT_VEL_SCALE = 0.1
 
 
@@ -465,9 +465,12 @@ class ThrowEnv(VecEnv):
         st, s, cfg = self.state, self.sim.state, self.cfg
         ball_pos, ball_vel = s.ball_pos_w.to(torch.float32), s.ball_lin_vel_w.to(torch.float32)
         target = st.target_pos_w
-        on_ground = ball_pos[:, 2] <= self.sim.ball_radius_m + _GROUND_TOLERANCE_M
-        far = torch.linalg.vector_norm(ball_pos - s.hand_pos_w.to(torch.float32), dim=1) >= cfg.flight_start_distance_m
-        starts = st.released & ~st.in_flight & (far | on_ground)
+        on_ground = ball_on_ground(ball_pos, self.sim.ball_radius_m)
+        starts = (
+            st.released
+            & ~st.in_flight
+            & flight_started(ball_pos, s.hand_pos_w.to(torch.float32), on_ground, cfg.flight_start_distance_m)
+        )
         scored_now = torch.zeros_like(starts)
 
         # Follow the simulated flight (in both modes: the reward uses it in ``simulated`` mode,

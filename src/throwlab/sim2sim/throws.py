@@ -1,4 +1,4 @@
-"""Sim-to-sim: an exported policy through the deploy runtime on :class:`MujocoRobot`, scored like training.
+"""Sim-to-sim throws: an exported policy through the deploy runtime on :class:`MujocoRobot`, scored like training.
 
 :func:`run_throw` runs one throw with :func:`throwlab.deploy.runtime.run_loop` and measures, from the
 simulation's ground truth, what training measures (E predicted once the ball is 25 cm from the
@@ -19,12 +19,11 @@ import torch
 
 from throwlab import ballistics
 from throwlab.deploy.contract import load_contract
-from throwlab.deploy.mujoco_robot import MujocoRobot
 from throwlab.deploy.runtime import Fault, SafetyCfg, ThrowController, TickOutput, load_exported, run_loop, tilt_rad
+from throwlab.sim2sim.mujoco_robot import MujocoRobot
 from throwlab.targets import target_position_w
-
-_GROUND_TOLERANCE_M = 2e-3
-_FLIGHT_START_M = 0.25
+from throwlab.tasks.throw.cfg import ThrowEnvCfg
+from throwlab.tasks.throw.scoring import ball_on_ground, flight_started
 
 
 @dataclass
@@ -51,11 +50,21 @@ class ThrowRecord:
     """Tick whose targets went out with the release command (-1: none)."""
 
 
-class _ThrowScorer:
-    """Follows the ball after each control period (training's scoring, on numpy ground truth)."""
+class ThrowScorer:
+    """Follows one throw's ball after each control period and fills its :class:`ThrowRecord`:
+    training's scoring events (:mod:`throwlab.tasks.throw.scoring`) and E (Eq. 1) on the
+    simulation's ground truth, then the simulated flight until the ball is down."""
 
-    def __init__(self, robot: MujocoRobot, target_w: np.ndarray, rec: ThrowRecord) -> None:
+    def __init__(
+        self,
+        robot: MujocoRobot,
+        target_w: np.ndarray,
+        rec: ThrowRecord,
+        *,
+        flight_start_distance_m: float = ThrowEnvCfg.flight_start_distance_m,
+    ) -> None:
         self.robot, self.target_w, self.rec = robot, target_w, rec
+        self.flight_start_distance_m = flight_start_distance_m
         self.in_flight = False
         self.landed = False
         self.last_pos: np.ndarray | None = None
@@ -69,18 +78,18 @@ class _ThrowScorer:
         if math.isnan(rec.release_speed_mps):
             rec.release_speed_mps = robot.release_speed_mps
         pos, vel = robot.ball_pos_w, robot.ball_vel_w
-        on_ground = pos[2] <= robot.ball_radius_m + _GROUND_TOLERANCE_M
+        pos_t = torch.from_numpy(pos)
+        on_ground = bool(ball_on_ground(pos_t, robot.ball_radius_m))
         t = torch.from_numpy(self.target_w)
         if not self.in_flight:
-            if np.linalg.norm(pos - robot.hand_pos_w) >= _FLIGHT_START_M or on_ground:
+            hand = torch.from_numpy(robot.hand_pos_w)
+            if bool(flight_started(pos_t, hand, torch.tensor(on_ground), self.flight_start_distance_m)):
                 self.in_flight, self.score_tick = True, tick
                 rec.thrown = True
-                rec.throw_error_m = float(ballistics.min_distance(torch.from_numpy(pos), torch.from_numpy(vel), t))
+                rec.throw_error_m = float(ballistics.min_distance(pos_t, torch.from_numpy(vel), t))
                 rec.simulated_error_m = float(np.linalg.norm(pos - self.target_w))
         else:
-            chord = ballistics.segment_distance(
-                torch.from_numpy(self.last_pos)[None], torch.from_numpy(pos)[None], t[None]
-            )
+            chord = ballistics.segment_distance(torch.from_numpy(self.last_pos)[None], pos_t[None], t[None])
             rec.simulated_error_m = min(rec.simulated_error_m, float(chord[0]))
         if self.in_flight and on_ground:
             self.landed = True
@@ -132,7 +141,7 @@ def run_throw(
     controller.reset(target)
     target_w = target_world_position(robot, target)
     rec = ThrowRecord(target=tuple(float(v) for v in target), target_w=target_w)
-    scorer = _ThrowScorer(robot, target_w, rec)
+    scorer = ThrowScorer(robot, target_w, rec)
     wait_ticks = contract.steps(wait_s)
     max_ticks = contract.steps(episode_length_s)
     targets: list[np.ndarray] = []

@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from throwlab.deploy.contract import load_contract
-from throwlab.deploy.mujoco_robot import MujocoRobot
 from throwlab.deploy.runtime import SafetyCfg, TrajectoryPlayer, load_exported, run_loop
-from throwlab.deploy.sim2sim import ThrowRecord, _ThrowScorer, run_throw, target_world_position
+from throwlab.sim2sim.mujoco_robot import MujocoRobot
+from throwlab.sim2sim.throws import ThrowRecord, ThrowScorer, run_throw, target_world_position
 
 TRAJECTORY_FORMAT = "throwlab-trajectory-1"
 
@@ -152,7 +152,7 @@ def replay_in_sim(trajectory: Trajectory, *, export_dir: str | Path | None = Non
     start_xy = robot.base_pos_w[:2].copy()
     target_w = target_world_position(robot, trajectory.target)
     rec = ThrowRecord(target=trajectory.target, target_w=target_w)
-    scorer = _ThrowScorer(robot, target_w, rec)
+    scorer = ThrowScorer(robot, target_w, rec)
     if tuple(trajectory.joint_names) != tuple(contract.joint_names):
         raise ValueError("the trajectory's joints do not match the policy contract's")
     # The recording's ticks, then its last targets held until the ball lands.

@@ -4,7 +4,7 @@ The same MJCF, DC motors and ball hold as training (a one-env :class:`throwlab.s
 seen only through the robot interface, so an exported policy runs sim-to-sim exactly as it
 would on hardware. The hand is modelled like training's: after :meth:`command_release` the
 ball leaves the hand ``release_delay_s`` later (the opening time of a real gripper). Beyond the
-interface it exposes the ball and base for scoring (:mod:`throwlab.deploy.sim2sim`).
+interface it exposes the ball and base for scoring (:mod:`throwlab.sim2sim.throws`).
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
-"""Ship a trained run's policy with the package: ``python -m throwlab.policies.ship RUN_DIR NAME``.
+"""Ship a trained run's policy with the package: ``python -m throwlab.ship RUN_DIR NAME``.
 
 Copies ``RUN_DIR/policy.pt`` to ``throwlab/policies/shipped/NAME/`` and writes ``metrics.json``
 next to it: the evaluation on held-out targets (1000 episodes, seed 10000, domain
 randomisation on, as in training) and the run's own training metrics.
-``python -m throwlab.policies.ship --reevaluate NAME`` measures a shipped policy again in place.
+``python -m throwlab.ship --reevaluate NAME`` measures a shipped policy again in place.
 """
 
 from __future__ import annotations
