@@ -1,4 +1,50 @@
 import os
 
+import pytest
+
 # Headless rendering; must be set before the first import of mujoco.
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+# --- the CLI with its work replaced (the fuzz and docs-commands tests) --------------------------
+
+
+class Reached(Exception):  # noqa: N818 (a signal, not an error)
+    """The command got past its checks to the real work."""
+
+
+HEAVY = {
+    "throwlab.train": ["train", "resume"],
+    "throwlab.evaluate": ["evaluate_policy", "angle_heatmap", "randomization_sweep"],
+    "throwlab.capacity": ["probe"],
+    "throwlab.export": ["export_policy"],
+    "throwlab.reproduce": ["reproduce", "write_status"],
+    "throwlab.tune": ["tune", "report", "study_cfg"],
+    "throwlab.play": ["record_throw", "open_viewer"],
+    "throwlab.sim2sim.throws": ["sim_to_sim"],
+    "throwlab.sim2sim.replay": ["record_trajectory", "replay_in_sim"],
+    "throwlab.bench": [
+        "bench_sim",
+        "bench_env",
+        "bench_train",
+        "bench_train_general",
+        "bench_deploy",
+        "bench_parity",
+        "bench_env_warp",
+    ],
+    "throwlab.render": ["render_home"],
+}
+
+
+@pytest.fixture
+def sentinels(monkeypatch):
+    import importlib
+
+    def reached(*args, **kwargs):
+        raise Reached
+
+    for module, names in HEAVY.items():
+        mod = importlib.import_module(module)
+        for name in names:
+            if hasattr(mod, name):
+                monkeypatch.setattr(mod, name, reached)

@@ -206,6 +206,8 @@ class TrainCfg:
 def load_config(path: str | Path) -> TrainCfg:
     """A training config from a JSON file (a run's ``config.json``, ``throwlab tune report``'s), or a
     one-line error."""
+    if not Path(path).is_file():
+        raise ValueError(f"no training config file at {path}")
     try:
         return TrainCfg.from_dict(json.loads(Path(path).read_text()))
     except (json.JSONDecodeError, TypeError, KeyError, AttributeError) as err:

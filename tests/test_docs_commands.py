@@ -1,0 +1,74 @@
+"""Every `throwlab …` command in the README's and docs/' code blocks parses and passes its checks
+as written: each is run through ``throwlab.cli.main`` with the work it would start replaced by a
+sentinel (as in the CLI fuzz test), from the repository root. A command whose input is a
+placeholder (``runs/RUN/policy.pt``) or the output of an earlier documented step (``export/``) may
+stop at its one-line "does not exist" error, and only there."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from conftest import Reached
+from throwlab import cli
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+# Inputs a reader makes first: a placeholder in capitals, or the output of an earlier step.
+PRODUCED = re.compile(r"(^|/)[A-Z][A-Z_]*(/|$)|^(runs|tune|export)/")
+
+
+def documented_commands() -> list[tuple[str, str]]:
+    """(doc file, command line) for every `throwlab` command in a code block, continuations joined,
+    comments and `&&` chains split off."""
+    found = []
+    for doc in DOCS:
+        for block in re.findall(r"```[a-z]*\n(.*?)```", doc.read_text(), re.S):
+            for line in block.replace("\\\n", " ").splitlines():
+                for part in line.split("&&"):
+                    part = part.split("  #")[0].split(" # ")[0].strip()
+                    if part.startswith("throwlab ") and not part.startswith("throwlab: "):
+                        found.append((doc.name, part))
+    return found
+
+
+COMMANDS = documented_commands()
+
+
+def test_the_docs_have_commands():
+    assert len(COMMANDS) >= 40 and ("README.md", "throwlab train --quick") in COMMANDS
+
+
+def problem(command: str, capsys) -> str | None:
+    """None if ``command`` reaches its work, exits 0, or stops only at a produced input's one-line
+    "does not exist" error; otherwise what went wrong."""
+    import shlex
+
+    args = shlex.split(command)[1:]
+    try:
+        code = cli.main(args)
+    except Reached:
+        return None
+    except SystemExit as exit:  # argparse/tyro: an unknown flag or a bad value
+        return f"does not parse (exit {exit.code}): {capsys.readouterr().err[-500:]}"
+    err = capsys.readouterr().err
+    if code == 0:
+        return None
+    missing = [a for a in args if PRODUCED.search(a) and not (ROOT / a).exists()]
+    one_line = err.startswith("throwlab: error: ") and err.count("\n") == 1
+    if missing and one_line and any(p.rstrip("/") in err for p in missing):
+        return None
+    return err
+
+
+@pytest.mark.parametrize(("doc", "command"), COMMANDS, ids=[f"{d}:{c[:60]}" for d, c in COMMANDS])
+def test_a_documented_command_parses_and_passes_its_checks(doc, command, sentinels, monkeypatch, capsys):
+    monkeypatch.chdir(ROOT)
+    assert problem(command, capsys) is None, f"{doc}: `{command}`: {problem(command, capsys)}"
+
+
+def test_a_broken_command_is_caught(sentinels, monkeypatch, capsys):
+    monkeypatch.chdir(ROOT)
+    assert "does not parse" in problem("throwlab eval --polcy quadruped_arm-distance-4m", capsys)
+    assert "nosuch" in problem("throwlab eval --policy nosuch-policy", capsys)
+    assert problem("throwlab play --policy runs/RUN/policy.pt --out mine.mp4", capsys) is None  # a placeholder
