@@ -11,12 +11,12 @@ from throwlab.deploy import load_exported, run_loop
 from throwlab.deploy.contract import load_contract
 from throwlab.export import export_policy
 from throwlab.policies import load_policy, on_actuator_model
+from throwlab.presets import make_preset
 from throwlab.reproduce import recorded_actuator_model
 from throwlab.robots.specs import get_robot_spec
 from throwlab.sim import make_simulator
 from throwlab.sim2sim.mujoco_robot import MujocoRobot
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
-from throwlab.train import make_preset
 
 
 def test_configs_record_the_resolved_actuator_model():

@@ -111,9 +111,10 @@ def test_bench_train_general_runs_a_given_config_on_past_the_bar(tmp_path, capsy
 
 
 def test_training_budget_stops_a_run(tmp_path):
+    from throwlab import presets
     from throwlab import train as tr
 
-    cfg = tr.make_preset("humanoid-general-full", num_envs=16, max_iterations=50)
+    cfg = presets.make_preset("humanoid-general-full", num_envs=16, max_iterations=50)
     cfg = dataclasses.replace(cfg, stop=tr.StopCfg(max_minutes=1e-6))
     metrics = tr.train(cfg, tmp_path / "r", quiet=True)
     assert metrics["iterations"] == 1 and metrics["stopped_early"]

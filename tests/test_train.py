@@ -9,13 +9,14 @@ import json
 import pytest
 import torch
 
+from throwlab import presets
 from throwlab import train as tr
 from throwlab.cli import main
 from throwlab.policies import load_policy
 
 
 def tiny(iterations: int = 3, num_envs: int = 16, **kw) -> tr.TrainCfg:
-    cfg = tr.make_preset("quadruped_arm-distance-full", num_envs=num_envs, max_iterations=iterations, **kw)
+    cfg = presets.make_preset("quadruped_arm-distance-full", num_envs=num_envs, max_iterations=iterations, **kw)
     ppo = dataclasses.replace(cfg.ppo, hidden_dims=(32, 32), num_steps_per_env=8, num_mini_batches=2)
     return dataclasses.replace(cfg, ppo=ppo, save_every=2)
 
@@ -166,14 +167,14 @@ def test_action_std_schedule_caps_the_learned_std(tmp_path):
 
 
 def test_presets_cover_the_paper_and_say_where_they_differ():
-    names = tr.preset_names()
+    names = presets.preset_names()
     assert len(names) == 8
     for name in names:
-        cfg = tr.make_preset(name)
+        cfg = presets.make_preset(name)
         assert cfg.ppo.hidden_dims == (256, 128, 64) and cfg.ppo.clip_param == 0.15 and cfg.ppo.num_steps_per_env == 26
         assert cfg.ppo.lam == 0.93 and cfg.ppo.num_mini_batches == 6
         assert "4096" in cfg.notes
-        paper = tr.make_preset(name, paper=True).ppo
+        paper = presets.make_preset(name, paper=True).ppo
         assert (paper.init_noise_std, paper.final_noise_std, paper.desired_kl, paper.gamma) == (0.5, None, 0.01, 0.99)
         # The quadruped's CPU general presets discount less (γ 0.998); every other preset keeps 0.99.
         assert cfg.ppo.gamma == (0.998 if name.startswith("quadruped_arm-general") else 0.99)
@@ -183,33 +184,70 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
             assert (cfg.ppo.init_noise_std, cfg.ppo.final_noise_std, cfg.ppo.desired_kl) == (0.8, 0.25, 0.02)
             assert "initial action std 0.8" in cfg.notes and "`--paper` restores" in cfg.notes
             off = {"cpu_exploration": False} if "distance" in name else {"efficiency_changes": False}
-            assert tr.make_preset(name, **off).ppo == dataclasses.replace(paper, num_learning_epochs=3)
+            assert presets.make_preset(name, **off).ppo == dataclasses.replace(paper, num_learning_epochs=3)
         else:
             assert cfg.ppo.init_noise_std == 0.5 and cfg.ppo.final_noise_std is None and cfg.ppo.desired_kl == 0.01
         # The CPU general presets observe the ballistic guidance; the paper's setup and the distance
         # presets do not; the humanoid's general presets weigh stability 0.5 instead of 0.051.
         general = "-general-" in name
         assert cfg.env.observe_release_guidance == general and ("Ballistic guidance" in cfg.notes) == general
-        assert not tr.make_preset(name, paper=True).env.observe_release_guidance
-        assert not tr.make_preset(name, efficiency_changes=False).env.observe_release_guidance
+        assert not presets.make_preset(name, paper=True).env.observe_release_guidance
+        assert not presets.make_preset(name, efficiency_changes=False).env.observe_release_guidance
         stability = cfg.env.resolved_rewards.stability
         assert stability == (
             0.5 if general and name.startswith("humanoid") else 0.1 if "quadruped" in name else 2.54 * 0.02
         )
-    assert tr.make_preset("humanoid-general-full").curriculum.final_range_m == (1.0, 5.0)
-    assert tr.make_preset("quadruped_arm-general-full").curriculum.final_range_m == (1.0, 8.0)
-    assert tr.make_preset("quadruped_arm-distance-full", distance_m=25.0).env.target_r_range_m == (25.0, 25.0)
-    assert tr.make_preset("humanoid-distance-full", distance_m=16.0).env.target_r_range_m == (4.0, 4.0)
-    assert tr.make_preset("quadruped_arm-distance-full", paper=True).env.num_envs == 4096
-    cfg = tr.make_preset("humanoid-general-arm")
+    assert presets.make_preset("humanoid-general-full").curriculum.final_range_m == (1.0, 5.0)
+    assert presets.make_preset("quadruped_arm-general-full").curriculum.final_range_m == (1.0, 8.0)
+    assert presets.make_preset("quadruped_arm-distance-full", distance_m=25.0).env.target_r_range_m == (25.0, 25.0)
+    assert presets.make_preset("humanoid-distance-full", distance_m=16.0).env.target_r_range_m == (4.0, 4.0)
+    assert presets.make_preset("quadruped_arm-distance-full", paper=True).env.num_envs == 4096
+    cfg = presets.make_preset("humanoid-general-arm")
     assert tr.TrainCfg.from_dict(json.loads(json.dumps(cfg.to_dict()))) == dataclasses.replace(
         cfg, env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards, actuator_model="paper")
     )
 
 
 @pytest.mark.slow
+def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path):
+    assert presets.get_preset("humanoid-general-arm") == presets.Preset("humanoid", "general", "arm")
+    assert all(presets.get_preset(name).name == name for name in presets.PRESETS)
+    with pytest.raises(
+        ValueError, match="unknown preset 'humanoid-throw-full'; choose one of: quadruped_arm-distance-full"
+    ):
+        presets.get_preset("humanoid-throw-full")
+    from throwlab.options import TrainOptions
+
+    # Every override lands in the config, each where it belongs.
+    opts = TrainOptions(
+        preset="quadruped_arm-general-arm", num_envs=64, max_iterations=30, seed=5, gru=True, eval_every=10,
+        stop_at_error=0.4, actuator_model="gen3-rated", efficiency_changes=False,
+    )  # fmt: skip
+    cfg = presets.resolve_train_cfg(opts)
+    assert (cfg.preset, cfg.env.num_envs, cfg.max_iterations, cfg.env.seed, cfg.ppo.gru) == (
+        "quadruped_arm-general-arm",
+        64,
+        30,
+        5,
+        True,
+    )
+    assert (cfg.eval_every, cfg.stop.throw_error_m, cfg.env.actuator_model) == (10, 0.4, "gen3-rated")
+    assert not cfg.env.observe_release_guidance and cfg.ppo.gamma == 0.99
+    assert presets.resolve_train_cfg(TrainOptions(quick=True)).max_iterations == 60
+    # A config file: its own settings; only --max-iterations (and the explicit overrides) change it.
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps(cfg.to_dict()))
+    again = presets.resolve_train_cfg(TrainOptions(config=str(path), max_iterations=12))
+    assert again == dataclasses.replace(
+        cfg, max_iterations=12, env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards)
+    )
+    # --resume continues a run as it was configured: any other option is refused before anything runs.
+    with pytest.raises(ValueError, match="drop --seed, --gru"):
+        presets.launch(TrainOptions(seed=3, gru=True), resume=str(tmp_path / "run"))
+
+
 def test_short_training_run_reduces_the_throw_error(tmp_path):
-    cfg = tr.make_preset("quadruped_arm-distance-full", num_envs=128, max_iterations=40, seed=3)
+    cfg = presets.make_preset("quadruped_arm-distance-full", num_envs=128, max_iterations=40, seed=3)
     metrics = tr.train(cfg, tmp_path / "run", quiet=True)
     rows = list(csv.DictReader(open(tmp_path / "run" / "progress.csv")))
     errors = [float(r["throw_error_m"]) for r in rows]
@@ -223,7 +261,7 @@ def test_torchrun_ranks_get_their_own_gpu_seed_and_run_directory():
     rsl_rl's distributed mode requires; without it the config is unchanged; the CPU backend refuses."""
     from throwlab.train import distributed_rank_cfg
 
-    cfg = tr.make_preset("quadruped_arm-distance-full", seed=7)
+    cfg = presets.make_preset("quadruped_arm-distance-full", seed=7)
     assert distributed_rank_cfg(cfg, {}) == (cfg, 0, 1)
     with pytest.raises(ValueError, match="needs the GPU backend: add --sim warp"):
         distributed_rank_cfg(cfg, {"WORLD_SIZE": "2", "RANK": "1", "LOCAL_RANK": "1"})

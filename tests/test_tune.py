@@ -14,6 +14,7 @@ from pathlib import Path
 import optuna
 import pytest
 
+from throwlab import presets
 from throwlab import train as tr
 from throwlab.cli import main
 from throwlab.tune import (
@@ -95,7 +96,7 @@ def test_objective_and_trial_config_at_hand_computed_points(tmp_path):
     assert params_digest(old) != params_digest(params) != params_digest({**params, "gru": True})
     path = write_best_preset(tiny(tmp_path), params, tmp_path / "best.json")
     loaded = tr.TrainCfg.from_dict(json.loads(path.read_text()))
-    assert loaded.env.rewards == w and loaded.max_iterations == 200 and loaded.env.num_envs == tr.CPU_NUM_ENVS
+    assert loaded.env.rewards == w and loaded.max_iterations == 200 and loaded.env.num_envs == presets.CPU_NUM_ENVS
 
 
 def test_tiny_study_two_workers_resume_and_report(tmp_path, capsys, monkeypatch):

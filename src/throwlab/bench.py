@@ -390,9 +390,10 @@ def bench_train(
     import dataclasses
     import tempfile
 
+    from throwlab import presets
     from throwlab import train as tr
 
-    cfg = tr.make_preset(preset, num_envs=num_envs, max_iterations=max_iterations, seed=seed)
+    cfg = presets.make_preset(preset, num_envs=num_envs, max_iterations=max_iterations, seed=seed)
     cfg = dataclasses.replace(
         cfg,
         stop=tr.StopCfg(throw_error_m=throw_error_m, stability=stability),
@@ -461,6 +462,7 @@ def bench_train_general(
     import tempfile
     from pathlib import Path
 
+    from throwlab import presets
     from throwlab import train as tr
 
     if robot not in GENERAL_BAR:
@@ -472,7 +474,7 @@ def bench_train_general(
     bar_stable = bar_stable if stability is None else stability
     preset = f"{robot}-general-full"
     if config is None:
-        cfg = tr.make_preset(
+        cfg = presets.make_preset(
             preset,
             num_envs=num_envs,
             max_iterations=1500 if max_iterations is None else max_iterations,
@@ -497,7 +499,7 @@ def bench_train_general(
         ),
         eval_every=eval_every,
         eval_episodes=eval_episodes,
-        eval_r_range_m=tr.GENERAL_RANGE_M[robot],
+        eval_r_range_m=presets.GENERAL_RANGE_M[robot],
         eval_sampled=True,
         eval_deployed=True,
         env=dataclasses.replace(cfg.env, num_threads=threads),
@@ -507,7 +509,7 @@ def bench_train_general(
     t0 = time.perf_counter()
     metrics = tr.train(cfg, directory)
     wall_min = (time.perf_counter() - t0) / 60
-    lo, hi = tr.GENERAL_RANGE_M[robot]
+    lo, hi = presets.GENERAL_RANGE_M[robot]
     first = metrics["first_target_met"]
     head = (
         f"bench train --task general: {preset}, {cfg.env.num_envs} envs, seed {seed}, "

@@ -13,6 +13,7 @@ from typing import Literal  # noqa: E402
 
 import tyro  # noqa: E402
 
+from throwlab.options import TrainOptions  # noqa: E402  (light: no torch)
 from throwlab.tune import TuneCfg  # noqa: E402  (light: imports optuna lazily)
 
 RobotName = Literal["quadruped_arm", "humanoid"]
@@ -213,24 +214,9 @@ class BenchTrain:
 
 
 @dataclass(kw_only=True)
-class Train:
+class Train(TrainOptions):
     """Train a throwing policy with rsl_rl PPO and the paper's curriculum (default: quadruped, 4 m, full body)."""
 
-    preset: str = "quadruped_arm-distance-full"
-    """ROBOT-TASK-MODE: quadruped_arm|humanoid - distance|general - full|arm."""
-    distance: float | None = None
-    """Distance task: the (maximum) target distance in m (default 4)."""
-    num_envs: int | None = None
-    """Parallel envs (default 512 on the CPU; 4096 with --paper)."""
-    max_iterations: int | None = None
-    """PPO iterations (default 200; 1500 with --paper)."""
-    seed: int = 0
-    paper: bool = False
-    """The paper's GPU-scale settings (4096 envs, 1500 iterations) instead of the CPU preset."""
-    gru: bool = False
-    """GRU actor and critic instead of MLPs."""
-    quick: bool = False
-    """A short run that still visibly learns (the README's main job): 60 iterations, ~2 min on 2 cores."""
     runs_dir: str = "runs"
     """Where run directories are created."""
     run_dir: str | None = None
@@ -240,79 +226,15 @@ class Train:
     --max-iterations may change)."""
     overwrite: bool = False
     """--run-dir: delete a run already there instead of refusing."""
-    stop_at_error: float | None = None
-    """Stop once the mean throw error <= this (m) with >= 90 % stable episodes at final difficulty."""
-    eval_every: int = 0
-    """Evaluate the deterministic policy on 256 held-out targets every N iterations (0: never)."""
-    config: str | None = None
-    """A full training config (JSON, e.g. from `throwlab tune report` or a run's config.json) instead of --preset."""
-    sim: Literal["cpu", "warp"] | None = None
-    """Physics backend: cpu (mujoco.batch, the default) or warp (MuJoCo Warp, `pip install 'throwlab[gpu]'`)."""
-    device: str | None = None
-    """Simulation and training device: cpu, cuda or cuda:K (default: cpu for --sim cpu, cuda for --sim warp)."""
-    actuator_model: str | None = None
-    """The robot's actuator model: paper (default: the paper's Isaac Lab setup) or, for quadruped_arm,
-    gen3-rated (the real Kinova Gen3's rated joint speeds). Recorded in the run and its policy."""
-    efficiency_changes: bool = True
-    """General presets on the CPU: the ballistic guidance observation and, for the humanoid, a stability
-    weight of 0.5 (docs/efficiency.md); --no-efficiency-changes trains the paper's observations and rewards."""
 
     def run(self) -> None:
-        import dataclasses as dc
-
+        from throwlab import presets
         from throwlab import train as tr
 
-        if self.resume is not None:
-            defaults = Train(resume=self.resume, max_iterations=self.max_iterations)
-            ignored = [
-                f"--{f.name.replace('_', '-')}"
-                for f in dc.fields(self)
-                if f.name not in ("resume", "max_iterations") and getattr(self, f.name) != getattr(defaults, f.name)
-            ]
-            if ignored:
-                raise ValueError(
-                    f"--resume continues {self.resume} as it was configured: drop {', '.join(ignored)} "
-                    "(only --max-iterations may change), or start a new run"
-                )
-            metrics = tr.resume(self.resume, max_iterations=self.max_iterations)
-        else:
-            if self.config is not None:
-                cfg = tr.load_config(self.config)
-                if self.max_iterations is not None:
-                    cfg = dc.replace(cfg, max_iterations=self.max_iterations)
-            else:
-                cfg = tr.make_preset(
-                    self.preset,
-                    distance_m=self.distance,
-                    paper=self.paper,
-                    num_envs=self.num_envs,
-                    max_iterations=self.max_iterations,
-                    seed=self.seed,
-                    efficiency_changes=self.efficiency_changes,
-                )
-            if self.gru:
-                cfg = dc.replace(cfg, ppo=dc.replace(cfg.ppo, gru=True))
-            if self.quick:
-                cfg = tr.quick(cfg, max_iterations=self.max_iterations)
-            if self.eval_every:
-                cfg = dc.replace(cfg, eval_every=self.eval_every)
-            if self.stop_at_error is not None:
-                cfg = dc.replace(cfg, stop=dc.replace(cfg.stop, throw_error_m=self.stop_at_error))
-            if self.actuator_model is not None:
-                cfg = dc.replace(cfg, env=dc.replace(cfg.env, actuator_model=self.actuator_model))
-            if self.sim is not None or self.device is not None:
-                backend = {"cpu": "mujoco_cpu", "warp": "mujoco_warp", None: cfg.env.sim_backend}[self.sim]
-                cfg = dc.replace(cfg, env=dc.replace(cfg.env, sim_backend=backend, sim_device=self.device))
-            run_dir = (
-                tr.prepare_run_dir(self.run_dir, overwrite=self.overwrite)
-                if self.run_dir
-                else tr.new_run_dir(self.runs_dir, cfg.preset)
-            )
-            print(
-                f"training {cfg.preset} ({cfg.env.resolved_actuator_model} actuators): {cfg.env.num_envs} envs, "
-                f"{cfg.max_iterations} iterations -> {run_dir}"
-            )
-            metrics = tr.train(cfg, run_dir)
+        options = TrainOptions(**{f.name: getattr(self, f.name) for f in fields(TrainOptions)})
+        metrics = presets.launch(
+            options, runs_dir=self.runs_dir, run_dir=self.run_dir, resume=self.resume, overwrite=self.overwrite
+        )
         print(tr.summary(metrics))
 
 
@@ -523,7 +445,7 @@ class Tune(TuneCfg):
         return TuneCfg(**{f.name: getattr(self, f.name) for f in fields(TuneCfg)})
 
     def run(self) -> None:
-        from throwlab.train import preset_names
+        from throwlab.presets import preset_names
         from throwlab.tune import tune
 
         if self.preset not in preset_names():

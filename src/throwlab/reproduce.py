@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from throwlab import presets
 from throwlab import train as tr
 from throwlab.robots.specs import UNRECORDED_ACTUATOR_MODEL, get_robot_spec
 
@@ -100,8 +101,8 @@ SCALES = {
         num_envs=None,
         seeds=(0, 1),
         distances_m={
-            "quadruped_arm": tr.PAPER_DISTANCES_M["quadruped_arm"],
-            "humanoid": tr.PAPER_DISTANCES_M["humanoid"],
+            "quadruped_arm": presets.PAPER_DISTANCES_M["quadruped_arm"],
+            "humanoid": presets.PAPER_DISTANCES_M["humanoid"],
         },
         eval_episodes=500,
         heatmap_bins=(12, 4),
@@ -113,8 +114,8 @@ SCALES = {
         num_envs=None,
         seeds=(0, 1, 2, 3, 4),
         distances_m={
-            "quadruped_arm": tr.PAPER_DISTANCES_M["quadruped_arm"],
-            "humanoid": tr.PAPER_DISTANCES_M["humanoid"],
+            "quadruped_arm": presets.PAPER_DISTANCES_M["quadruped_arm"],
+            "humanoid": presets.PAPER_DISTANCES_M["humanoid"],
         },
         eval_episodes=1000,
         heatmap_bins=(24, 8),
@@ -194,7 +195,7 @@ def _output_paths(job: TrainJob, scale: Scale, evals_dir: Path) -> dict[str, Pat
 
 
 def job_cfg(job: TrainJob, scale: Scale) -> tr.TrainCfg:
-    cfg = tr.make_preset(
+    cfg = presets.make_preset(
         job.preset,
         distance_m=job.distance_m,
         paper=scale.paper,
@@ -371,7 +372,7 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
     payload: dict[str, dict] = {}
     for i, job in enumerate(jobs, 1):
         paths = _output_paths(job, scale, evals_dir)
-        robot = job.preset.split("-")[0]
+        robot = presets.get_preset(job.preset).robot
         model = get_robot_spec(robot).actuator_model
         if train:
             _retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log)
@@ -386,7 +387,7 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
             run = runs_dir / job.name
         else:
             continue
-        r_range = tr.GENERAL_RANGE_M[robot] if job.distance_m is None else None
+        r_range = presets.GENERAL_RANGE_M[robot] if job.distance_m is None else None
         evals[job.name] = _cached(paths["eval"], _eval_job, run, scale, r_range=r_range)
         # Right after the run, so that OUT/evals/ holds everything its policy gives when a session stops.
         if "heatmap" in paths and _available(run, paths["heatmap"]):
@@ -423,7 +424,7 @@ def status_markdown(scale_name: str, out_dir: str | Path) -> str:
     rows = []
     for job in jobs:
         path = out / "evals" / f"{job.name}.json"
-        robot = job.preset.split("-")[0]
+        robot = presets.get_preset(job.preset).robot
         if not path.exists() or _is_stale(path, robot, get_robot_spec(robot).actuator_model):
             continue
         try:
@@ -837,7 +838,7 @@ def _capacity_line(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]
 def _differences(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) -> list[str]:
     """The report's closing section: how this scale's setup differs from the paper's, in numbers."""
     ours = job_cfg(TrainJob("x", "quadruped_arm-distance-full", 3.0, 0), scale)
-    paper = tr.make_preset("quadruped_arm-distance-full", distance_m=3.0, paper=True, cpu_exploration=False)
+    paper = presets.make_preset("quadruped_arm-distance-full", distance_m=3.0, paper=True, cpu_exploration=False)
 
     def samples(cfg: tr.TrainCfg) -> int:
         return cfg.max_iterations * cfg.env.num_envs * cfg.ppo.num_steps_per_env

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from throwlab.evaluate import evaluate_policy
 from throwlab.policies import SHIPPED, load_policy, shipped_path
-from throwlab.train import GENERAL_RANGE_M
+from throwlab.presets import GENERAL_RANGE_M
 
 
 def _evaluate(policy_path: Path, name: str, episodes: int, seed: int) -> tuple[dict, str]:

@@ -24,6 +24,7 @@ import os
 import socket
 import statistics
 import time
+import warnings
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -111,10 +112,10 @@ def objective_value(accuracy: float, stability: float) -> float:
 
 def trial_cfg(params: dict[str, Any], tcfg: TuneCfg, *, seed: int):
     """The preset with a trial's parameters applied (also how the best parameters become a preset)."""
-    from throwlab import train as tr
+    from throwlab import presets
     from throwlab.tasks.throw.cfg import RewardWeights
 
-    cfg = tr.make_preset(tcfg.preset, num_envs=tcfg.num_envs, max_iterations=tcfg.iterations, seed=seed)
+    cfg = presets.make_preset(tcfg.preset, num_envs=tcfg.num_envs, max_iterations=tcfg.iterations, seed=seed)
     ppo = dataclasses.replace(
         cfg.ppo,
         gru=bool(params["gru"]),
@@ -153,9 +154,9 @@ def trial_cfg(params: dict[str, Any], tcfg: TuneCfg, *, seed: int):
 
 def default_params(preset: str) -> dict[str, Any]:
     """The preset's own settings in the search space's terms (enqueued as a study's first trial)."""
-    from throwlab import train as tr
+    from throwlab import presets
 
-    cfg = tr.make_preset(preset)
+    cfg = presets.make_preset(preset)
     w = cfg.env.resolved_rewards
     scale = w.throw + w.stability + w.roll
     return {
@@ -236,7 +237,9 @@ def _storage(tcfg: TuneCfg):
     try:
         if url.startswith("sqlite:///"):
             Path(url.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
-        return optuna.storages.RDBStorage(url, heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S)
+        with warnings.catch_warnings():  # heartbeats are "experimental" in Optuna; we rely on them knowingly
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            return optuna.storages.RDBStorage(url, heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S)
     except Exception as err:  # SQLAlchemy, driver import and connection errors come in many types
         reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ValueError(f"cannot open the tuning storage {url}: {reason}") from None
@@ -511,10 +514,10 @@ def write_best_preset(
 ) -> Path:
     """The best parameters as a TrainCfg JSON that ``throwlab train --config`` accepts (the preset's own
     iteration count unless ``max_iterations``)."""
-    from throwlab import train as tr
+    from throwlab import presets
 
-    full = dataclasses.replace(tcfg, iterations=max_iterations or tr.make_preset(tcfg.preset).max_iterations)
-    cfg = trial_cfg(params, dataclasses.replace(full, num_envs=tr.CPU_NUM_ENVS, tiny_network=False), seed=0)
+    full = dataclasses.replace(tcfg, iterations=max_iterations or presets.make_preset(tcfg.preset).max_iterations)
+    cfg = trial_cfg(params, dataclasses.replace(full, num_envs=presets.CPU_NUM_ENVS, tiny_network=False), seed=0)
     cfg = dataclasses.replace(cfg, save_every=25)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,261 @@
+"""Training presets: the paper's experiments as :class:`~throwlab.train.TrainCfg` values, and the
+options every entry point (``throwlab train``, ``bench``, ``reproduce``, ``tune``) resolves to a config
+with :func:`resolve_train_cfg`; :func:`launch` starts or resumes a run from them.
+
+A preset is ``robot-task-mode`` (:data:`PRESETS`); :func:`make_preset` builds its CPU-scale config
+(or, with ``paper=True``, the paper's GPU-scale one). Every departure of the CPU presets from the
+paper is a named constant here, with the measurement that justified it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from dataclasses import dataclass
+from typing import Literal, TextIO
+
+from throwlab import curriculum as cur
+from throwlab import train as tr
+from throwlab.options import TrainOptions
+from throwlab.tasks.throw import ThrowEnvCfg
+from throwlab.tasks.throw.cfg import default_reward_weights
+from throwlab.train import PPOCfg, TrainCfg, load_config
+
+PAPER_DISTANCES_M = {"humanoid": (4.0, 8.0, 12.0, 16.0), "quadruped_arm": (3.0, 14.0, 25.0, 35.0)}
+GENERAL_RANGE_M = {"humanoid": (1.0, 5.0), "quadruped_arm": (3.0, 8.0)}
+CPU_NUM_ENVS = 512
+CPU_LEARNING_EPOCHS = 3
+PAPER_NUM_ENVS = 4096
+
+
+@dataclass(frozen=True)
+class Preset:
+    """One of the paper's experiments: a robot, a task and the joints that throw."""
+
+    robot: Literal["quadruped_arm", "humanoid"]
+    task: Literal["distance", "general"]
+    mode: Literal["full", "arm"]
+    """full: the whole body throws; arm: only the arm (the legs hold their home pose)."""
+
+    @property
+    def name(self) -> str:
+        return f"{self.robot}-{self.task}-{self.mode}"
+
+
+PRESETS: dict[str, Preset] = {
+    p.name: p
+    for p in (
+        Preset(robot, task, mode)  # type: ignore[arg-type]
+        for robot in ("quadruped_arm", "humanoid")
+        for task in ("distance", "general")
+        for mode in ("full", "arm")
+    )
+}
+"""Every preset by name (``robot-task-mode``)."""
+
+
+def preset_names() -> list[str]:
+    return list(PRESETS)
+
+
+def get_preset(name: str) -> Preset:
+    """The preset called ``name``, or a one-line error listing them."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ValueError(f"unknown preset {name!r}; choose one of: {', '.join(PRESETS)}") from None
+
+
+# The CPU quadruped distance presets' exploration (make_preset's ``cpu_exploration``). With 512
+# envs instead of 4096, the paper's std 0.5 and KL 0.01 learn the 4 m throw too slowly for 200
+# iterations (bench: 0.31 m at iteration 189 and 0.40 m at 199, not reached); KL 0.02 alone: 0.32-0.37 m
+# at final difficulty; std 0.8 -> 0.25 with KL 0.02: 0.26 m at iteration 139 (seed 0, 2026-12-12).
+CPU_QUADRUPED_DISTANCE_PPO = {"init_noise_std": 0.8, "final_noise_std": 0.25, "desired_kl": 0.02}
+
+
+# The CPU general presets' departures from the paper, measured in docs/efficiency.md: the
+# ballistic guidance observation (both robots); for the quadruped the distance presets'
+# exploration (CPU_QUADRUPED_DISTANCE_PPO); for the humanoid a stability weight of 0.5 instead
+# of the paper's 0.05 (its balance collapsed as accuracy rose: 57 % stable at 600 iterations,
+# results/humanoid-general-600).
+CPU_GENERAL_ENV = {"observe_release_guidance": True}
+CPU_HUMANOID_GENERAL_STABILITY_WEIGHT = 0.5
+# The quadruped's general preset also discounts less: γ = 0.998 instead of 0.99. A throw's reward
+# comes once, a few steps after the release command, so γ^t taxes every step of wind-up (0.99^15
+# = 0.86, 0.998^15 = 0.97) and the paper's γ taught a release at the first step; with 0.998 the
+# held-out error at 600 iterations fell from 1.52 to 0.94 m (seed 0, docs/efficiency.md).
+CPU_QUADRUPED_GENERAL_GAMMA = 0.998
+
+
+def make_preset(
+    name: str = "quadruped_arm-distance-full",
+    *,
+    distance_m: float | None = None,
+    paper: bool = False,
+    num_envs: int | None = None,
+    max_iterations: int | None = None,
+    seed: int = 0,
+    cpu_exploration: bool = True,
+    efficiency_changes: bool = True,
+    actuator_model: str | None = None,
+) -> TrainCfg:
+    """The paper's experiment ``robot-task-mode``; ``distance_m`` is the distance task's (maximum)
+    target (default 4 m). ``paper=True`` restores the paper's 4096 envs (a GPU-scale setting).
+
+    ``cpu_exploration`` (CPU quadruped distance presets only): :data:`CPU_QUADRUPED_DISTANCE_PPO`
+    instead of the paper's action std 0.5 and desired KL 0.01 (see there). ``efficiency_changes``
+    (CPU general presets only): :data:`CPU_GENERAL_ENV`, the quadruped's
+    :data:`CPU_QUADRUPED_DISTANCE_PPO` and :data:`CPU_QUADRUPED_GENERAL_GAMMA`, the humanoid's
+    :data:`CPU_HUMANOID_GENERAL_STABILITY_WEIGHT`. ``actuator_model``: the robot's
+    (None: its default, ``paper``)."""
+    preset = get_preset(name)
+    robot, task, mode = preset.robot, preset.task, preset.mode
+    # An explicit 0 is an error (ThrowEnvCfg, TrainCfg), never a silent default.
+    envs = num_envs if num_envs is not None else (PAPER_NUM_ENVS if paper else CPU_NUM_ENVS)
+    epochs = 5 if paper else CPU_LEARNING_EPOCHS
+    notes = (
+        f"{envs} envs (the paper: 4096 on a GPU; 512 keep a 2-core CPU iteration at a few seconds) and "
+        f"{epochs} learning epochs (rsl_rl's and legged_gym's 5 put the PPO update at 39 % of a CPU "
+        "iteration; 3 at ~28 %); `--paper` restores 4096 envs and 5 epochs. PPO update with all CPU "
+        "threads, env stepping with one."
+    )
+    if task == "distance":
+        r_max = 4.0 if distance_m is None else float(distance_m)
+        if robot == "quadruped_arm":
+            cc = cur.CurriculumCfg(
+                kind="quadruped_distance", final_range_m=(r_max, r_max), ramp_body_scale=(mode == "full")
+            )
+        else:
+            start = min(4.0, r_max)
+            cc = cur.CurriculumCfg(kind="humanoid_distance", start_range_m=(start, start), final_range_m=(r_max, r_max))
+        env_range = cur.target_range_m(cur.initial_state(cc), cc)
+    else:
+        if distance_m is not None:
+            raise ValueError("distance_m applies to the distance task only")
+        lo, hi = GENERAL_RANGE_M[robot]
+        # The paper widens the sampled range from [1, 3] m to [1, max]; evaluation uses [lo, hi].
+        cc = cur.CurriculumCfg(kind="general", start_range_m=(1.0, 3.0), final_range_m=(1.0, hi))
+        env_range = (1.0, 3.0)
+    state = cur.initial_state(cc)
+    env = ThrowEnvCfg(
+        robot=robot,
+        actuator_model=actuator_model,
+        task=task,  # type: ignore[arg-type]
+        body_mode=mode,  # type: ignore[arg-type]
+        num_envs=envs,
+        seed=seed,
+        target_r_range_m=env_range,
+        body_action_scale=state.body_action_scale if mode == "full" else 0.0,
+        stability_wait_s=state.stability_wait_s,
+    )
+    if efficiency_changes and not paper and task == "general":
+        env = dataclasses.replace(env, **CPU_GENERAL_ENV)
+        notes += (
+            " Ballistic guidance observed (the release velocity the held ball lacks to hit the target, "
+            "docs/efficiency.md): the general task learns in fewer env steps."
+        )
+        if robot == "humanoid":
+            weights = dataclasses.replace(env.resolved_rewards, stability=CPU_HUMANOID_GENERAL_STABILITY_WEIGHT)
+            env = dataclasses.replace(env, rewards=weights)
+            notes += (
+                f" Stability weight {CPU_HUMANOID_GENERAL_STABILITY_WEIGHT:g} instead of the paper's "
+                f"{default_reward_weights(robot).stability:.3f}: its balance collapsed as accuracy rose."
+            )
+    iterations = max_iterations if max_iterations is not None else (1500 if paper else 200)
+    ppo = PPOCfg(num_learning_epochs=epochs)
+    general_cpu = efficiency_changes and not paper and task == "general"
+    if not paper and robot == "quadruped_arm" and ((cpu_exploration and task == "distance") or general_cpu):
+        ppo = dataclasses.replace(ppo, **CPU_QUADRUPED_DISTANCE_PPO)
+        notes += (
+            " Exploration for 512 envs: initial action std 0.8, capped linearly down to 0.25 over the run, "
+            "and desired KL 0.02 (the paper's tuned value, its Table III) instead of std 0.5 and KL 0.01 "
+            "(measured on the default run: held-out 0.26 m at final difficulty at iteration 139, vs not "
+            "reached in 200 iterations); `--paper` restores the paper's."
+        )
+    if general_cpu and robot == "quadruped_arm":
+        ppo = dataclasses.replace(ppo, gamma=CPU_QUADRUPED_GENERAL_GAMMA)
+        notes += (
+            f" Discount γ = {CPU_QUADRUPED_GENERAL_GAMMA:g} instead of 0.99: the paper's taxes every step "
+            "of a throw's wind-up and taught a release at the first step."
+        )
+    # The privileged displacement observation fades to noise over the final 100 iterations, so
+    # the policy learns with it and ends without it (the paper fades it over 100 iterations and
+    # does not say when; fading from the start left our 200-iteration runs without it for half
+    # the run and stalled their accuracy at ~0.4 m).
+    cc = dataclasses.replace(cc, privileged_fade_start_iteration=max(0, iterations - cc.privileged_fade_iterations))
+    return TrainCfg(preset=name, env=env, ppo=ppo, curriculum=cc, max_iterations=iterations, notes=notes)
+
+
+def quick(cfg: TrainCfg, *, max_iterations: int | None = None) -> TrainCfg:
+    """A short variant of a preset that still visibly learns: 60 iterations of the same schedule (the
+    final 100-iteration ramp then spans the whole run; the privileged observation is not faded)."""
+    return dataclasses.replace(cfg, max_iterations=60 if max_iterations is None else max_iterations, save_every=20)
+
+
+def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
+    """The training config ``opts`` asks for: its ``config`` file (only ``max_iterations`` then
+    comes from the preset options) or its preset, with every override applied."""
+    replace = dataclasses.replace
+    if opts.config is not None:
+        cfg = load_config(opts.config)
+        if opts.max_iterations is not None:
+            cfg = replace(cfg, max_iterations=opts.max_iterations)
+    else:
+        cfg = make_preset(
+            opts.preset,
+            distance_m=opts.distance,
+            paper=opts.paper,
+            num_envs=opts.num_envs,
+            max_iterations=opts.max_iterations,
+            seed=opts.seed,
+            efficiency_changes=opts.efficiency_changes,
+        )
+    if opts.gru:
+        cfg = replace(cfg, ppo=replace(cfg.ppo, gru=True))
+    if opts.quick:
+        cfg = quick(cfg, max_iterations=opts.max_iterations)
+    if opts.eval_every:
+        cfg = replace(cfg, eval_every=opts.eval_every)
+    if opts.stop_at_error is not None:
+        cfg = replace(cfg, stop=replace(cfg.stop, throw_error_m=opts.stop_at_error))
+    if opts.actuator_model is not None:
+        cfg = replace(cfg, env=replace(cfg.env, actuator_model=opts.actuator_model))
+    if opts.sim is not None or opts.device is not None:
+        backend = {"cpu": "mujoco_cpu", "warp": "mujoco_warp", None: cfg.env.sim_backend}[opts.sim]
+        cfg = replace(cfg, env=replace(cfg.env, sim_backend=backend, sim_device=opts.device))
+    return cfg
+
+
+def launch(
+    opts: TrainOptions,
+    *,
+    runs_dir: str = "runs",
+    run_dir: str | None = None,
+    resume: str | None = None,
+    overwrite: bool = False,
+    out: TextIO | None = None,
+) -> dict:
+    """``throwlab train``: a new run of ``opts`` in ``run_dir`` (or a fresh ``RUNS_DIR/PRESET-TIMESTAMP``),
+    or ``resume`` of an existing run as it was configured (only ``max_iterations`` may change; any
+    other option set is refused). Returns the run's metrics."""
+    out = out or sys.stdout
+    if resume is not None:
+        ignored = [
+            f"--{f.name.replace('_', '-')}"
+            for f in dataclasses.fields(TrainOptions)
+            if f.name != "max_iterations" and getattr(opts, f.name) != getattr(TrainOptions(), f.name)
+        ]
+        if ignored:
+            raise ValueError(
+                f"--resume continues {resume} as it was configured: drop {', '.join(ignored)} "
+                "(only --max-iterations may change), or start a new run"
+            )
+        return tr.resume(resume, max_iterations=opts.max_iterations, out=out)
+    cfg = resolve_train_cfg(opts)
+    directory = tr.prepare_run_dir(run_dir, overwrite=overwrite) if run_dir else tr.new_run_dir(runs_dir, cfg.preset)
+    print(
+        f"training {cfg.preset} ({cfg.env.resolved_actuator_model} actuators): {cfg.env.num_envs} envs, "
+        f"{cfg.max_iterations} iterations -> {directory}",
+        file=out,
+    )
+    return tr.train(cfg, directory, out=out)
