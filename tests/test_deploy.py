@@ -288,9 +288,12 @@ def test_runtime_builds_the_ballistic_guidance_like_the_env(tmp_path):
 
 def test_each_terms_readings_are_declared_once_and_checked_until_release():
     from throwlab.deploy.contract import KNOWN_TERMS
-    from throwlab.deploy.runtime import TERM_READINGS
+    from throwlab.deploy.runtime import OBSERVATION_BUILDERS, TERM_READINGS
+    from throwlab.obs_terms import OBSERVATION_TERMS
 
     fields = {f.name for f in dataclasses.fields(RobotState)}
+    # The runtime builds exactly the terms a policy may observe in the task's table.
+    assert tuple(OBSERVATION_BUILDERS) == KNOWN_TERMS == tuple(t.name for t in OBSERVATION_TERMS if t.role != "critic")
     assert set(TERM_READINGS) <= set(KNOWN_TERMS)
     assert all(r.term == term and r.field in fields for term, rs in TERM_READINGS.items() for r in rs)
     pos, vel = TERM_READINGS["release_velocity_error"]

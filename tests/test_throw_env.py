@@ -329,6 +329,27 @@ def test_observation_layout_and_noise():
     assert abs(float(diff.mean())) < 1e-3  # zero-mean uniform noise
 
 
+def test_every_term_of_the_table_is_built_by_the_env_as_declared():
+    """All switches on: the policy group is every policy and switchable term of
+    throwlab.obs_terms in table order, the critic adds the simulator-only ones, each with the
+    table's unit and scale and the robot's sizes; noise only where the table names a field."""
+    from throwlab.obs_terms import OBSERVATION_TERMS, SWITCHES
+
+    env = ThrowEnv(ThrowEnvCfg(num_envs=2, **{flag: True for flag in SWITCHES}))
+    policy, critic = env.layouts["policy"], env.layouts["critic"]
+    assert [t.name for t in policy.terms] == [t.name for t in OBSERVATION_TERMS if t.role != "critic"]
+    assert [t.name for t in critic.terms] == [t.name for t in OBSERVATION_TERMS]
+    sizes = {"joints": len(env.robot.actuated_joints), "actions": env.num_actions, "feet": len(env.robot.foot_geoms)}
+    for spec in OBSERVATION_TERMS:
+        term = critic.term(spec.name)
+        assert (term.stop - term.start, term.unit, term.scale) == (sizes.get(spec.dim, spec.dim), spec.unit, spec.scale)
+        assert term.noise == 0.0
+        if spec.role != "critic":
+            assert (policy.term(spec.name).noise > 0) == (spec.noise_field is not None)
+    obs = env.step(torch.zeros(2, env.num_actions))[0]
+    assert obs["critic"].shape == (2, critic.dim) and bool(torch.isfinite(obs["critic"]).all())
+
+
 def test_domain_randomization_spreads_initial_arm_pose_and_masses():
     env = ThrowEnv(ThrowEnvCfg(num_envs=64))
     q = env.sim.state.joint_pos - env.sim.rest_joint_pos

@@ -16,23 +16,14 @@ from pathlib import Path
 from typing import Any
 
 from throwlab.obs_layout import ObsTerm
+from throwlab.obs_terms import DEPLOYABLE_TERMS
 
 FORMAT = "throwlab-deploy-1"
 METADATA_FILE = "metadata.json"
 
-# Observation terms the runtime knows how to build (ThrowController.observation).
-KNOWN_TERMS = (
-    "base_lin_vel_b",
-    "command",
-    "joint_pos_rel",
-    "joint_vel",
-    "prev_action",
-    "ball_released",
-    "displacement_if_released",
-    "base_roll",
-    "foot_pitch_w",
-    "release_velocity_error",
-)
+# Observation terms the runtime knows how to build (runtime.OBSERVATION_BUILDERS): every term a
+# policy may observe, from the task's term table.
+KNOWN_TERMS = DEPLOYABLE_TERMS
 
 
 # One slice of the policy's observation vector: observed = scale · value (+ training noise; its

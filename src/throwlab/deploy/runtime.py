@@ -137,6 +137,30 @@ TERM_READINGS: dict[str, tuple[TermReading, ...]] = {
 }
 
 
+def _roll_from_gravity_rad(g_b: np.ndarray) -> float:
+    """Roll from the IMU's gravity direction: atan2(−g_y, −g_z), the ZYX roll of the base."""
+    return math.atan2(-float(g_b[1]), -float(g_b[2]))
+
+
+# How the runtime builds each term a policy may observe (throwlab.obs_terms.DEPLOYABLE_TERMS),
+# from the controller's own state and one reading; the value before the contract's scale.
+OBSERVATION_BUILDERS: dict[str, Callable[[ThrowController, RobotState], object]] = {
+    "base_lin_vel_b": lambda c, s: s.base_lin_vel_b_mps,
+    "command": lambda c, s: c.command,
+    "joint_pos_rel": lambda c, s: np.asarray(s.joint_pos_rad) - c.home,
+    "joint_vel": lambda c, s: s.joint_vel_rad_s,
+    "prev_action": lambda c, s: c.prev_action,
+    "ball_released": lambda c, s: (1.0 if c.released else 0.0,),
+    # The privileged E is not measurable: a draw from the policy's recorded distribution of E.
+    "displacement_if_released": lambda c, s: (c.samples[c.rng.integers(len(c.samples))],),
+    "base_roll": lambda c, s: (_roll_from_gravity_rad(s.projected_gravity_b),),
+    "foot_pitch_w": lambda c, s: s.foot_pitch_w_rad,
+    "release_velocity_error": lambda c, s: (
+        np.zeros(3) if c.released else guidance.release_velocity_error(s.ball_pos_c_m, s.ball_vel_c_mps, c.target_c)
+    ),
+}
+
+
 @runtime_checkable
 class RobotInterface(Protocol):
     """What the runtime needs from a robot: read state, write joint targets, command the release."""
@@ -419,27 +443,9 @@ class ThrowController:
 
     def observation(self, state: RobotState) -> np.ndarray:
         """The policy's observation vector from a reading (contract term order and scales)."""
-        values = {
-            "base_lin_vel_b": state.base_lin_vel_b_mps,
-            "command": self.command,
-            "joint_pos_rel": np.asarray(state.joint_pos_rad) - self.home,
-            "joint_vel": state.joint_vel_rad_s,
-            "prev_action": self.prev_action,
-            "ball_released": (1.0 if self.released else 0.0,),
-            "displacement_if_released": (self.samples[self.rng.integers(len(self.samples))],),
-            # Roll from the IMU's gravity direction: atan2(−g_y, −g_z), the ZYX roll of the base.
-            "base_roll": (math.atan2(-float(state.projected_gravity_b[1]), -float(state.projected_gravity_b[2])),),
-            "foot_pitch_w": state.foot_pitch_w_rad,
-            "release_velocity_error": lambda: (
-                np.zeros(3)
-                if self.released
-                else guidance.release_velocity_error(state.ball_pos_c_m, state.ball_vel_c_mps, self.target_c)
-            ),
-        }
         obs = np.empty(self.contract.observation_dim, dtype=np.float32)
         for name, cols, scale in self.terms:
-            value = values[name]
-            obs[cols] = scale * np.asarray(value() if callable(value) else value, dtype=np.float64)
+            obs[cols] = scale * np.asarray(OBSERVATION_BUILDERS[name](self, state), dtype=np.float64)
         return obs
 
     def joint_targets(self, action: np.ndarray) -> tuple[np.ndarray, bool]:

@@ -32,6 +32,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from throwlab import ballistics
+from throwlab.obs_terms import SWITCHES, TERMS, critic_terms, policy_terms
 from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import Simulator, make_simulator
 from throwlab.targets import heading_rad, sample_distance_targets, sample_general_targets, target_position_w
@@ -50,7 +51,6 @@ from throwlab.tasks.throw.scoring import ball_on_ground, flight_started
 from throwlab.tasks.throw.state import ThrowState
 
 # A ball centre this close to its resting height counts as on the ground (m).
-_JOINT_VEL_SCALE = 0.1
 
 
 @dataclass(kw_only=True)
@@ -202,53 +202,26 @@ class ThrowEnv(VecEnv):
         self.state = ThrowState.zeros(self.num_envs, self.num_actions, self.device)
         num_joints = len(joints)
         dr = cfg.domain_randomization
-        # The policy group: the paper's state, with the switchable terms (tuning, paper Table III).
-        policy_spec = [
-            ("base_lin_vel_b", 3, 1.0, dr.base_lin_vel_noise_mps if dr.enabled else 0.0, "m/s"),
-            ("command", 4, 1.0, 0.0, "(θ̃, cos φ, sin φ, r m)"),
-            ("joint_pos_rel", num_joints, 1.0, dr.joint_pos_noise_rad if dr.enabled else 0.0, "rad"),
-            ("joint_vel", num_joints, _JOINT_VEL_SCALE, dr.joint_vel_noise_rad_s if dr.enabled else 0.0, "rad/s"),
-            ("prev_action", self.num_actions, 1.0, 0.0, "1"),
-        ]
-        switchable = [
-            (cfg.observe_ball_released, ("ball_released", 1, 1.0, 0.0, "1")),
-            (cfg.observe_displacement, ("displacement_if_released", 1, 1.0, 0.0, "m")),
-            (cfg.observe_body_roll, ("base_roll", 1, 1.0, 0.0, "rad")),
-            (cfg.observe_foot_pitch, ("foot_pitch_w", len(spec.foot_geoms), 1.0, 0.0, "rad")),
-            (cfg.observe_release_guidance, ("release_velocity_error", 3, 1.0, 0.0, "m/s")),
-        ]
-        policy_spec += [term for on, term in switchable if on]
-        # The critic: the policy's terms without noise (first, so that the policy group is the
-        # critic's prefix plus noise), the privileged terms the policy does not see, then terms
-        # only a simulator knows.
-        critic_spec = [(n, d, sc, 0.0, u) for n, d, sc, _, u in policy_spec]
-        # (The roll is already in the critic's projected gravity; the feet's pitch follows from
-        # the base orientation and the joint positions it observes.)
-        # (The guidance, too, follows from the ball's state and the command the critic sees.)
-        off_policy_only = ("base_roll", "foot_pitch_w", "release_velocity_error")
-        critic_spec += [term for on, term in switchable if not on and term[0] not in off_policy_only]
-        critic_spec += [
-            ("base_height", 1, 1.0, 0.0, "m"),
-            ("projected_gravity_b", 3, 1.0, 0.0, "1"),
-            ("base_ang_vel_b", 3, 1.0, 0.0, "rad/s"),
-            ("ball_pos_rel_hand_w", 3, 1.0, 0.0, "m"),
-            ("ball_lin_vel_w", 3, 1.0, 0.0, "m/s"),
-            ("time_since_reset", 1, 1.0, 0.0, "s"),
-            ("time_since_release", 1, 1.0, 0.0, "s"),
-            ("body_action_scale", 1, 1.0, 0.0, "1"),
-            ("stability_wait", 1, 1.0, 0.0, "s"),
-        ]
+        # Both groups' layouts from the term table (throwlab.obs_terms): sizes from this robot,
+        # the policy group's noise from the randomisation config.
+        sizes = {"joints": num_joints, "actions": self.num_actions, "feet": len(spec.foot_geoms)}
+        switches = {flag: getattr(cfg, flag) for flag in SWITCHES}
+
+        def rows(terms, noisy: bool) -> list[tuple[str, int, float, float, str]]:
+            def noise(t) -> float:
+                return getattr(dr, t.noise_field) if noisy and dr.enabled and t.noise_field else 0.0
+
+            return [(t.name, sizes.get(t.dim, t.dim), t.scale, noise(t), t.unit) for t in terms]
+
+        policy_spec = rows(policy_terms(switches), noisy=True)
+        critic_spec = rows(critic_terms(switches), noisy=False)
         self.layouts = {
             "policy": obs_terms.build_layout("policy", policy_spec),
             "critic": obs_terms.build_layout("critic", critic_spec),
         }
         pol = self.layouts["policy"]
         # Observation noise: (column slice, half-width · scale) per noisy term, one draw per step.
-        self._noise_terms = [
-            (slice(t.start, t.stop), t.noise * t.scale)
-            for t in (pol.term(n) for n in ("base_lin_vel_b", "joint_pos_rel", "joint_vel"))
-            if t.noise > 0
-        ]
+        self._noise_terms = [(slice(t.start, t.stop), t.noise * t.scale) for t in pol.terms if t.noise > 0]
         self._noise_rng = randomization.NoiseSource(self.generator, self.device)
         self._displacement_column = pol.term("displacement_if_released").start if cfg.observe_displacement else None
         self.displacement_pool: torch.Tensor | None = None
@@ -554,7 +527,7 @@ class ThrowEnv(VecEnv):
             "base_lin_vel_b": lambda: s.base_lin_vel_b,
             "command": lambda: st.command_obs,
             "joint_pos_rel": lambda: obs_terms.joint_pos_rel(s.joint_pos, self.home_joint_pos),
-            "joint_vel": lambda: s.joint_vel * _JOINT_VEL_SCALE,
+            "joint_vel": lambda: s.joint_vel * TERMS["joint_vel"].scale,
             "prev_action": lambda: st.action,
             "ball_released": lambda: st.released[:, None],
             "displacement_if_released": lambda: obs_terms.displacement_if_released_m(

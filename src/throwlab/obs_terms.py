@@ -1,0 +1,96 @@
+"""The throwing task's observation terms, declared once (stdlib only).
+
+Each term is one :class:`ObservationTermSpec`: its name, size, unit, scale, training noise, and
+which group sees it. :class:`~throwlab.tasks.throw.env.ThrowEnv` builds both observation groups'
+layouts from this table (and has one value function per term); the deploy contract's known terms
+(:data:`DEPLOYABLE_TERMS`) and the runtime's observation builder follow the same names. Adding a
+term is one entry here, one value function in the env and, if a robot can compute it, one in the
+runtime.
+
+Groups (the paper's asymmetric actor-critic): the *policy* group is what a real robot can compute;
+the *critic* group starts with the policy group's terms without noise, then the terms the policy
+does not see (the switchable ones switched off, unless they follow from what the critic already
+has), then terms only a simulator knows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Literal
+
+Role = Literal["policy", "switchable", "critic"]
+
+
+@dataclass(frozen=True)
+class ObservationTermSpec:
+    """One observation term: observed = scale · value (+ uniform noise of half-width ``noise`` in the policy group)."""
+
+    name: str
+    dim: int | Literal["joints", "actions", "feet"]
+    """Entries: a number, or the robot's joint, action or foot count."""
+    unit: str
+    role: Role
+    """policy: always in the policy group; switchable: in it when the env flag ``switch`` is on;
+    critic: only in the critic group (simulator-only)."""
+    scale: float = 1.0
+    noise_field: str | None = None
+    """The ``DomainRandomizationCfg`` field holding the training noise's half-width (None: no noise)."""
+    switch: str | None = None
+    """switchable terms: the ``ThrowEnvCfg`` flag that puts the term in the policy group."""
+    critic_when_off: bool = True
+    """switchable terms: the critic observes the term while the policy does not (False where it
+    follows from the critic's other terms)."""
+
+
+OBSERVATION_TERMS: tuple[ObservationTermSpec, ...] = (
+    # The paper's policy state.
+    ObservationTermSpec("base_lin_vel_b", 3, "m/s", "policy", noise_field="base_lin_vel_noise_mps"),
+    ObservationTermSpec("command", 4, "(θ̃, cos φ, sin φ, r m)", "policy"),
+    ObservationTermSpec("joint_pos_rel", "joints", "rad", "policy", noise_field="joint_pos_noise_rad"),
+    ObservationTermSpec("joint_vel", "joints", "rad/s", "policy", scale=0.1, noise_field="joint_vel_noise_rad_s"),
+    ObservationTermSpec("prev_action", "actions", "1", "policy"),
+    # Switchable (tuning, paper Table III; the guidance: docs/efficiency.md).
+    ObservationTermSpec("ball_released", 1, "1", "switchable", switch="observe_ball_released"),
+    ObservationTermSpec("displacement_if_released", 1, "m", "switchable", switch="observe_displacement"),
+    # (The roll is already in the critic's projected gravity; the feet's pitch follows from the base
+    # orientation and the joint positions; the guidance from the ball's state and the command.)
+    ObservationTermSpec("base_roll", 1, "rad", "switchable", switch="observe_body_roll", critic_when_off=False),
+    ObservationTermSpec(
+        "foot_pitch_w", "feet", "rad", "switchable", switch="observe_foot_pitch", critic_when_off=False
+    ),
+    ObservationTermSpec(
+        "release_velocity_error", 3, "m/s", "switchable", switch="observe_release_guidance", critic_when_off=False
+    ),
+    # Only a simulator knows these.
+    ObservationTermSpec("base_height", 1, "m", "critic"),
+    ObservationTermSpec("projected_gravity_b", 3, "1", "critic"),
+    ObservationTermSpec("base_ang_vel_b", 3, "rad/s", "critic"),
+    ObservationTermSpec("ball_pos_rel_hand_w", 3, "m", "critic"),
+    ObservationTermSpec("ball_lin_vel_w", 3, "m/s", "critic"),
+    ObservationTermSpec("time_since_reset", 1, "s", "critic"),
+    ObservationTermSpec("time_since_release", 1, "s", "critic"),
+    ObservationTermSpec("body_action_scale", 1, "1", "critic"),
+    ObservationTermSpec("stability_wait", 1, "s", "critic"),
+)
+
+TERMS: dict[str, ObservationTermSpec] = {t.name: t for t in OBSERVATION_TERMS}
+"""The table by name."""
+
+DEPLOYABLE_TERMS: tuple[str, ...] = tuple(t.name for t in OBSERVATION_TERMS if t.role != "critic")
+"""Terms a policy may observe, so the deploy runtime must be able to build."""
+
+SWITCHES: tuple[str, ...] = tuple(t.switch for t in OBSERVATION_TERMS if t.switch)
+"""The env flags that switch terms into the policy group."""
+
+
+def policy_terms(switches: Mapping[str, bool]) -> list[ObservationTermSpec]:
+    """The policy group's terms, in order, for the env flags ``switches`` (flag → on)."""
+    return [t for t in OBSERVATION_TERMS if t.role == "policy" or (t.role == "switchable" and switches[t.switch])]
+
+
+def critic_terms(switches: Mapping[str, bool]) -> list[ObservationTermSpec]:
+    """The critic group's terms, in order: the policy group's, the switched-off ones it still
+    observes, then the simulator-only ones."""
+    off = [t for t in OBSERVATION_TERMS if t.role == "switchable" and not switches[t.switch] and t.critic_when_off]
+    return policy_terms(switches) + off + [t for t in OBSERVATION_TERMS if t.role == "critic"]
