@@ -1,5 +1,6 @@
 """The adaptive curriculum's pure update rule at hand-computed points."""
 
+import dataclasses
 import math
 
 import pytest
@@ -35,7 +36,7 @@ def test_arm_only_quadruped_keeps_body_scale_zero():
     s = cur.initial_state(cfg)
     for it in range(300):
         s = step(s, cfg, 1.0, 1.0, it, total=300)
-    assert s.body_action_scale == 0.0 and cur.difficulty(s, cfg, full_body=False)["body_action_scale"] == 0.0
+    assert s.body_action_scale == 0.0 and cur.difficulty(s, cfg, full_body=False).body_action_scale == 0.0
 
 
 def test_general_range_widens_one_percent_per_advance():
@@ -94,3 +95,33 @@ def test_state_round_trips_and_bad_config_is_rejected():
         cur.CurriculumCfg(accuracy_threshold=1.5)
     with pytest.raises(ValueError, match="unknown curriculum kind"):
         cur.CurriculumCfg(kind="random")  # type: ignore[arg-type]
+
+
+def test_difficulty_is_one_validated_type_with_a_json_form():
+    d = cur.Difficulty(target_r_range_m=(1, 8), body_action_scale=1, stability_wait_s=1.5, privileged_noise_blend=0.25)
+    assert d.target_r_range_m == (1.0, 8.0) and isinstance(d.body_action_scale, float)
+    data = d.to_dict()
+    assert data == {
+        "target_r_range_m": [1.0, 8.0],
+        "body_action_scale": 1.0,
+        "stability_wait_s": 1.5,
+        "privileged_noise_blend": 0.25,
+    }
+    assert cur.Difficulty.from_dict(data) == d
+    for bad, message in (
+        ({"target_r_range_m": (3.0, 1.0)}, "0 < low <= high"),
+        ({"body_action_scale": 1.5}, "body_action_scale must lie in"),
+        ({"stability_wait_s": 2.5}, "stability wait must lie in"),
+        ({"privileged_noise_blend": -0.1}, "privileged_noise_blend must lie in"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            dataclasses.replace(d, **bad)
+    with pytest.raises(ValueError, match="a difficulty needs exactly target_r_range_m, body_action_scale"):
+        cur.Difficulty.from_dict({k: v for k, v in data.items() if k != "stability_wait_s"})
+    with pytest.raises(ValueError, match="invalid difficulty"):
+        cur.Difficulty.from_dict({**data, "body_action_scale": "high"})
+    # The curriculum's output is one: a general state at level 0.
+    cfg = cur.CurriculumCfg(kind="general", start_range_m=(1.0, 3.0), final_range_m=(1.0, 8.0))
+    assert cur.difficulty(cur.initial_state(cfg), cfg, full_body=True) == cur.Difficulty(
+        target_r_range_m=(1.0, 3.0), body_action_scale=1.0, stability_wait_s=1.0, privileged_noise_blend=0.0
+    )

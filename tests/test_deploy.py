@@ -63,7 +63,7 @@ def test_gru_policy_exports_with_its_recurrent_state(tmp_path):
     layouts = env.observation_layouts()
     torch.manual_seed(0)
     fresh = build_actor(rsl["actor"], rsl["obs_groups"], layouts, env.num_actions, None)
-    policy = Policy(fresh, cfg, {"privileged_noise_blend": 0.0}, layouts, {"preset": "test-gru"}, rsl["actor"])
+    policy = Policy(fresh, cfg, env.difficulty, layouts, {"preset": "test-gru"}, rsl["actor"])
     result = export_policy(policy, tmp_path)
     contract = load_contract(tmp_path)
     assert contract.recurrent == {"type": "gru", "num_layers": 1, "hidden_size": 32}
@@ -88,7 +88,7 @@ def test_metadata_describes_the_contract(quad_export):
     assert c.observation_dim == env.layouts["policy"].dim
     assert c.privileged_noise_blend == 1.0 and len(c.displacement_samples_m) == 512
     assert min(c.displacement_samples_m) >= 0.0 and max(c.displacement_samples_m) > 1.0
-    assert c.trained_difficulty["stability_wait_s"] == 2.0
+    assert c.trained_difficulty.stability_wait_s == 2.0
 
 
 def test_malformed_metadata_is_a_clear_error(quad_export, tmp_path):
@@ -199,8 +199,7 @@ def _export_untrained(cfg: ThrowEnvCfg, out, *, torch_seed: int):
     layouts = env.observation_layouts()
     torch.manual_seed(torch_seed)
     actor = build_actor(rsl["actor"], rsl["obs_groups"], layouts, env.num_actions, None)
-    knobs = {"body_action_scale": 1.0, "privileged_noise_blend": 0.0, "target_r_range_m": tuple(cfg.target_r_range_m)}
-    export_policy(Policy(actor, cfg, knobs, layouts, {"preset": "untrained"}, rsl["actor"]), out)
+    export_policy(Policy(actor, cfg, env.difficulty, layouts, {"preset": "untrained"}, rsl["actor"]), out)
     return env, load_contract(out)
 
 

@@ -101,7 +101,7 @@ def _constant_policy(release: float, body_mode: str = "full") -> Policy:
     env = ThrowEnv(cfg)
     action = torch.zeros(1, env.num_actions)
     action[0, -1] = release
-    knobs = {"target_r_range_m": (4.0, 4.0), "body_action_scale": float(body_mode == "full"), "stability_wait_s": 0.2}
+    knobs = dataclasses.replace(env.difficulty, target_r_range_m=(4.0, 4.0))
     return Policy(_Constant(action), cfg, knobs, env.observation_layouts(), {})
 
 
@@ -125,7 +125,7 @@ class _ReleaseAtStep(torch.nn.Module):
 def test_release_command_time_is_the_step_the_policy_commanded_it():
     cfg = ThrowEnvCfg(num_envs=1, episode_length_s=1.0, stability_wait_s=0.2)
     env = ThrowEnv(cfg)
-    knobs = {"target_r_range_m": (4.0, 4.0), "body_action_scale": 1.0, "stability_wait_s": 0.2}
+    knobs = dataclasses.replace(env.difficulty, target_r_range_m=(4.0, 4.0))
     policy = Policy(_ReleaseAtStep(env.num_actions, 7), cfg, knobs, env.observation_layouts(), {})
     rec = evaluate_episodes(policy, num_episodes=3, seed=1)
     assert torch.allclose(rec.release_command_s, torch.full((3,), 7 * 0.02))

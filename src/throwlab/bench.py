@@ -628,7 +628,7 @@ def bench_deploy(
         return s
 
     robot.read_state = recording_read  # type: ignore[method-assign]
-    target = (0.0, 0.0, float(controller.contract.trained_difficulty["target_r_range_m"][1]))
+    target = (0.0, 0.0, controller.contract.trained_difficulty.target_r_range_m[1])
     run_throw(robot, controller, target)
     controller.reset(target)
     observations = [controller.observation(s) for s in states]

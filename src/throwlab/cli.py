@@ -602,7 +602,7 @@ class Replay:
                         f"{self.export_dir} holds an export of another policy (preset {contract.preset!r}), "
                         f"not {self.policy}; give another --export-dir or drop --policy"
                     )
-            target = self.target or (0.0, 0.0, float(contract.trained_difficulty["target_r_range_m"][1]))
+            target = self.target or (0.0, 0.0, contract.trained_difficulty.target_r_range_m[1])
             traj, rec = record_trajectory(self.export_dir, target)
             traj.save(self.out)
             land = rec.landing_point_w

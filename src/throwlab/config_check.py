@@ -8,6 +8,7 @@ deep inside MuJoCo or torch. JSON lists become the tuples the dataclasses declar
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from typing import Any, Literal, Union
@@ -116,3 +117,19 @@ def _describe(kind: Any) -> str:
     return {bool: "true or false", int: "an integer", float: "a number", str: "a string"}.get(
         kind, getattr(kind, "__name__", str(kind))
     )
+
+
+def check_r_range(r_range_m: tuple[float, float]) -> None:
+    lo, hi = r_range_m
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
+        raise ValueError(f"target distance range must satisfy 0 < low <= high (m), got {tuple(r_range_m)}")
+
+
+def check_unit_interval(name: str, value: float) -> None:
+    if not 0.0 <= value <= 1.0:
+        raise ValueError(f"{name} must lie in [0, 1], got {value}")
+
+
+def check_wait(wait_s: float) -> None:
+    if not 0.0 <= wait_s <= 2.0 + 1e-9:
+        raise ValueError(f"stability wait must lie in [0, 2] s, got {wait_s}")

@@ -23,7 +23,56 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from throwlab.config_check import check_r_range, check_unit_interval, check_wait
+
 CurriculumKind = Literal["general", "quadruped_distance", "humanoid_distance", "none"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Difficulty:
+    """The knobs the curriculum turns between iterations, in one type: what ``ThrowEnv`` runs at
+    (:meth:`~throwlab.tasks.throw.ThrowEnv.set_difficulty`), what :func:`difficulty` returns, what
+    a policy file records it was trained to and an export's contract carries (as :meth:`to_dict`)."""
+
+    target_r_range_m: tuple[float, float]
+    """Range (m) new targets' distance is sampled from."""
+    body_action_scale: float
+    """Factor in [0, 1] on body actions (0 in arm-only mode)."""
+    stability_wait_s: float
+    """Time (s) after release the robot must stay up for r_stab, in [0, 2]."""
+    privileged_noise_blend: float
+    """Share in [0, 1] of envs whose displacement observation is replaced by noise."""
+
+    def __post_init__(self) -> None:
+        lo, hi = self.target_r_range_m
+        object.__setattr__(self, "target_r_range_m", (float(lo), float(hi)))
+        for name in ("body_action_scale", "stability_wait_s", "privileged_noise_blend"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        check_r_range(self.target_r_range_m)
+        check_unit_interval("body_action_scale", self.body_action_scale)
+        check_wait(self.stability_wait_s)
+        check_unit_interval("privileged_noise_blend", self.privileged_noise_blend)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (policy files, checkpoints, exports): the range as a list."""
+        return {
+            "target_r_range_m": list(self.target_r_range_m),
+            "body_action_scale": self.body_action_scale,
+            "stability_wait_s": self.stability_wait_s,
+            "privileged_noise_blend": self.privileged_noise_blend,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Difficulty:
+        """From :meth:`to_dict`'s form, or a one-line error naming what is missing or wrong."""
+        names = [f.name for f in dataclasses.fields(cls)]
+        if not isinstance(data, dict) or sorted(data) != sorted(names):
+            got = sorted(data) if isinstance(data, dict) else type(data).__name__
+            raise ValueError(f"a difficulty needs exactly {', '.join(names)}; got {got}")
+        try:
+            return cls(**{n: tuple(data[n]) if n == "target_r_range_m" else data[n] for n in names})
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"invalid difficulty {data}: {err}") from None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -164,11 +213,11 @@ def target_range_m(state: CurriculumState, cfg: CurriculumCfg) -> tuple[float, f
     return (lo, max(lo, hi))
 
 
-def difficulty(state: CurriculumState, cfg: CurriculumCfg, *, full_body: bool) -> dict[str, Any]:
-    """Keyword arguments for :meth:`throwlab.tasks.throw.ThrowEnv.set_difficulty`."""
-    return {
-        "target_r_range_m": target_range_m(state, cfg),
-        "body_action_scale": state.body_action_scale if full_body else 0.0,
-        "stability_wait_s": min(2.0, state.stability_wait_s),
-        "privileged_noise_blend": state.privileged_noise_blend,
-    }
+def difficulty(state: CurriculumState, cfg: CurriculumCfg, *, full_body: bool) -> Difficulty:
+    """The env's difficulty at ``state`` (for :meth:`throwlab.tasks.throw.ThrowEnv.set_difficulty`)."""
+    return Difficulty(
+        target_r_range_m=target_range_m(state, cfg),
+        body_action_scale=state.body_action_scale if full_body else 0.0,
+        stability_wait_s=min(2.0, state.stability_wait_s),
+        privileged_noise_blend=state.privileged_noise_blend,
+    )

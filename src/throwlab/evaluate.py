@@ -174,7 +174,7 @@ def displacement_distribution(
         return cached
     cfg = dataclasses.replace(policy.env_cfg, num_envs=num_envs, seed=seed)
     env = ThrowEnv(cfg)
-    env.set_difficulty(**policy.difficulty)
+    env.set_difficulty(policy.difficulty)
     obs = env.reset()
     policy.reset()
     col = env.layouts["critic"].term("displacement_if_released").start
@@ -221,12 +221,12 @@ def evaluate_episodes(
         domain_randomization=dataclasses.replace(base.domain_randomization, enabled=domain_randomization),
     )
     env = ThrowEnv(cfg)
-    knobs = dict(policy.difficulty)
+    knobs = policy.difficulty
     if target_r_range_m is not None:
-        knobs["target_r_range_m"] = target_r_range_m
+        knobs = dataclasses.replace(knobs, target_r_range_m=tuple(target_r_range_m))
     if stability_wait_s is not None:
-        knobs["stability_wait_s"] = stability_wait_s
-    env.set_difficulty(**knobs)
+        knobs = dataclasses.replace(knobs, stability_wait_s=stability_wait_s)
+    env.set_difficulty(knobs)
     if env.difficulty.privileged_noise_blend > 0:
         env.set_displacement_pool(displacement_distribution(policy))
     if payload_kg:

@@ -76,7 +76,7 @@ def _observation_sequences(policy: Policy, *, num_envs: int, seed: int) -> np.nd
     """(num_envs, T, D) policy observations of one episode per env, until the first episode ends."""
     cfg = dataclasses.replace(policy.env_cfg, num_envs=num_envs, seed=seed)
     env = ThrowEnv(cfg)
-    env.set_difficulty(**policy.difficulty)
+    env.set_difficulty(policy.difficulty)
     env.set_displacement_pool(displacement_distribution(policy))
     obs = env.reset()
     policy.reset()
@@ -93,7 +93,7 @@ def _observation_sequences(policy: Policy, *, num_envs: int, seed: int) -> np.nd
 
 def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dict | None) -> PolicyContract:
     spec, cfg = env.robot, policy.env_cfg
-    body_scale = float(policy.difficulty.get("body_action_scale", 1.0))
+    body_scale = policy.difficulty.body_action_scale
     scale = torch.where(env.is_body_action, env.action_scale_rad * body_scale, env.action_scale_rad)
     layout = policy.observation_layouts["policy"]
     recurrent = None
@@ -142,14 +142,14 @@ def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dic
         observation_dim=int(layout["dim"]),
         observation_terms=tuple(ObservationTerm(**t) for t in layout["terms"]),
         displacement_samples_m=tuple(float(v) for v in samples),
-        privileged_noise_blend=float(policy.difficulty.get("privileged_noise_blend", 0.0)),
+        privileged_noise_blend=policy.difficulty.privileged_noise_blend,
         command_convention=_COMMAND_CONVENTION,
         onnx_file=ONNX_FILE,
         torchscript_file=TORCHSCRIPT_FILE,
         onnx_inputs=("obs", "h_in") if recurrent else ("obs",),
         onnx_outputs=("actions", "h_out") if recurrent else ("actions",),
         recurrent=recurrent,
-        trained_difficulty=dict(policy.difficulty),
+        trained_difficulty=policy.difficulty,
         base_height_range_m=tuple(cfg.base_height_range_m or spec.base_height_range_m),
         policy_sha256=policy_fingerprint(policy),
     )

@@ -27,17 +27,17 @@ def make_play_env(policy: Policy, *, seed: int, distance_m: float | None, target
         seed=seed,
         domain_randomization=dataclasses.replace(policy.env_cfg.domain_randomization, enabled=False),
     )
-    knobs = dict(policy.difficulty)
+    knobs = policy.difficulty
     if target is not None:
         theta, phi, r = target
         # The general task's sampler with degenerate ranges draws exactly this target (the distance
         # task's would put it straight ahead on the ground).
         cfg = dataclasses.replace(cfg, task="general", theta_tilde_range=(theta, theta), phi_range_rad=(phi, phi))
-        knobs["target_r_range_m"] = (r, r)
+        knobs = dataclasses.replace(knobs, target_r_range_m=(r, r))
     elif distance_m is not None:
-        knobs["target_r_range_m"] = (distance_m, distance_m)
+        knobs = dataclasses.replace(knobs, target_r_range_m=(distance_m, distance_m))
     env = ThrowEnv(cfg)
-    env.set_difficulty(**knobs)
+    env.set_difficulty(knobs)
     if env.difficulty.privileged_noise_blend > 0:
         env.set_displacement_pool(displacement_distribution(policy))
     env.reset()

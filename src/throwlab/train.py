@@ -29,9 +29,8 @@ import torch
 from rsl_rl.env import VecEnv
 
 from throwlab import curriculum as cur
-from throwlab.config_check import coerce_fields, section
+from throwlab.config_check import check_r_range, coerce_fields, section
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
-from throwlab.tasks.throw.cfg import check_r_range
 
 CHECKPOINT_GLOB = "model_*.pt"
 
@@ -418,7 +417,7 @@ class Trainer:
         if self.cfg.curriculum.kind == "none":
             return
         self.env.set_difficulty(
-            **cur.difficulty(self.cur_state, self.cfg.curriculum, full_body=self.cfg.env.body_mode == "full")
+            cur.difficulty(self.cur_state, self.cfg.curriculum, full_body=self.cfg.env.body_mode == "full")
         )
 
     def _cap_action_std(self) -> None:
@@ -565,11 +564,11 @@ class Trainer:
 
         t0 = time.perf_counter()
         self._threads(self.cfg.rollout_torch_threads)
-        knobs = self.env.difficulty.as_kwargs()
+        knobs = self.env.difficulty
         if self.cfg.eval_r_range_m is not None:
-            knobs["target_r_range_m"] = tuple(self.cfg.eval_r_range_m)
+            knobs = dataclasses.replace(knobs, target_r_range_m=tuple(self.cfg.eval_r_range_m))
         if self.cfg.eval_deployed:
-            knobs["privileged_noise_blend"] = 1.0
+            knobs = dataclasses.replace(knobs, privileged_noise_blend=1.0)
         # Building the copy draws initial weights from torch's global generator: put it back after,
         # so that evaluating does not change the training run's random stream.
         rng = torch.get_rng_state()
@@ -745,7 +744,7 @@ class Trainer:
         """The actor as a policy file (``policy.pt``) with the difficulty it ended at."""
         from throwlab.policies import save_policy
 
-        difficulty = self.env.difficulty.as_kwargs()
+        difficulty = self.env.difficulty
         last = self.history[-1] if self.history else None
         meta = {
             "preset": self.cfg.preset,

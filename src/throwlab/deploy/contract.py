@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from throwlab.curriculum import Difficulty
 from throwlab.obs_layout import ObsTerm
 from throwlab.obs_terms import DEPLOYABLE_TERMS
 
@@ -91,7 +92,8 @@ class PolicyContract:
     recurrent: dict[str, Any] | None
     """None for an MLP; else {"type": "gru", "num_layers", "hidden_size"}: h_in/h_out (L, 1, H)."""
 
-    trained_difficulty: dict[str, Any]
+    trained_difficulty: Difficulty
+    """The curriculum's knobs the policy was trained to (its distance range, stability wait)."""
     base_height_range_m: tuple[float, float]
     policy_sha256: str
     """Fingerprint of the exported weights (:func:`throwlab.export.policy_fingerprint`)."""
@@ -220,6 +222,10 @@ class PolicyContract:
         if unknown:
             raise ValueError(f"metadata has unknown keys: {', '.join(unknown)}")
         d = dict(data)
+        try:
+            d["trained_difficulty"] = Difficulty.from_dict(d["trained_difficulty"])
+        except ValueError as err:
+            raise ValueError(f"metadata trained_difficulty: {err}") from None
         try:
             d["observation_terms"] = tuple(ObservationTerm(**t) for t in d["observation_terms"])
             d["joint_pos_limits_rad"] = tuple((float(lo), float(hi)) for lo, hi in d["joint_pos_limits_rad"])

@@ -17,6 +17,7 @@ from typing import Any
 import torch
 from tensordict import TensorDict
 
+from throwlab.curriculum import Difficulty
 from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.tasks.throw import ThrowEnvCfg
 
@@ -31,8 +32,8 @@ class Policy:
 
     actor: torch.nn.Module
     env_cfg: ThrowEnvCfg
-    difficulty: dict[str, Any]
-    """The curriculum's final knobs (ThrowEnv.set_difficulty kwargs) the policy was trained to."""
+    difficulty: Difficulty
+    """The curriculum's final knobs the policy was trained to."""
     observation_layouts: dict[str, Any]
     meta: dict[str, Any]
     actor_cfg: dict[str, Any] | None = None
@@ -54,7 +55,7 @@ class Policy:
         self.actor.reset(None if dones is None else dones.bool())
 
 
-def save_policy(path: str | Path, runner, env, difficulty: dict[str, Any], meta: dict[str, Any]) -> Path:
+def save_policy(path: str | Path, runner, env, difficulty: Difficulty, meta: dict[str, Any]) -> Path:
     """Write the runner's actor as a policy file (atomically)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -66,7 +67,7 @@ def save_policy(path: str | Path, runner, env, difficulty: dict[str, Any], meta:
         "num_actions": env.num_actions,
         "actor_state_dict": {k: v.detach().cpu().clone() for k, v in actor.state_dict().items()},
         "env_cfg": env.cfg.to_dict(),
-        "difficulty": dict(difficulty),
+        "difficulty": difficulty.to_dict(),
         "observation_layouts": env.observation_layouts(),
         "meta": meta,
     }
@@ -124,7 +125,11 @@ def load_policy(name_or_path: str | Path) -> Policy:
         )
     except (KeyError, TypeError, RuntimeError, ValueError) as err:  # weights and config that do not fit
         raise ValueError(f"{path} is a damaged policy file: its actor cannot be rebuilt ({err})") from None
-    return Policy(actor, env_cfg, dict(data["difficulty"]), layouts, data["meta"], dict(data["actor_cfg"]))
+    try:
+        difficulty = Difficulty.from_dict(data["difficulty"])
+    except ValueError as err:
+        raise ValueError(f"{path} is a damaged policy file: {err}") from None
+    return Policy(actor, env_cfg, difficulty, layouts, data["meta"], dict(data["actor_cfg"]))
 
 
 _POLICY_KEYS = (

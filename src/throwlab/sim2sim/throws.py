@@ -136,7 +136,7 @@ def run_throw(
     ``until_landed`` keeps going after the wait until the ball lands (for landing points).
     """
     contract = controller.contract
-    wait_s = contract.trained_difficulty.get("stability_wait_s", 0.0) if stability_wait_s is None else stability_wait_s
+    wait_s = contract.trained_difficulty.stability_wait_s if stability_wait_s is None else stability_wait_s
     robot.reset(joint_pos_offset_rad)
     controller.reset(target)
     target_w = target_world_position(robot, target)

@@ -1,12 +1,13 @@
 """The paper's throwing task (§III) as a batched rsl_rl ``VecEnv``."""
 
+from throwlab.curriculum import Difficulty
 from throwlab.tasks.throw.cfg import (
     DomainRandomizationCfg,
     RewardWeights,
     ThrowEnvCfg,
     default_reward_weights,
 )
-from throwlab.tasks.throw.env import Difficulty, ThrowEnv
+from throwlab.tasks.throw.env import ThrowEnv
 
 __all__ = [
     "Difficulty",

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from throwlab.config_check import coerce_fields, section
+from throwlab.config_check import check_r_range, check_unit_interval, check_wait, coerce_fields, section
 from throwlab.robots.specs import ROBOTS, UNRECORDED_ACTUATOR_MODEL, get_robot_spec
 from throwlab.sim import BACKENDS
 
@@ -274,19 +274,3 @@ def unrecorded_actuator_model(robot: str) -> str:
             "(the default arm is now 'paper', the paper's torque-limited arm)"
         )
     return model
-
-
-def check_r_range(r_range_m: tuple[float, float]) -> None:
-    lo, hi = r_range_m
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
-        raise ValueError(f"target distance range must satisfy 0 < low <= high (m), got {tuple(r_range_m)}")
-
-
-def check_unit_interval(name: str, value: float) -> None:
-    if not 0.0 <= value <= 1.0:
-        raise ValueError(f"{name} must lie in [0, 1], got {value}")
-
-
-def check_wait(wait_s: float) -> None:
-    if not 0.0 <= wait_s <= 2.0 + 1e-9:
-        raise ValueError(f"stability wait must lie in [0, 2] s, got {wait_s}")

@@ -24,21 +24,24 @@ One 50 Hz step:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from throwlab import ballistics
+from throwlab.curriculum import Difficulty
 from throwlab.obs_terms import SWITCHES, TERMS, critic_terms, policy_terms
 from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import Simulator, make_simulator
 from throwlab.targets import heading_rad, sample_distance_targets, sample_general_targets, target_position_w
 from throwlab.tasks.throw import observations as obs_terms
 from throwlab.tasks.throw import randomization
-from throwlab.tasks.throw.cfg import ThrowEnvCfg, check_r_range, check_unit_interval, check_wait
+from throwlab.tasks.throw.cfg import ThrowEnvCfg
 from throwlab.tasks.throw.rewards import (
     base_roll_rad,
     base_tilt_rad,
@@ -51,29 +54,6 @@ from throwlab.tasks.throw.scoring import ball_on_ground, flight_started
 from throwlab.tasks.throw.state import ThrowState
 
 # A ball centre this close to its resting height counts as on the ground (m).
-
-
-@dataclass(kw_only=True)
-class Difficulty:
-    """The knobs a curriculum turns between iterations (validated by :meth:`ThrowEnv.set_difficulty`)."""
-
-    target_r_range_m: tuple[float, float]
-    """Range (m) new targets' distance is sampled from."""
-    body_action_scale: float
-    """Factor in [0, 1] on body actions."""
-    stability_wait_s: float
-    """Time (s) after release the robot must stay up for r_stab, in [0, 2]."""
-    privileged_noise_blend: float
-    """Share in [0, 1] of envs whose displacement observation is replaced by noise."""
-
-    def as_kwargs(self) -> dict:
-        """Keyword arguments for :meth:`ThrowEnv.set_difficulty` (JSON-ready)."""
-        return {
-            "target_r_range_m": list(self.target_r_range_m),
-            "body_action_scale": self.body_action_scale,
-            "stability_wait_s": self.stability_wait_s,
-            "privileged_noise_blend": self.privileged_noise_blend,
-        }
 
 
 @dataclass(frozen=True)
@@ -323,30 +303,17 @@ class ThrowEnv(VecEnv):
 
     # --- curriculum interface ----------------------------------------------------------------
 
-    def set_difficulty(
-        self,
-        *,
-        target_r_range_m: tuple[float, float] | None = None,
-        body_action_scale: float | None = None,
-        stability_wait_s: float | None = None,
-        privileged_noise_blend: float | None = None,
-    ) -> None:
-        """Change curriculum knobs; they apply from the next reset (targets) or the next step."""
-        d = self.difficulty
-        if target_r_range_m is not None:
-            check_r_range(target_r_range_m)
-            d.target_r_range_m = (float(target_r_range_m[0]), float(target_r_range_m[1]))
-        if body_action_scale is not None:
-            check_unit_interval("body_action_scale", body_action_scale)
-            if self.cfg.body_mode == "arm" and body_action_scale != 0:
-                raise ValueError("arm-only mode has no body actions; body_action_scale stays 0")
-            d.body_action_scale = float(body_action_scale)
-        if stability_wait_s is not None:
-            check_wait(stability_wait_s)
-            d.stability_wait_s = float(stability_wait_s)
-        if privileged_noise_blend is not None:
-            check_unit_interval("privileged_noise_blend", privileged_noise_blend)
-            d.privileged_noise_blend = float(privileged_noise_blend)
+    def set_difficulty(self, difficulty: Difficulty | None = None, **changes: Any) -> None:
+        """Set the curriculum's knobs: a whole :class:`~throwlab.curriculum.Difficulty`, and/or
+        changes of single fields (``privileged_noise_blend=1.0``); validated by ``Difficulty``.
+        They apply from the next reset (targets) or the next step."""
+        try:
+            d = dataclasses.replace(difficulty or self.difficulty, **changes)
+        except TypeError as err:  # an unknown field
+            raise ValueError(f"set_difficulty: {err}") from None
+        if self.cfg.body_mode == "arm" and d.body_action_scale != 0:
+            raise ValueError("arm-only mode has no body actions; body_action_scale stays 0")
+        self.difficulty = d
 
     @torch.inference_mode()
     def reset(self, env_ids: torch.Tensor | None = None) -> TensorDict:
