@@ -179,6 +179,9 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
         # The quadruped's CPU general presets discount less (γ 0.998); every other preset keeps 0.99.
         assert cfg.ppo.gamma == (0.998 if name.startswith("quadruped_arm-general") else 0.99)
         assert ("Discount γ = 0.998" in cfg.notes) == name.startswith("quadruped_arm-general")
+        # ... and ignore release commands for 0.3 s; the paper's setup releases from the first step.
+        assert cfg.env.min_release_time_s == (0.3 if name.startswith("quadruped_arm-general") else 0.0)
+        assert presets.make_preset(name, paper=True).env.min_release_time_s == 0.0
         # The CPU quadruped presets explore more (and say so); the humanoid's keep the paper's.
         if name.startswith("quadruped_arm"):
             assert (cfg.ppo.init_noise_std, cfg.ppo.final_noise_std, cfg.ppo.desired_kl) == (0.8, 0.25, 0.02)

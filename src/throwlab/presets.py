@@ -85,6 +85,10 @@ CPU_HUMANOID_GENERAL_STABILITY_WEIGHT = 0.5
 # = 0.86, 0.998^15 = 0.97) and the paper's γ taught a release at the first step; with 0.998 the
 # held-out error at 600 iterations fell from 1.52 to 0.94 m (seed 0, docs/efficiency.md).
 CPU_QUADRUPED_GENERAL_GAMMA = 0.998
+# ... and ignores release commands for the first 0.3 s (15 control steps), so that a throw winds up:
+# with γ alone the median release command came at 0.04 s; with both the held-out error at
+# iteration 600 fell from 0.94 to 0.57 m (seed 0, docs/efficiency.md). In the deploy contract too.
+CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S = 0.3
 
 
 def make_preset(
@@ -105,7 +109,8 @@ def make_preset(
     ``cpu_exploration`` (CPU quadruped distance presets only): :data:`CPU_QUADRUPED_DISTANCE_PPO`
     instead of the paper's action std 0.5 and desired KL 0.01 (see there). ``efficiency_changes``
     (CPU general presets only): :data:`CPU_GENERAL_ENV`, the quadruped's
-    :data:`CPU_QUADRUPED_DISTANCE_PPO` and :data:`CPU_QUADRUPED_GENERAL_GAMMA`, the humanoid's
+    :data:`CPU_QUADRUPED_DISTANCE_PPO`, :data:`CPU_QUADRUPED_GENERAL_GAMMA` and
+    :data:`CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S`, the humanoid's
     :data:`CPU_HUMANOID_GENERAL_STABILITY_WEIGHT`. ``actuator_model``: the robot's
     (None: its default, ``paper``)."""
     preset = get_preset(name)
@@ -174,9 +179,11 @@ def make_preset(
         )
     if general_cpu and robot == "quadruped_arm":
         ppo = dataclasses.replace(ppo, gamma=CPU_QUADRUPED_GENERAL_GAMMA)
+        env = dataclasses.replace(env, min_release_time_s=CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S)
         notes += (
             f" Discount γ = {CPU_QUADRUPED_GENERAL_GAMMA:g} instead of 0.99: the paper's taxes every step "
-            "of a throw's wind-up and taught a release at the first step."
+            "of a throw's wind-up and taught a release at the first step. Release commands ignored for the "
+            f"first {CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S:g} s (also in the export): a throw winds up."
         )
     # The privileged displacement observation fades to noise over the final 100 iterations, so
     # the policy learns with it and ends without it (the paper fades it over 100 iterations and
