@@ -231,9 +231,8 @@ class Train(TrainOptions):
         from throwlab import presets
         from throwlab import train as tr
 
-        options = TrainOptions(**{f.name: getattr(self, f.name) for f in fields(TrainOptions)})
-        metrics = presets.launch(
-            options, runs_dir=self.runs_dir, run_dir=self.run_dir, resume=self.resume, overwrite=self.overwrite
+        metrics = presets.launch(  # this command is its TrainOptions plus where the run goes
+            self, runs_dir=self.runs_dir, run_dir=self.run_dir, resume=self.resume, overwrite=self.overwrite
         )
         print(tr.summary(metrics))
 

@@ -351,6 +351,7 @@ def evaluate_policy(
     failures = {reason: rec.failure.count(reason) for reason in FAILURE_REASONS if reason in rec.failure}
     r_throw = torch.where(thrown, 1.0 - torch.clamp(rec.throw_error_m / rec.command[:, 2], max=1.0), 0.0)
     long, left = (_stats(rec.miss_m[:, k]) for k in (0, 1))
+    release_cmd = _stats(rec.release_command_s)
     return EvalResult(
         episodes=num_episodes,
         throws=int(thrown.sum()),
@@ -374,8 +375,8 @@ def evaluate_policy(
         failures=failures,
         accuracy=float(r_throw.double().mean()),
         std_release_speed_mps=_stats(rec.release_speed_mps)[1],
-        mean_release_command_s=_stats(rec.release_command_s)[0],
-        median_release_command_s=_stats(rec.release_command_s)[2],
+        mean_release_command_s=release_cmd[0],
+        median_release_command_s=release_cmd[2],
         by_distance=_by_distance(rec),
         mean_miss_long_m=long[0],
         std_miss_long_m=long[1],

@@ -153,7 +153,8 @@ def make_preset(
         body_action_scale=state.body_action_scale if mode == "full" else 0.0,
         stability_wait_s=state.stability_wait_s,
     )
-    if efficiency_changes and not paper and task == "general":
+    general_cpu = efficiency_changes and not paper and task == "general"
+    if general_cpu:
         env = dataclasses.replace(env, **CPU_GENERAL_ENV)
         notes += (
             " Ballistic guidance observed (the release velocity the held ball lacks to hit the target, "
@@ -168,7 +169,6 @@ def make_preset(
             )
     iterations = max_iterations if max_iterations is not None else (1500 if paper else 200)
     ppo = PPOCfg(num_learning_epochs=epochs)
-    general_cpu = efficiency_changes and not paper and task == "general"
     if not paper and robot == "quadruped_arm" and ((cpu_exploration and task == "distance") or general_cpu):
         ppo = dataclasses.replace(ppo, **CPU_QUADRUPED_DISTANCE_PPO)
         notes += (

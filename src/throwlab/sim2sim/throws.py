@@ -79,11 +79,12 @@ class ThrowScorer:
             rec.release_speed_mps = robot.release_speed_mps
         pos, vel = robot.ball_pos_w, robot.ball_vel_w
         pos_t = torch.from_numpy(pos)
-        on_ground = bool(ball_on_ground(pos_t, robot.ball_radius_m))
+        down = ball_on_ground(pos_t, robot.ball_radius_m)
+        on_ground = bool(down)
         t = torch.from_numpy(self.target_w)
         if not self.in_flight:
             hand = torch.from_numpy(robot.hand_pos_w)
-            if bool(flight_started(pos_t, hand, torch.tensor(on_ground), self.flight_start_distance_m)):
+            if bool(flight_started(pos_t, hand, down, self.flight_start_distance_m)):
                 self.in_flight, self.score_tick = True, tick
                 rec.thrown = True
                 rec.throw_error_m = float(ballistics.min_distance(pos_t, torch.from_numpy(vel), t))

@@ -53,8 +53,6 @@ from throwlab.tasks.throw.rewards import (
 from throwlab.tasks.throw.scoring import ball_on_ground, flight_started
 from throwlab.tasks.throw.state import ThrowState
 
-# A ball centre this close to its resting height counts as on the ground (m).
-
 
 @dataclass(frozen=True)
 class EpisodeOutcomes:
