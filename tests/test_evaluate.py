@@ -162,8 +162,7 @@ def test_env_tracks_the_simulated_flight_in_predicted_mode_as_simulated_mode_sco
         )
         env = ThrowEnv(cfg)
         for k in range(150):
-            env.step(actions[k])
-            out = env.last_outcomes
+            out = env.step(actions[k])[3]["outcomes"]
             if bool(out.ended[0]):
                 errors[mode] = (float(out.throw_error_m[0]), float(out.simulated_error_m[0]))
                 assert bool(out.thrown[0]) and not bool(out.flight_truncated[0])

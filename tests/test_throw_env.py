@@ -11,7 +11,14 @@ import torch
 
 from throwlab.ballistics import min_distance
 from throwlab.tasks.throw import DomainRandomizationCfg, RewardWeights, ThrowEnv, ThrowEnvCfg
-from throwlab.tasks.throw.rewards import base_tilt_rad, fallen, roll_reward, throw_reward
+from throwlab.tasks.throw.rewards import (
+    REWARD_TERMS,
+    RewardInputs,
+    base_tilt_rad,
+    fallen,
+    roll_reward,
+    throw_reward,
+)
 
 NO_DR = DomainRandomizationCfg(enabled=False)
 
@@ -237,6 +244,35 @@ def test_roll_reward_formula_and_humanoid_pays_it_every_step():
     # Standing upright at home: the roll term alone, near its maximum, as a rate per second × 20 ms.
     expected = w.roll * 0.02 * (math.e - 1) / (1 + math.exp(3.0))
     assert torch.allclose(r, torch.full((2,), expected), rtol=0.05)
+
+
+def test_reward_table_names_the_weights_and_sums_to_the_papers_formula():
+    assert [t.name for t in REWARD_TERMS] == [f.name for f in dataclasses.fields(RewardWeights)]
+    # Two envs at a hand-computed point: env 0 scores E = 1 m at r = 4 m this step, stands
+    # through its wait, upright; env 1 scored earlier, fell, rolled by 0.3 rad (quat about x).
+    half = 0.15
+    inputs = RewardInputs(
+        throw_error_m=torch.tensor([1.0, 0.5]),
+        target_r_m=torch.tensor([4.0, 4.0]),
+        scored_now=torch.tensor([True, False]),
+        episode_finished=torch.tensor([True, True]),
+        thrown=torch.tensor([True, True]),
+        fell=torch.tensor([False, True]),
+        base_quat_w=torch.tensor([[1.0, 0.0, 0.0, 0.0], [math.cos(half), math.sin(half), 0.0, 0.0]]),
+    )
+    value = {t.name: t.value(inputs) for t in REWARD_TERMS}
+    assert value["throw"].tolist() == pytest.approx([0.75, 0.0])
+    assert value["stability"].tolist() == [1.0, 0.0]
+    roll_0 = (math.e - 1) / (1 + math.exp(3.0))
+    assert value["roll"].tolist() == pytest.approx([roll_0, (math.exp(-2.0) - 1) / 2], abs=1e-6)
+    # The env pays Σ λ r over the table; the roll per step at 50 Hz as a rate × 20 ms.
+    env = make_env(robot="humanoid", num_envs=2)
+    w = env.weights
+    expected = [
+        w.throw * 0.75 + w.stability * 1.0 + w.roll * 0.02 * roll_0,
+        w.roll * 0.02 * (math.exp(-2.0) - 1) / 2,
+    ]
+    assert env._reward(inputs).tolist() == pytest.approx(expected, abs=1e-6)
 
 
 def test_general_targets_cover_the_hemisphere_uniformly():

@@ -167,11 +167,10 @@ def displacement_distribution(
     A rollout of ``num_envs`` envs (domain randomisation on, the policy's final difficulty) for one
     time limit, envs restarting as their episodes end, so the samples span every phase of an
     episode as the training batch (whose envs are out of step) does. Evaluation, play and export
-    draw the displacement observation's noise from these samples. Cached on the policy.
+    draw the displacement observation's noise from these samples. Kept in ``policy.displacement_samples``.
     """
-    cached = getattr(policy, "_displacement_samples", None)
-    if cached is not None:
-        return cached
+    if policy.displacement_samples is not None:
+        return policy.displacement_samples
     cfg = dataclasses.replace(policy.env_cfg, num_envs=num_envs, seed=seed)
     env = ThrowEnv(cfg)
     env.set_difficulty(policy.difficulty)
@@ -184,8 +183,8 @@ def displacement_distribution(
         obs, _, dones, _ = env.step(policy(obs))
         policy.reset(dones)
     samples = torch.quantile(torch.cat(values).double(), torch.linspace(0, 1, num_samples, dtype=torch.float64))
-    policy._displacement_samples = samples.float()
-    return policy._displacement_samples
+    policy.displacement_samples = samples.float()
+    return policy.displacement_samples
 
 
 @torch.inference_mode()
@@ -255,9 +254,9 @@ def evaluate_episodes(
         torch.manual_seed(seed)
     try:
         for _ in range(env.max_episode_length + 1):
-            obs, _, dones, _ = env.step(policy.sample(obs) if sample_actions else policy(obs))
+            obs, _, dones, extras = env.step(policy.sample(obs) if sample_actions else policy(obs))
             policy.reset(dones)
-            out = env.last_outcomes
+            out = extras["outcomes"]
             # The release command is recorded before the env resets an ended episode's state
             # (the command precedes the episode's end by at least the release delay).
             commanded = active & torch.isnan(release_cmd_s) & (env.state.release_cmd_step >= 0)

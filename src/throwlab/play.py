@@ -95,9 +95,9 @@ def record_throw(
     extra_steps, ended = int(round(extra_s / env.control_dt_s)), False
     with mujoco.Renderer(model, height, width) as renderer:
         for _ in range(env.max_episode_length + extra_steps):
-            obs, _, dones, _ = env.step(policy(obs) if not ended else torch.zeros(1, env.num_actions))
+            obs, _, dones, extras = env.step(policy(obs) if not ended else torch.zeros(1, env.num_actions))
             if bool(dones[0]) and not ended:
-                o = env.last_outcomes
+                o = extras["outcomes"]
                 outcome = {
                     "throw_error_m": float(o.throw_error_m[0]) if bool(o.thrown[0]) else math.nan,
                     "stable": bool(o.stable[0]),

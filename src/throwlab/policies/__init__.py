@@ -38,6 +38,11 @@ class Policy:
     meta: dict[str, Any]
     actor_cfg: dict[str, Any] | None = None
     """rsl_rl's actor config (class_name, hidden dims, recurrent settings)."""
+    displacement_samples: torch.Tensor | None = dataclasses.field(default=None, init=False, repr=False, compare=False)
+    """Quantiles of the true displacement E (m) over the policy's own episodes under ``env_cfg``,
+    which the deployed displacement observation's noise is drawn from: filled once by
+    :func:`throwlab.evaluate.displacement_distribution` (a copy made by ``dataclasses.replace``,
+    e.g. with another env config, starts without them)."""
 
     @torch.inference_mode()
     def __call__(self, obs: TensorDict) -> torch.Tensor:

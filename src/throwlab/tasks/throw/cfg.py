@@ -23,7 +23,8 @@ ThrowEval = Literal["predicted", "simulated"]
 
 @dataclass(frozen=True, kw_only=True)
 class RewardWeights:
-    """r = λ1 r_throw + λ2 r_stab + λ3 r_roll (paper §III-C)."""
+    """r = λ1 r_throw + λ2 r_stab + λ3 r_roll (paper §III-C); one field per term of
+    :data:`~throwlab.tasks.throw.rewards.REWARD_TERMS`, named as the term."""
 
     throw: float
     """λ1: weight of the once-per-throw r_throw ∈ [0, 1]."""
@@ -33,7 +34,7 @@ class RewardWeights:
     """λ3: weight of r_roll, paid every 50 Hz step."""
 
     def __post_init__(self) -> None:
-        for name in ("throw", "stability", "roll"):
+        for name in (f.name for f in dataclasses.fields(self)):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"reward weight {name} must be finite and >= 0, got {value}")

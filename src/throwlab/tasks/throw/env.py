@@ -43,10 +43,11 @@ from throwlab.tasks.throw import observations as obs_terms
 from throwlab.tasks.throw import randomization
 from throwlab.tasks.throw.cfg import ThrowEnvCfg
 from throwlab.tasks.throw.rewards import (
+    REWARD_TERMS,
+    RewardInputs,
     base_roll_rad,
     base_tilt_rad,
     fallen,
-    roll_reward,
     stability_reward,
     throw_reward,
 )
@@ -167,6 +168,13 @@ class ThrowEnv(VecEnv):
         self.throwing_arm_mask = torch.tensor([j in spec.throwing_arm_joints for j in joints])
         self.height_range_m = cfg.base_height_range_m or spec.base_height_range_m
         self.weights = cfg.resolved_rewards
+        # λ per step of each reward term; every-step terms (the roll) only where the config pays
+        # them, times the control period where it scales them.
+        step_scale = (cfg.control_dt_s if cfg.roll_reward_dt_scaled else 1.0) if cfg.roll_reward_every_step else 0.0
+        self.reward_step_weights: dict[str, float] = {
+            t.name: getattr(self.weights, t.name) * (step_scale if t.paid == "every_step" else 1.0)
+            for t in REWARD_TERMS
+        }
 
         self.difficulty = Difficulty(
             target_r_range_m=tuple(cfg.target_r_range_m),
@@ -175,7 +183,6 @@ class ThrowEnv(VecEnv):
             privileged_noise_blend=cfg.privileged_noise_blend,
         )
         self.stats = EpisodeStats()
-        self.last_outcomes: EpisodeOutcomes | None = None
         self.divergences_total = 0
         self.state = ThrowState.zeros(self.num_envs, self.num_actions, self.device)
         num_joints = len(joints)
@@ -273,8 +280,7 @@ class ThrowEnv(VecEnv):
         st.step += 1
 
         # 4.-5. Throw score, falls, stability, reward.
-        r_throw, scored_now = self._score_throws()
-        scored_now &= ~diverged
+        scored_now = self._score_throws() & ~diverged
         s = sim.state
         tilt = base_tilt_rad(s.base_quat_w) if self.cfg.max_base_tilt_rad is not None else None
         st.fell |= fallen(s.nonfoot_contact, s.base_pos_w[:, 2], self.height_range_m, tilt, self.cfg.max_base_tilt_rad)
@@ -282,16 +288,23 @@ class ThrowEnv(VecEnv):
         finished = st.throw_scored & (st.step - st.release_step >= wait_steps)
         terminated = finished | (st.fell & self.cfg.terminate_on_fall)
         timeout = (st.step >= self.max_episode_length) & ~terminated
-        r_stab = stability_reward(finished, st.throw_scored, st.fell)
-        w = self.weights
-        reward = w.throw * r_throw + w.stability * r_stab
-        if w.roll > 0 and self.cfg.roll_reward_every_step:
-            roll_scale = w.roll * (self.control_dt_s if self.cfg.roll_reward_dt_scaled else 1.0)
-            reward = reward + roll_scale * roll_reward(base_roll_rad(s.base_quat_w)).to(torch.float32)
+        reward = self._reward(
+            RewardInputs(
+                throw_error_m=st.throw_error_m,
+                target_r_m=st.command[:, 2],
+                scored_now=scored_now,
+                episode_finished=finished,
+                thrown=st.throw_scored,
+                fell=st.fell,
+                base_quat_w=s.base_quat_w,
+            )
+        )
         reward = torch.where(diverged, 0.0, reward)
         dones = terminated | timeout | diverged
+        stable = stability_reward(finished, st.throw_scored, st.fell)
 
-        extras = {"time_outs": timeout | diverged, "log": self._log(dones, diverged, timeout, r_stab, scored_now)}
+        log, outcomes = self._log(dones, diverged, timeout, stable, scored_now)
+        extras = {"time_outs": timeout | diverged, "log": log, "outcomes": outcomes}
 
         # 6. Reset and observe.
         if bool(dones.any()):
@@ -398,8 +411,17 @@ class ThrowEnv(VecEnv):
         )
         return torch.clamp(targets, self.joint_limits[:, 0], self.joint_limits[:, 1])
 
-    def _score_throws(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """Advance the throw score; returns (r_throw (N,), scored this step (N,) bool)."""
+    def _reward(self, inputs: RewardInputs) -> torch.Tensor:
+        """r = Σ_k λ_k r_k (N,) over :data:`REWARD_TERMS` in order, terms of weight 0 skipped."""
+        reward = torch.zeros(self.num_envs, device=self.device)
+        for term in REWARD_TERMS:
+            weight = self.reward_step_weights[term.name]
+            if weight != 0.0:
+                reward = reward + weight * term.value(inputs)
+        return reward
+
+    def _score_throws(self) -> torch.Tensor:
+        """Advance the throw score; returns which envs' throws were scored this step (N,) bool."""
         st, s, cfg = self.state, self.sim.state, self.cfg
         ball_pos, ball_vel = s.ball_pos_w.to(torch.float32), s.ball_lin_vel_w.to(torch.float32)
         target = st.target_pos_w
@@ -453,8 +475,7 @@ class ThrowEnv(VecEnv):
             scored_now = lands
         st.in_flight |= starts
         st.throw_scored |= scored_now
-        r = torch.where(scored_now, throw_reward(st.throw_error_m, st.command[:, 2]), 0.0)
-        return r, scored_now
+        return scored_now
 
     def _reset_envs(self, env_ids: torch.Tensor) -> None:
         n = int(env_ids.numel())
@@ -536,10 +557,11 @@ class ThrowEnv(VecEnv):
         dones: torch.Tensor,
         diverged: torch.Tensor,
         timeout: torch.Tensor,
-        r_stab: torch.Tensor,
+        stable: torch.Tensor,
         scored_now: torch.Tensor,
-    ) -> dict[str, float | torch.Tensor]:
-        """``extras["log"]`` for this step (rsl_rl averages every key over the iteration) and the sums."""
+    ) -> tuple[dict[str, float | torch.Tensor], EpisodeOutcomes]:
+        """``extras["log"]`` for this step (rsl_rl averages every key over the iteration), updating
+        the sums, and ``extras["outcomes"]``, the ended episodes' outcomes."""
         st, stats = self.state, self.stats
         n_div = int(diverged.sum())
         self.divergences_total += n_div
@@ -551,12 +573,12 @@ class ThrowEnv(VecEnv):
                 st.flight_last_pos_w[truncated], st.flight_last_vel_w[truncated], st.target_pos_w[truncated]
             )
             simulated[truncated] = torch.minimum(simulated[truncated], tail)
-        self.last_outcomes = EpisodeOutcomes(
+        outcomes = EpisodeOutcomes(
             ended=ended,
             thrown=st.throw_scored.clone(),
             throw_error_m=st.throw_error_m.clone(),
             release_speed_mps=st.release_speed_mps.clone(),
-            stable=r_stab > 0,
+            stable=stable > 0,
             fell=st.fell.clone(),
             target_r_m=st.command[:, 2].clone(),
             simulated_error_m=simulated,
@@ -580,7 +602,7 @@ class ThrowEnv(VecEnv):
             stats.throw_error_sum_m += float(errors.sum())
         if bool(ended.any()):
             episode_r_throw = torch.where(st.throw_scored, throw_reward(st.throw_error_m, st.command[:, 2]), 0.0)[ended]
-            stable, fell, timed_out = r_stab[ended], st.fell[ended].float(), timeout[ended].float()
+            stable, fell, timed_out = stable[ended], st.fell[ended].float(), timeout[ended].float()
             log["/episode/stable"] = stable
             log["/episode/fell"] = fell
             log["/episode/timed_out"] = timed_out
@@ -591,4 +613,4 @@ class ThrowEnv(VecEnv):
             stats.falls += int(fell.sum())
             stats.timeouts += int(timed_out.sum())
         stats.divergences += n_div
-        return log
+        return log, outcomes

@@ -1,10 +1,17 @@
 """Reward and termination terms of the throwing task: pure functions of batched state.
 
-Paper §III-C. Every term returns an (N,) tensor; :class:`~throwlab.tasks.throw.env.ThrowEnv`
-combines them as r = λ1 r_throw + λ2 r_stab + λ3 r_roll.
+Paper §III-C. The reward terms are declared once, in :data:`REWARD_TERMS` (name = the
+:class:`~throwlab.tasks.throw.cfg.RewardWeights` field holding its weight λ, when it is paid, its
+range, and its function of :class:`RewardInputs`); :class:`~throwlab.tasks.throw.env.ThrowEnv` pays
+r = Σ λ_k r_k over the table in its order (r = λ1 r_throw + λ2 r_stab + λ3 r_roll). Adding a term
+is one entry here and one weight field.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
 
 import torch
 
@@ -59,3 +66,60 @@ def fallen(
             raise ValueError("max_tilt_rad needs base_tilt")
         out = out | (base_tilt > max_tilt_rad)
     return out
+
+
+@dataclass(frozen=True)
+class RewardInputs:
+    """What the reward terms read at one control step, (N,) each; the env fills it after physics."""
+
+    throw_error_m: torch.Tensor
+    """E (m) of each env's scored throw (meaningful where ``scored_now`` or ``thrown``)."""
+    target_r_m: torch.Tensor
+    """The commanded distance r (m)."""
+    scored_now: torch.Tensor
+    """bool: the throw was scored at this step."""
+    episode_finished: torch.Tensor
+    """bool: the stability wait after the scored throw ended at this step."""
+    thrown: torch.Tensor
+    """bool: the throw has been scored in this episode."""
+    fell: torch.Tensor
+    """bool: the robot has fallen in this episode."""
+    base_quat_w: torch.Tensor
+    """(N, 4) base orientation (w, x, y, z)."""
+
+
+Paid = Literal["at_score", "at_episode_end", "every_step"]
+
+
+@dataclass(frozen=True)
+class RewardTermSpec:
+    """One reward term: the env pays λ · ``value(inputs)``, λ the ``RewardWeights`` field ``name``."""
+
+    name: str
+    """Also the weight's field in :class:`~throwlab.tasks.throw.cfg.RewardWeights`."""
+    symbol: str
+    paid: Paid
+    """at_score: once per throw, at the step it is scored; at_episode_end: once, on the last step;
+    every_step: each 50 Hz step (the env may scale it by the control period, ``roll_reward_dt_scaled``)."""
+    value_range: str
+    value: Callable[[RewardInputs], torch.Tensor]
+
+
+def _throw_term(x: RewardInputs) -> torch.Tensor:
+    return torch.where(x.scored_now, throw_reward(x.throw_error_m, x.target_r_m), 0.0)
+
+
+def _stability_term(x: RewardInputs) -> torch.Tensor:
+    return stability_reward(x.episode_finished, x.thrown, x.fell)
+
+
+def _roll_term(x: RewardInputs) -> torch.Tensor:
+    return roll_reward(base_roll_rad(x.base_quat_w)).to(torch.float32)
+
+
+REWARD_TERMS: tuple[RewardTermSpec, ...] = (
+    RewardTermSpec("throw", "r_throw", "at_score", "[0, 1]", _throw_term),
+    RewardTermSpec("stability", "r_stab", "at_episode_end", "{0, 1}", _stability_term),
+    RewardTermSpec("roll", "r_roll", "every_step", "(-1, 0.081]", _roll_term),
+)
+"""The task's reward, in the order the env sums it."""
