@@ -122,7 +122,7 @@ def test_export_records_the_model_and_deploy_refuses_another(tmp_path):
 
 
 def test_reproduce_retires_results_of_another_actuator_model(tmp_path):
-    from throwlab.reproduce import _retire_stale
+    from throwlab.reproduce.pipeline import _retire_stale
 
     evals = tmp_path / "evals"
     evals.mkdir()
@@ -145,7 +145,7 @@ def test_reproduce_retires_results_of_another_actuator_model(tmp_path):
 
 
 def test_the_report_lists_each_result_against_the_one_it_replaced(tmp_path):
-    from throwlab.reproduce import _against_stale
+    from throwlab.reproduce.report import _against_stale
 
     stale = tmp_path / "evals" / "stale"
     stale.mkdir(parents=True)

@@ -416,6 +416,36 @@ def test_bad_readings_hold_the_pose(quad_controller, alter, kind):
     _assert_holds_home(c, robot)
 
 
+def test_the_open_finger_may_pass_its_limit_by_the_hand_margin_not_an_arm_joint(quad_export):
+    from throwlab.deploy.runtime import SafetyMonitor
+
+    contract = load_contract(quad_export[0])
+    monitor = SafetyMonitor(contract, SafetyCfg(joint_limit_margin_rad=0.1, hand_joint_limit_margin_rad=0.2))
+    names = list(contract.joint_names)
+    home = np.asarray(contract.home_joint_pos_rad, dtype=np.float64)
+    lower = {j: contract.joint_pos_limits_rad[k][0] for k, j in enumerate(names)}
+    n = len(names)
+
+    def reading(joint: str, below_rad: float) -> RobotState:
+        q = home.copy()
+        q[names.index(joint)] = lower[joint] - below_rad
+        return RobotState(
+            stamp_s=1.0,
+            joint_pos_rad=q,
+            joint_vel_rad_s=np.zeros(n),
+            base_lin_vel_b_mps=np.zeros(3),
+            projected_gravity_b=np.array([0.0, 0.0, -1.0]),
+        )
+
+    finger, arm = contract.hand_joints[0], "joint_2"
+    assert monitor.problem(reading(finger, 0.15)) is None  # the sim-to-sim run's 0.101 rad, and more
+    assert monitor.problem(reading(finger, 0.25))[0] == "joint_limit"
+    assert monitor.problem(reading(arm, 0.05)) is None
+    assert monitor.problem(reading(arm, 0.15))[0] == "joint_limit"
+    with pytest.raises(ValueError, match="margins"):
+        SafetyCfg(hand_joint_limit_margin_rad=-0.1)
+
+
 def test_policy_failures_and_write_errors_hold_the_pose(quad_export):
     out, _ = quad_export
     contract = load_contract(out)

@@ -553,9 +553,9 @@ def _draw_bench_curve(curve: list[dict[str, float]], path, bar_e: float, bar_sta
     """Held-out E (mean and sampled actions) and sampled stability against training minutes."""
     if not curve:
         return None
-    from throwlab.reproduce import _pyplot
+    from throwlab.plot import pyplot
 
-    plt = _pyplot()
+    plt = pyplot()
     minutes = [r["elapsed_s"] / 60 for r in curve]
     fig, (ax_e, ax_s) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
     ax_e.plot(minutes, [r["throw_error_m"] for r in curve], "o-", label="E, mean actions")

@@ -36,6 +36,16 @@ class RunCurves:
     label: str
 
 
+def pyplot():
+    """matplotlib.pyplot on the headless Agg backend (imported only when drawing)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def read_rows(path: Path) -> list[dict[str, float]]:
     """A run's CSV (``progress.csv``, ``eval.csv``) as numbers: True/False → 1/0, text → NaN; [] if absent."""
     if not path.exists():
@@ -120,9 +130,7 @@ def plot_runs(
     groups: dict[str, list[RunCurves]] = {}
     for run in runs:
         groups.setdefault(run.group_key, []).append(run)
-    from throwlab.reproduce import _pyplot
-
-    plt = _pyplot()
+    plt = pyplot()
     has_eval = any(r.evals for r in runs)
     panels = (
         [

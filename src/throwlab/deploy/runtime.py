@@ -197,7 +197,12 @@ class SafetyCfg:
     max_tilt_rad: float = 1.0
     """Base tilt (angle between the base z axis and up) beyond which the pose is held."""
     joint_limit_margin_rad: float = 0.1
-    """A measured joint this far beyond its range holds the pose (targets are always clipped)."""
+    """A measured body or arm joint this far beyond its range holds the pose (targets are always clipped)."""
+    hand_joint_limit_margin_rad: float = 0.2
+    """The same for the hand's joints, which the release drives onto their lower limit: in MuJoCo the
+    open finger passes it by up to 0.087 rad (100 evaluation episodes of the shipped general
+    quadruped policy) and 0.101 rad (its sim-to-sim run), where the body's and arm's joints stay
+    within 0.065 rad (docs/deploy-measurements.md)."""
     max_joint_vel_rad_s: float = 100.0
     """A joint velocity reading faster than this (rad/s) is implausible (the shipped policies' fastest
     joint reaches 31.5 rad/s, the general quadruped policy's wrist): a sensor fault, the pose is held."""
@@ -210,8 +215,9 @@ class SafetyCfg:
     one is an overrun (the "50 Hz" loop is not keeping its rate): the pose is held."""
 
     def __post_init__(self) -> None:
-        if self.max_stale_ticks < 0 or not (0 < self.max_tilt_rad <= math.pi) or self.joint_limit_margin_rad < 0:
-            raise ValueError("max_stale_ticks >= 0, 0 < max_tilt_rad <= pi and joint_limit_margin_rad >= 0 required")
+        margins = (self.joint_limit_margin_rad, self.hand_joint_limit_margin_rad)
+        if self.max_stale_ticks < 0 or not (0 < self.max_tilt_rad <= math.pi) or not all(m >= 0 for m in margins):
+            raise ValueError("max_stale_ticks >= 0, 0 < max_tilt_rad <= pi and joint limit margins >= 0 (rad) required")
         limits = (self.max_joint_vel_rad_s, self.max_base_lin_vel_mps, self.max_stamp_jump_s)
         if not all(math.isfinite(v) and v > 0 for v in limits) or not self.max_late_periods >= 1:
             raise ValueError("the plausibility limits must be finite and > 0, and max_late_periods >= 1")
@@ -302,6 +308,10 @@ class SafetyMonitor:
         self.joint_names = contract.joint_names
         self.home = np.asarray(contract.home_joint_pos_rad, dtype=np.float64)
         self.limits = np.asarray(contract.joint_pos_limits_rad, dtype=np.float64)
+        hand = np.array([j in contract.hand_joints for j in contract.joint_names], dtype=bool)
+        self.limit_margin_rad = np.where(
+            hand, self.safety.hand_joint_limit_margin_rad, self.safety.joint_limit_margin_rad
+        )
         self.faults: list[Fault] = []
         self.reset()
 
@@ -342,7 +352,7 @@ class SafetyMonitor:
                 "implausible_state",
                 f"base speed {np.linalg.norm(v):.3g} m/s beyond {self.safety.max_base_lin_vel_mps:g} m/s",
             )
-        margin = self.safety.joint_limit_margin_rad
+        margin = self.limit_margin_rad
         beyond = (q < self.limits[:, 0] - margin) | (q > self.limits[:, 1] + margin)
         if beyond.any():
             j = int(np.flatnonzero(beyond)[0])

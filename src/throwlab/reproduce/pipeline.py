@@ -1,0 +1,243 @@
+"""The reproduction's pipeline: train, evaluate (cached, stale results retired), draw, write the report; its status."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from throwlab import presets
+from throwlab import train as tr
+from throwlab.reproduce.figures import draw_figures
+from throwlab.reproduce.plan import (
+    CAPACITY_JOINTS,
+    HEATMAP_R_M,
+    PAYLOAD_KG,
+    ROBOTS,
+    SCALES,
+    Scale,
+    TrainJob,
+    _output_paths,
+    job_cfg,
+    recorded_actuator_model,
+    train_jobs,
+)
+from throwlab.reproduce.report import report_markdown
+from throwlab.robots.specs import get_robot_spec
+
+
+def _run_training(job: TrainJob, scale: Scale, runs_dir: Path, log) -> Path:
+    run = runs_dir / job.name
+    if (run / "policy.pt").exists() and (run / "metrics.json").exists():
+        return run
+    run.mkdir(parents=True, exist_ok=True)
+    # Per-iteration progress goes to the run's train.log; the terminal gets one line per job.
+    with open(run / "train.log", "a") as progress:
+        if list((run / "checkpoints").glob(tr.CHECKPOINT_GLOB)):
+            log(f"  resuming {job.name} (progress: {run / 'train.log'})")
+            metrics = tr.resume(run, out=progress)
+        else:
+            log(f"  training {job.name} (progress: {run / 'train.log'})")
+            metrics = tr.train(job_cfg(job, scale), run, out=progress)
+    log(f"  {tr.summary(metrics).splitlines()[0]}")
+    return run
+
+
+def _cached(path: Path, compute, *args, **kwargs) -> dict[str, Any]:
+    """``compute(*args, **kwargs)``, stored as JSON at ``path`` (atomically) or read back from it."""
+    if path.exists():
+        return json.loads(path.read_text())
+    data = compute(*args, **kwargs)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    tmp.replace(path)
+    return data
+
+
+def _eval_job(run: Path, scale: Scale, *, r_range=None, payload_kg: float = 0.0) -> dict[str, Any]:
+    from throwlab.evaluate import evaluate_policy
+    from throwlab.policies import load_policy
+
+    policy = load_policy(run / "policy.pt")
+    out = {}
+    for mode in ("mean", "sampled"):
+        r = evaluate_policy(
+            policy,
+            num_episodes=scale.eval_episodes,
+            seed=10_000,
+            target_r_range_m=r_range,
+            sample_actions=mode == "sampled",
+            payload_kg=payload_kg,
+        )
+        out[mode] = r.to_dict()
+    return out
+
+
+def _heatmap_job(run: Path, robot: str, scale: Scale) -> dict[str, Any]:
+    from throwlab.evaluate import angle_heatmap
+    from throwlab.policies import load_policy
+
+    return angle_heatmap(
+        load_policy(run / "policy.pt"), r_m=HEATMAP_R_M[robot], bins=scale.heatmap_bins, throws=scale.heatmap_throws
+    )
+
+
+def _capacity_job(robot: str, joints: str, scale: Scale) -> dict[str, Any]:
+    from throwlab.capacity import CapacityCfg, probe
+
+    cfg = CapacityCfg(robot=robot, joints=joints, samples=scale.capacity_samples, iterations=scale.capacity_iterations)
+    return probe(cfg).to_dict()
+
+
+def _is_stale(path: Path, robot: str, model: str) -> bool:
+    """``path`` exists but was made with another actuator model than ``model`` (unreadable: not stale,
+    the reader reports it)."""
+    if not path.exists():
+        return False
+    try:
+        return recorded_actuator_model(json.loads(path.read_text()), robot) != model
+    except (OSError, json.JSONDecodeError, AttributeError):
+        return False
+
+
+def _retire_stale(paths: list[Path], run: Path | None, robot: str, out: Path, log) -> None:
+    """Move outputs (and the run) made with another actuator model than the robot's default to
+    ``OUT/evals/stale/`` and ``OUT/runs/stale/``, so the pipeline makes them again."""
+    model = get_robot_spec(robot).actuator_model
+    moves = [(p, out / "evals" / "stale" / p.name) for p in paths if _is_stale(p, robot, model)]
+    if run is not None and _is_stale(run / "config.json", robot, model):
+        moves.append((run, out / "runs" / "stale" / run.name))
+    for src, dest in moves:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        if dest.exists():
+            dest = dest.with_name(f"{dest.stem}-{int(time.time())}{dest.suffix}")
+        src.replace(dest)
+        log(f"  {src} was made with another actuator model than {model!r}: moved to {dest}")
+
+
+def _finished(run: Path) -> bool:
+    return (run / "policy.pt").exists() and (run / "metrics.json").exists()
+
+
+def _available(run: Path, cached: Path) -> bool:
+    """An evaluation can be read (``cached``) or made (the run finished); a clone of ``results/``
+    has the evaluations but not the (uncommitted) runs."""
+    return cached.exists() or _finished(run)
+
+
+def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = True) -> Path:
+    """Run (or continue) the whole pipeline at ``scale_name``; returns the report's path.
+
+    ``train=False`` trains nothing: the runs that have finished are evaluated (or their cached
+    evaluations read, which is all a clone of ``results/`` has) and a partial ``REPORT.md`` is
+    written from them, saying which are missing.
+    """
+    if scale_name not in SCALES:
+        raise ValueError(f"unknown scale {scale_name!r}; choose one of: {', '.join(SCALES)}")
+    scale = SCALES[scale_name]
+    out = Path(out_dir)
+    runs_dir, evals_dir, fig_dir = out / "runs", out / "evals", out / "figures"
+    for d in (runs_dir, evals_dir, fig_dir):
+        d.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    jobs = train_jobs(scale)
+    if train:
+        log(f"reproduce --scale {scale.name}: {len(jobs)} training runs -> {out}")
+    else:
+        log(f"reproduce --scale {scale.name} --report-only: report from the finished runs in {runs_dir}")
+    evals: dict[str, dict] = {}
+    heat: dict[str, dict] = {}
+    payload: dict[str, dict] = {}
+    for i, job in enumerate(jobs, 1):
+        paths = _output_paths(job, scale, evals_dir)
+        robot = presets.get_preset(job.preset).robot
+        model = get_robot_spec(robot).actuator_model
+        if train:
+            _retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log)
+        elif any(_is_stale(p, robot, model) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
+            continue  # made with another actuator model: missing from this report
+        if train and not all(p.exists() for p in paths.values()):
+            log(f"[{i}/{len(jobs)}] {job.name} ({(time.perf_counter() - t0) / 60:.1f} min so far)")
+            run = _run_training(job, scale, runs_dir, log)
+        elif _available(runs_dir / job.name, paths["eval"]):
+            if train:
+                log(f"[{i}/{len(jobs)}] {job.name}: its evaluations are in {evals_dir}, not retrained")
+            run = runs_dir / job.name
+        else:
+            continue
+        r_range = presets.GENERAL_RANGE_M[robot] if job.distance_m is None else None
+        evals[job.name] = _cached(paths["eval"], _eval_job, run, scale, r_range=r_range)
+        # Right after the run, so that OUT/evals/ holds everything its policy gives when a session stops.
+        if "heatmap" in paths and _available(run, paths["heatmap"]):
+            heat[job.name] = _cached(paths["heatmap"], _heatmap_job, run, robot, scale)
+        if "payload" in paths and _available(run, paths["payload"]):
+            payload[job.name] = _cached(paths["payload"], _eval_job, run, scale, payload_kg=PAYLOAD_KG)
+        if train:
+            write_status(scale_name, out)
+    capacity = {}
+    for robot in ROBOTS:
+        for joints in CAPACITY_JOINTS:
+            path = evals_dir / f"capacity-{robot}-{joints}.json"
+            _retire_stale([path], None, robot, out, log)
+            if not path.exists():
+                log(f"  probing the throwing capacity of {robot} ({joints} joints; no policy involved)")
+            capacity[(robot, joints)] = _cached(path, _capacity_job, robot, joints, scale)
+    figures = draw_figures(scale, evals, heat, fig_dir)
+    missing = [job.name for job in jobs if job.name not in evals]
+    report = report_markdown(
+        scale, evals, heat, payload, capacity, figures, out, minutes=(time.perf_counter() - t0) / 60, missing=missing
+    )
+    path = out / "REPORT.md"
+    path.write_text(report)
+    log(f"wrote {path}" + (f" (partial: {len(missing)} of {len(jobs)} runs not finished)" if missing else ""))
+    return path
+
+
+def status_markdown(scale_name: str, out_dir: str | Path) -> str:
+    """Markdown: which training runs of the pipeline have finished and their held-out evaluation
+    (read from ``OUT/evals/``), for a pipeline that has not completed yet."""
+    scale = SCALES[scale_name]
+    out = Path(out_dir)
+    jobs = train_jobs(scale)
+    rows = []
+    for job in jobs:
+        path = out / "evals" / f"{job.name}.json"
+        robot = presets.get_preset(job.preset).robot
+        if not path.exists() or _is_stale(path, robot, get_robot_spec(robot).actuator_model):
+            continue
+        try:
+            e = json.loads(path.read_text())
+            mean, sampled = e["mean"], e["sampled"]
+            rows.append(
+                f"| {job.name} | {mean['mean_throw_error_m']:.3f} ± {mean['std_throw_error_m']:.3f} m | "
+                f"{100 * mean['stability_rate']:.1f} % | {100 * sampled['stability_rate']:.1f} % |"
+            )
+        except (json.JSONDecodeError, KeyError, TypeError):
+            rows.append(f"| {job.name} | (unreadable evaluation file {path.name}) | | |")
+    done = len(rows)
+    lines = [
+        f"# `throwlab reproduce --scale {scale.name}` — {done} of {len(jobs)} training runs finished",
+        "",
+        f"Held-out evaluation of each finished run ({scale.eval_episodes} targets, domain randomisation on),"
+        " deterministic (mean) actions and, for stability, also sampled actions, as the paper measured it."
+        " Written by the pipeline after every finished run (and by `throwlab reproduce --status`).",
+        "",
+        "| run | error, mean actions (mean ± std) | stable, mean actions | stable, sampled actions |",
+        "|---|---|---|---|",
+        *rows,
+        "",
+        f"Continue with the same command (`throwlab reproduce --scale {scale.name}`): finished runs and"
+        " evaluations are reused and an interrupted run resumes from its last checkpoint. `REPORT.md`"
+        " and `figures/` are written when every run has finished; before that,"
+        f" `throwlab reproduce --scale {scale.name} --report-only` writes them from the finished runs.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_status(scale_name: str, out_dir: str | Path) -> Path:
+    path = Path(out_dir) / "STATUS.md"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(status_markdown(scale_name, out_dir))
+    return path

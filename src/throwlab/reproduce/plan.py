@@ -1,0 +1,210 @@
+"""What the reproduction runs: its scales, its jobs and their configs and output paths, and the paper's numbers it is compared with."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from throwlab import presets
+from throwlab import train as tr
+from throwlab.robots.specs import UNRECORDED_ACTUATOR_MODEL
+
+ROBOTS = ("quadruped_arm", "humanoid")
+MODES = ("full", "arm")
+
+# The paper's numbers (Munn et al., Tables "Error for General Policies", "Stability", ablation).
+PAPER_GENERAL_ERROR_M = {
+    ("humanoid", "arm", "stable"): (1.361, 0.342),
+    ("humanoid", "full", "stable"): (0.914, 0.143),
+    ("quadruped_arm", "arm", "all"): (0.740, 0.014),
+    ("quadruped_arm", "full", "all"): (0.550, 0.013),
+    ("quadruped_arm", "full", "stable"): (1.092, 0.066),
+}
+PAPER_STABILITY_PCT = {
+    ("humanoid", "general"): (84.2, 5.89),
+    ("quadruped_arm", "general"): (81.8, 3.4),
+    ("humanoid", 4.0): (98.1, 1.7),
+    ("humanoid", 8.0): (29.0, 38.1),
+    ("humanoid", 12.0): (48.3, 48.0),
+    ("humanoid", 16.0): (79.1, 18.9),
+    ("quadruped_arm", 3.0): (91.1, 1.7),
+    ("quadruped_arm", 14.0): (88.6, 4.7),
+    ("quadruped_arm", 25.0): (66.1, 1.5),
+    ("quadruped_arm", 35.0): (10.0, 11.7),
+}
+PAPER_ABLATION_PCT = {"projectile_prediction": (55.2, 84.2), "sparse_stability_reward": (1.0, -3.7)}
+PAPER_FULL_WINS_SHARE = 0.99
+HEATMAP_R_M = {"humanoid": 5.0, "quadruped_arm": 8.0}
+CAPACITY_JOINTS = ("arm", "full")
+PAYLOAD_KG = 1.25
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scale:
+    name: str
+    iterations: int | None
+    """PPO iterations per run (None: the preset's)."""
+    num_envs: int | None
+    seeds: tuple[int, ...]
+    distances_m: dict[str, tuple[float, ...]]
+    eval_episodes: int
+    heatmap_bins: tuple[int, int]
+    """(φ bins, θ̃ bins) of the polar heat map."""
+    heatmap_throws: int
+    paper: bool = False
+    tiny_network: bool = False
+    """Smoke only: a small network and short rollouts so the whole pipeline runs in minutes."""
+    capacity_samples: int = 256
+    capacity_iterations: int = 30
+    """CEM budget of the throwing-capacity probe (:mod:`throwlab.capacity`), per robot and joint set."""
+
+
+SCALES = {
+    "smoke": Scale(
+        name="smoke",
+        iterations=2,
+        num_envs=16,
+        seeds=(0,),
+        distances_m={"quadruped_arm": (3.0,), "humanoid": (4.0,)},
+        eval_episodes=8,
+        heatmap_bins=(4, 2),
+        heatmap_throws=1,
+        tiny_network=True,
+        capacity_samples=8,
+        capacity_iterations=1,
+    ),
+    "cpu": Scale(
+        name="cpu",
+        iterations=None,
+        num_envs=None,
+        seeds=(0, 1),
+        distances_m={
+            "quadruped_arm": presets.PAPER_DISTANCES_M["quadruped_arm"],
+            "humanoid": presets.PAPER_DISTANCES_M["humanoid"],
+        },
+        eval_episodes=500,
+        heatmap_bins=(12, 4),
+        heatmap_throws=3,
+    ),
+    "paper": Scale(
+        name="paper",
+        iterations=None,
+        num_envs=None,
+        seeds=(0, 1, 2, 3, 4),
+        distances_m={
+            "quadruped_arm": presets.PAPER_DISTANCES_M["quadruped_arm"],
+            "humanoid": presets.PAPER_DISTANCES_M["humanoid"],
+        },
+        eval_episodes=1000,
+        heatmap_bins=(24, 8),
+        heatmap_throws=3,
+        paper=True,
+    ),
+}
+
+
+@dataclass(frozen=True)
+class TrainJob:
+    name: str
+    preset: str
+    distance_m: float | None
+    seed: int
+    variant: str = "default"
+    """``default``, ``simulated_flight`` (reward after the real flight) or ``dense_stability`` /
+    ``no_stability_reward`` (ablations)."""
+
+
+def train_jobs(scale: Scale) -> list[TrainJob]:
+    """Every training run of the pipeline, in the order they run.
+
+    Ordered so that a partly finished reproduction already fills whole tables: each robot's
+    shortest distance and the general policies (general table, stability table, heat maps,
+    payload) first, with every seed; then, one seed at a time, the ablations and the longer
+    distances of the sweep, so that every cell has a first seed before any has its second. A
+    finished run is found by its name, so the order can change without losing runs.
+    """
+
+    def distance_jobs(robot: str, d: float, seeds: tuple[int, ...]) -> list[TrainJob]:
+        return [
+            TrainJob(f"{robot}-distance{d:g}-{mode}-s{seed}", f"{robot}-distance-{mode}", d, seed)
+            for mode in MODES
+            for seed in seeds
+        ]
+
+    jobs = []
+    for robot in ROBOTS:
+        jobs += distance_jobs(robot, scale.distances_m[robot][0], scale.seeds)
+        for mode in MODES:
+            for seed in scale.seeds:
+                jobs.append(TrainJob(f"{robot}-general-{mode}-s{seed}", f"{robot}-general-{mode}", None, seed))
+    for seed in scale.seeds:
+        # Ablations on the general humanoid policy, as the paper's (its default is the general run above).
+        for variant in ("simulated_flight", "no_stability_reward"):
+            jobs.append(
+                TrainJob(f"humanoid-general-full-{variant}-s{seed}", "humanoid-general-full", None, seed, variant)
+            )
+        for robot in ROBOTS:
+            for d in scale.distances_m[robot][1:]:
+                jobs += distance_jobs(robot, d, (seed,))
+    return jobs
+
+
+def _has_heatmap(job: TrainJob) -> bool:
+    """A general policy (not an ablation) gets the polar heat map."""
+    return job.distance_m is None and job.variant == "default"
+
+
+def _has_payload(job: TrainJob, scale: Scale) -> bool:
+    """The humanoid's shortest full-body distance gets the payload evaluation."""
+    return job.preset == "humanoid-distance-full" and job.distance_m == scale.distances_m["humanoid"][0]
+
+
+def _output_paths(job: TrainJob, scale: Scale, evals_dir: Path) -> dict[str, Path]:
+    """The evaluation files the pipeline makes from ``job``'s policy, by kind: its held-out
+    evaluation (``"eval"``) and, where it has them, its heat map (``"heatmap"``) and payload
+    evaluation (``"payload"``). When all exist the run itself is not needed (a clone of
+    ``results/`` has no runs)."""
+    paths = {"eval": evals_dir / f"{job.name}.json"}
+    if _has_heatmap(job):
+        paths["heatmap"] = evals_dir / f"heatmap-{job.name}.json"
+    if _has_payload(job, scale):
+        paths["payload"] = evals_dir / f"payload-{job.name}.json"
+    return paths
+
+
+def job_cfg(job: TrainJob, scale: Scale) -> tr.TrainCfg:
+    cfg = presets.make_preset(
+        job.preset,
+        distance_m=job.distance_m,
+        paper=scale.paper,
+        num_envs=scale.num_envs,
+        max_iterations=scale.iterations,
+        seed=job.seed,
+        # The reproduction keeps the paper's method for every run: its PPO exploration (std 0.5,
+        # KL 0.01) and its observations and rewards (no ballistic guidance, docs/efficiency.md).
+        cpu_exploration=False,
+        efficiency_changes=False,
+    )
+    if scale.tiny_network:
+        cfg = dataclasses.replace(
+            cfg, ppo=dataclasses.replace(cfg.ppo, hidden_dims=(32, 32), num_steps_per_env=8, num_mini_batches=2)
+        )
+    env = cfg.env
+    if job.variant == "simulated_flight":
+        env = dataclasses.replace(env, throw_eval="simulated")
+    elif job.variant == "no_stability_reward":
+        w = env.resolved_rewards
+        env = dataclasses.replace(env, rewards=dataclasses.replace(w, stability=0.0))
+    return dataclasses.replace(cfg, env=env)
+
+
+def recorded_actuator_model(data: dict[str, Any], robot: str) -> str | None:
+    """The actuator model an evaluation, heat map or capacity file (or a run's ``config.json``) was
+    made with; a file from before models were recorded has the robot's unrecorded model (None for
+    the quadruped's retired arm)."""
+    for part in (data, data.get("mean"), data.get("env")):
+        if isinstance(part, dict) and part.get("actuator_model"):
+            return str(part["actuator_model"])
+    return UNRECORDED_ACTUATOR_MODEL[robot]

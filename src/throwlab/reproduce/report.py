@@ -1,0 +1,316 @@
+"""The text of ``REPORT.md``: tables of the evaluations next to the paper's numbers, and what differs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from throwlab import presets
+from throwlab import train as tr
+from throwlab.reproduce.plan import (
+    HEATMAP_R_M,
+    MODES,
+    PAPER_ABLATION_PCT,
+    PAPER_FULL_WINS_SHARE,
+    PAPER_GENERAL_ERROR_M,
+    PAPER_STABILITY_PCT,
+    PAYLOAD_KG,
+    ROBOTS,
+    SCALES,
+    Scale,
+    TrainJob,
+    job_cfg,
+    recorded_actuator_model,
+)
+from throwlab.reproduce.stats import (
+    fmt,
+    full_beats_arm,
+    full_minus_arm,
+    full_wins_share,
+    mean_std,
+    seed_values,
+    stable_error,
+)
+from throwlab.robots.specs import get_robot_spec
+
+
+def report_markdown(
+    scale: Scale, evals, heat, payload, capacity, figures, out: Path, *, minutes: float, missing: list[str] = ()
+) -> str:
+    seeds = len(scale.seeds)
+    command = f"throwlab reproduce --scale {scale.name} --out {out}"
+    lines = [f"# throwlab reproduction of Munn et al. — scale `{scale.name}`", ""]
+    if missing:
+        total = len(missing) + len(evals)
+        lines += [
+            f"**Partial report: {len(evals)} of {total} training runs have finished.** A cell marked – (or a "
+            "mean without a ± over seeds) waits for its runs; figures show the finished ones. Not finished yet: "
+            + ", ".join(f"`{name}`" for name in missing)
+            + f". `{command}` continues the pipeline (finished runs are reused) and rewrites this report "
+            f"when every run is done; `{command} --report-only` redraws it from the finished runs.",
+            "",
+        ]
+    lines += [
+        f"Made by `{command}{' --report-only' if missing else ''}` ({minutes:.1f} min for this invocation; "
+        f"jobs already done were reused). Seeds {list(scale.seeds)}; every evaluation {scale.eval_episodes} "
+        "held-out targets (seed 10000), domain randomisation on; E with the policy's mean actions, stability "
+        "with sampled actions (the paper's protocol). Actuator models: "
+        + ", ".join(f"{robot} `{get_robot_spec(robot).actuator_model}`" for robot in ROBOTS)
+        + " (the paper's simulated drives; see `docs/actuators.md`).",
+        "",
+    ]
+    if scale.name == "smoke":
+        lines += ["**Smoke scale: 2 iterations per run — these numbers only show the pipeline works.**", ""]
+    lines += ["## Distance task", "", f"![distance error](figures/{figures['distance_error']})", ""]
+    lines += [
+        "Release speed: the ball's speed when the gripper lets go (mean over throws and seeds); a drag-free "
+        "throw released at ground level needs at least √(g·r) to reach r (≈ 5.4 m/s at 3 m, 11.7 m/s at 14 m, "
+        "18.5 m/s at 35 m), a little less from the hand's height.",
+        "",
+        '"Full < arm, per seed": in each seed, whether the full-body policy is more accurate than the arm-only '
+        "policy of the same seed (the paper's claim), with both errors.",
+        "",
+        "| robot | distance (m) | E full (m) | E arm (m) | full < arm, per seed | release speed full / arm (m/s) "
+        "| stable full (ours) | stable full (paper) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for robot in ROBOTS:
+        for d in scale.distances_m[robot]:
+            full, arm = f"{robot}-distance{d:g}-full", f"{robot}-distance{d:g}-arm"
+            ef = mean_std(seed_values(evals, full, scale, "mean_throw_error_m"))
+            ea = mean_std(seed_values(evals, arm, scale, "mean_throw_error_m"))
+            vf = mean_std(seed_values(evals, full, scale, "mean_release_speed_mps"))[0]
+            va = mean_std(seed_values(evals, arm, scale, "mean_release_speed_mps"))[0]
+            st = mean_std([100 * v for v in seed_values(evals, full, scale, "stability_rate", "sampled")])
+            paper = PAPER_STABILITY_PCT.get((robot, d))
+            speeds = " / ".join("–" if v != v else f"{v:.1f}" for v in (vf, va))
+            lines.append(
+                f"| {robot} | {d:g} | {fmt(*ef)} | {fmt(*ea)} | {full_beats_arm(evals, full, arm, scale)} | "
+                f"{speeds} | {fmt(*st, digits=1, unit=' %')} | "
+                + (f"{paper[0]} ± {paper[1]} %" if paper else "–")
+                + " |"
+            )
+    lines += ["", "## General task", ""]
+    lines += [
+        '"E stable policies": the mean over the seeds whose policy is stable (≥ 90 % with sampled actions); '
+        'the paper\'s "(Stable)" rows. General targets: quadruped 3–8 m, humanoid 1–5 m.',
+        "",
+    ]
+    lines += [
+        "| robot | body | E all throws (m) | E stable policies (m) | stable (ours) | paper E (m) | paper stable |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for robot in ROBOTS:
+        for mode in MODES:
+            prefix = f"{robot}-general-{mode}"
+            e_all = mean_std(seed_values(evals, prefix, scale, "mean_throw_error_m"))
+            e_st = mean_std(stable_error(evals, prefix, scale))
+            st = mean_std([100 * v for v in seed_values(evals, prefix, scale, "stability_rate", "sampled")])
+            paper = [f"{k[2]}: {v[0]} ± {v[1]}" for k, v in PAPER_GENERAL_ERROR_M.items() if k[:2] == (robot, mode)]
+            ps = PAPER_STABILITY_PCT[(robot, "general")] if mode == "full" else None
+            lines.append(
+                f"| {robot} | {mode} | {fmt(*e_all)} | {fmt(*e_st)} | {fmt(*st, digits=1, unit=' %')} | "
+                f"{'; '.join(paper) or 'na'} | " + (f"{ps[0]} ± {ps[1]} %" if ps else "–") + " |"
+            )
+    lines += ["", "## Full body − arm only over throwing angles (general policies)", ""]
+    for robot in ROBOTS:
+        key = f"polar_{robot}"
+        if key in figures:
+            lines.append(f"![{robot}](figures/{figures[key]})")
+    lines.append("")
+    n_phi, n_theta = scale.heatmap_bins
+    for robot, (diff, pairs) in full_minus_arm(scale, heat).items():
+        lines.append(
+            f"- {robot}, r = {HEATMAP_R_M[robot]:g} m: the full body is more accurate at "
+            f"**{100 * full_wins_share(diff):.0f} %** of the {n_phi} × {n_theta} (φ, θ̃) bins "
+            f"({scale.heatmap_throws} throws per bin, mean over {pairs} full/arm seed pair(s)); "
+            f"mean E_full − E_arm {float(diff.mean()):+.3f} m."
+        )
+    lines.append(f"- The paper: full body more accurate at > {100 * PAPER_FULL_WINS_SHARE:.0f} % of angles.")
+    lines += ["", "## Ablations (general humanoid, full body)", ""]
+    lines += [
+        "| variant | E (m) | stable | ours: E / stability improvement of the default | paper: accuracy / stability improvement of the default |",
+        "|---|---|---|---|---|",
+    ]
+    e_def = mean_std(seed_values(evals, "humanoid-general-full", scale, "mean_throw_error_m"))[0]
+    s_def = mean_std(
+        [100 * v for v in seed_values(evals, "humanoid-general-full", scale, "stability_rate", "sampled")]
+    )[0]
+    for variant, label, paper_key in (
+        ("", "default (projectile prediction, sparse stability reward)", None),
+        ("-simulated_flight", "reward after the simulated flight", "projectile_prediction"),
+        ("-no_stability_reward", "no stability reward", "sparse_stability_reward"),
+    ):
+        prefix = f"humanoid-general-full{variant}"
+        e = mean_std(seed_values(evals, prefix, scale, "mean_throw_error_m"))
+        st = mean_std([100 * v for v in seed_values(evals, prefix, scale, "stability_rate", "sampled")])
+        p = PAPER_ABLATION_PCT.get(paper_key) if paper_key else None
+        ours = "–"
+        if paper_key and e[0] == e[0] and e_def == e_def and e[0] > 0:
+            ours = f"{100 * (e[0] - e_def) / e[0]:+.1f} % / {s_def - st[0]:+.1f} pp"
+        lines.append(
+            f"| {label} | {fmt(*e)} | {fmt(*st, digits=1, unit=' %')} | {ours} | "
+            + (f"+{p[0]} % / {p[1]:+} %" if p else "–")
+            + " |"
+        )
+    lines += [
+        "",
+        f"## Payload: humanoid distance {scale.distances_m['humanoid'][0]:g} m, full body, +{PAYLOAD_KG} kg on the torso",
+        "",
+    ]
+    lines += ["| | E (m) | stable |", "|---|---|---|"]
+    d0 = scale.distances_m["humanoid"][0]
+    base = f"humanoid-distance{d0:g}-full"
+    e0 = mean_std(seed_values(evals, base, scale, "mean_throw_error_m"))
+    s0 = mean_std([100 * v for v in seed_values(evals, base, scale, "stability_rate", "sampled")])
+    pe = mean_std(
+        [payload[f"{base}-s{s}"]["mean"]["mean_throw_error_m"] for s in scale.seeds if f"{base}-s{s}" in payload]
+    )
+    ps = mean_std(
+        [100 * payload[f"{base}-s{s}"]["sampled"]["stability_rate"] for s in scale.seeds if f"{base}-s{s}" in payload]
+    )
+    lines.append(f"| no payload | {fmt(*e0)} | {fmt(*s0, digits=1, unit=' %')} |")
+    lines.append(f"| +{PAYLOAD_KG} kg | {fmt(*pe)} | {fmt(*ps, digits=1, unit=' %')} |")
+    dr_mass = job_cfg(TrainJob(base, "humanoid-distance-full", d0, 0), scale).env.domain_randomization.base_mass_kg
+    lines += [
+        "",
+        "The paper tested the payload on the real humanoid only, without numbers: with it the robot "
+        '"remained stable and achieved comparable accuracy" (at 4 m without payload: 0.80 m average error over '
+        "5 trials, 0.06 m best, all stable). Here the same policies are evaluated in simulation with the payload "
+        f"added to the torso's mass (training randomised it by ±{dr_mass:g} kg only).",
+    ]
+    lines += ["", f"({seeds} seed(s) per cell; ± is the std over seeds.)", ""]
+    lines += _differences(scale, capacity)
+    lines += _against_stale(evals, capacity, out)
+    return "\n".join(lines) + "\n"
+
+
+def _against_stale(evals, capacity, out: Path) -> list[str]:
+    """The report's last section: each result against the one it replaced (``OUT/evals/stale/``,
+    made with another actuator model), for the runs and probes that have been made again."""
+    stale_dir = out / "evals" / "stale"
+    rows = []
+    for path in sorted(stale_dir.glob("*.json")) if stale_dir.is_dir() else []:
+        name = path.stem
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            continue
+        kind, _, rest = (
+            name.partition("-") if name.startswith(("capacity-", "heatmap-", "payload-")) else ("", "", name)
+        )
+        robot = rest.split("-")[0]
+        if robot not in ROBOTS or kind in ("heatmap", "payload"):
+            continue  # heat maps and payload evaluations are compared in their own sections
+        was = recorded_actuator_model(old, robot) or "retired (10 / 12 rad/s arm)"
+        if name in evals and "mean" in old:
+            new, old = evals[name]["mean"], old["mean"]
+            rows.append(
+                f"| {name} | {was} | {old['mean_throw_error_m']:.3f} → **{new['mean_throw_error_m']:.3f}** m | "
+                f"{old['mean_release_speed_mps']:.1f} → {new['mean_release_speed_mps']:.1f} m/s |"
+            )
+        elif name.startswith("capacity-"):
+            joints = name.rsplit("-", 1)[1]
+            new = capacity.get((robot, joints))
+            if new and "best_distance_m" in old:
+                rows.append(
+                    f"| {name} (probe reach) | {was} | {old['best_distance_m']:.1f} → **{new['best_distance_m']:.1f}** m | "
+                    f"{old['speed_at_best_mps']:.1f} → {new['speed_at_best_mps']:.1f} m/s |"
+                )
+    if not rows:
+        return []
+    return [
+        "## Against the results these replace",
+        "",
+        "Each result made again with the current actuator models, against the one it replaced (kept in "
+        "`evals/stale/`): held-out E with mean actions (capacity probes: their reach), and the release speed.",
+        "",
+        "| run | replaced model | E (m) | release speed |",
+        "|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
+
+def _capacity_line(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) -> str:
+    """The report's bullet on what the robot models can reach at all (the CEM swing probe)."""
+    parts, beyond, within = [], [], []
+
+    def still_improving(result: dict[str, Any]) -> str:
+        history = result["best_per_iteration_m"]
+        gain = history[-1] - history[max(0, len(history) - 6)]
+        return ", still improving at the last iteration" if history[-1] > 0 and gain > 0.01 * history[-1] else ""
+
+    for robot in ROBOTS:
+        arm, full = capacity[(robot, "arm")], capacity[(robot, "full")]
+        parts.append(
+            f"{robot} {arm['best_distance_m']:.1f} m with the arm alone (ball {arm['speed_at_best_mps']:.1f} m/s"
+            f"{still_improving(arm)}), {full['best_distance_m']:.1f} m swinging every joint (ball "
+            f"{full['speed_at_best_mps']:.1f} m/s{still_improving(full)})"
+        )
+        reach = max(arm["best_distance_m"], full["best_distance_m"])
+        far = [f"{d:g}" for d in scale.distances_m[robot] if d > reach]
+        near = [f"{d:g}" for d in scale.distances_m[robot] if d <= reach]
+        if far:
+            beyond.append(f"{robot} {', '.join(far)} m")
+        if near:
+            within.append(f"{robot} {', '.join(near)} m")
+    probe = capacity[(ROBOTS[0], "full")]["config"]
+    budget = f"{probe['samples']} × {probe['iterations']}"
+    text = (
+        "- **What the robot models can reach at all.** Without any policy: the farthest ground distance a "
+        "drag-free release would reach during an open-loop full-effort swing (wind-up, then each joint's target "
+        f"jumps after its own delay; body joints within ±{probe['body_amplitude_rad']:g} rad of home; the robot "
+        f"must still stand {probe['settle_s']:g} s after the swing), searched by CEM ({budget} swings, "
+        "`throwlab capacity --robot R --joints arm|full`): " + "; ".join(parts) + ". This is a lower bound on "
+        "what each model can do (a better swing may exist), measured with the training's simulator and actuators."
+    )
+    if within:
+        text += (
+            " Targets the probe did reach: " + "; ".join(within) + ". There the model can throw that far (its "
+            "whole body at least; an open-loop swing, no feedback), so a large error at those distances is the "
+            "training's."
+        )
+    if beyond:
+        text += (
+            " The probe found no swing reaching " + "; ".join(beyond) + ": these targets may be beyond our models "
+            "altogether (a 35 m throw needs ≥ √(g·35 m) ≈ 18.5 m/s at release, a 16 m throw ≥ 12.5 m/s), so part "
+            "of the error there may be the model's, not the training's."
+        )
+    return text
+
+
+def _differences(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) -> list[str]:
+    """The report's closing section: how this scale's setup differs from the paper's, in numbers."""
+    ours = job_cfg(TrainJob("x", "quadruped_arm-distance-full", 3.0, 0), scale)
+    paper = presets.make_preset("quadruped_arm-distance-full", distance_m=3.0, paper=True, cpu_exploration=False)
+
+    def samples(cfg: tr.TrainCfg) -> int:
+        return cfg.max_iterations * cfg.env.num_envs * cfg.ppo.num_steps_per_env
+
+    ratio = samples(paper) / samples(ours)
+    lines = [
+        "## Where and why these numbers differ from the paper's",
+        "",
+        f"- **Training budget.** Each run here: {ours.max_iterations} PPO iterations × {ours.env.num_envs} envs × "
+        f"{ours.ppo.num_steps_per_env} steps = {samples(ours) / 1e6:.2f} M env steps; the paper's: "
+        f"{paper.max_iterations} × {paper.env.num_envs} × {paper.ppo.num_steps_per_env} = "
+        f"{samples(paper) / 1e6:.0f} M, {ratio:.0f}× more; {ours.ppo.num_learning_epochs} learning epochs per "
+        f"iteration (the paper's {paper.ppo.num_learning_epochs}); {len(SCALES['paper'].seeds)} seeds in the "
+        f"paper, {len(scale.seeds)} here. The adaptive curriculum ramps every unfinished run to its final difficulty over the "
+        "last 100 iterations, so a run that had too few iterations to learn a long throw ends at the target "
+        "distance (or the widest range) with the error of a throw it never mastered.",
+        "- **Robots.** The quadruped is ANYmal C (MuJoCo Menagerie) with the Kinova Gen3 6-DoF arm's public "
+        "kinematics, inertias and efforts and a modelled three-finger gripper; the humanoid is a documented "
+        'plausible model of the unpublished 12-DoF "Chuck" (see `src/throwlab/robots/`). Neither is the paper\'s '
+        "exact robot, so release speeds and reachable distances differ. Their actuators follow the paper's "
+        "simulated ones (the quadruped's arm torque-limited at 39 / 9 N·m with no speed cap, as Isaac Lab's "
+        "implicit actuator; DC motors elsewhere); where they differ is in `docs/actuators.md`.",
+        _capacity_line(scale, capacity),
+        "- **Simulator.** MuJoCo (CPU, `mujoco.batch`) instead of Isaac Lab / PhysX; the contact and gripper "
+        "release models differ.",
+        "- **Seeds.** ± is the std over seeds as in the paper, but over fewer seeds it is a rough estimate.",
+        "",
+    ]
+    return lines
