@@ -33,6 +33,7 @@ HEAVY = {
         "bench_env_warp",
     ],
     "throwlab.render": ["render_home"],
+    "throwlab.heatmap": ["compare_heatmaps"],
 }
 
 

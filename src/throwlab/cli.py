@@ -13,23 +13,12 @@ from typing import Literal  # noqa: E402
 
 import tyro  # noqa: E402
 
+from throwlab.config_check import check_writable_dir  # noqa: E402
+from throwlab.heatmap import HeatmapCfg  # noqa: E402  (light: the work's imports are lazy)
 from throwlab.options import TrainOptions  # noqa: E402  (light: no torch)
 from throwlab.tune import TuneCfg  # noqa: E402  (light: imports optuna lazily)
 
 RobotName = Literal["quadruped_arm", "humanoid"]
-
-
-def writable_dir(path: str) -> None:
-    """Create ``path`` and check that files can be written there, before any long work starts."""
-    import tempfile
-    from pathlib import Path
-
-    try:
-        Path(path).mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=path):
-            pass
-    except OSError as err:
-        raise ValueError(f"cannot write into {path}: {err.strerror or err}") from None
 
 
 def parse_target(text: str) -> tuple[float, float, float]:
@@ -237,60 +226,14 @@ class Train(TrainOptions):
         print(tr.summary(metrics))
 
 
-@dataclass(kw_only=True)
-class Heatmap:
+@dataclass(frozen=True, kw_only=True)
+class Heatmap(HeatmapCfg):
     """Full body − arm only over throwing angles: both policies on an (φ, θ̃) grid at one radius, polar PNG + JSON."""
 
-    full: str
-    """The full-body policy: a shipped policy name or a policy.pt path."""
-    arm: str
-    """The arm-only policy of the same robot."""
-    r: float | None = None
-    """Target distance (m); default: the paper's heat-map radius (5 m humanoid, 8 m quadruped)."""
-    bins: tuple[int, int] = (12, 4)
-    """Bins in azimuth φ and in θ̃ (the cosine of the polar angle)."""
-    throws: int = 3
-    """Throws per bin (the paper: 3), with domain randomisation on and mean actions."""
-    seed: int = 10_000
-    out: str = "heatmap"
-    """Output directory: heatmap-full.json, heatmap-arm.json, polar_diff.png."""
-
     def run(self) -> None:
-        import json
-        from pathlib import Path
+        from throwlab.heatmap import compare_heatmaps
 
-        import numpy as np
-
-        from throwlab.evaluate import angle_heatmap
-        from throwlab.policies import load_policy
-        from throwlab.reproduce import HEATMAP_R_M, draw_polar_diff, full_wins_share
-
-        if min(self.bins) < 1 or self.throws < 1 or (self.r is not None and not self.r > 0):
-            raise ValueError(f"heatmap needs bins and throws >= 1 and r > 0; got {self.bins}, {self.throws}, {self.r}")
-        writable_dir(self.out)
-        full, arm = load_policy(self.full), load_policy(self.arm)
-        robots = (full.env_cfg.robot, arm.env_cfg.robot)
-        if robots[0] != robots[1]:
-            raise ValueError(f"--full and --arm must be policies of the same robot; got {robots[0]} and {robots[1]}")
-        for name, policy, mode in ((self.full, full, "full"), (self.arm, arm, "arm")):
-            if policy.env_cfg.body_mode != mode:
-                raise ValueError(f"--{mode} needs a {mode}-body policy; {name} is {policy.env_cfg.body_mode}")
-        r_m = HEATMAP_R_M[robots[0]] if self.r is None else self.r
-        out = Path(self.out)
-        out.mkdir(parents=True, exist_ok=True)
-        n = self.bins[0] * self.bins[1] * self.throws
-        maps = {}
-        for mode, policy in (("full", full), ("arm", arm)):
-            print(f"{mode}: {n} throws at r = {r_m:g} m ({self.bins[0]} × {self.bins[1]} bins × {self.throws})")
-            maps[mode] = angle_heatmap(policy, r_m=r_m, bins=self.bins, throws=self.throws, seed=self.seed)
-            (out / f"heatmap-{mode}.json").write_text(json.dumps(maps[mode], indent=1) + "\n")
-        diff = np.array(maps["full"]["mean_error_m"]) - np.array(maps["arm"]["mean_error_m"])
-        png = draw_polar_diff(diff, f"{robots[0]}, r = {r_m:g} m", out / "polar_diff.png")
-        print(
-            f"full body more accurate at {100 * full_wins_share(diff):.0f} % of the {diff.size} bins; "
-            f"mean E full {np.mean(maps['full']['mean_error_m']):.3f} m, arm {np.mean(maps['arm']['mean_error_m']):.3f} m"
-            f"\nwrote {out / 'heatmap-full.json'}, {out / 'heatmap-arm.json'}, {png}"
-        )
+        print(compare_heatmaps(self))
 
 
 @dataclass(kw_only=True)
@@ -321,7 +264,7 @@ class Play:
         if self.viewer:
             open_viewer(self.policy, seed=self.seed, distance_m=self.distance)
             return
-        writable_dir(str(Path(self.video or self.out).resolve().parent))
+        check_writable_dir(str(Path(self.video or self.out).resolve().parent))
         out = record_throw(
             self.policy,
             self.video or self.out,
@@ -378,7 +321,7 @@ class Eval(ActuatorOverride):
         if self.episodes < 1:
             raise ValueError("episodes must be >= 1")
         if self.out:
-            writable_dir(self.out)
+            check_writable_dir(self.out)
         policy = on_actuator_model(
             load_policy(self.policy), self.actuator_model, allow_mismatch=self.allow_actuator_mismatch
         )
@@ -521,7 +464,7 @@ class Export:
     def run(self) -> None:
         from throwlab.export import export_policy
 
-        writable_dir(self.out)
+        check_writable_dir(self.out)
         result = export_policy(self.policy, self.out)
         c = result.contract
         print(
@@ -650,7 +593,7 @@ class Plot:
     def run(self) -> None:
         from throwlab.plot import plot_runs
 
-        writable_dir(os.path.dirname(os.path.abspath(self.out)))
+        check_writable_dir(os.path.dirname(os.path.abspath(self.out)))
         path, summary = plot_runs(list(self.runs), self.out, x=self.x, title=self.title)
         print(summary)
         print(f"wrote {path}")
@@ -703,7 +646,7 @@ class Capacity:
         from throwlab.capacity import CapacityCfg, probe
 
         if self.out:
-            writable_dir(str(Path(self.out).resolve().parent))
+            check_writable_dir(str(Path(self.out).resolve().parent))
         cfg = CapacityCfg(
             robot=self.robot,
             actuator_model=self.actuator_model,

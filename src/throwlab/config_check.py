@@ -11,6 +11,7 @@ import dataclasses
 import math
 import types
 import typing
+from pathlib import Path
 from typing import Any, Literal, Union
 
 
@@ -133,3 +134,15 @@ def check_unit_interval(name: str, value: float) -> None:
 def check_wait(wait_s: float) -> None:
     if not 0.0 <= wait_s <= 2.0 + 1e-9:
         raise ValueError(f"stability wait must lie in [0, 2] s, got {wait_s}")
+
+
+def check_writable_dir(path: str | Path) -> None:
+    """Create ``path`` and check that files can be written there, before any long work starts."""
+    import tempfile
+
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as err:
+        raise ValueError(f"cannot write into {path}: {err.strerror or err}") from None
