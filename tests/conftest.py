@@ -26,14 +26,13 @@ HEAVY = {
     "throwlab.bench": [
         "bench_sim",
         "bench_env",
-        "bench_train",
-        "bench_train_general",
         "bench_deploy",
         "bench_parity",
         "bench_env_warp",
     ],
     "throwlab.render": ["render_home"],
     "throwlab.heatmap": ["compare_heatmaps"],
+    "throwlab.bench_train": ["bench_train", "bench_train_general"],
 }
 
 

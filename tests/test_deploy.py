@@ -14,7 +14,9 @@ from tensordict import TensorDict
 
 from throwlab.deploy import SafetyCfg, ThrowController, load_contract, load_exported, run_loop
 from throwlab.deploy.contract import PolicyContract
-from throwlab.deploy.runtime import OnnxPolicy, RobotState, tilt_rad
+from throwlab.deploy.robot import RobotState
+from throwlab.deploy.runtime import OnnxPolicy
+from throwlab.deploy.safety import tilt_rad
 from throwlab.export import _onnx_wrapper, export_policy
 from throwlab.policies import Policy, build_actor, load_policy
 from throwlab.sim2sim.mujoco_robot import MujocoRobot
@@ -417,7 +419,7 @@ def test_bad_readings_hold_the_pose(quad_controller, alter, kind):
 
 
 def test_the_open_finger_may_pass_its_limit_by_the_hand_margin_not_an_arm_joint(quad_export):
-    from throwlab.deploy.runtime import SafetyMonitor
+    from throwlab.deploy.safety import SafetyMonitor
 
     contract = load_contract(quad_export[0])
     monitor = SafetyMonitor(contract, SafetyCfg(joint_limit_margin_rad=0.1, hand_joint_limit_margin_rad=0.2))

@@ -14,11 +14,10 @@ from typing import Literal  # noqa: E402
 import tyro  # noqa: E402
 
 from throwlab.config_check import check_writable_dir  # noqa: E402
+from throwlab.eval_files import EvalRunCfg  # noqa: E402  (light: the work's imports are lazy)
 from throwlab.heatmap import HeatmapCfg  # noqa: E402  (light: the work's imports are lazy)
-from throwlab.options import TrainOptions  # noqa: E402  (light: no torch)
+from throwlab.options import BenchTrainOptions, RobotName, TrainOptions  # noqa: E402  (light: no torch)
 from throwlab.tune import TuneCfg  # noqa: E402  (light: imports optuna lazily)
-
-RobotName = Literal["quadruped_arm", "humanoid"]
 
 
 def parse_target(text: str) -> tuple[float, float, float]:
@@ -131,75 +130,14 @@ class BenchParity:
 
 
 @dataclass(kw_only=True)
-class BenchTrain:
+class BenchTrain(BenchTrainOptions):
     """Minutes and env steps until a run first meets its bar: the default 4 m run 0.3 m with >= 90 %
     stable, or (--task general) the robot's general preset the paper's E on its general range."""
 
-    task: Literal["distance", "general"] = "distance"
-    """distance: PRESET (default the 4 m quadruped run); general: ROBOT's general full-body preset,
-    held-out E on the paper's range (quadruped 3–8 m, humanoid 1–5 m), stability with sampled actions."""
-    robot: RobotName = "quadruped_arm"
-    """--task general: the robot."""
-    preset: str = "quadruped_arm-distance-full"
-    """--task distance: the preset."""
-    throw_error: float | None = None
-    """Target mean throw error (m) (default: 0.3; general: quadruped 0.55, humanoid 0.90)."""
-    stability: float | None = None
-    """Target share of stable episodes (default: 0.9; general, sampled actions: quadruped 0.90, humanoid 0.85)."""
-    max_iterations: int | None = None
-    """Iterations of the run (default: the preset's, 200; general: 1500); not reached by then is reported as such."""
-    minutes: float = 60.0
-    """--task general: the training budget (min, evaluations excluded)."""
-    continue_after_bar: bool = False
-    """--task general: record when the bar is first met and train on to the budget (a finished policy)."""
-    threads: int = 0
-    """--task general: physics and PPO-update threads (0: all CPUs; 1: two benchmarks share 2 cores)."""
-    config: str | None = None
-    """--task general: a training config (JSON, e.g. a run's config.json) of ROBOT's general task to
-    benchmark instead of its preset (its seed, envs and schedule; --max-iterations may change)."""
-    efficiency_changes: bool = True
-    """--task general: the preset's ballistic guidance (and humanoid stability weight); --no-efficiency-changes
-    benchmarks the paper's observations and rewards (docs/efficiency.md)."""
-    eval_every: int | None = None
-    """Evaluate every N iterations (default: 10; general: 25)."""
-    num_envs: int | None = None
-    seed: int = 0
-    run_dir: str | None = None
-    """Keep the run here (default: a temporary directory)."""
-
     def run(self) -> None:
-        from throwlab.bench import bench_train, bench_train_general
+        from throwlab.bench_train import bench_train_options
 
-        if self.task == "general":
-            from throwlab.train import load_config
-
-            text = bench_train_general(
-                self.robot,
-                config=None if self.config is None else load_config(self.config),
-                throw_error_m=self.throw_error,
-                stability=self.stability,
-                max_minutes=self.minutes,
-                max_iterations=self.max_iterations,
-                num_envs=self.num_envs,
-                seed=self.seed,
-                run_dir=self.run_dir,
-                eval_every=self.eval_every or 25,
-                continue_after_bar=self.continue_after_bar,
-                efficiency_changes=self.efficiency_changes,
-                threads=self.threads,
-            )
-        else:
-            text = bench_train(
-                preset=self.preset,
-                throw_error_m=0.3 if self.throw_error is None else self.throw_error,
-                stability=0.9 if self.stability is None else self.stability,
-                max_iterations=self.max_iterations,
-                num_envs=self.num_envs,
-                seed=self.seed,
-                run_dir=self.run_dir,
-                eval_every=self.eval_every or 10,
-            )
-        print(text)
+        print(bench_train_options(self))
 
 
 @dataclass(kw_only=True)
@@ -290,93 +228,14 @@ class ActuatorOverride:
     """Run a policy on another actuator model than it was trained with (a different robot)."""
 
 
-@dataclass(kw_only=True)
-class Eval(ActuatorOverride):
+@dataclass(frozen=True, kw_only=True)
+class Eval(EvalRunCfg):
     """Evaluate a policy on held-out targets: E predicted and simulated, stability, failures (JSON + Markdown)."""
 
-    policy: str = "quadruped_arm-distance-4m"
-    """A shipped policy name or a policy.pt path."""
-    episodes: int = 1000
-    seed: int = 10_000
-    """Seed of the held-out targets (training runs use 0.. by default)."""
-    no_randomization: bool = False
-    """Evaluate the nominal system (domain randomisation off)."""
-    actions: Literal["mean", "sampled", "both"] = "both"
-    """The policy's mean actions, actions sampled from its Gaussian (the paper's stability protocol), or both."""
-    r_range: tuple[float, float] | None = None
-    """Target distance range (m), e.g. 3 8 (default: the policy's final training range)."""
-    out: str | None = None
-    """Write metrics.json and summary.md into this directory."""
-    randomization_sweep: bool = False
-    """Instead: where the error comes from — mean-action evaluations with all randomisation terms,
-    each term alone and none (a Markdown table; randomization_sweep.md with --out)."""
-
     def run(self) -> None:
-        import json
-        from pathlib import Path
+        from throwlab.eval_files import run_evaluation
 
-        from throwlab.evaluate import evaluate_policy, summary_markdown
-        from throwlab.policies import load_policy, on_actuator_model
-
-        if self.episodes < 1:
-            raise ValueError("episodes must be >= 1")
-        if self.out:
-            check_writable_dir(self.out)
-        policy = on_actuator_model(
-            load_policy(self.policy), self.actuator_model, allow_mismatch=self.allow_actuator_mismatch
-        )
-        if self.randomization_sweep:
-            from throwlab.evaluate import randomization_sweep, sweep_markdown
-
-            if self.no_randomization:
-                raise ValueError("--randomization-sweep switches the terms itself; drop --no-randomization")
-            command = f"throwlab eval --policy {self.policy} --episodes {self.episodes} --seed {self.seed}"
-            command += f" --r-range {self.r_range[0]:g} {self.r_range[1]:g}" if self.r_range else ""
-            command += " --randomization-sweep"
-            rows = []
-            for label, result in randomization_sweep(
-                policy, num_episodes=self.episodes, seed=self.seed, target_r_range_m=self.r_range
-            ):
-                print(f"{label}: {result.report()}", flush=True)
-                rows.append((label, result))
-            text = sweep_markdown(self.policy, rows, command)
-            print(text, end="")
-            if self.out:
-                Path(self.out).mkdir(parents=True, exist_ok=True)
-                (Path(self.out) / "randomization_sweep.md").write_text(text)
-                print(f"wrote {Path(self.out) / 'randomization_sweep.md'}")
-            return
-        modes = ["mean", "sampled"] if self.actions == "both" else [self.actions]
-        results = {
-            mode: evaluate_policy(
-                policy,
-                num_episodes=self.episodes,
-                seed=self.seed,
-                domain_randomization=not self.no_randomization,
-                target_r_range_m=self.r_range,
-                sample_actions=mode == "sampled",
-            )
-            for mode in modes
-        }
-        for result in results.values():
-            print(result.report())
-        if self.out:
-            out = Path(self.out)
-            out.mkdir(parents=True, exist_ok=True)
-            command = f"throwlab eval --policy {self.policy} --episodes {self.episodes} --seed {self.seed}"
-            command += " --no-randomization" if self.no_randomization else ""
-            command += f" --actions {self.actions}"
-            command += f" --r-range {self.r_range[0]:g} {self.r_range[1]:g}" if self.r_range else ""
-            if self.actuator_model:
-                command += f" --actuator-model {self.actuator_model} --allow-actuator-mismatch"
-            (out / "metrics.json").write_text(
-                json.dumps(
-                    {"policy": self.policy, "command": command, **{m: r.to_dict() for m, r in results.items()}},
-                    indent=2,
-                )
-            )
-            (out / "summary.md").write_text(summary_markdown(self.policy, results, command))
-            print(f"wrote {out / 'metrics.json'} and {out / 'summary.md'}")
+        run_evaluation(self, log=lambda line: print(line, flush=True))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -521,39 +380,9 @@ class Replay:
     """Where the recorded trajectory goes."""
 
     def run(self) -> None:
-        from pathlib import Path
+        from throwlab.sim2sim.replay import record_or_load
 
-        from throwlab.sim2sim.replay import Trajectory, record_trajectory, replay_in_sim
-
-        if self.trajectory:
-            traj = Trajectory.load(self.trajectory)
-        else:
-            from throwlab.deploy.contract import METADATA_FILE, load_contract
-
-            if not (Path(self.export_dir) / METADATA_FILE).exists():
-                from throwlab.export import export_policy
-
-                export_policy(self.policy or "quadruped_arm-distance-4m", self.export_dir)
-            contract = load_contract(self.export_dir)
-            if self.policy is not None:
-                from throwlab.export import policy_fingerprint
-                from throwlab.policies import load_policy
-
-                if policy_fingerprint(load_policy(self.policy)) != contract.policy_sha256:
-                    raise ValueError(
-                        f"{self.export_dir} holds an export of another policy (preset {contract.preset!r}), "
-                        f"not {self.policy}; give another --export-dir or drop --policy"
-                    )
-            target = self.target or (0.0, 0.0, contract.trained_difficulty.target_r_range_m[1])
-            traj, rec = record_trajectory(self.export_dir, target)
-            traj.save(self.out)
-            land = rec.landing_point_w
-            where = f"landed at ({land[0]:.3f}, {land[1]:.3f}) m" if land is not None else "did not land"
-            print(
-                f"recorded {len(traj.joint_targets_rad)} ticks (release command at tick {traj.release_tick}) -> "
-                f"{self.out}: closed loop E {rec.throw_error_m:.3f} m, {where}"
-            )
-        print(replay_in_sim(traj, export_dir=None if self.trajectory else self.export_dir).report())
+        print(record_or_load(self.trajectory, self.policy, self.export_dir, self.target, self.out))
 
 
 @dataclass(kw_only=True)

@@ -1,14 +1,19 @@
-"""The options a user picks when starting a training run (``throwlab train``'s flags).
+"""The options a user picks when starting a training run (``throwlab train``'s and ``throwlab bench
+train``'s flags).
 
-Light on purpose (no torch, no MuJoCo): the CLI builds its ``train`` command from
-:class:`TrainOptions` before anything heavy is imported; :func:`throwlab.presets.resolve_train_cfg`
-turns them into a :class:`~throwlab.train.TrainCfg`.
+Light on purpose (no torch, no MuJoCo): the CLI builds its ``train`` and ``bench train`` commands
+from :class:`TrainOptions` and :class:`BenchTrainOptions` before anything heavy is imported;
+:func:`throwlab.presets.resolve_train_cfg` turns the first into a :class:`~throwlab.train.TrainCfg`,
+:func:`throwlab.bench_train.bench_train_options` runs the second.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Literal
+
+RobotName = Literal["quadruped_arm", "humanoid"]
+"""The registered robots, as a type the CLI parses."""
 
 
 @dataclass(kw_only=True)
@@ -46,3 +51,40 @@ class TrainOptions:
     efficiency_changes: bool = True
     """General presets on the CPU: the ballistic guidance observation and, for the humanoid, a stability
     weight of 0.5 (docs/efficiency.md); --no-efficiency-changes trains the paper's observations and rewards."""
+
+
+@dataclass(kw_only=True)
+class BenchTrainOptions:
+    """``throwlab bench train``: a run timed until it first meets its bar."""
+
+    task: Literal["distance", "general"] = "distance"
+    """distance: PRESET (default the 4 m quadruped run); general: ROBOT's general full-body preset,
+    held-out E on the paper's range (quadruped 3–8 m, humanoid 1–5 m), stability with sampled actions."""
+    robot: RobotName = "quadruped_arm"
+    """--task general: the robot."""
+    preset: str = "quadruped_arm-distance-full"
+    """--task distance: the preset."""
+    throw_error: float | None = None
+    """Target mean throw error (m) (default: 0.3; general: quadruped 0.55, humanoid 0.90)."""
+    stability: float | None = None
+    """Target share of stable episodes (default: 0.9; general, sampled actions: quadruped 0.90, humanoid 0.85)."""
+    max_iterations: int | None = None
+    """Iterations of the run (default: the preset's, 200; general: 1500); not reached by then is reported as such."""
+    minutes: float = 60.0
+    """--task general: the training budget (min, evaluations excluded)."""
+    continue_after_bar: bool = False
+    """--task general: record when the bar is first met and train on to the budget (a finished policy)."""
+    threads: int = 0
+    """--task general: physics and PPO-update threads (0: all CPUs; 1: two benchmarks share 2 cores)."""
+    config: str | None = None
+    """--task general: a training config (JSON, e.g. a run's config.json) of ROBOT's general task to
+    benchmark instead of its preset (its seed, envs and schedule; --max-iterations may change)."""
+    efficiency_changes: bool = True
+    """--task general: the preset's ballistic guidance (and humanoid stability weight); --no-efficiency-changes
+    benchmarks the paper's observations and rewards (docs/efficiency.md)."""
+    eval_every: int | None = None
+    """Evaluate every N iterations (default: 10; general: 25)."""
+    num_envs: int | None = None
+    seed: int = 0
+    run_dir: str | None = None
+    """Keep the run here (default: a temporary directory)."""

@@ -6,18 +6,9 @@ can be imported), so it runs on a robot's computer as it is. The simulated robot
 """
 
 from throwlab.deploy.contract import METADATA_FILE, PolicyContract, load_contract
-from throwlab.deploy.runtime import (
-    FAULT_KINDS,
-    Fault,
-    OnnxPolicy,
-    RobotInterface,
-    RobotState,
-    SafetyCfg,
-    SteppedRobot,
-    ThrowController,
-    load_exported,
-    run_loop,
-)
+from throwlab.deploy.robot import RobotInterface, RobotState, SteppedRobot
+from throwlab.deploy.runtime import OnnxPolicy, ThrowController, load_exported, run_loop
+from throwlab.deploy.safety import FAULT_KINDS, Fault, SafetyCfg
 
 __all__ = [
     "FAULT_KINDS",

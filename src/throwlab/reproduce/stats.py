@@ -26,9 +26,6 @@ def fmt(mean: float, std: float, digits: int = 3, unit: str = "") -> str:
     return f"{mean:.{digits}f} ± {std:.{digits}f}{unit}"
 
 
-# --- tables and figures -----------------------------------------------------------------------
-
-
 def seed_values(evals, prefix: str, scale: Scale, key: str, mode: str = "mean") -> list[float]:
     return [evals[f"{prefix}-s{s}"][mode][key] for s in scale.seeds if f"{prefix}-s{s}" in evals]
 

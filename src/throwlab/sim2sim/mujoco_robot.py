@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from throwlab.deploy.runtime import RobotState
+from throwlab.deploy.robot import RobotState
 from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import make_simulator
 from throwlab.targets import heading_rad

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from throwlab.deploy.contract import load_contract
-from throwlab.deploy.runtime import SafetyCfg, TrajectoryPlayer, load_exported, run_loop
+from throwlab.deploy.runtime import TrajectoryPlayer, load_exported, run_loop
+from throwlab.deploy.safety import SafetyCfg
 from throwlab.sim2sim.mujoco_robot import MujocoRobot
 from throwlab.sim2sim.throws import ThrowRecord, ThrowScorer, run_throw, target_world_position
 
@@ -177,3 +178,48 @@ def replay_in_sim(trajectory: Trajectory, *, export_dir: str | Path | None = Non
         throw_error_m=rec.throw_error_m,
         faults=len(player.faults),
     )
+
+
+def record_or_load(
+    trajectory: str | Path | None,
+    policy: str | None,
+    export_dir: str | Path,
+    target: tuple[float, float, float] | None,
+    out: str | Path,
+    *,
+    log=print,
+) -> str:
+    """``throwlab replay``: replay the trajectory file ``trajectory``, or record one closed loop with
+    the export in ``export_dir`` (exporting ``policy``, default the shipped 4 m quadruped policy, there
+    first if it holds none; a ``policy`` that is not the export's is refused) at ``target``
+    (θ̃, φ rad, r m; default straight ahead at the policy's final distance), save it to ``out`` and
+    replay it open loop. The recording's line goes to ``log``; returns the replay's report."""
+    if trajectory:
+        traj = Trajectory.load(trajectory)
+    else:
+        from throwlab.deploy.contract import METADATA_FILE
+
+        if not (Path(export_dir) / METADATA_FILE).exists():
+            from throwlab.export import export_policy
+
+            export_policy(policy or "quadruped_arm-distance-4m", export_dir)
+        contract = load_contract(export_dir)
+        if policy is not None:
+            from throwlab.export import policy_fingerprint
+            from throwlab.policies import load_policy
+
+            if policy_fingerprint(load_policy(policy)) != contract.policy_sha256:
+                raise ValueError(
+                    f"{export_dir} holds an export of another policy (preset {contract.preset!r}), "
+                    f"not {policy}; give another --export-dir or drop --policy"
+                )
+        target = target or (0.0, 0.0, contract.trained_difficulty.target_r_range_m[1])
+        traj, rec = record_trajectory(export_dir, target)
+        traj.save(out)
+        land = rec.landing_point_w
+        where = f"landed at ({land[0]:.3f}, {land[1]:.3f}) m" if land is not None else "did not land"
+        log(
+            f"recorded {len(traj.joint_targets_rad)} ticks (release command at tick {traj.release_tick}) -> "
+            f"{out}: closed loop E {rec.throw_error_m:.3f} m, {where}"
+        )
+    return replay_in_sim(traj, export_dir=None if trajectory else export_dir).report()

@@ -19,7 +19,9 @@ import torch
 
 from throwlab import ballistics
 from throwlab.deploy.contract import load_contract
-from throwlab.deploy.runtime import Fault, SafetyCfg, ThrowController, TickOutput, load_exported, run_loop, tilt_rad
+from throwlab.deploy.robot import TickOutput
+from throwlab.deploy.runtime import ThrowController, load_exported, run_loop
+from throwlab.deploy.safety import Fault, SafetyCfg, tilt_rad
 from throwlab.sim2sim.mujoco_robot import MujocoRobot
 from throwlab.targets import target_position_w
 from throwlab.tasks.throw.cfg import ThrowEnvCfg

@@ -1,12 +1,15 @@
-"""All per-env memory of the throwing task in one explicit object.
+"""All per-env memory of the throwing task in one explicit object, and what the env reports of it.
 
-:class:`ThrowEnv` updates it in one place per step; reward, termination and observation
-functions read it and never keep state of their own. Step counters count 50 Hz control steps
-since the env's last reset.
+:class:`ThrowState`: :class:`ThrowEnv` updates it in one place per step; reward, termination and
+observation functions read it and never keep state of their own. Step counters count 50 Hz
+control steps since the env's last reset. :class:`EpisodeOutcomes` (each step's ended episodes,
+``extras["outcomes"]``) and :class:`EpisodeStats` (sums since the last ``pop_stats``) are read
+out of it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import torch
@@ -90,3 +93,61 @@ class ThrowState:
         for f in fields(self):
             value = getattr(self, f.name)
             value[env_ids] = -1 if f.name in ("release_cmd_step", "release_step") else 0
+
+
+@dataclass(frozen=True)
+class EpisodeOutcomes:
+    """Per-env outcome of the episodes that ended in the last step (read before the reset)."""
+
+    ended: torch.Tensor
+    """(N,) bool: the env's episode ended in the last step (divergences excluded)."""
+    thrown: torch.Tensor
+    """(N,) bool: its throw was scored."""
+    throw_error_m: torch.Tensor
+    """(N,) E (m) of its throw (meaningless where not thrown)."""
+    release_speed_mps: torch.Tensor
+    stable: torch.Tensor
+    """(N,) bool: r_stab = 1."""
+    fell: torch.Tensor
+    target_r_m: torch.Tensor
+    simulated_error_m: torch.Tensor
+    """(N,) closest approach (m) of the simulated ball path to the target (where thrown); a flight
+    the episode's end cut short is completed by the drag-free parabola from its last sample."""
+    flight_truncated: torch.Tensor
+    """(N,) bool: the episode ended before the ball reached the ground."""
+    release_commanded: torch.Tensor
+    released: torch.Tensor
+    timed_out: torch.Tensor
+
+
+@dataclass
+class EpisodeStats:
+    """Sums since the last :meth:`ThrowEnv.pop_stats` (what a curriculum decides on)."""
+
+    episodes: int = 0
+    """Episodes that ended (diverged ones excluded)."""
+    throws: int = 0
+    """Throws scored."""
+    throw_reward_sum: float = 0.0
+    """Σ r_throw over ended episodes (0 for an episode without a throw)."""
+    throw_error_sum_m: float = 0.0
+    """Σ E over scored throws (m)."""
+    stable: int = 0
+    """Ended episodes with r_stab = 1."""
+    falls: int = 0
+    timeouts: int = 0
+    divergences: int = 0
+
+    @property
+    def accuracy(self) -> float:
+        """Mean r_throw per ended episode, in [0, 1]."""
+        return self.throw_reward_sum / self.episodes if self.episodes else 0.0
+
+    @property
+    def stability(self) -> float:
+        """Share of ended episodes with r_stab = 1."""
+        return self.stable / self.episodes if self.episodes else 0.0
+
+    @property
+    def mean_throw_error_m(self) -> float:
+        return self.throw_error_sum_m / self.throws if self.throws else math.nan

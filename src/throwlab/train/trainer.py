@@ -1,18 +1,8 @@
-"""Training: rsl_rl's ``OnPolicyRunner`` (unmodified) on :class:`ThrowEnv`, with the paper's curriculum.
-
-The runner owns PPO, its TensorBoard logging and the rollout loop. throwlab adds, at each
-iteration boundary (seen by a thin ``VecEnv`` wrapper after every ``num_steps_per_env`` steps):
-the curriculum update from the iteration's episode statistics, a one-line progress report,
-atomic checkpoints that also hold the curriculum and random-generator states, a per-iteration
-CSV, and the torch thread count of each phase (one thread while the env steps, all while PPO
-updates; see ``throwlab bench env``). rsl_rl's own per-iteration console report goes to
-``rsl_rl.log`` in the run directory.
-"""
+"""The trainer: rsl_rl's runner on the env, the curriculum, progress, checkpoints and evaluations at each iteration boundary."""
 
 from __future__ import annotations
 
 import contextlib
-import copy
 import csv
 import dataclasses
 import json
@@ -21,7 +11,7 @@ import os
 import signal
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -29,208 +19,8 @@ import torch
 from rsl_rl.env import VecEnv
 
 from throwlab import curriculum as cur
-from throwlab.config_check import check_r_range, coerce_fields, section
-from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
-
-CHECKPOINT_GLOB = "model_*.pt"
-
-
-@dataclass(frozen=True, kw_only=True)
-class PPOCfg:
-    """rsl_rl PPO settings; the defaults are the paper's (§III-E) where it gives them."""
-
-    hidden_dims: tuple[int, ...] = (256, 128, 64)
-    """Actor and critic MLP hidden layers (paper: [256, 128, 64])."""
-    activation: str = "elu"
-    gru: bool = False
-    """Recurrent (GRU) actor and critic instead of MLPs (paper: optional, off in the final setup)."""
-    gru_hidden_dim: int = 256
-    init_noise_std: float = 0.5
-    """Initial action noise std (paper: 0.5)."""
-    final_noise_std: float | None = None
-    """If set, the learned action std is capped by a line from ``init_noise_std`` (first iteration)
-    to this value (last iteration), applied at every iteration boundary (None: the paper's free std;
-    with entropy 0 it stays near its initial value)."""
-    clip_param: float = 0.15
-    num_steps_per_env: int = 26
-    """Rollout length per env and iteration (paper: 26)."""
-    entropy_coef: float = 0.0
-    gamma: float = 0.99
-    lam: float = 0.93
-    """GAE λ (paper: 0.93)."""
-    num_mini_batches: int = 6
-    num_learning_epochs: int = 5
-    """rsl_rl's default (the paper keeps legged_gym's 5)."""
-    learning_rate: float = 1e-3
-    schedule: str = "adaptive"
-    desired_kl: float = 0.01
-    value_loss_coef: float = 1.0
-    max_grad_norm: float = 1.0
-    obs_normalization: bool = True
-    """rsl_rl's empirical observation normaliser (saved with the model)."""
-
-    def __post_init__(self) -> None:
-        if not self.init_noise_std > 0 or (self.final_noise_std is not None and not self.final_noise_std > 0):
-            raise ValueError("init_noise_std and final_noise_std must be > 0")
-
-    def to_rsl_rl(self, *, save_interval: int) -> dict[str, Any]:
-        """The train config dict of rsl_rl 5.x."""
-        model: dict[str, Any] = {
-            "class_name": "RNNModel" if self.gru else "MLPModel",
-            "hidden_dims": list(self.hidden_dims),
-            "activation": self.activation,
-            "obs_normalization": self.obs_normalization,
-        }
-        if self.gru:
-            model.update({"rnn_type": "gru", "rnn_hidden_dim": self.gru_hidden_dim, "rnn_num_layers": 1})
-        actor = dict(model, distribution_cfg={"class_name": "GaussianDistribution", "init_std": self.init_noise_std})
-        return {
-            "num_steps_per_env": self.num_steps_per_env,
-            "save_interval": save_interval,
-            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
-            "algorithm": {
-                "class_name": "PPO",
-                "num_learning_epochs": self.num_learning_epochs,
-                "num_mini_batches": self.num_mini_batches,
-                "learning_rate": self.learning_rate,
-                "schedule": self.schedule,
-                "gamma": self.gamma,
-                "lam": self.lam,
-                "entropy_coef": self.entropy_coef,
-                "desired_kl": self.desired_kl,
-                "max_grad_norm": self.max_grad_norm,
-                "value_loss_coef": self.value_loss_coef,
-                "use_clipped_value_loss": True,
-                "clip_param": self.clip_param,
-                "optimizer": "adamw",
-            },
-            "actor": actor,
-            "critic": model,
-        }
-
-
-@dataclass(frozen=True, kw_only=True)
-class StopCfg:
-    """Optional early stop when the run first meets a target (used by ``throwlab bench train``)."""
-
-    throw_error_m: float | None = None
-    """Stop once the iteration's mean throw error ≤ this (m) ..."""
-    stability: float = 0.9
-    """... with at least this share of stable episodes ..."""
-    require_final_difficulty: bool = True
-    """... and the curriculum at its final difficulty (full body, final wait, full distance range)."""
-    stop_at_target: bool = True
-    """Stop there (False: record the first iteration that met it, ``first_target_met``, and train on
-    to the budget, e.g. to ship the finished policy of a benchmark run)."""
-    max_minutes: float | None = None
-    """Stop once the run's training time (evaluations excluded) reaches this many minutes (a
-    wall-clock budget, e.g. ``throwlab bench train --task general``), whether or not the target was met."""
-
-    def __post_init__(self) -> None:
-        if self.max_minutes is not None and not self.max_minutes > 0:
-            raise ValueError(f"max_minutes must be > 0, got {self.max_minutes}")
-
-
-@dataclass(frozen=True, kw_only=True)
-class TrainCfg:
-    """One training run: env, PPO, curriculum and the loop around them."""
-
-    preset: str = "quadruped_arm-distance-full"
-    env: ThrowEnvCfg = field(default_factory=ThrowEnvCfg)
-    ppo: PPOCfg = field(default_factory=PPOCfg)
-    curriculum: cur.CurriculumCfg = field(default_factory=cur.CurriculumCfg)
-    max_iterations: int = 200
-    """PPO iterations."""
-    save_every: int = 25
-    """Checkpoint period (iterations); the last iteration is always saved."""
-    rollout_torch_threads: int = 1
-    """torch intra-op threads while the env steps (small tensors: 1 leaves the cores to physics)."""
-    update_torch_threads: int = 0
-    """torch intra-op threads during the PPO update (0: all CPUs)."""
-    stop: StopCfg = field(default_factory=StopCfg)
-    eval_every: int = 0
-    """Evaluate the deterministic policy on held-out targets every this many iterations (0: never);
-    the evaluation's wall time is excluded from the run's training time."""
-    eval_episodes: int = 256
-    """Episodes (held-out targets, domain randomisation on) per evaluation."""
-    eval_seed: int = 20_000
-    """Seed of the evaluation targets (training uses the env seed)."""
-    eval_r_range_m: tuple[float, float] | None = None
-    """Target distance range (m) of the periodic evaluation (None: the curriculum's current range;
-    the general benchmark fixes the paper's, e.g. 3–8 m for the quadruped)."""
-    eval_sampled: bool = False
-    """Also evaluate with actions sampled from the policy's Gaussian, and judge the stop target's
-    stability by them (the paper's protocol for stability)."""
-    eval_deployed: bool = False
-    """Evaluate with the privileged displacement observation replaced by noise in every env, as a
-    deployed policy sees it, even while the training's fade is still in progress."""
-    notes: str = ""
-    """Where this preset departs from the paper, and why."""
-
-    def __post_init__(self) -> None:
-        if self.max_iterations < 1:
-            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
-        if self.save_every < 1:
-            raise ValueError(f"save_every must be >= 1, got {self.save_every}")
-        if self.rollout_torch_threads < 1 or self.update_torch_threads < 0:
-            raise ValueError("rollout_torch_threads must be >= 1 and update_torch_threads >= 0")
-        if self.eval_every < 0 or self.eval_episodes < 1:
-            raise ValueError("eval_every must be >= 0 and eval_episodes >= 1")
-        if self.eval_r_range_m is not None:
-            check_r_range(self.eval_r_range_m)
-
-    def to_dict(self) -> dict[str, Any]:
-        data = dataclasses.asdict(self)
-        data["env"] = self.env.to_dict()
-        return data
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> TrainCfg:
-        data = copy.deepcopy(data)
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown TrainCfg keys: {', '.join(unknown)}")
-        data = coerce_fields(cls, data)
-        data["env"] = ThrowEnvCfg.from_dict(section(data, "env", ""))
-        for key, sub in (("ppo", PPOCfg), ("curriculum", cur.CurriculumCfg), ("stop", StopCfg)):
-            part = section(data, key, "")
-            unknown = sorted(set(part) - {f.name for f in dataclasses.fields(sub)})
-            if unknown:
-                raise ValueError(f"unknown {key} keys: {', '.join(unknown)}")
-            data[key] = sub(**coerce_fields(sub, part, f"{key}."))
-        return cls(**data)
-
-
-def load_config(path: str | Path) -> TrainCfg:
-    """A training config from a JSON file (a run's ``config.json``, ``throwlab tune report``'s), or a
-    one-line error."""
-    if not Path(path).is_file():
-        raise ValueError(f"no training config file at {path}")
-    try:
-        return TrainCfg.from_dict(json.loads(Path(path).read_text()))
-    except (json.JSONDecodeError, TypeError, KeyError, AttributeError) as err:
-        raise ValueError(f"{path} is not a valid training config: {err}") from None
-
-
-def summary(metrics: dict[str, Any]) -> str:
-    """A few lines for the end of a run."""
-    lines = [
-        f"done: {metrics['iterations']} iterations, {metrics['env_steps']:,} env steps, {metrics['minutes']:.1f} min"
-        + (" (stopped at target)" if metrics.get("stopped_early") else ""),
-        f"  last 5 iterations: mean throw error {metrics['last5_mean_throw_error_m']:.3f} m, "
-        f"stable {metrics['last5_mean_stability']:.2f}; PPO update {100 * metrics['mean_ppo_share']:.0f}% of each iteration",
-    ]
-    first = metrics.get("first_target_met")
-    if first:
-        lines.append(
-            f"  first at <= target error with >= 90% stable: iteration {first['iteration']}, "
-            f"{first['elapsed_s'] / 60:.1f} min, {first['env_steps']:,} env steps"
-        )
-    return "\n".join(lines)
-
-
-# --- the run ----------------------------------------------------------------------------------
+from throwlab.tasks.throw import ThrowEnv
+from throwlab.train.cfg import CHECKPOINT_GLOB, TrainCfg, distributed_rank_cfg
 
 
 class Interrupted(KeyboardInterrupt):
@@ -333,28 +123,6 @@ def eta_s(elapsed_this_process_s: float, iterations_this_process: int, iteration
     if iterations_this_process <= 0:
         return 0.0
     return elapsed_this_process_s / iterations_this_process * max(0, iterations_left)
-
-
-def distributed_rank_cfg(cfg: TrainCfg, environ) -> tuple[TrainCfg, int, int]:
-    """(this process's config, global rank, world size) under ``torchrun`` (WORLD_SIZE > 1).
-
-    rsl_rl's distributed mode (unmodified) reads the same variables, averages gradients over the
-    processes with NCCL and requires each to run on ``cuda:LOCAL_RANK``: so each process
-    simulates its own ``num_envs`` worlds on MuJoCo Warp on its GPU, with its own env seed
-    (seed + rank) so the processes see different targets. The curriculum follows each process's
-    own statistics. Without torchrun: the config unchanged, rank 0 of 1.
-    """
-    world = int(environ.get("WORLD_SIZE", "1"))
-    if world <= 1:
-        return cfg, 0, 1
-    rank, local = int(environ.get("RANK", "0")), int(environ.get("LOCAL_RANK", "0"))
-    if cfg.env.sim_backend != "mujoco_warp":
-        raise ValueError(
-            "multi-GPU training (torchrun, WORLD_SIZE > 1) needs the GPU backend: add --sim warp "
-            "(rsl_rl's distributed mode runs on CUDA with NCCL)"
-        )
-    env = dataclasses.replace(cfg.env, sim_device=f"cuda:{local}", seed=cfg.env.seed + rank)
-    return dataclasses.replace(cfg, env=env), rank, world
 
 
 class Trainer:
@@ -793,44 +561,6 @@ def latest_checkpoint(run_dir: str | Path) -> Path:
     return files[-1]
 
 
-def prepare_run_dir(run_dir: str | Path, *, overwrite: bool = False) -> Path:
-    """A directory for a new run: refused (one line) if it already holds a run, unless
-    ``overwrite``, which deletes that run first; a later ``--resume`` would otherwise continue the
-    old run's checkpoints under the new config."""
-    import shutil
-
-    path = Path(run_dir)
-    held = [name for name in ("config.json", "checkpoints", "progress.csv", "policy.pt") if (path / name).exists()]
-    if held:
-        if not overwrite:
-            raise ValueError(
-                f"{path} already holds a run ({', '.join(held)}); continue it with --resume {path}, "
-                "choose another --run-dir, or pass --overwrite to delete it"
-            )
-        shutil.rmtree(path)
-    return path
-
-
-def new_run_dir(root: str | Path, preset: str) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    path = Path(root) / f"{preset}-{stamp}"
-    n = 1
-    while path.exists():
-        n += 1
-        path = Path(root) / f"{preset}-{stamp}-{n}"
-    return path
-
-
-def train(
-    cfg: TrainCfg, run_dir: str | Path, *, out: TextIO | None = None, quiet: bool = False, on_iteration=None
-) -> dict[str, Any]:
-    trainer = Trainer(cfg, run_dir, out=out, quiet=quiet, on_iteration=on_iteration)
-    try:
-        return trainer.run()
-    finally:
-        trainer.close()
-
-
 def _truncate_csv(path: Path, next_iteration: int) -> None:
     """Keep the rows of ``path`` (a progress or eval CSV) for iterations before ``next_iteration``."""
     if not path.exists():
@@ -847,42 +577,3 @@ def _truncate_csv(path: Path, next_iteration: int) -> None:
     with open(tmp, "w", newline="") as f:
         csv.writer(f).writerows(kept)
     tmp.replace(path)
-
-
-def _finished_metrics(run_dir: Path) -> dict[str, Any] | None:
-    """The run's metrics.json if it has one that can be read (a finished or early-stopped run)."""
-    try:
-        data = json.loads((run_dir / "metrics.json").read_text())
-    except (OSError, json.JSONDecodeError):
-        return None
-    return data if isinstance(data, dict) else None
-
-
-def resume(run_dir: str | Path, *, max_iterations: int | None = None, out: TextIO | None = None) -> dict[str, Any]:
-    """Continue the run in ``run_dir`` from its latest checkpoint (optionally to a new iteration count)."""
-    run_dir = Path(run_dir)
-    config = run_dir / "config.json"
-    if not config.exists():
-        raise FileNotFoundError(f"{run_dir} is not a throwlab run directory (no config.json)")
-    try:
-        cfg = TrainCfg.from_dict(json.loads(config.read_text()))
-    except (json.JSONDecodeError, TypeError, KeyError) as err:
-        raise ValueError(f"{config} is not a valid training config: {err}") from None
-    if max_iterations is not None:
-        cfg = dataclasses.replace(cfg, max_iterations=max_iterations)
-    finished = _finished_metrics(run_dir)
-    if finished is not None and finished.get("iterations", 0) >= cfg.max_iterations:
-        # Nothing left to run: the finished run (its config, metrics and policy) stays as it is.
-        print(
-            f"{run_dir} has finished ({finished['iterations']} iterations); nothing to resume "
-            "(--max-iterations N with N larger continues it)",
-            file=out or sys.stdout,
-        )
-        return finished
-    trainer = Trainer(cfg, run_dir, out=out)
-    try:
-        trainer.load(latest_checkpoint(run_dir))
-        print(f"resuming {run_dir} at iteration {trainer.iteration}/{cfg.max_iterations}", file=trainer.out)
-        return trainer.run()
-    finally:
-        trainer.close()

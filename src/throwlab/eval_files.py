@@ -1,0 +1,105 @@
+"""``throwlab eval``'s work: one policy's held-out evaluations and the files they go to.
+
+:class:`EvalRunCfg` is light (the CLI inherits it); :func:`run_evaluation` imports the simulator
+when it runs. Each written file records the command that reproduces it.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from throwlab.config_check import check_writable_dir
+
+
+@dataclass(frozen=True, kw_only=True)
+class EvalRunCfg:
+    """Evaluate a policy on held-out targets: E predicted and simulated, stability, failures (JSON + Markdown)."""
+
+    policy: str = "quadruped_arm-distance-4m"
+    """A shipped policy name or a policy.pt path."""
+    episodes: int = 1000
+    seed: int = 10_000
+    """Seed of the held-out targets (training runs use 0.. by default)."""
+    no_randomization: bool = False
+    """Evaluate the nominal system (domain randomisation off)."""
+    actions: Literal["mean", "sampled", "both"] = "both"
+    """The policy's mean actions, actions sampled from its Gaussian (the paper's stability protocol), or both."""
+    r_range: tuple[float, float] | None = None
+    """Target distance range (m), e.g. 3 8 (default: the policy's final training range)."""
+    out: str | None = None
+    """Write metrics.json and summary.md into this directory."""
+    randomization_sweep: bool = False
+    """Instead: where the error comes from — mean-action evaluations with all randomisation terms,
+    each term alone and none (a Markdown table; randomization_sweep.md with --out)."""
+    actuator_model: str | None = None
+    """Simulate another actuator model than the policy was trained with (e.g. gen3-rated); refused
+    unless --allow-actuator-mismatch (default: the policy's own)."""
+    allow_actuator_mismatch: bool = False
+    """Run a policy on another actuator model than it was trained with (a different robot)."""
+
+    def command(self) -> str:
+        """The ``throwlab eval`` command line that reproduces this evaluation."""
+        parts = [f"throwlab eval --policy {self.policy} --episodes {self.episodes} --seed {self.seed}"]
+        if self.randomization_sweep:
+            parts += [f"--r-range {self.r_range[0]:g} {self.r_range[1]:g}"] if self.r_range else []
+            return " ".join([*parts, "--randomization-sweep"])
+        parts += ["--no-randomization"] if self.no_randomization else []
+        parts += [f"--actions {self.actions}"]
+        parts += [f"--r-range {self.r_range[0]:g} {self.r_range[1]:g}"] if self.r_range else []
+        if self.actuator_model:
+            parts += [f"--actuator-model {self.actuator_model} --allow-actuator-mismatch"]
+        return " ".join(parts)
+
+
+def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> None:
+    """Evaluate ``cfg.policy`` (or sweep its randomisation terms), printing each result through
+    ``log``; with ``cfg.out``, write ``metrics.json`` and ``summary.md`` (or
+    ``randomization_sweep.md``) there. Bad options and an unwritable ``out`` fail before the work."""
+    if cfg.episodes < 1:
+        raise ValueError("episodes must be >= 1")
+    if cfg.randomization_sweep and cfg.no_randomization:
+        raise ValueError("--randomization-sweep switches the terms itself; drop --no-randomization")
+    if cfg.out:
+        check_writable_dir(cfg.out)
+    from throwlab import evaluate
+    from throwlab.policies import load_policy, on_actuator_model
+
+    policy = on_actuator_model(load_policy(cfg.policy), cfg.actuator_model, allow_mismatch=cfg.allow_actuator_mismatch)
+    out = Path(cfg.out) if cfg.out else None
+    if cfg.randomization_sweep:
+        rows = []
+        for label, result in evaluate.randomization_sweep(
+            policy, num_episodes=cfg.episodes, seed=cfg.seed, target_r_range_m=cfg.r_range
+        ):
+            log(f"{label}: {result.report()}")
+            rows.append((label, result))
+        text = evaluate.sweep_markdown(cfg.policy, rows, cfg.command())
+        log(text.rstrip("\n"))
+        if out:
+            (out / "randomization_sweep.md").write_text(text)
+            log(f"wrote {out / 'randomization_sweep.md'}")
+        return
+    modes = ["mean", "sampled"] if cfg.actions == "both" else [cfg.actions]
+    results = {
+        mode: evaluate.evaluate_policy(
+            policy,
+            num_episodes=cfg.episodes,
+            seed=cfg.seed,
+            domain_randomization=not cfg.no_randomization,
+            target_r_range_m=cfg.r_range,
+            sample_actions=mode == "sampled",
+        )
+        for mode in modes
+    }
+    for result in results.values():
+        log(result.report())
+    if out:
+        command = cfg.command()
+        metrics = {"policy": cfg.policy, "command": command, **{m: r.to_dict() for m, r in results.items()}}
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        (out / "summary.md").write_text(evaluate.summary_markdown(cfg.policy, results, command))
+        log(f"wrote {out / 'metrics.json'} and {out / 'summary.md'}")

@@ -1,0 +1,47 @@
+"""Training: rsl_rl's ``OnPolicyRunner`` (unmodified) on :class:`ThrowEnv`, with the paper's curriculum.
+
+The runner owns PPO, its TensorBoard logging and the rollout loop. throwlab adds, at each
+iteration boundary (seen by a thin ``VecEnv`` wrapper after every ``num_steps_per_env`` steps):
+the curriculum update from the iteration's episode statistics, a one-line progress report,
+atomic checkpoints that also hold the curriculum and random-generator states, a per-iteration
+CSV, and the torch thread count of each phase (one thread while the env steps, all while PPO
+updates; see ``throwlab bench env``). rsl_rl's own per-iteration console report goes to
+``rsl_rl.log`` in the run directory.
+
+The package: :mod:`~throwlab.train.cfg` (the typed config), :mod:`~throwlab.train.trainer` (the
+iteration loop around rsl_rl's runner) and :mod:`~throwlab.train.run` (run directories, train,
+resume).
+"""
+
+from throwlab.train.cfg import CHECKPOINT_GLOB, PPOCfg, StopCfg, TrainCfg, distributed_rank_cfg, load_config
+from throwlab.train.run import new_run_dir, prepare_run_dir, resume, summary, train
+from throwlab.train.trainer import (
+    EvalRecord,
+    Interrupted,
+    IterationRecord,
+    StopTraining,
+    Trainer,
+    eta_s,
+    latest_checkpoint,
+)
+
+__all__ = [
+    "CHECKPOINT_GLOB",
+    "EvalRecord",
+    "Interrupted",
+    "IterationRecord",
+    "PPOCfg",
+    "StopCfg",
+    "StopTraining",
+    "TrainCfg",
+    "Trainer",
+    "distributed_rank_cfg",
+    "eta_s",
+    "latest_checkpoint",
+    "load_config",
+    "new_run_dir",
+    "prepare_run_dir",
+    "resume",
+    "summary",
+    "train",
+]

@@ -1,0 +1,216 @@
+"""A training run's typed config (PPO, stop rule, schedule; JSON round trip) and loading it from a file."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from throwlab import curriculum as cur
+from throwlab.config_check import check_r_range, coerce_fields, section
+from throwlab.tasks.throw import ThrowEnvCfg
+
+CHECKPOINT_GLOB = "model_*.pt"
+
+
+@dataclass(frozen=True, kw_only=True)
+class PPOCfg:
+    """rsl_rl PPO settings; the defaults are the paper's (§III-E) where it gives them."""
+
+    hidden_dims: tuple[int, ...] = (256, 128, 64)
+    """Actor and critic MLP hidden layers (paper: [256, 128, 64])."""
+    activation: str = "elu"
+    gru: bool = False
+    """Recurrent (GRU) actor and critic instead of MLPs (paper: optional, off in the final setup)."""
+    gru_hidden_dim: int = 256
+    init_noise_std: float = 0.5
+    """Initial action noise std (paper: 0.5)."""
+    final_noise_std: float | None = None
+    """If set, the learned action std is capped by a line from ``init_noise_std`` (first iteration)
+    to this value (last iteration), applied at every iteration boundary (None: the paper's free std;
+    with entropy 0 it stays near its initial value)."""
+    clip_param: float = 0.15
+    num_steps_per_env: int = 26
+    """Rollout length per env and iteration (paper: 26)."""
+    entropy_coef: float = 0.0
+    gamma: float = 0.99
+    lam: float = 0.93
+    """GAE λ (paper: 0.93)."""
+    num_mini_batches: int = 6
+    num_learning_epochs: int = 5
+    """rsl_rl's default (the paper keeps legged_gym's 5)."""
+    learning_rate: float = 1e-3
+    schedule: str = "adaptive"
+    desired_kl: float = 0.01
+    value_loss_coef: float = 1.0
+    max_grad_norm: float = 1.0
+    obs_normalization: bool = True
+    """rsl_rl's empirical observation normaliser (saved with the model)."""
+
+    def __post_init__(self) -> None:
+        if not self.init_noise_std > 0 or (self.final_noise_std is not None and not self.final_noise_std > 0):
+            raise ValueError("init_noise_std and final_noise_std must be > 0")
+
+    def to_rsl_rl(self, *, save_interval: int) -> dict[str, Any]:
+        """The train config dict of rsl_rl 5.x."""
+        model: dict[str, Any] = {
+            "class_name": "RNNModel" if self.gru else "MLPModel",
+            "hidden_dims": list(self.hidden_dims),
+            "activation": self.activation,
+            "obs_normalization": self.obs_normalization,
+        }
+        if self.gru:
+            model.update({"rnn_type": "gru", "rnn_hidden_dim": self.gru_hidden_dim, "rnn_num_layers": 1})
+        actor = dict(model, distribution_cfg={"class_name": "GaussianDistribution", "init_std": self.init_noise_std})
+        return {
+            "num_steps_per_env": self.num_steps_per_env,
+            "save_interval": save_interval,
+            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+            "algorithm": {
+                "class_name": "PPO",
+                "num_learning_epochs": self.num_learning_epochs,
+                "num_mini_batches": self.num_mini_batches,
+                "learning_rate": self.learning_rate,
+                "schedule": self.schedule,
+                "gamma": self.gamma,
+                "lam": self.lam,
+                "entropy_coef": self.entropy_coef,
+                "desired_kl": self.desired_kl,
+                "max_grad_norm": self.max_grad_norm,
+                "value_loss_coef": self.value_loss_coef,
+                "use_clipped_value_loss": True,
+                "clip_param": self.clip_param,
+                "optimizer": "adamw",
+            },
+            "actor": actor,
+            "critic": model,
+        }
+
+
+@dataclass(frozen=True, kw_only=True)
+class StopCfg:
+    """Optional early stop when the run first meets a target (used by ``throwlab bench train``)."""
+
+    throw_error_m: float | None = None
+    """Stop once the iteration's mean throw error ≤ this (m) ..."""
+    stability: float = 0.9
+    """... with at least this share of stable episodes ..."""
+    require_final_difficulty: bool = True
+    """... and the curriculum at its final difficulty (full body, final wait, full distance range)."""
+    stop_at_target: bool = True
+    """Stop there (False: record the first iteration that met it, ``first_target_met``, and train on
+    to the budget, e.g. to ship the finished policy of a benchmark run)."""
+    max_minutes: float | None = None
+    """Stop once the run's training time (evaluations excluded) reaches this many minutes (a
+    wall-clock budget, e.g. ``throwlab bench train --task general``), whether or not the target was met."""
+
+    def __post_init__(self) -> None:
+        if self.max_minutes is not None and not self.max_minutes > 0:
+            raise ValueError(f"max_minutes must be > 0, got {self.max_minutes}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrainCfg:
+    """One training run: env, PPO, curriculum and the loop around them."""
+
+    preset: str = "quadruped_arm-distance-full"
+    env: ThrowEnvCfg = field(default_factory=ThrowEnvCfg)
+    ppo: PPOCfg = field(default_factory=PPOCfg)
+    curriculum: cur.CurriculumCfg = field(default_factory=cur.CurriculumCfg)
+    max_iterations: int = 200
+    """PPO iterations."""
+    save_every: int = 25
+    """Checkpoint period (iterations); the last iteration is always saved."""
+    rollout_torch_threads: int = 1
+    """torch intra-op threads while the env steps (small tensors: 1 leaves the cores to physics)."""
+    update_torch_threads: int = 0
+    """torch intra-op threads during the PPO update (0: all CPUs)."""
+    stop: StopCfg = field(default_factory=StopCfg)
+    eval_every: int = 0
+    """Evaluate the deterministic policy on held-out targets every this many iterations (0: never);
+    the evaluation's wall time is excluded from the run's training time."""
+    eval_episodes: int = 256
+    """Episodes (held-out targets, domain randomisation on) per evaluation."""
+    eval_seed: int = 20_000
+    """Seed of the evaluation targets (training uses the env seed)."""
+    eval_r_range_m: tuple[float, float] | None = None
+    """Target distance range (m) of the periodic evaluation (None: the curriculum's current range;
+    the general benchmark fixes the paper's, e.g. 3–8 m for the quadruped)."""
+    eval_sampled: bool = False
+    """Also evaluate with actions sampled from the policy's Gaussian, and judge the stop target's
+    stability by them (the paper's protocol for stability)."""
+    eval_deployed: bool = False
+    """Evaluate with the privileged displacement observation replaced by noise in every env, as a
+    deployed policy sees it, even while the training's fade is still in progress."""
+    notes: str = ""
+    """Where this preset departs from the paper, and why."""
+
+    def __post_init__(self) -> None:
+        if self.max_iterations < 1:
+            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
+        if self.save_every < 1:
+            raise ValueError(f"save_every must be >= 1, got {self.save_every}")
+        if self.rollout_torch_threads < 1 or self.update_torch_threads < 0:
+            raise ValueError("rollout_torch_threads must be >= 1 and update_torch_threads >= 0")
+        if self.eval_every < 0 or self.eval_episodes < 1:
+            raise ValueError("eval_every must be >= 0 and eval_episodes >= 1")
+        if self.eval_r_range_m is not None:
+            check_r_range(self.eval_r_range_m)
+
+    def to_dict(self) -> dict[str, Any]:
+        data = dataclasses.asdict(self)
+        data["env"] = self.env.to_dict()
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainCfg:
+        data = copy.deepcopy(data)
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown TrainCfg keys: {', '.join(unknown)}")
+        data = coerce_fields(cls, data)
+        data["env"] = ThrowEnvCfg.from_dict(section(data, "env", ""))
+        for key, sub in (("ppo", PPOCfg), ("curriculum", cur.CurriculumCfg), ("stop", StopCfg)):
+            part = section(data, key, "")
+            unknown = sorted(set(part) - {f.name for f in dataclasses.fields(sub)})
+            if unknown:
+                raise ValueError(f"unknown {key} keys: {', '.join(unknown)}")
+            data[key] = sub(**coerce_fields(sub, part, f"{key}."))
+        return cls(**data)
+
+
+def load_config(path: str | Path) -> TrainCfg:
+    """A training config from a JSON file (a run's ``config.json``, ``throwlab tune report``'s), or a
+    one-line error."""
+    if not Path(path).is_file():
+        raise ValueError(f"no training config file at {path}")
+    try:
+        return TrainCfg.from_dict(json.loads(Path(path).read_text()))
+    except (json.JSONDecodeError, TypeError, KeyError, AttributeError) as err:
+        raise ValueError(f"{path} is not a valid training config: {err}") from None
+
+
+def distributed_rank_cfg(cfg: TrainCfg, environ) -> tuple[TrainCfg, int, int]:
+    """(this process's config, global rank, world size) under ``torchrun`` (WORLD_SIZE > 1).
+
+    rsl_rl's distributed mode (unmodified) reads the same variables, averages gradients over the
+    processes with NCCL and requires each to run on ``cuda:LOCAL_RANK``: so each process
+    simulates its own ``num_envs`` worlds on MuJoCo Warp on its GPU, with its own env seed
+    (seed + rank) so the processes see different targets. The curriculum follows each process's
+    own statistics. Without torchrun: the config unchanged, rank 0 of 1.
+    """
+    world = int(environ.get("WORLD_SIZE", "1"))
+    if world <= 1:
+        return cfg, 0, 1
+    rank, local = int(environ.get("RANK", "0")), int(environ.get("LOCAL_RANK", "0"))
+    if cfg.env.sim_backend != "mujoco_warp":
+        raise ValueError(
+            "multi-GPU training (torchrun, WORLD_SIZE > 1) needs the GPU backend: add --sim warp "
+            "(rsl_rl's distributed mode runs on CUDA with NCCL)"
+        )
+    env = dataclasses.replace(cfg.env, sim_device=f"cuda:{local}", seed=cfg.env.seed + rank)
+    return dataclasses.replace(cfg, env=env), rank, world
