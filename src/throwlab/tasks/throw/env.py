@@ -124,6 +124,10 @@ class ThrowEnv(VecEnv):
             privileged_noise_blend=cfg.privileged_noise_blend,
         )
         self.stats = EpisodeStats()
+        self.report_final_observations = False
+        """Also return, in steps where episodes end, ``extras["final_observations"]``: every env's
+        observations before the ended ones are reset (what Gymnasium calls the final observation;
+        off in training: it costs one more observation pass)."""
         self.divergences_total = 0
         self.state = ThrowState.zeros(self.num_envs, self.num_actions, self.device)
         num_joints = len(joints)
@@ -249,6 +253,8 @@ class ThrowEnv(VecEnv):
 
         # 6. Reset and observe.
         if bool(dones.any()):
+            if self.report_final_observations:
+                extras["final_observations"] = self._compute_observations()
             self._reset_envs(dones.nonzero().squeeze(1))
         self._obs = self._compute_observations()
         return self._obs, reward, dones.to(torch.long), extras

@@ -1,0 +1,159 @@
+"""Gymnasium's API over :class:`~throwlab.tasks.throw.ThrowEnv`: ``throwlab/Throw-v0``.
+
+```python
+import gymnasium as gym
+import throwlab.gymnasium_env  # registers throwlab/Throw-v0
+
+env = gym.make("throwlab/Throw-v0", robot="humanoid", task="general")            # one env
+envs = gym.make_vec("throwlab/Throw-v0", num_envs=64, robot="quadruped_arm")      # one batched ThrowEnv
+```
+
+Keyword arguments are :class:`~throwlab.tasks.throw.ThrowEnvCfg` fields (``robot``, ``task``,
+``body_mode``, ``target_r_range_m``, ...). The observation is the policy group (what a robot can
+compute, with its training noise); ``info["critic"]`` holds the critic group (privileged) for
+asymmetric actor-critic methods. The reward is the paper's (:data:`throwlab.tasks.throw.rewards.REWARD_TERMS`).
+
+**Actions** (one per driven joint, then release): joint target = home + a · scale, clipped to the
+joint's range, so the action space is, per joint, the interval that reaches its range from home
+(beyond it nothing changes); the last column commands the release where it exceeds 1, so its
+interval is [0, 2].
+
+**Episodes.** ``terminated``: the throw was scored and its stability wait passed, or the robot fell;
+``truncated``: the 5 s time limit (or a diverged simulation, which the env counts and resets). The
+vector env resets ended episodes in the same step (``AutoresetMode.SAME_STEP``: the returned
+observation starts the next episode; ``info["final_obs"]`` and ``info["final_info"]`` hold the
+ended ones'), as Isaac Lab's envs do; the single env returns the final observation and starts a
+new episode on :meth:`reset`. ``reset(seed=s)`` rebuilds the env with ``seed = s`` (targets, domain
+randomisation and observation noise all follow it), so equal seeds give equal episodes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import gymnasium
+import numpy as np
+import torch
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
+
+ENV_ID = "throwlab/Throw-v0"
+RELEASE_ACTION_RANGE = (0.0, 2.0)
+"""The release column's interval: it commands the release above 1 (ThrowEnv's threshold)."""
+
+
+def action_bounds(env: ThrowEnv) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) per action: a joint's (limit − home) / scale at full body-action scale, and
+    :data:`RELEASE_ACTION_RANGE` for the release column."""
+    ids = env.action_joint_ids
+    home = env.home_joint_pos[ids]
+    limits = env.joint_limits[ids]
+    scale = env.action_scale_rad
+    low = ((limits[:, 0] - home) / scale).numpy()
+    high = ((limits[:, 1] - home) / scale).numpy()
+    return (
+        np.append(low, RELEASE_ACTION_RANGE[0]).astype(np.float32),
+        np.append(high, RELEASE_ACTION_RANGE[1]).astype(np.float32),
+    )
+
+
+def _make_throw_env(num_envs: int, seed: int, kwargs: dict[str, Any]) -> ThrowEnv:
+    try:
+        cfg = ThrowEnvCfg(**{**kwargs, "num_envs": num_envs, "seed": seed})
+    except TypeError as err:  # an argument that is not a ThrowEnvCfg field
+        raise ValueError(f"{ENV_ID}: {err}") from None
+    env = ThrowEnv(cfg)
+    env.report_final_observations = True
+    return env
+
+
+def _numpy(t: torch.Tensor) -> np.ndarray:
+    return t.detach().cpu().numpy()
+
+
+def _outcome_info(outcomes, rows: slice) -> dict[str, np.ndarray]:
+    """The ended episodes' outcomes (E, stable, fell, release speed) for ``rows``."""
+    return {
+        f.name: _numpy(getattr(outcomes, f.name))[rows]
+        for f in dataclasses.fields(outcomes)
+        if f.name in ("thrown", "throw_error_m", "stable", "fell", "release_speed_mps", "target_r_m", "timed_out")
+    }
+
+
+class ThrowGymEnv(gymnasium.Env):
+    """One throwing env through Gymnasium's ``Env`` API (``gymnasium.make(ENV_ID, ...)``)."""
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(self, seed: int = 0, **kwargs: Any) -> None:
+        self._kwargs = kwargs
+        self.env = _make_throw_env(1, seed, kwargs)
+        dim = self.env.layouts["policy"].dim
+        self.observation_space = spaces.Box(-np.inf, np.inf, (dim,), np.float32)
+        self.action_space = spaces.Box(*action_bounds(self.env), dtype=np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self.env = _make_throw_env(1, seed, self._kwargs)
+        obs = self.env.reset()
+        return _numpy(obs["policy"][0]), {"critic": _numpy(obs["critic"][0])}
+
+    def step(self, action):
+        a = torch.as_tensor(np.asarray(action, dtype=np.float32).reshape(1, -1))
+        obs, reward, dones, extras = self.env.step(a)
+        info: dict[str, Any] = {"critic": _numpy(obs["critic"][0])}
+        done = bool(dones[0])
+        truncated = done and bool(extras["time_outs"][0])
+        if done:  # the env has started the next episode: report the ended one's last observation
+            obs = extras["final_observations"]
+            info = {"critic": _numpy(obs["critic"][0])}
+            info.update({k: v[0].item() for k, v in _outcome_info(extras["outcomes"], slice(0, 1)).items()})
+        return _numpy(obs["policy"][0]), float(reward[0]), done and not truncated, truncated, info
+
+
+class ThrowVectorEnv(VectorEnv):
+    """``num_envs`` throwing envs as one batched :class:`ThrowEnv` through Gymnasium's vector API
+    (``gymnasium.make_vec(ENV_ID, num_envs=N, ...)``)."""
+
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int = 16, seed: int = 0, **kwargs: Any) -> None:
+        self._kwargs = kwargs
+        self.num_envs = num_envs
+        self.env = _make_throw_env(num_envs, seed, kwargs)
+        dim = self.env.layouts["policy"].dim
+        self.single_observation_space = spaces.Box(-np.inf, np.inf, (dim,), np.float32)
+        self.single_action_space = spaces.Box(*action_bounds(self.env), dtype=np.float32)
+        self.observation_space = gymnasium.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if seed is not None:
+            self.env = _make_throw_env(self.num_envs, seed, self._kwargs)
+        obs = self.env.reset()
+        return _numpy(obs["policy"]), {"critic": _numpy(obs["critic"])}
+
+    def step(self, actions):
+        a = torch.as_tensor(np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1))
+        obs, reward, dones, extras = self.env.step(a)
+        done = _numpy(dones).astype(bool)
+        truncated = done & _numpy(extras["time_outs"]).astype(bool)
+        info: dict[str, Any] = {"critic": _numpy(obs["critic"])}
+        if done.any():
+            final = extras["final_observations"]
+            info["final_obs"] = np.where(done[:, None], _numpy(final["policy"]), np.nan).astype(np.float32)
+            info["final_info"] = {**_outcome_info(extras["outcomes"], slice(None)), "_final": done}
+            info["_final_obs"] = done
+        return _numpy(obs["policy"]), _numpy(reward).astype(np.float32), done & ~truncated, truncated, info
+
+
+gymnasium.register(
+    ENV_ID,
+    entry_point=ThrowGymEnv,
+    vector_entry_point=ThrowVectorEnv,
+    disable_env_checker=False,
+)
