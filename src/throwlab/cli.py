@@ -16,7 +16,7 @@ import tyro  # noqa: E402
 from throwlab.config_check import check_writable_dir  # noqa: E402
 from throwlab.eval_files import EvalRunCfg  # noqa: E402  (light: the work's imports are lazy)
 from throwlab.heatmap import HeatmapCfg  # noqa: E402  (light: the work's imports are lazy)
-from throwlab.options import BenchTrainOptions, RobotName, TrainOptions  # noqa: E402  (light: no torch)
+from throwlab.options import ActuatorOptions, BenchTrainOptions, RobotName, TrainOptions  # noqa: E402  (light: no torch)
 from throwlab.tune import TuneCfg  # noqa: E402  (light: imports optuna lazily)
 
 
@@ -217,17 +217,6 @@ class Play:
         print(f"wrote {out['path']} ({out['frames']} frames): throw error {err_s}, stable {out['stable']}")
 
 
-@dataclass(kw_only=True)
-class ActuatorOverride:
-    """Options of the commands that can run a policy on another actuator model than its own."""
-
-    actuator_model: str | None = None
-    """Simulate another actuator model than the policy was trained with (e.g. gen3-rated); refused
-    unless --allow-actuator-mismatch (default: the policy's own)."""
-    allow_actuator_mismatch: bool = False
-    """Run a policy on another actuator model than it was trained with (a different robot)."""
-
-
 @dataclass(frozen=True, kw_only=True)
 class Eval(EvalRunCfg):
     """Evaluate a policy on held-out targets: E predicted and simulated, stability, failures (JSON + Markdown)."""
@@ -335,8 +324,8 @@ class Export:
         )
 
 
-@dataclass(kw_only=True)
-class Sim2Sim(ActuatorOverride):
+@dataclass(frozen=True, kw_only=True)
+class Sim2Sim(ActuatorOptions):
     """Run the exported ONNX policy through the deploy runtime on MujocoRobot and compare with throwlab eval."""
 
     policy: str = "quadruped_arm-distance-4m"

@@ -13,10 +13,11 @@ from pathlib import Path
 from typing import Literal
 
 from throwlab.config_check import check_writable_dir
+from throwlab.options import ActuatorOptions
 
 
 @dataclass(frozen=True, kw_only=True)
-class EvalRunCfg:
+class EvalRunCfg(ActuatorOptions):
     """Evaluate a policy on held-out targets: E predicted and simulated, stability, failures (JSON + Markdown)."""
 
     policy: str = "quadruped_arm-distance-4m"
@@ -35,11 +36,6 @@ class EvalRunCfg:
     randomization_sweep: bool = False
     """Instead: where the error comes from — mean-action evaluations with all randomisation terms,
     each term alone and none (a Markdown table; randomization_sweep.md with --out)."""
-    actuator_model: str | None = None
-    """Simulate another actuator model than the policy was trained with (e.g. gen3-rated); refused
-    unless --allow-actuator-mismatch (default: the policy's own)."""
-    allow_actuator_mismatch: bool = False
-    """Run a policy on another actuator model than it was trained with (a different robot)."""
 
     def command(self) -> str:
         """The ``throwlab eval`` command line that reproduces this evaluation."""

@@ -88,3 +88,14 @@ class BenchTrainOptions:
     seed: int = 0
     run_dir: str | None = None
     """Keep the run here (default: a temporary directory)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ActuatorOptions:
+    """Options of the commands that can run a policy on another actuator model than its own."""
+
+    actuator_model: str | None = None
+    """Simulate another actuator model than the policy was trained with (e.g. gen3-rated); refused
+    unless --allow-actuator-mismatch (default: the policy's own)."""
+    allow_actuator_mismatch: bool = False
+    """Run a policy on another actuator model than it was trained with (a different robot)."""
