@@ -33,6 +33,7 @@ HEAVY = {
     "throwlab.render": ["render_home"],
     "throwlab.heatmap": ["compare_heatmaps"],
     "throwlab.bench_train": ["bench_train", "bench_train_general"],
+    "throwlab.bench_gpu": ["bench_gpu"],
 }
 
 

@@ -129,3 +129,26 @@ def test_cli_trains_and_benches_on_the_warp_backend(tmp_path, capsys):
     if not __import__("warp").is_cuda_available():
         assert main([*args[:3], "--device", "cuda", "--run-dir", str(tmp_path / "r2")]) == 2
         assert "Warp finds no CUDA device" in capsys.readouterr().err
+
+
+def test_bench_gpu_measures_speed_parity_and_training_in_one_table(tmp_path, capsys):
+    """The GPU check at tiny sizes on Warp's CPU device: every part runs and lands in the JSON and table."""
+    import json
+
+    from throwlab.cli import main
+    from throwlab.presets import make_preset
+
+    out = tmp_path / "gpu" / "cpu.json"
+    args = ["bench", "gpu", "--device", "cpu", "--sizes", "4", "8", "--rounds", "1", "--steps-per-round", "2"]
+    assert main([*args, "--parity-worlds", "2", "--train-envs", "8", "--train-iterations", "1", "--out", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert [r["num_envs"] for r in result["env"]] == [4, 8] and all(r["env_steps_per_s"] > 0 for r in result["env"])
+    assert result["parity"]["num_worlds"] == 2 and result["parity"]["share_within_1e3"] == 1.0
+    train = result["train"]
+    steps_per_env = make_preset("quadruped_arm-distance-full", paper=True).ppo.num_steps_per_env
+    assert train["num_envs"] == 8 and train["iterations"] == 1 and train["env_steps"] == 8 * steps_per_env
+    text = capsys.readouterr().out
+    assert (
+        "| ThrowEnv, 8 envs |" in text and "| parity C MuJoCo vs Warp, 2 worlds" in text and "--paper, 8 envs" in text
+    )
+    assert main(["bench", "gpu", "--sizes", "0"]) == 2

@@ -262,10 +262,38 @@ class WarpEnvBenchResult:
         )
 
 
+@dataclass(frozen=True)
+class ParityResult:
+    robot: str
+    device: str
+    num_worlds: int
+    physics_steps: int
+    noslip: bool
+    share_within_1e3: float
+    """Share of worlds whose qpos agrees with C MuJoCo's within 1e-3 (rad or m) at the end."""
+    median_max_err: float
+    max_err: float
+
+    def report(self) -> str:
+        return (
+            f"parity {self.robot}: C MuJoCo vs MuJoCo Warp ({'CPU' if self.device == 'cpu' else self.device} device), "
+            f"{self.num_worlds} worlds, "
+            f"{self.physics_steps} physics steps, no-slip {'on' if self.noslip else 'off'}\n"
+            f"  qpos within 1e-3: {self.share_within_1e3:.1%} of worlds; max |dqpos| per world: "
+            f"median {self.median_max_err:.1e}, max {self.max_err:.1e}"
+        )
+
+
 def bench_parity(
-    robot: str, num_worlds: int = 64, *, control_steps: int = 50, noslip: bool = True, seed: int = 0
-) -> str:
-    """C MuJoCo vs MuJoCo Warp (on Warp's CPU device) on a throwlab model, same states and actions.
+    robot: str,
+    num_worlds: int = 64,
+    *,
+    control_steps: int = 50,
+    noslip: bool = True,
+    seed: int = 0,
+    device: str = "cpu",
+) -> ParityResult:
+    """C MuJoCo vs MuJoCo Warp (on Warp's ``device``, default its CPU) on a throwlab model, same states and actions.
 
     Engine against engine (``mujoco.MjData`` per world vs one ``mujoco_warp`` batch, nothing of
     throwlab's in between; ``tests/test_warp.py`` checks the backends themselves): from the home
@@ -289,7 +317,7 @@ def bench_parity(
     targets = (home.ctrl[None, None] + 0.05 * rng.standard_normal((control_steps, num_worlds, model.nu))).astype(
         np.float32
     )
-    with wp.ScopedDevice("cpu"):
+    with wp.ScopedDevice(device):
         wm = mjw.put_model(model)
         wm.opt.warn_overflow = 0
         wd = mjw.put_data(model, home, nworld=num_worlds)
@@ -308,11 +336,15 @@ def bench_parity(
             for _ in range(4):
                 mujoco.mj_step(model, d)
         err[i] = np.abs(d.qpos - q_warp[i]).max()
-    return (
-        f"parity {robot}: C MuJoCo vs MuJoCo Warp (CPU device), {num_worlds} worlds, {4 * control_steps} physics "
-        f"steps, no-slip {'on' if noslip else 'off'}\n"
-        f"  qpos within 1e-3: {np.mean(err < 1e-3):.1%} of worlds; max |dqpos| per world: "
-        f"median {np.median(err):.1e}, max {err.max():.1e}"
+    return ParityResult(
+        robot,
+        device,
+        num_worlds,
+        4 * control_steps,
+        noslip,
+        float(np.mean(err < 1e-3)),
+        float(np.median(err)),
+        float(err.max()),
     )
 
 

@@ -126,7 +126,42 @@ class BenchParity:
 
         if self.worlds < 1:
             raise ValueError("--worlds must be >= 1")
-        print(bench_parity(self.robot, self.worlds, noslip=self.noslip))
+        print(bench_parity(self.robot, self.worlds, noslip=self.noslip).report())
+
+
+@dataclass(kw_only=True)
+class BenchGpu:
+    """The GPU check: ThrowEnv steps/s on MuJoCo Warp vs its physics, C MuJoCo vs Warp parity, a short --paper training."""
+
+    device: str = "cuda"
+    """cuda, cuda:K, or cpu (Warp's CPU device: slow, for checking the command)."""
+    robot: RobotName = "quadruped_arm"
+    sizes: tuple[int, ...] = (4096, 16384)
+    """Env counts of the steps/s measurement."""
+    rounds: int = 3
+    steps_per_round: int = 20
+    parity_worlds: int = 64
+    train_envs: int | None = None
+    """Envs of the training run (default: the paper's 4096)."""
+    train_iterations: int = 5
+    out: str | None = None
+    """Also write the result as JSON here (e.g. results/gpu/h100.json)."""
+
+    def run(self) -> None:
+        from throwlab.bench_gpu import bench_gpu
+
+        bench_gpu(
+            device=self.device,
+            robot=self.robot,
+            sizes=self.sizes,
+            rounds=self.rounds,
+            steps_per_round=self.steps_per_round,
+            parity_worlds=self.parity_worlds,
+            train_envs=self.train_envs,
+            train_iterations=self.train_iterations,
+            out=self.out,
+            log=lambda line: print(line, flush=True),
+        )
 
 
 @dataclass(kw_only=True)
@@ -495,7 +530,14 @@ COMMANDS: dict[str, type | dict[str, type]] = {
     "replay": Replay,
     "reproduce": Reproduce,
     "tune": {"": Tune, "report": TuneReport},
-    "bench": {"sim": BenchSim, "env": BenchEnv, "train": BenchTrain, "deploy": BenchDeploy, "parity": BenchParity},
+    "bench": {
+        "sim": BenchSim,
+        "env": BenchEnv,
+        "train": BenchTrain,
+        "deploy": BenchDeploy,
+        "parity": BenchParity,
+        "gpu": BenchGpu,
+    },
     "render": Render,
     "capacity": Capacity,
     "plot": Plot,

@@ -1,0 +1,116 @@
+"""``throwlab bench gpu``: the GPU check, one command (``pip install -e ".[gpu]"`` first).
+
+Three measurements on one device, in one run, then one summary table (and JSON):
+
+1. ``ThrowEnv`` steps/s on MuJoCo Warp at each size (default 4096 and 16384 envs) against the
+   same batch's physics alone (:func:`throwlab.bench.bench_env_warp`);
+2. parity of C MuJoCo and MuJoCo Warp on the device: the same states and actions, qpos after 200
+   physics steps (:func:`throwlab.bench.bench_parity`);
+3. a short ``--sim warp --paper`` training run (the paper's 4096 envs; a few iterations), its
+   steps/s and PPO share.
+
+Sized to finish in a few minutes on one GPU; on Warp's CPU device (``--device cpu``) at tiny sizes
+it checks the pipeline (the test does that).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+
+def bench_gpu(
+    *,
+    device: str = "cuda",
+    robot: str = "quadruped_arm",
+    sizes: tuple[int, ...] = (4096, 16384),
+    rounds: int = 3,
+    steps_per_round: int = 20,
+    parity_worlds: int = 64,
+    parity_control_steps: int = 50,
+    train_envs: int | None = None,
+    train_iterations: int = 5,
+    out: str | Path | None = None,
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Run the three measurements on ``device``; log each as it finishes and the summary table;
+    with ``out``, write the result (JSON). ``train_envs`` None: the paper's 4096."""
+    if not sizes or min(sizes) < 1 or rounds < 1 or steps_per_round < 1 or parity_worlds < 1 or train_iterations < 1:
+        raise ValueError("bench gpu needs sizes, rounds, steps, worlds and iterations >= 1")
+    if out is not None:
+        from throwlab.config_check import check_writable_dir
+
+        check_writable_dir(Path(out).resolve().parent)
+    try:
+        import mujoco_warp  # noqa: F401
+        import warp  # noqa: F401
+    except ImportError:
+        raise ValueError('bench gpu needs MuJoCo Warp: pip install -e ".[gpu]"') from None
+    from throwlab import presets
+    from throwlab import train as tr
+    from throwlab.bench import bench_env_warp, bench_parity
+
+    t_start = time.perf_counter()
+    result: dict[str, Any] = {"device": device, "robot": robot, "env": [], "parity": None, "train": None}
+    for n in sizes:
+        r = bench_env_warp(robot, n, device=device, rounds=rounds, steps_per_round=steps_per_round)
+        log(r.report())
+        result["env"].append(dataclasses.asdict(r))
+    parity = bench_parity(robot, parity_worlds, control_steps=parity_control_steps, device=device)
+    log(parity.report())
+    result["parity"] = dataclasses.asdict(parity)
+
+    cfg = presets.make_preset(
+        f"{robot}-distance-full", paper=True, num_envs=train_envs, max_iterations=train_iterations
+    )
+    cfg = dataclasses.replace(
+        cfg, env=dataclasses.replace(cfg.env, sim_backend="mujoco_warp", sim_device=device), save_every=train_iterations
+    )
+    with tempfile.TemporaryDirectory(prefix="throwlab-bench-gpu-") as run_dir:
+        metrics = tr.train(cfg, run_dir)
+    final = metrics["final"]
+    result["train"] = {
+        "preset": cfg.preset,
+        "num_envs": cfg.env.num_envs,
+        "iterations": metrics["iterations"],
+        "env_steps": metrics["env_steps"],
+        "minutes": metrics["minutes"],
+        "steps_per_s": final["steps_per_s"],
+        "ppo_share": metrics["mean_ppo_share"],
+        "divergences": final["divergences"],
+    }
+    result["wall_s"] = time.perf_counter() - t_start
+    log(summary_table(result))
+    if out is not None:
+        Path(out).write_text(json.dumps(result, indent=2) + "\n")
+        log(f"wrote {out}")
+    return result
+
+
+def summary_table(result: dict[str, Any]) -> str:
+    """The run's figures as one Markdown table."""
+    rows = [f"bench gpu on {result['device']} ({result['robot']}), {result.get('wall_s', 0.0) / 60:.1f} min", ""]
+    rows += ["| measurement | value |", "|---|---|"]
+    for r in result["env"]:
+        physics_env = r["physics_steps_per_s"] / r["decimation"]
+        rows.append(
+            f"| ThrowEnv, {r['num_envs']} envs | {r['env_steps_per_s']:,.0f} env steps/s "
+            f"(physics alone {physics_env:,.0f}; ratio {r['env_steps_per_s'] / physics_env:.3f}) |"
+        )
+    p = result["parity"]
+    rows.append(
+        f"| parity C MuJoCo vs Warp, {p['num_worlds']} worlds × {p['physics_steps']} steps | "
+        f"{p['share_within_1e3']:.1%} within 1e-3 (median max \\|Δqpos\\| {p['median_max_err']:.1e}) |"
+    )
+    t = result["train"]
+    rows.append(
+        f"| train {t['preset']} --paper, {t['num_envs']} envs × {t['iterations']} iterations | "
+        f"{t['steps_per_s']:,.0f} steps/s, PPO {100 * t['ppo_share']:.0f} % of each iteration, "
+        f"{t['minutes']:.2f} min, {t['divergences']} divergences |"
+    )
+    return "\n".join(rows)
