@@ -20,27 +20,41 @@ import json
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 
-def bench_gpu(
-    *,
-    device: str = "cuda",
-    robot: str = "quadruped_arm",
-    sizes: tuple[int, ...] = (4096, 16384),
-    rounds: int = 3,
-    steps_per_round: int = 20,
-    parity_worlds: int = 64,
-    parity_control_steps: int = 50,
-    train_envs: int | None = None,
-    train_iterations: int = 5,
-    out: str | Path | None = None,
-    log: Callable[[str], None] = print,
-) -> dict[str, Any]:
-    """Run the three measurements on ``device``; log each as it finishes and the summary table;
-    with ``out``, write the result (JSON). ``train_envs`` None: the paper's 4096."""
-    if not sizes or min(sizes) < 1 or rounds < 1 or steps_per_round < 1 or parity_worlds < 1 or train_iterations < 1:
+@dataclass(frozen=True, kw_only=True)
+class GpuBenchCfg:
+    """The GPU check: ThrowEnv steps/s on MuJoCo Warp vs its physics, C MuJoCo vs Warp parity, a short --paper training."""
+
+    device: str = "cuda"
+    """cuda, cuda:K, or cpu (Warp's CPU device: slow, for checking the command)."""
+    robot: Literal["quadruped_arm", "humanoid"] = "quadruped_arm"
+    sizes: tuple[int, ...] = (4096, 16384)
+    """Env counts of the steps/s measurement."""
+    rounds: int = 3
+    """Alternating rounds of the steps/s measurement (each side's best kept)."""
+    steps_per_round: int = 20
+    parity_worlds: int = 64
+    parity_control_steps: int = 50
+    """Control steps of the parity rollout (4 physics steps each)."""
+    train_envs: int | None = None
+    """Envs of the training run (default: the paper's 4096)."""
+    train_iterations: int = 5
+    out: str | None = None
+    """Also write the result as JSON here (e.g. results/gpu/h100.json)."""
+
+
+def bench_gpu(cfg: GpuBenchCfg, *, log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run the three measurements on ``cfg.device``; log each as it finishes and the summary table;
+    with ``cfg.out``, write the result (JSON)."""
+    device, robot, sizes, out = cfg.device, cfg.robot, cfg.sizes, cfg.out
+    rounds, steps_per_round, parity_worlds = cfg.rounds, cfg.steps_per_round, cfg.parity_worlds
+    train_envs, train_iterations = cfg.train_envs, cfg.train_iterations
+    counts = (rounds, steps_per_round, parity_worlds, cfg.parity_control_steps, train_iterations)
+    if not sizes or min(sizes) < 1 or min(counts) < 1:
         raise ValueError("bench gpu needs sizes, rounds, steps, worlds and iterations >= 1")
     if out is not None:
         from throwlab.config_check import check_writable_dir
@@ -61,7 +75,7 @@ def bench_gpu(
         r = bench_env_warp(robot, n, device=device, rounds=rounds, steps_per_round=steps_per_round)
         log(r.report())
         result["env"].append(dataclasses.asdict(r))
-    parity = bench_parity(robot, parity_worlds, control_steps=parity_control_steps, device=device)
+    parity = bench_parity(robot, parity_worlds, control_steps=cfg.parity_control_steps, device=device)
     log(parity.report())
     result["parity"] = dataclasses.asdict(parity)
 

@@ -13,6 +13,7 @@ from typing import Literal  # noqa: E402
 
 import tyro  # noqa: E402
 
+from throwlab.bench_gpu import GpuBenchCfg  # noqa: E402  (light: the work's imports are lazy)
 from throwlab.config_check import check_writable_dir  # noqa: E402
 from throwlab.eval_files import EvalRunCfg  # noqa: E402  (light: the work's imports are lazy)
 from throwlab.heatmap import HeatmapCfg  # noqa: E402  (light: the work's imports are lazy)
@@ -129,39 +130,14 @@ class BenchParity:
         print(bench_parity(self.robot, self.worlds, noslip=self.noslip).report())
 
 
-@dataclass(kw_only=True)
-class BenchGpu:
+@dataclass(frozen=True, kw_only=True)
+class BenchGpu(GpuBenchCfg):
     """The GPU check: ThrowEnv steps/s on MuJoCo Warp vs its physics, C MuJoCo vs Warp parity, a short --paper training."""
-
-    device: str = "cuda"
-    """cuda, cuda:K, or cpu (Warp's CPU device: slow, for checking the command)."""
-    robot: RobotName = "quadruped_arm"
-    sizes: tuple[int, ...] = (4096, 16384)
-    """Env counts of the steps/s measurement."""
-    rounds: int = 3
-    steps_per_round: int = 20
-    parity_worlds: int = 64
-    train_envs: int | None = None
-    """Envs of the training run (default: the paper's 4096)."""
-    train_iterations: int = 5
-    out: str | None = None
-    """Also write the result as JSON here (e.g. results/gpu/h100.json)."""
 
     def run(self) -> None:
         from throwlab.bench_gpu import bench_gpu
 
-        bench_gpu(
-            device=self.device,
-            robot=self.robot,
-            sizes=self.sizes,
-            rounds=self.rounds,
-            steps_per_round=self.steps_per_round,
-            parity_worlds=self.parity_worlds,
-            train_envs=self.train_envs,
-            train_iterations=self.train_iterations,
-            out=self.out,
-            log=lambda line: print(line, flush=True),
-        )
+        bench_gpu(self, log=lambda line: print(line, flush=True))
 
 
 @dataclass(kw_only=True)
