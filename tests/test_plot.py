@@ -12,10 +12,15 @@ PROGRESS = ["iteration", "elapsed_s", "env_steps", "throw_error_m", "target_r_ma
 EVALS = ["iteration", "elapsed_s", "env_steps", "throw_error_m", "sampled_stability"]
 
 
-def _run(root, name, *, seed, guided, errors):
+def _run(root, name, *, seed, guided, errors, minutes=60.0):
     d = root / name
     d.mkdir()
-    config = {"preset": "quadruped_arm-general-full", "env": {"seed": seed, "observe_release_guidance": guided}}
+    config = {
+        "preset": "quadruped_arm-general-full",
+        "env": {"seed": seed, "observe_release_guidance": guided},
+        "stop": {"max_minutes": minutes},
+        "notes": f"run {name}",
+    }
     (d / "config.json").write_text(json.dumps(config))
     with open(d / "progress.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -32,7 +37,7 @@ def _run(root, name, *, seed, guided, errors):
 
 def test_runs_differing_only_in_seed_are_one_group_with_their_mean(tmp_path):
     a = _run(tmp_path, "guided-s0", seed=0, guided=True, errors=[4.0, 3.0])
-    b = _run(tmp_path, "guided-s1", seed=1, guided=True, errors=[5.0, 2.0])
+    b = _run(tmp_path, "guided-s1", seed=1, guided=True, errors=[5.0, 2.0], minutes=200.0)  # budget, notes: same run
     c = _run(tmp_path, "base-s0", seed=0, guided=False, errors=[5.0, 4.5])
     assert load_run(a).group_key == load_run(b).group_key != load_run(c).group_key
     path, summary = plot_runs([a, b, c], tmp_path / "out" / "curves.png", x="minutes")

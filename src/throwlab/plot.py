@@ -67,9 +67,12 @@ def read_rows(path: Path) -> list[dict[str, float]]:
 
 
 def _without_seeds(config: dict) -> dict:
+    """The config without its seed and what does not change what is learnt: its notes (prose) and
+    its stop rule (the curves show where a run stopped)."""
     config = json.loads(json.dumps(config))
     config.get("env", {}).pop("seed", None)
-    config.pop("seed", None)
+    for key in ("seed", "notes", "stop"):
+        config.pop(key, None)
     return config
 
 
