@@ -57,7 +57,7 @@ def draw_figures(scale: Scale, evals, heat, fig_dir: Path) -> dict[str, str]:
 
 def draw_polar_diff(diff_m: np.ndarray, title: str, path: Path) -> Path:
     """Polar heat map of E_full − E_arm (m) over (φ, θ̃) bins (n_φ, n_θ): angle φ, radius the
-    polar angle from +z in degrees (θ = arccos θ̃); blue where the full body is more accurate."""
+    polar angle from +z in degrees (θ = arccos θ̃); red where the full body is more accurate (the paper's colours)."""
     plt = pyplot()
 
     diff_m = np.asarray(diff_m, dtype=float)
@@ -67,8 +67,8 @@ def draw_polar_diff(diff_m: np.ndarray, title: str, path: Path) -> Path:
     phi_edges = np.linspace(0, 2 * np.pi, n_phi + 1)
     theta_edges = np.degrees(np.arccos(np.linspace(0, 1, n_theta + 1)))[::-1]  # polar angle from +z
     lim = max(float(np.abs(diff_m).max()), 1e-6)
-    mesh = ax.pcolormesh(phi_edges, theta_edges, diff_m[:, ::-1].T, cmap="RdBu_r", vmin=-lim, vmax=lim)
-    fig.colorbar(mesh, ax=ax, label="E full − E arm (m)")
+    mesh = ax.pcolormesh(phi_edges, theta_edges, diff_m[:, ::-1].T, cmap="RdBu", vmin=-lim, vmax=lim)
+    fig.colorbar(mesh, ax=ax, label="E full − E arm (m); red: the full body is more accurate")
     ax.set_title(
         f"{title} (radius: polar angle, deg)\nfull body better at {100 * full_wins_share(diff_m):.0f} % of angles",
         fontsize=10,
