@@ -50,11 +50,9 @@ class GpuBenchCfg:
 def bench_gpu(cfg: GpuBenchCfg, *, log: Callable[[str], None] = print) -> dict[str, Any]:
     """Run the three measurements on ``cfg.device``; log each as it finishes and the summary table;
     with ``cfg.out``, write the result (JSON)."""
-    device, robot, sizes, out = cfg.device, cfg.robot, cfg.sizes, cfg.out
-    rounds, steps_per_round, parity_worlds = cfg.rounds, cfg.steps_per_round, cfg.parity_worlds
-    train_envs, train_iterations = cfg.train_envs, cfg.train_iterations
-    counts = (rounds, steps_per_round, parity_worlds, cfg.parity_control_steps, train_iterations)
-    if not sizes or min(sizes) < 1 or min(counts) < 1:
+    device, robot, out = cfg.device, cfg.robot, cfg.out
+    counts = (cfg.rounds, cfg.steps_per_round, cfg.parity_worlds, cfg.parity_control_steps, cfg.train_iterations)
+    if not cfg.sizes or min(cfg.sizes) < 1 or min(counts) < 1:
         raise ValueError("bench gpu needs sizes, rounds, steps, worlds and iterations >= 1")
     if out is not None:
         from throwlab.config_check import check_writable_dir
@@ -71,26 +69,28 @@ def bench_gpu(cfg: GpuBenchCfg, *, log: Callable[[str], None] = print) -> dict[s
 
     t_start = time.perf_counter()
     result: dict[str, Any] = {"device": device, "robot": robot, "env": [], "parity": None, "train": None}
-    for n in sizes:
-        r = bench_env_warp(robot, n, device=device, rounds=rounds, steps_per_round=steps_per_round)
+    for n in cfg.sizes:
+        r = bench_env_warp(robot, n, device=device, rounds=cfg.rounds, steps_per_round=cfg.steps_per_round)
         log(r.report())
         result["env"].append(dataclasses.asdict(r))
-    parity = bench_parity(robot, parity_worlds, control_steps=cfg.parity_control_steps, device=device)
+    parity = bench_parity(robot, cfg.parity_worlds, control_steps=cfg.parity_control_steps, device=device)
     log(parity.report())
     result["parity"] = dataclasses.asdict(parity)
 
-    cfg = presets.make_preset(
-        f"{robot}-distance-full", paper=True, num_envs=train_envs, max_iterations=train_iterations
+    run_cfg = presets.make_preset(
+        f"{robot}-distance-full", paper=True, num_envs=cfg.train_envs, max_iterations=cfg.train_iterations
     )
-    cfg = dataclasses.replace(
-        cfg, env=dataclasses.replace(cfg.env, sim_backend="mujoco_warp", sim_device=device), save_every=train_iterations
+    run_cfg = dataclasses.replace(
+        run_cfg,
+        env=dataclasses.replace(run_cfg.env, sim_backend="mujoco_warp", sim_device=device),
+        save_every=cfg.train_iterations,
     )
     with tempfile.TemporaryDirectory(prefix="throwlab-bench-gpu-") as run_dir:
-        metrics = tr.train(cfg, run_dir)
+        metrics = tr.train(run_cfg, run_dir)
     final = metrics["final"]
     result["train"] = {
-        "preset": cfg.preset,
-        "num_envs": cfg.env.num_envs,
+        "preset": run_cfg.preset,
+        "num_envs": run_cfg.env.num_envs,
         "iterations": metrics["iterations"],
         "env_steps": metrics["env_steps"],
         "minutes": metrics["minutes"],

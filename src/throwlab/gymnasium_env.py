@@ -29,7 +29,6 @@ randomisation and observation noise all follow it), so equal seeds give equal ep
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import gymnasium
@@ -74,13 +73,13 @@ def _numpy(t: torch.Tensor) -> np.ndarray:
     return t.detach().cpu().numpy()
 
 
+OUTCOME_INFO = ("thrown", "throw_error_m", "stable", "fell", "release_speed_mps", "target_r_m", "timed_out")
+"""The :class:`~throwlab.tasks.throw.state.EpisodeOutcomes` fields reported in an ended episode's info."""
+
+
 def _outcome_info(outcomes, rows: slice) -> dict[str, np.ndarray]:
-    """The ended episodes' outcomes (E, stable, fell, release speed) for ``rows``."""
-    return {
-        f.name: _numpy(getattr(outcomes, f.name))[rows]
-        for f in dataclasses.fields(outcomes)
-        if f.name in ("thrown", "throw_error_m", "stable", "fell", "release_speed_mps", "target_r_m", "timed_out")
-    }
+    """The ended episodes' outcomes (:data:`OUTCOME_INFO`) for ``rows``."""
+    return {name: _numpy(getattr(outcomes, name))[rows] for name in OUTCOME_INFO}
 
 
 class ThrowGymEnv(gymnasium.Env):
