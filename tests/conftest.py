@@ -21,6 +21,7 @@ HEAVY = {
     "throwlab.reproduce": ["reproduce", "write_status"],
     "throwlab.tune": ["tune", "report", "study_cfg"],
     "throwlab.play": ["record_throw", "open_viewer"],
+    "throwlab.view.app": ["serve"],
     "throwlab.sim2sim.throws": ["sim_to_sim"],
     "throwlab.sim2sim.replay": ["record_trajectory", "replay_in_sim"],
     "throwlab.bench": [

@@ -1,4 +1,4 @@
-"""``throwlab`` command line: train, eval, heatmap, play, export, sim2sim, replay, bench, render, capacity."""
+"""``throwlab`` command line: train, eval, heatmap, play, view, export, sim2sim, replay, bench, render, capacity."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from throwlab.eval_files import EvalRunCfg  # noqa: E402  (light: the work's imp
 from throwlab.heatmap import HeatmapCfg  # noqa: E402  (light: the work's imports are lazy)
 from throwlab.options import ActuatorOptions, BenchTrainOptions, RobotName, TrainOptions  # noqa: E402  (light: no torch)
 from throwlab.tune import TuneCfg  # noqa: E402  (light: imports optuna lazily)
+from throwlab.view import ViewCfg  # noqa: E402  (light: viser is imported when the viewer starts)
 
 
 def parse_target(text: str) -> tuple[float, float, float]:
@@ -385,6 +386,16 @@ class Replay:
         print(record_or_load(self.trajectory, self.policy, self.export_dir, self.target, self.out))
 
 
+@dataclass(frozen=True, kw_only=True)
+class View(ViewCfg):
+    """A 3-D viewer in the browser (viser): aim, throw and watch a policy, or replay a trajectory file."""
+
+    def run(self) -> None:
+        from throwlab.view.app import serve
+
+        serve(ViewCfg(**{f.name: getattr(self, f.name) for f in fields(ViewCfg)}))
+
+
 @dataclass(kw_only=True)
 class BenchDeploy:
     """ONNX inference time per step (median, p99) and the 50 Hz runtime loop's jitter, measured in one run."""
@@ -504,6 +515,7 @@ COMMANDS: dict[str, type | dict[str, type]] = {
     "export": Export,
     "sim2sim": Sim2Sim,
     "replay": Replay,
+    "view": View,
     "reproduce": Reproduce,
     "tune": {"": Tune, "report": TuneReport},
     "bench": {

@@ -45,6 +45,39 @@ def make_play_env(policy: Policy, *, seed: int, distance_m: float | None, target
     return env
 
 
+class EpisodeRun:
+    """Env 0's episode under ``policy`` (deterministic actions), one control step per iteration.
+
+    Iterating steps the env and yields after every step that still belongs to the episode (the
+    step that ends it is not yielded: the env has reset by then); afterwards :attr:`outcome`
+    holds the throw's result (``throw_error_m`` NaN when the ball was not thrown). At most
+    ``max_episode_length + extra_steps`` steps.
+    """
+
+    def __init__(self, env: ThrowEnv, policy: Policy, *, extra_steps: int = 0) -> None:
+        self.env, self.policy, self.extra_steps = env, policy, extra_steps
+        self.outcome: dict = {"throw_error_m": math.nan, "stable": False, "fell": False, "release_speed_mps": math.nan}
+        self.steps = 0
+
+    def __iter__(self):
+        env = self.env
+        obs = env.get_observations()
+        for _ in range(env.max_episode_length + self.extra_steps):
+            with torch.inference_mode():
+                obs, _, dones, extras = env.step(self.policy(obs))
+            self.steps += 1
+            if bool(dones[0]):
+                o = extras["outcomes"]
+                self.outcome = {
+                    "throw_error_m": float(o.throw_error_m[0]) if bool(o.thrown[0]) else math.nan,
+                    "stable": bool(o.stable[0]),
+                    "fell": bool(o.fell[0]),
+                    "release_speed_mps": float(o.release_speed_mps[0]),
+                }
+                return
+            yield self.steps
+
+
 def _add_sphere(scene: mujoco.MjvScene, pos: np.ndarray, radius: float, rgba: np.ndarray) -> None:
     if scene.ngeom >= scene.maxgeom:
         return
@@ -90,21 +123,9 @@ def record_throw(
     camera.distance = max(3.0, 1.3 * span + 1.5)
     camera.azimuth, camera.elevation = 120.0, -15.0
     frames, trail = [], []
-    obs = env.get_observations()
-    outcome = {"throw_error_m": math.nan, "stable": False, "fell": False}
-    extra_steps, ended = int(round(extra_s / env.control_dt_s)), False
+    episode = EpisodeRun(env, policy, extra_steps=int(round(extra_s / env.control_dt_s)))
     with mujoco.Renderer(model, height, width) as renderer:
-        for _ in range(env.max_episode_length + extra_steps):
-            obs, _, dones, extras = env.step(policy(obs) if not ended else torch.zeros(1, env.num_actions))
-            if bool(dones[0]) and not ended:
-                o = extras["outcomes"]
-                outcome = {
-                    "throw_error_m": float(o.throw_error_m[0]) if bool(o.thrown[0]) else math.nan,
-                    "stable": bool(o.stable[0]),
-                    "fell": bool(o.fell[0]),
-                    "release_speed_mps": float(o.release_speed_mps[0]),
-                }
-                break  # the env has reset: do not show the reset pose
+        for _ in episode:
             sim.batch.get_data(0, data)
             if bool(env.state.released[0]):
                 trail.append(sim.state.ball_pos_w[0].numpy().copy())
@@ -113,6 +134,7 @@ def record_throw(
             for p in trail[::2]:
                 _add_sphere(renderer.scene, p, 0.015, _BALL_TRAIL_RGBA)
             frames.append(renderer.render())
+    outcome = dict(episode.outcome)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with imageio.get_writer(out, fps=round(1 / env.control_dt_s), codec="libx264", macro_block_size=1) as writer:

@@ -146,38 +146,57 @@ class ReplayResult:
         )
 
 
+class ReplayRun:
+    """An open-loop replay of ``trajectory`` on a fresh :class:`MujocoRobot` from the home pose.
+
+    Iterating plays one control tick per iteration (the recording's ticks, then its last targets
+    held until the ball lands, at most 5 s more) and yields the tick; :meth:`result` scores it.
+    ``robot`` is the simulation being replayed (a viewer draws it between ticks).
+    """
+
+    def __init__(self, trajectory: Trajectory, contract) -> None:
+        if tuple(trajectory.joint_names) != tuple(contract.joint_names):
+            raise ValueError("the trajectory's joints do not match the policy contract's")
+        self.trajectory, self.contract = trajectory, contract
+        self.robot = MujocoRobot.from_contract(contract)
+        self.start_xy = self.robot.base_pos_w[:2].copy()
+        self.target_w = target_world_position(self.robot, trajectory.target)
+        self.record = ThrowRecord(target=trajectory.target, target_w=self.target_w)
+        self.scorer = ThrowScorer(self.robot, self.target_w, self.record)
+        self.player = TrajectoryPlayer(contract, trajectory.joint_targets_rad, trajectory.release_tick)
+
+    def __iter__(self):
+        for tick in range(len(self.trajectory.joint_targets_rad) + self.contract.steps(5.0)):
+            run_loop(self.robot, self.player, ticks=1, realtime=False)
+            self.scorer.update(tick)
+            yield tick
+            if self.scorer.landed:
+                return
+
+    def result(self) -> ReplayResult:
+        landing = self.record.landing_point_w
+        recorded = self.trajectory.recorded_landing_point_w
+        diff = (
+            float(np.linalg.norm(np.asarray(landing) - np.asarray(recorded)))
+            if landing is not None and recorded is not None
+            else math.nan
+        )
+        return ReplayResult(
+            landing_point_w=None if landing is None else tuple(float(v) for v in landing),
+            recorded_landing_point_w=recorded,
+            landing_diff_m=diff,
+            distance_m=math.nan if landing is None else float(np.linalg.norm(np.asarray(landing[:2]) - self.start_xy)),
+            throw_error_m=self.record.throw_error_m,
+            faults=len(self.player.faults),
+        )
+
+
 def replay_in_sim(trajectory: Trajectory, *, export_dir: str | Path | None = None) -> ReplayResult:
     """Replay on a fresh MujocoRobot from the home pose and measure where the ball lands."""
-    contract = load_contract(export_dir or trajectory.export_dir)
-    robot = MujocoRobot.from_contract(contract)
-    start_xy = robot.base_pos_w[:2].copy()
-    target_w = target_world_position(robot, trajectory.target)
-    rec = ThrowRecord(target=trajectory.target, target_w=target_w)
-    scorer = ThrowScorer(robot, target_w, rec)
-    if tuple(trajectory.joint_names) != tuple(contract.joint_names):
-        raise ValueError("the trajectory's joints do not match the policy contract's")
-    # The recording's ticks, then its last targets held until the ball lands.
-    player = TrajectoryPlayer(contract, trajectory.joint_targets_rad, trajectory.release_tick)
-    for tick in range(len(trajectory.joint_targets_rad) + contract.steps(5.0)):
-        run_loop(robot, player, ticks=1, realtime=False)
-        scorer.update(tick)
-        if scorer.landed:
-            break
-    landing = rec.landing_point_w
-    recorded = trajectory.recorded_landing_point_w
-    diff = (
-        float(np.linalg.norm(np.asarray(landing) - np.asarray(recorded)))
-        if landing is not None and recorded is not None
-        else math.nan
-    )
-    return ReplayResult(
-        landing_point_w=None if landing is None else tuple(float(v) for v in landing),
-        recorded_landing_point_w=recorded,
-        landing_diff_m=diff,
-        distance_m=math.nan if landing is None else float(np.linalg.norm(np.asarray(landing[:2]) - start_xy)),
-        throw_error_m=rec.throw_error_m,
-        faults=len(player.faults),
-    )
+    run = ReplayRun(trajectory, load_contract(export_dir or trajectory.export_dir))
+    for _ in run:
+        pass
+    return run.result()
 
 
 def record_or_load(

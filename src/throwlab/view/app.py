@@ -1,0 +1,345 @@
+"""``throwlab view``: throw in the browser. A viser server shows the robot, the ball, the target,
+the ballistic path predicted from the ball's state (in the hand, then in flight) and the result.
+
+Aim with the sliders (θ̃, φ, r) or click the ground (φ and r so that the target lies above the
+clicked point, θ̃ kept); *Throw* runs one nominal episode (no randomisation, deterministic
+actions) of the same CPU simulation as training and evaluation, streamed at the chosen speed.
+With a trajectory file (``throwlab replay``'s), *Throw* replays it open loop on the deploy path's
+simulated robot instead. No display and no GPU are needed: the page renders in the browser.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+
+from throwlab import ballistics
+from throwlab.view.cfg import ViewCfg
+from throwlab.view.scene import MujocoScene
+
+_TARGET_RGB = (230, 25, 25)
+_PATH_RGB = (40, 110, 255)
+_TRAIL_RGB = (255, 200, 20)
+_MIN_PATH_SPEED_MPS = 0.5
+"""The predicted path is drawn once the ball moves faster than this (a held ball drops, not flies)."""
+
+
+@dataclass(frozen=True)
+class ThrowResult:
+    """One throw shown in the viewer."""
+
+    target: tuple[float, float, float]
+    """(θ̃, φ rad, r m)."""
+    throw_error_m: float
+    """E (m); NaN when the ball was not thrown."""
+    stable: bool
+    fell: bool
+    release_speed_mps: float
+    frames: int
+    replay: bool
+    """True for an open-loop replay of a trajectory file."""
+
+    def markdown(self) -> str:
+        theta, phi, r = self.target
+        what = "Replay" if self.replay else "Throw"
+        err = "not thrown" if math.isnan(self.throw_error_m) else f"E = {self.throw_error_m:.3f} m"
+        balance = "fell" if self.fell else ("stable" if self.stable else "not stable")
+        speed = "" if math.isnan(self.release_speed_mps) else f", release {self.release_speed_mps:.1f} m/s"
+        return (
+            f"**{what}: {err}**, {balance}{speed}  \n"
+            f"target θ̃ {theta:.2f}, φ {math.degrees(phi):.0f}°, r {r:.2f} m ({self.frames} frames)"
+        )
+
+
+def _need_viser():
+    try:
+        import viser
+    except ImportError:
+        raise RuntimeError("throwlab view needs viser: pip install 'throwlab[view]'") from None
+    return viser
+
+
+def _ground_hit(origin: np.ndarray, direction: np.ndarray) -> np.ndarray | None:
+    """(x, y) where the ray meets the ground plane z = 0 in front of its origin, or None."""
+    if direction[2] >= -1e-9:
+        return None
+    t = -origin[2] / direction[2]
+    return (origin + t * direction)[:2] if t > 0 else None
+
+
+def aim_at_ground_point(
+    point_xy: np.ndarray, origin_xy: np.ndarray, yaw_rad: float, theta_tilde: float, r_range_m: tuple[float, float]
+) -> tuple[float, float]:
+    """(φ rad, r m) of the target above ``point_xy`` at elevation ``theta_tilde``, for a command frame
+    at ``origin_xy`` with heading ``yaw_rad``; r clipped to ``r_range_m``.
+
+    The horizontal distance d of the point gives r = d / √(1 − θ̃²) (the target's horizontal
+    distance is r √(1 − θ̃²)); φ is the point's azimuth from the heading, in [0, 2π).
+    """
+    dx, dy = (np.asarray(point_xy, dtype=np.float64) - np.asarray(origin_xy, dtype=np.float64)).tolist()
+    phi = (math.atan2(dy, dx) - yaw_rad) % (2 * math.pi)
+    horizontal = math.hypot(dx, dy)
+    r = horizontal / math.sqrt(max(1.0 - theta_tilde**2, 1e-6))
+    return phi, float(min(max(r, r_range_m[0]), r_range_m[1]))
+
+
+class ThrowViewer:
+    """The viewer's server, scene and controls; :meth:`throw` runs one throw, :meth:`serve` the page's."""
+
+    def __init__(self, cfg: ViewCfg) -> None:
+        viser = _need_viser()
+        from throwlab.play import make_play_env
+        from throwlab.policies import load_policy
+
+        self.cfg = cfg
+        self.results: list[ThrowResult] = []
+        self._requests: queue.Queue[tuple[float, float, float] | None] = queue.Queue()
+        self.trajectory = None
+        if cfg.trajectory:
+            from throwlab.deploy.contract import load_contract
+            from throwlab.sim2sim.replay import ReplayRun, Trajectory
+
+            self.trajectory = Trajectory.load(cfg.trajectory)
+            self.contract = load_contract(self.trajectory.export_dir)
+            robot = ReplayRun(self.trajectory, self.contract).robot
+            model = robot.sim.model
+            self._set_frame(robot.sim.state)
+            self.policy = None
+            theta_range, phi_range, r_range = ((0.0, 1.0), (0.0, 2 * math.pi), (0.1, 50.0))
+            self.general = True
+            start = self.trajectory.target
+        else:
+            self.policy = load_policy(cfg.policy)
+            env_cfg = self.policy.env_cfg
+            self.general = env_cfg.task == "general"
+            r_range = tuple(self.policy.difficulty.target_r_range_m)
+            theta_range = tuple(env_cfg.theta_tilde_range) if self.general else (0.0, 0.0)
+            phi_range = tuple(env_cfg.phi_range_rad) if self.general else (0.0, 0.0)
+            # Straight ahead (φ = 0 where the range holds it) at mid height and mid distance.
+            start = (
+                float(np.mean(theta_range)) if self.general else 0.0,
+                float(min(max(0.0, phi_range[0]), phi_range[1])) if self.general else 0.0,
+                float(np.mean(r_range)),
+            )
+            env = make_play_env(self.policy, seed=cfg.seed, distance_m=start[2], target=None)
+            model = env.sim.model
+            self._set_frame(env.sim.state)
+        self.r_range_m = (float(r_range[0]), float(r_range[1]))
+        self.model = model
+        self._data = mujoco.MjData(model)
+        self.server = viser.ViserServer(host=cfg.host, port=cfg.port, label="throwlab", verbose=False)
+        self.server.scene.set_up_direction("+z")
+        # From the robot's right, looking at the middle of the first throw.
+        reach = start[2]
+        camera = self.server.initial_camera
+        camera.look_at = (*(self._origin_xy + [reach / 2, 0.0]), 0.5)
+        camera.position = (*(self._origin_xy + [reach / 2 - 1.5, -(0.8 * reach + 1.5)]), 0.3 * reach + 1.0)
+        self.sim_scene = MujocoScene(self.server.scene, model)
+        self._build_gui(theta_range, phi_range, start)
+        self._target_node = self.server.scene.add_icosphere("/target", radius=0.12, color=_TARGET_RGB)
+        self._show_target(start)
+        self._closed = threading.Event()
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.cfg.host}:{self.server.get_port()}/"
+
+    # --- controls -----------------------------------------------------------------------------
+
+    def _build_gui(self, theta_range, phi_range, start) -> None:
+        gui = self.server.gui
+        title = f"replay of {Path(self.cfg.trajectory).name}" if self.trajectory else f"policy {self.cfg.policy}"
+        gui.add_markdown(f"**throwlab** · {title}")
+        fixed = self.trajectory is not None
+        self._theta = gui.add_slider(
+            "θ̃ (height / r)", min=0.0, max=1.0, step=0.01, initial_value=start[0], disabled=fixed or not self.general
+        )
+        self._phi = gui.add_slider(
+            "φ (deg)", min=0.0, max=359.0, step=1.0, initial_value=math.degrees(start[1]) % 360,
+            disabled=fixed or not self.general,
+        )  # fmt: skip
+        lo, hi = self.r_range_m
+        self._r = gui.add_slider(
+            "r (m)", min=lo, max=max(hi, lo + 0.01), step=0.05, initial_value=start[2], disabled=fixed or lo == hi
+        )
+        self._ranges = (theta_range, phi_range)
+        self._speed = gui.add_slider("speed (× real time)", min=0.05, max=10.0, step=0.05, initial_value=self.cfg.speed)
+        self._button = gui.add_button("Replay" if fixed else "Throw")
+        self._result = gui.add_markdown("Aim with the sliders or click the ground, then throw.")
+        for slider in (self._theta, self._phi, self._r):
+            slider.on_update(lambda _: self._show_target(self._slider_target()))
+        self._button.on_click(lambda _: self._requests.put(self._slider_target()))
+        if not fixed and self.general:
+            self.server.scene.on_click()(self._on_scene_click)
+
+    def _slider_target(self) -> tuple[float, float, float]:
+        if self.trajectory is not None:
+            return tuple(self.trajectory.target)  # type: ignore[return-value]
+        (t_lo, t_hi), (p_lo, p_hi) = self._ranges
+        theta = min(max(float(self._theta.value), t_lo), t_hi)
+        phi = math.radians(float(self._phi.value))
+        if self.general and not (p_lo <= phi <= p_hi):
+            phi = min(max(phi, p_lo), p_hi)
+        return (theta if self.general else 0.0, phi if self.general else 0.0, float(self._r.value))
+
+    def _on_scene_click(self, event) -> None:
+        hit = _ground_hit(np.asarray(event.ray_origin, dtype=np.float64), np.asarray(event.ray_direction))
+        if hit is None:
+            return
+        phi, r = aim_at_ground_point(hit, self._origin_xy, self._yaw_rad, float(self._theta.value), self.r_range_m)
+        self._phi.value = round(math.degrees(phi)) % 360
+        self._r.value = round(r / 0.05) * 0.05
+
+    def _set_frame(self, sim_state) -> None:
+        from throwlab.targets import heading_rad
+
+        self._origin_xy = sim_state.base_pos_w[0, :2].double().numpy().copy()
+        self._yaw_rad = float(heading_rad(sim_state.base_quat_w[:1])[0])
+
+    def _show_target(self, target) -> None:
+        from throwlab.targets import spherical_to_cartesian
+
+        local = spherical_to_cartesian(*(torch.tensor([v], dtype=torch.float64) for v in target))[0].numpy()
+        c, s = math.cos(self._yaw_rad), math.sin(self._yaw_rad)
+        x, y = self._origin_xy + np.array([c * local[0] - s * local[1], s * local[0] + c * local[1]])
+        self._target_node.position = (float(x), float(y), float(local[2]))
+
+    # --- drawing ------------------------------------------------------------------------------
+
+    def _draw(self, sim, released: bool, trail: list[np.ndarray], drag_per_m: float) -> None:
+        sim.batch.get_data(0, self._data)
+        mujoco.mj_kinematics(self.model, self._data)
+        ball_pos = sim.state.ball_pos_w[0].double()
+        ball_vel = sim.state.ball_lin_vel_w[0].double()
+        scene = self.server.scene
+        with self.server.atomic():
+            self.sim_scene.update(self._data)
+            if not released and float(torch.linalg.vector_norm(ball_vel)) > _MIN_PATH_SPEED_MPS:
+                path = ballistics.trajectory(ball_pos, ball_vel, drag=drag_per_m, dt=0.02).numpy()
+                if len(path) > 1:
+                    segments = np.stack([path[:-1], path[1:]], axis=1).astype(np.float32)
+                    scene.add_line_segments("/predicted", segments, _PATH_RGB, thickness=0.02)
+            if len(trail) > 1:
+                pts = np.asarray(trail, dtype=np.float32)
+                scene.add_line_segments("/trail", np.stack([pts[:-1], pts[1:]], axis=1), _TRAIL_RGB, thickness=0.03)
+
+    def _pace(self, t0: float, dt_s: float) -> None:
+        speed = max(float(self._speed.value), 0.05)
+        time.sleep(max(0.0, dt_s / speed - (time.perf_counter() - t0)))
+
+    # --- throwing -----------------------------------------------------------------------------
+
+    def throw(self, target: tuple[float, float, float] | None = None) -> ThrowResult:
+        """Run one throw at ``target`` (θ̃, φ rad, r m; default the sliders'), streaming it to the page."""
+        target = tuple(float(v) for v in (target or self._slider_target()))
+        self._button.disabled = True
+        self._result.content = "throwing…"
+        for name in ("/predicted", "/trail"):
+            self.server.scene.remove_by_name(name)
+        try:
+            result = self._replay() if self.trajectory is not None else self._throw_policy(target)
+        finally:
+            self._button.disabled = False
+        self.results.append(result)
+        self._result.content = result.markdown()
+        return result
+
+    def _throw_policy(self, target: tuple[float, float, float]) -> ThrowResult:
+        from throwlab.play import EpisodeRun, make_play_env
+
+        assert self.policy is not None
+        if self.general:
+            env = make_play_env(self.policy, seed=self.cfg.seed, distance_m=None, target=target)
+        else:
+            env = make_play_env(self.policy, seed=self.cfg.seed, distance_m=target[2], target=None)
+        self._set_frame(env.sim.state)
+        self._show_target(target)
+        drag = float(self.policy.env_cfg.drag_per_m)
+        episode, trail, frames = EpisodeRun(env, self.policy), [], 0
+        t0 = time.perf_counter()
+        for _ in episode:
+            released = bool(env.state.released[0])
+            if released:
+                trail.append(env.sim.state.ball_pos_w[0].numpy().copy())
+            self._draw(env.sim, released, trail, drag)
+            frames += 1
+            self._pace(t0, env.control_dt_s)
+            t0 = time.perf_counter()
+        o = episode.outcome
+        return ThrowResult(
+            target=target,
+            throw_error_m=o["throw_error_m"],
+            stable=o["stable"],
+            fell=o["fell"],
+            release_speed_mps=o["release_speed_mps"],
+            frames=frames,
+            replay=False,
+        )
+
+    def _replay(self) -> ThrowResult:
+        from throwlab.sim2sim.replay import ReplayRun
+
+        assert self.trajectory is not None
+        run = ReplayRun(self.trajectory, self.contract)
+        robot = run.robot
+        self._set_frame(robot.sim.state)
+        self._show_target(self.trajectory.target)
+        trail, frames = [], 0
+        t0 = time.perf_counter()
+        for _ in run:
+            if robot.released:
+                trail.append(robot.ball_pos_w)
+            self._draw(robot.sim, robot.released, trail, 0.0)
+            frames += 1
+            self._pace(t0, self.contract.control_dt_s)
+            t0 = time.perf_counter()
+        res = run.result()
+        return ThrowResult(
+            target=tuple(self.trajectory.target),  # type: ignore[arg-type]
+            throw_error_m=res.throw_error_m,
+            stable=not robot.fallen(),
+            fell=robot.fallen(),
+            release_speed_mps=robot.release_speed_mps,
+            frames=frames,
+            replay=True,
+        )
+
+    def serve(self, *, until: threading.Event | None = None) -> None:
+        """Run the page's throws until ``until`` is set, :meth:`close` is called or Ctrl-C."""
+        stop = until or threading.Event()
+        while not (stop.is_set() or self._closed.is_set()):
+            try:
+                target = self._requests.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            if target is not None:
+                self.throw(target)
+
+    def close(self) -> None:
+        self._closed.set()
+        self._requests.put(None)
+        self.server.stop()
+
+
+def serve(cfg: ViewCfg, *, log=print) -> None:
+    """``throwlab view``: start the viewer and serve the page until Ctrl-C."""
+    viewer = ThrowViewer(cfg)
+    log(
+        f"throwlab view: open {viewer.url} in a browser "
+        f"(on a remote machine: ssh -L {viewer.server.get_port()}:localhost:{viewer.server.get_port()} HOST). "
+        "Ctrl-C stops."
+    )
+    try:
+        viewer.serve()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        viewer.close()

@@ -1,0 +1,28 @@
+"""The viewer's options (light: no torch, no viser)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ViewCfg:
+    """``throwlab view``: what to show and where to serve it."""
+
+    policy: str = "quadruped_arm-general-3to8m"
+    """A shipped policy name or a policy.pt path."""
+    trajectory: str | None = None
+    """A ``throwlab replay`` trajectory file: *Throw* replays it open loop (the policy is not used)."""
+    host: str = "127.0.0.1"
+    """Interface to serve on (loopback by default: reach it through ``ssh -L PORT:localhost:PORT``)."""
+    port: int = 8080
+    """Port to serve on (a busy port: the next free one; 0: any free port)."""
+    speed: float = 1.0
+    """Playback speed (1: real time, 0.25: four times slower); a slider on the page too."""
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.port, int) and 0 <= self.port < 65536):
+            raise ValueError(f"port must be 0-65535, got {self.port!r}")
+        if not (isinstance(self.speed, (int, float)) and 0.05 <= self.speed <= 10.0):
+            raise ValueError(f"speed must be in [0.05, 10] (1 = real time), got {self.speed!r}")
