@@ -19,6 +19,7 @@ HEAVY = {
     "throwlab.capacity": ["probe"],
     "throwlab.export": ["export_policy"],
     "throwlab.reproduce": ["reproduce", "write_status"],
+    "throwlab.reproduce.cluster": ["reproduce_on_ray"],
     "throwlab.tune": ["tune", "report", "study_cfg"],
     "throwlab.play": ["record_throw", "open_viewer"],
     "throwlab.view.app": ["serve"],

@@ -301,6 +301,12 @@ class Reproduce:
     """Only write OUT/STATUS.md (the finished runs and their evaluation) and print it; train nothing."""
     report_only: bool = False
     """Train nothing: evaluate the finished runs (cached) and write a partial REPORT.md and figures from them."""
+    ray: str | None = None
+    """Run every job as a task on this Ray cluster (auto, HOST:PORT or ray://HOST:PORT; OUT on a shared filesystem)."""
+    ray_cpus: float = 1.0
+    """CPUs a job holds on the cluster (with --sim warp: one GPU)."""
+    sim: Literal["cpu", "warp"] = "cpu"
+    """Physics of new runs: cpu (mujoco.batch) or warp (MuJoCo Warp on a GPU)."""
 
     def run(self) -> None:
         from throwlab.reproduce import reproduce, write_status
@@ -309,7 +315,14 @@ class Reproduce:
         if self.status:
             print(write_status(self.scale, out).read_text(), end="")
             return
-        reproduce(self.scale, out, train=not self.report_only)
+        if self.ray is not None:
+            if self.report_only:
+                raise ValueError("--report-only trains nothing: drop --ray")
+            from throwlab.reproduce.cluster import reproduce_on_ray
+
+            reproduce_on_ray(self.scale, out, self.ray, cpus_per_job=self.ray_cpus, sim=self.sim)
+            return
+        reproduce(self.scale, out, train=not self.report_only, sim=self.sim)
 
 
 @dataclass(kw_only=True)

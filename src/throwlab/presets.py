@@ -23,6 +23,8 @@ from throwlab.train import PPOCfg, TrainCfg, load_config
 
 PAPER_DISTANCES_M = {"humanoid": (4.0, 8.0, 12.0, 16.0), "quadruped_arm": (3.0, 14.0, 25.0, 35.0)}
 GENERAL_RANGE_M = {"humanoid": (1.0, 5.0), "quadruped_arm": (3.0, 8.0)}
+SIM_BACKENDS = {"cpu": "mujoco_cpu", "warp": "mujoco_warp"}
+"""``--sim`` names of the physics backends (``ThrowEnvCfg.sim_backend``)."""
 CPU_NUM_ENVS = 512
 CPU_LEARNING_EPOCHS = 3
 PAPER_NUM_ENVS = 4096
@@ -228,7 +230,7 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
     if opts.actuator_model is not None:
         cfg = replace(cfg, env=replace(cfg.env, actuator_model=opts.actuator_model))
     if opts.sim is not None or opts.device is not None:
-        backend = {"cpu": "mujoco_cpu", "warp": "mujoco_warp", None: cfg.env.sim_backend}[opts.sim]
+        backend = cfg.env.sim_backend if opts.sim is None else SIM_BACKENDS[opts.sim]
         cfg = replace(cfg, env=replace(cfg.env, sim_backend=backend, sim_device=opts.device))
     return cfg
 

@@ -16,6 +16,7 @@ project runs on a 2-core machine and commits under ``results/``), ``paper`` (the
 
 The package: :mod:`~throwlab.reproduce.plan` (scales, jobs, the paper's numbers),
 :mod:`~throwlab.reproduce.pipeline` (train, evaluate, cache, status),
+:mod:`~throwlab.reproduce.cluster` (the same jobs as tasks on a Ray cluster, ``--ray``),
 :mod:`~throwlab.reproduce.stats`, :mod:`~throwlab.reproduce.figures` and
 :mod:`~throwlab.reproduce.report` (``REPORT.md``'s text).
 """

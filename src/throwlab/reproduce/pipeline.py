@@ -27,7 +27,7 @@ from throwlab.reproduce.report import report_markdown
 from throwlab.robots.specs import get_robot_spec
 
 
-def _run_training(job: TrainJob, scale: Scale, runs_dir: Path, log) -> Path:
+def _run_training(job: TrainJob, scale: Scale, runs_dir: Path, log, *, sim: str = "cpu") -> Path:
     run = runs_dir / job.name
     if (run / "policy.pt").exists() and (run / "metrics.json").exists():
         return run
@@ -39,7 +39,7 @@ def _run_training(job: TrainJob, scale: Scale, runs_dir: Path, log) -> Path:
             metrics = tr.resume(run, out=progress)
         else:
             log(f"  training {job.name} (progress: {run / 'train.log'})")
-            metrics = tr.train(job_cfg(job, scale), run, out=progress)
+            metrics = tr.train(job_cfg(job, scale, sim=sim), run, out=progress)
     log(f"  {tr.summary(metrics).splitlines()[0]}")
     return run
 
@@ -127,20 +127,78 @@ def _available(run: Path, cached: Path) -> bool:
     return cached.exists() or _finished(run)
 
 
-def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = True) -> Path:
+def _dirs(out: Path) -> tuple[Path, Path, Path]:
+    runs_dir, evals_dir, fig_dir = out / "runs", out / "evals", out / "figures"
+    for d in (runs_dir, evals_dir, fig_dir):
+        d.mkdir(parents=True, exist_ok=True)
+    return runs_dir, evals_dir, fig_dir
+
+
+def _scale(scale_name: str) -> Scale:
+    if scale_name not in SCALES:
+        raise ValueError(f"unknown scale {scale_name!r}; choose one of: {', '.join(SCALES)}")
+    return SCALES[scale_name]
+
+
+def job_done(job: TrainJob, scale: Scale, out: Path) -> bool:
+    """Every evaluation file of ``job`` exists (the pipeline neither trains nor evaluates it again)."""
+    return all(p.exists() for p in _output_paths(job, scale, out / "evals").values())
+
+
+def run_job(
+    job: TrainJob, scale: Scale, out: Path, *, log=print, train: bool = True, label: str = "", sim: str = "cpu"
+) -> dict[str, dict] | None:
+    """One (configuration, seed) job: train it (or resume it from its last checkpoint) unless its
+    evaluations exist, then evaluate it, each result cached in ``OUT/evals/`` right away. Returns
+    ``{"eval": …, "heatmap": …, "payload": …}`` (the ones the job has), or None when it is not part
+    of this report (not finished with ``train=False``, or made with another actuator model)."""
+    runs_dir, evals_dir, _ = _dirs(out)
+    paths = _output_paths(job, scale, evals_dir)
+    robot = presets.get_preset(job.preset).robot
+    model = get_robot_spec(robot).actuator_model
+    if train:
+        _retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log)
+    elif any(_is_stale(p, robot, model) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
+        return None  # made with another actuator model: missing from this report
+    if train and not all(p.exists() for p in paths.values()):
+        log(f"{label}{job.name}")
+        run = _run_training(job, scale, runs_dir, log, sim=sim)
+    elif _available(runs_dir / job.name, paths["eval"]):
+        if train:
+            log(f"{label}{job.name}: its evaluations are in {evals_dir}, not retrained")
+        run = runs_dir / job.name
+    else:
+        return None
+    r_range = presets.GENERAL_RANGE_M[robot] if job.distance_m is None else None
+    results = {"eval": _cached(paths["eval"], _eval_job, run, scale, r_range=r_range)}
+    # Right after the run, so that OUT/evals/ holds everything its policy gives when a session stops.
+    if "heatmap" in paths and _available(run, paths["heatmap"]):
+        results["heatmap"] = _cached(paths["heatmap"], _heatmap_job, run, robot, scale)
+    if "payload" in paths and _available(run, paths["payload"]):
+        results["payload"] = _cached(paths["payload"], _eval_job, run, scale, payload_kg=PAYLOAD_KG)
+    return results
+
+
+def run_capacity(robot: str, joints: str, scale: Scale, out: Path, *, log=print) -> dict[str, Any]:
+    """The throwing-capacity probe of ``robot`` with ``joints`` (cached in ``OUT/evals/``)."""
+    path = out / "evals" / f"capacity-{robot}-{joints}.json"
+    _retire_stale([path], None, robot, out, log)
+    if not path.exists():
+        log(f"  probing the throwing capacity of {robot} ({joints} joints; no policy involved)")
+    return _cached(path, _capacity_job, robot, joints, scale)
+
+
+def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = True, sim: str = "cpu") -> Path:
     """Run (or continue) the whole pipeline at ``scale_name``; returns the report's path.
 
     ``train=False`` trains nothing: the runs that have finished are evaluated (or their cached
     evaluations read, which is all a clone of ``results/`` has) and a partial ``REPORT.md`` is
-    written from them, saying which are missing.
+    written from them, saying which are missing. ``sim``: the physics of new runs (cpu or warp).
     """
-    if scale_name not in SCALES:
-        raise ValueError(f"unknown scale {scale_name!r}; choose one of: {', '.join(SCALES)}")
-    scale = SCALES[scale_name]
+    scale = _scale(scale_name)
     out = Path(out_dir)
-    runs_dir, evals_dir, fig_dir = out / "runs", out / "evals", out / "figures"
-    for d in (runs_dir, evals_dir, fig_dir):
-        d.mkdir(parents=True, exist_ok=True)
+    _, _, fig_dir = _dirs(out)
+    runs_dir = out / "runs"
     t0 = time.perf_counter()
     jobs = train_jobs(scale)
     if train:
@@ -151,39 +209,24 @@ def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = 
     heat: dict[str, dict] = {}
     payload: dict[str, dict] = {}
     for i, job in enumerate(jobs, 1):
-        paths = _output_paths(job, scale, evals_dir)
-        robot = presets.get_preset(job.preset).robot
-        model = get_robot_spec(robot).actuator_model
-        if train:
-            _retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log)
-        elif any(_is_stale(p, robot, model) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
-            continue  # made with another actuator model: missing from this report
-        if train and not all(p.exists() for p in paths.values()):
-            log(f"[{i}/{len(jobs)}] {job.name} ({(time.perf_counter() - t0) / 60:.1f} min so far)")
-            run = _run_training(job, scale, runs_dir, log)
-        elif _available(runs_dir / job.name, paths["eval"]):
-            if train:
-                log(f"[{i}/{len(jobs)}] {job.name}: its evaluations are in {evals_dir}, not retrained")
-            run = runs_dir / job.name
-        else:
+        label = f"[{i}/{len(jobs)}] "
+        if train and not job_done(job, scale, out):
+            label += f"({(time.perf_counter() - t0) / 60:.1f} min so far) "
+        results = run_job(job, scale, out, log=log, train=train, label=label, sim=sim)
+        if results is None:
             continue
-        r_range = presets.GENERAL_RANGE_M[robot] if job.distance_m is None else None
-        evals[job.name] = _cached(paths["eval"], _eval_job, run, scale, r_range=r_range)
-        # Right after the run, so that OUT/evals/ holds everything its policy gives when a session stops.
-        if "heatmap" in paths and _available(run, paths["heatmap"]):
-            heat[job.name] = _cached(paths["heatmap"], _heatmap_job, run, robot, scale)
-        if "payload" in paths and _available(run, paths["payload"]):
-            payload[job.name] = _cached(paths["payload"], _eval_job, run, scale, payload_kg=PAYLOAD_KG)
+        evals[job.name] = results["eval"]
+        if "heatmap" in results:
+            heat[job.name] = results["heatmap"]
+        if "payload" in results:
+            payload[job.name] = results["payload"]
         if train:
             write_status(scale_name, out)
-    capacity = {}
-    for robot in ROBOTS:
-        for joints in CAPACITY_JOINTS:
-            path = evals_dir / f"capacity-{robot}-{joints}.json"
-            _retire_stale([path], None, robot, out, log)
-            if not path.exists():
-                log(f"  probing the throwing capacity of {robot} ({joints} joints; no policy involved)")
-            capacity[(robot, joints)] = _cached(path, _capacity_job, robot, joints, scale)
+    capacity = {
+        (robot, joints): run_capacity(robot, joints, scale, out, log=log)
+        for robot in ROBOTS
+        for joints in CAPACITY_JOINTS
+    }
     figures = draw_figures(scale, evals, heat, fig_dir)
     missing = [job.name for job in jobs if job.name not in evals]
     report = report_markdown(

@@ -174,7 +174,10 @@ def _output_paths(job: TrainJob, scale: Scale, evals_dir: Path) -> dict[str, Pat
     return paths
 
 
-def job_cfg(job: TrainJob, scale: Scale) -> tr.TrainCfg:
+def job_cfg(job: TrainJob, scale: Scale, *, sim: str = "cpu") -> tr.TrainCfg:
+    """The training config of ``job`` at ``scale``; ``sim`` (cpu or warp) its physics backend."""
+    if sim not in presets.SIM_BACKENDS:
+        raise ValueError(f"unknown sim {sim!r}; choose one of: {', '.join(presets.SIM_BACKENDS)}")
     cfg = presets.make_preset(
         job.preset,
         distance_m=job.distance_m,
@@ -197,7 +200,7 @@ def job_cfg(job: TrainJob, scale: Scale) -> tr.TrainCfg:
     elif job.variant == "no_stability_reward":
         w = env.resolved_rewards
         env = dataclasses.replace(env, rewards=dataclasses.replace(w, stability=0.0))
-    return dataclasses.replace(cfg, env=env)
+    return dataclasses.replace(cfg, env=dataclasses.replace(env, sim_backend=presets.SIM_BACKENDS[sim]))
 
 
 def recorded_actuator_model(data: dict[str, Any], robot: str) -> str | None:
