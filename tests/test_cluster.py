@@ -1,5 +1,5 @@
-"""``throwlab reproduce --ray``: the smoke scale on a real local Ray cluster (two worker nodes on
-loopback), one of which is killed while jobs run."""
+"""``throwlab reproduce --ray``: the smoke scale on a real local Ray cluster (a head and two worker
+nodes on this machine), one of which is killed while jobs run."""
 
 from __future__ import annotations
 
@@ -34,9 +34,9 @@ def test_reproduce_on_a_local_ray_cluster_finishes_when_a_worker_node_dies(tmp_p
     from throwlab.reproduce.cluster import reproduce_on_ray
 
     out = tmp_path / "smoke"
-    # A head that runs no task and two one-CPU worker nodes, all on loopback.
-    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 0, "node_ip_address": "127.0.0.1"})
-    workers = [cluster.add_node(num_cpus=1, node_ip_address="127.0.0.1") for _ in range(2)]
+    # A head that runs no task and two one-CPU worker nodes, all on this machine.
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 0})
+    workers = [cluster.add_node(num_cpus=1) for _ in range(2)]
     cluster.wait_for_nodes()
     lines: list[str] = []
     killed = threading.Event()

@@ -48,6 +48,17 @@ def test_runs_differing_only_in_seed_are_one_group_with_their_mean(tmp_path):
     assert lines[1] == "base: held-out E 4.500 m at iteration 2 (best 4.500 m at 2)"
 
 
+def test_a_config_written_before_a_field_existed_groups_with_one_that_has_its_default(tmp_path):
+    a = _run(tmp_path, "guided-s0", seed=0, guided=True, errors=[4.0, 3.0])
+    b = _run(tmp_path, "guided-s1", seed=1, guided=True, errors=[5.0, 2.0])
+    c = _run(tmp_path, "guided-s2", seed=2, guided=True, errors=[5.0, 2.0])
+    for d, tilt in ((b, None), (c, 1.0)):  # b: the field at its default; c: set
+        config = json.loads((d / "config.json").read_text())
+        config["env"]["max_base_tilt_rad"] = tilt
+        (d / "config.json").write_text(json.dumps(config))
+    assert load_run(a).group_key == load_run(b).group_key != load_run(c).group_key
+
+
 def test_plot_command_and_its_errors(tmp_path, capsys):
     a = _run(tmp_path, "guided-s0", seed=0, guided=True, errors=[4.0, 3.0])
     assert cli.main(["plot", str(a), "--out", str(tmp_path / "c.png"), "--x", "iterations"]) == 0

@@ -66,14 +66,35 @@ def read_rows(path: Path) -> list[dict[str, float]]:
     return out
 
 
+def _drop_defaults(data: dict, defaults: dict) -> dict:
+    """``data`` without the entries equal to ``defaults``' (nested sections compared the same way)."""
+    out = {}
+    for key, value in data.items():
+        default = defaults.get(key, _MISSING)
+        if isinstance(value, dict) and isinstance(default, dict):
+            value = _drop_defaults(value, default)
+            if value:
+                out[key] = value
+        elif value != default:
+            out[key] = value
+    return out
+
+
+_MISSING = object()
+
+
 def _without_seeds(config: dict) -> dict:
     """The config without its seed and what does not change what is learnt: its notes (prose) and
-    its stop rule (the curves show where a run stopped)."""
+    its stop rule (the curves show where a run stopped); entries at ``TrainCfg``'s defaults are
+    dropped, so that a run written before a field existed groups with a later one that has the
+    field at its default."""
+    from throwlab.train.cfg import TrainCfg
+
     config = json.loads(json.dumps(config))
     config.get("env", {}).pop("seed", None)
     for key in ("seed", "notes", "stop"):
         config.pop(key, None)
-    return config
+    return _drop_defaults(config, json.loads(json.dumps(TrainCfg().to_dict())))
 
 
 def load_run(directory: str | Path) -> RunCurves:
