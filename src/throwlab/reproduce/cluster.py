@@ -78,6 +78,7 @@ def reproduce_on_ray(
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     progress = progress or _default_progress(log)
+    _check_reachable(address)
     try:
         ray.init(address=address, log_to_driver=False, logging_level="ERROR")
     except (ConnectionError, ValueError, RuntimeError) as err:
@@ -103,6 +104,23 @@ def reproduce_on_ray(
     finally:
         ray.shutdown()
     return reproduce(scale_name, out, log=log, sim=sim)
+
+
+def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """A one-line error unless ``HOST:PORT`` (or ``ray://HOST:PORT``) accepts a TCP connection within
+    ``timeout_s``: ``ray.init`` itself waits on an unreachable head without end. ``auto`` and
+    ``local`` are left to Ray."""
+    import socket
+
+    host_port = address.removeprefix("ray://")
+    if address in ("auto", "local") or ":" not in host_port:
+        return
+    host, _, port = host_port.rpartition(":")
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout_s):
+            pass
+    except (OSError, ValueError) as err:
+        raise RuntimeError(f"cannot connect to the Ray cluster at {address!r}: {err}") from None
 
 
 def _cluster_size(ray) -> str:
