@@ -10,6 +10,7 @@ the min–max band; the group's label is the run directory's name without its ``
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import re
@@ -66,6 +67,9 @@ def read_rows(path: Path) -> list[dict[str, float]]:
     return out
 
 
+_MISSING = object()
+
+
 def _drop_defaults(data: dict, defaults: dict) -> dict:
     """``data`` without the entries equal to ``defaults``' (nested sections compared the same way)."""
     out = {}
@@ -80,7 +84,12 @@ def _drop_defaults(data: dict, defaults: dict) -> dict:
     return out
 
 
-_MISSING = object()
+@functools.cache
+def _default_config() -> dict:
+    """``TrainCfg()`` as JSON data (built once per process)."""
+    from throwlab.train.cfg import TrainCfg
+
+    return json.loads(json.dumps(TrainCfg().to_dict()))
 
 
 def _without_seeds(config: dict) -> dict:
@@ -88,13 +97,11 @@ def _without_seeds(config: dict) -> dict:
     its stop rule (the curves show where a run stopped); entries at ``TrainCfg``'s defaults are
     dropped, so that a run written before a field existed groups with a later one that has the
     field at its default."""
-    from throwlab.train.cfg import TrainCfg
-
     config = json.loads(json.dumps(config))
     config.get("env", {}).pop("seed", None)
     for key in ("seed", "notes", "stop"):
         config.pop(key, None)
-    return _drop_defaults(config, json.loads(json.dumps(TrainCfg().to_dict())))
+    return _drop_defaults(config, _default_config())
 
 
 def load_run(directory: str | Path) -> RunCurves:

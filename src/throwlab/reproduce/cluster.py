@@ -92,13 +92,13 @@ def reproduce_on_ray(
             f"reproduce --scale {scale.name} --ray {address}: {len(jobs)} training jobs to run "
             f"({len(train_jobs(scale)) - len(jobs)} done before) on {_cluster_size(ray)} -> {out}"
         )
-        pending = [train_task.remote(job, scale_name, str(out), sim) for job in jobs]
-        pending += [
-            capacity_task.remote(robot, joints, scale_name, str(out))
+        pending = {train_task.remote(job, scale_name, str(out), sim): job.name for job in jobs}
+        pending |= {
+            capacity_task.remote(robot, joints, scale_name, str(out)): f"capacity-{robot}-{joints}"
             for robot in ROBOTS
             for joints in CAPACITY_JOINTS
             if not (out / "evals" / f"capacity-{robot}-{joints}.json").exists()
-        ]
+        }
         slots = _slots(ray, cpus_per_job, gpu=sim == "warp")
         _wait_all(ray, pending, scale_name, out, progress, slots)
     finally:
@@ -140,11 +140,12 @@ def _slots(ray, cpus_per_job: float, *, gpu: bool):
     return slots
 
 
-def _wait_all(ray, pending: list, scale_name: str, out: Path, progress, slots) -> None:
-    """Wait for every task; a task that failed after its retries fails the sweep with its job's name
-    once the others have ended (their results are kept). "Running" is what the cluster's live
-    resources can hold of the tasks not yet ended."""
-    t0, done, failed, total, last = time.perf_counter(), 0, [], len(pending), None
+def _wait_all(ray, tasks: dict, scale_name: str, out: Path, progress, slots) -> None:
+    """Wait for every task (``tasks``: reference -> job name); tasks that failed after their retries
+    fail the sweep, named, once the others have ended (their results are kept). "Running" is what
+    the cluster's live resources can hold of the tasks not yet ended."""
+    t0, done, failed, last = time.perf_counter(), 0, [], None
+    pending = list(tasks)
     while pending:
         ready, pending = ray.wait(pending, num_returns=1, timeout=2.0)
         for ref in ready:
@@ -152,16 +153,16 @@ def _wait_all(ray, pending: list, scale_name: str, out: Path, progress, slots) -
                 ray.get(ref)
                 done += 1
             except Exception as err:  # noqa: BLE001 (a task's error, reported with its job below)
-                failed.append(str(err).strip().splitlines()[-1])
+                failed.append(f"{tasks[ref]}: {str(err).strip().splitlines()[-1]}")
         if ready:
             write_status(scale_name, out)
         running = min(len(pending), slots())
-        line = progress_line(done + len(failed), running, len(pending) - running, time.perf_counter() - t0)
-        if line.split(" · ")[0] != last:
-            progress(line)
-            last = line.split(" · ")[0]
+        counts = (done + len(failed), running, len(pending) - running)
+        if counts != last:
+            progress(progress_line(*counts, time.perf_counter() - t0))
+            last = counts
     if failed:
-        raise RuntimeError(f"{len(failed)} of {total} Ray tasks failed after {MAX_RETRIES} retries: {failed[0]}")
+        raise RuntimeError(f"{len(failed)} of {len(tasks)} Ray tasks failed after {MAX_RETRIES} retries: {failed[0]}")
 
 
 def _default_progress(log):

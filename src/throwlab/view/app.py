@@ -105,11 +105,12 @@ class ThrowViewer:
         self.trajectory = None
         if cfg.trajectory:
             from throwlab.deploy.contract import load_contract
-            from throwlab.sim2sim.replay import ReplayRun, Trajectory
+            from throwlab.sim2sim.mujoco_robot import MujocoRobot
+            from throwlab.sim2sim.replay import Trajectory
 
             self.trajectory = Trajectory.load(cfg.trajectory)
             self.contract = load_contract(self.trajectory.export_dir)
-            robot = ReplayRun(self.trajectory, self.contract).robot
+            robot = MujocoRobot.from_contract(self.contract)  # the replay's robot, for its model and frame
             model = robot.sim.model
             self._set_frame(robot.sim.state)
             self.policy = None
@@ -183,12 +184,11 @@ class ThrowViewer:
     def _slider_target(self) -> tuple[float, float, float]:
         if self.trajectory is not None:
             return tuple(self.trajectory.target)  # type: ignore[return-value]
+        # Within the policy's trained ranges (a distance policy's are (0, 0)).
         (t_lo, t_hi), (p_lo, p_hi) = self._ranges
         theta = min(max(float(self._theta.value), t_lo), t_hi)
-        phi = math.radians(float(self._phi.value))
-        if self.general and not (p_lo <= phi <= p_hi):
-            phi = min(max(phi, p_lo), p_hi)
-        return (theta if self.general else 0.0, phi if self.general else 0.0, float(self._r.value))
+        phi = min(max(math.radians(float(self._phi.value)), p_lo), p_hi)
+        return (theta, phi, float(self._r.value))
 
     def _on_scene_click(self, event) -> None:
         hit = _ground_hit(np.asarray(event.ray_origin, dtype=np.float64), np.asarray(event.ray_direction))
@@ -199,18 +199,20 @@ class ThrowViewer:
         self._r.value = round(r / 0.05) * 0.05
 
     def _set_frame(self, sim_state) -> None:
+        """The throw's command frame, from the base at the reset (as the env and MujocoRobot fix it)."""
         from throwlab.targets import heading_rad
 
-        self._origin_xy = sim_state.base_pos_w[0, :2].double().numpy().copy()
-        self._yaw_rad = float(heading_rad(sim_state.base_quat_w[:1])[0])
+        self._base_pos_w = sim_state.base_pos_w[:1].double().clone()
+        self._base_quat_w = sim_state.base_quat_w[:1].double().clone()
+        self._origin_xy = self._base_pos_w[0, :2].numpy()
+        self._yaw_rad = float(heading_rad(self._base_quat_w)[0])
 
     def _show_target(self, target) -> None:
-        from throwlab.targets import spherical_to_cartesian
+        from throwlab.targets import target_position_w
 
-        local = spherical_to_cartesian(*(torch.tensor([v], dtype=torch.float64) for v in target))[0].numpy()
-        c, s = math.cos(self._yaw_rad), math.sin(self._yaw_rad)
-        x, y = self._origin_xy + np.array([c * local[0] - s * local[1], s * local[0] + c * local[1]])
-        self._target_node.position = (float(x), float(y), float(local[2]))
+        command = torch.tensor([target], dtype=torch.float64)
+        pos = target_position_w(self._base_pos_w, self._base_quat_w, command)[0]
+        self._target_node.position = tuple(float(v) for v in pos)
 
     # --- drawing ------------------------------------------------------------------------------
 
