@@ -7,6 +7,7 @@ browser test's screenshot (the README's picture of the viewer).
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
@@ -77,6 +78,10 @@ def test_view_options_out_of_range_are_one_line_errors():
         ViewCfg(port=70000)
     with pytest.raises(ValueError, match="speed must be in"):
         ViewCfg(speed=0.0)
+    with pytest.raises(ValueError, match="two kinds of replay"):
+        ViewCfg(episodes="x.npz", trajectory="y.json")
+    with pytest.raises(ValueError, match="episode must be an index"):
+        ViewCfg(episode=-1)
 
 
 def test_the_throw_result_reads_as_one_line_of_markdown():
@@ -107,6 +112,53 @@ def test_the_viewer_replays_a_trajectory_file_as_the_replay_command_does(tmp_pat
     assert result.replay and result.target == (0.0, 0.0, 4.0)
     assert result.throw_error_m == pytest.approx(expected.throw_error_m, abs=1e-9)
     assert result.frames > traj.release_tick and result.stable
+
+
+@pytest.mark.slow
+def test_the_viewer_replays_a_recorded_evaluation_episode_as_it_was_evaluated(tmp_path):
+    from throwlab.episode_file import load_episodes
+    from throwlab.eval_files import EvalRunCfg, run_evaluation
+    from throwlab.view.app import ThrowViewer
+
+    out = tmp_path / "eval"
+    run_evaluation(
+        EvalRunCfg(
+            policy="quadruped_arm-general-3to8m", episodes=4, actions="mean", out=str(out), record_episodes=True
+        ),
+        log=lambda _: None,
+    )
+    episodes = load_episodes(out / "episodes_mean.npz")
+    viewer = ThrowViewer(ViewCfg(episodes=str(out / "episodes_mean.npz"), episode=2, port=0, speed=10.0))
+    try:
+        hand = viewer._addresses.hand_site
+        a = episodes.arrays
+        # The first frame as the evaluation left it: the ball in the hand that the recorded joint
+        # angles put there (a wrong joint order would move the hand away).
+        np.testing.assert_allclose(viewer._data.site_xpos[hand], a["ball_pos_w"][0, 2], atol=0.02)
+        worst = episodes.order("worst")[0]
+        viewer.select_episode(worst)
+        result = viewer.throw()
+    finally:
+        viewer.close()
+    info = episodes.episode(worst)
+    assert result.replay and result.frames == info["frames"]
+    assert result.target == pytest.approx(info["command"])
+    assert result.throw_error_m == pytest.approx(info["throw_error_m"], nan_ok=True)
+    last = info["frames"] - 1
+    np.testing.assert_allclose(viewer._data.qpos[0:3], a["base_pos_w"][last, worst], atol=1e-6)
+    ball = viewer._addresses.ball_qpos
+    np.testing.assert_allclose(viewer._data.qpos[ball : ball + 3], a["ball_pos_w"][last, worst], atol=1e-6)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert "--record-episodes" in metrics["command"]
+
+
+def test_recording_episodes_without_an_output_directory_or_viewing_a_missing_file_is_a_one_line_error(capsys):
+    from throwlab.cli import main
+
+    assert main(["eval", "--record-episodes", "--episodes", "2"]) == 2
+    assert "--record-episodes writes into --out DIR" in capsys.readouterr().err
+    assert main(["view", "--episodes", "missing.npz", "--port", "0"]) == 2
+    assert capsys.readouterr().err.strip().startswith("throwlab: error: no episode file at missing.npz")
 
 
 def test_view_without_viser_is_a_one_line_error(monkeypatch, capsys):

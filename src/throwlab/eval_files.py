@@ -33,6 +33,9 @@ class EvalRunCfg(ActuatorOptions):
     """Target distance range (m), e.g. 3 8 (default: the policy's final training range)."""
     out: str | None = None
     """Write metrics.json and summary.md into this directory."""
+    record_episodes: bool = False
+    """With --out: also write every episode's motion as episodes_MODE.npz (about 100 bytes per
+    episode and control step), to replay in ``throwlab view --episodes``."""
     randomization_sweep: bool = False
     """Instead: where the error comes from — mean-action evaluations with all randomisation terms,
     each term alone and none (a Markdown table; randomization_sweep.md with --out)."""
@@ -45,6 +48,7 @@ class EvalRunCfg(ActuatorOptions):
             return " ".join([*parts, "--randomization-sweep"])
         parts += ["--no-randomization"] if self.no_randomization else []
         parts += [f"--actions {self.actions}"]
+        parts += ["--record-episodes"] if self.record_episodes else []
         parts += [f"--r-range {self.r_range[0]:g} {self.r_range[1]:g}"] if self.r_range else []
         if self.actuator_model:
             parts += [f"--actuator-model {self.actuator_model} --allow-actuator-mismatch"]
@@ -59,6 +63,8 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
         raise ValueError("episodes must be >= 1")
     if cfg.randomization_sweep and cfg.no_randomization:
         raise ValueError("--randomization-sweep switches the terms itself; drop --no-randomization")
+    if cfg.record_episodes and (cfg.randomization_sweep or not cfg.out):
+        raise ValueError("--record-episodes writes into --out DIR (and not with --randomization-sweep)")
     if cfg.out:
         check_writable_dir(cfg.out)
     from throwlab import evaluate
@@ -80,21 +86,40 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
             log(f"wrote {out / 'randomization_sweep.md'}")
         return
     modes = ["mean", "sampled"] if cfg.actions == "both" else [cfg.actions]
-    results = {
-        mode: evaluate.evaluate_policy(
+    command = cfg.command()
+    results = {}
+    for mode in modes:
+        rec = evaluate.evaluate_episodes(
             policy,
             num_episodes=cfg.episodes,
             seed=cfg.seed,
             domain_randomization=not cfg.no_randomization,
             target_r_range_m=cfg.r_range,
             sample_actions=mode == "sampled",
+            record_motion=cfg.record_episodes,
         )
-        for mode in modes
-    }
+        results[mode] = evaluate.summarize_episodes(
+            rec,
+            domain_randomization=not cfg.no_randomization,
+            seed=cfg.seed,
+            sample_actions=mode == "sampled",
+            actuator_model=policy.env_cfg.resolved_actuator_model,
+        )
+        if cfg.record_episodes and out:
+            from throwlab.episode_file import from_records
+
+            meta = {
+                "policy": cfg.policy,
+                "robot": policy.env_cfg.robot,
+                "actuator_model": policy.env_cfg.resolved_actuator_model,
+                "actions": mode,
+                "command": command,
+            }
+            path = from_records(rec, meta).save(out / f"episodes_{mode}.npz")
+            log(f"wrote {path} (replay: throwlab view --episodes {path})")
     for result in results.values():
         log(result.report())
     if out:
-        command = cfg.command()
         metrics = {"policy": cfg.policy, "command": command, **{m: r.to_dict() for m, r in results.items()}}
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
         (out / "summary.md").write_text(evaluate.summary_markdown(cfg.policy, results, command))

@@ -156,6 +156,31 @@ class EpisodeRecords:
     the ball's state when its flight began; NaN where not thrown."""
     release_command_s: torch.Tensor | None = None
     """(n,) when the release was commanded (s after the episode's start); NaN where never."""
+    motion: EpisodeMotion | None = None
+    """Every episode's motion, with ``record_motion``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class EpisodeMotion:
+    """The simulated state of each episode at every control step: frame 0 after the reset, frame
+    k after the k-th step; episode i has ``frames[i]`` frames (the step that ends an episode resets
+    it and is not recorded). Frames past an episode's end repeat its last."""
+
+    base_pos_w: torch.Tensor
+    """(F, n, 3) base position (m, world)."""
+    base_quat_w: torch.Tensor
+    """(F, n, 4) base orientation (w, x, y, z)."""
+    joint_pos: torch.Tensor
+    """(F, n, J) actuated joint positions (rad), the robot spec's order."""
+    ball_pos_w: torch.Tensor
+    """(F, n, 3) ball position (m, world)."""
+    released: torch.Tensor
+    """(F, n) the ball has left the hand."""
+    frames: torch.Tensor
+    """(n,) frames of each episode."""
+    target_pos_w: torch.Tensor
+    """(n, 3) each episode's target (m, world)."""
+    control_dt_s: float
 
 
 @torch.inference_mode()
@@ -199,6 +224,7 @@ def evaluate_episodes(
     sample_actions: bool = False,
     commands: torch.Tensor | None = None,
     payload_kg: float = 0.0,
+    record_motion: bool = False,
 ) -> EpisodeRecords:
     """Run ``num_episodes`` envs for one episode each on targets the training never drew (own seed).
 
@@ -206,7 +232,8 @@ def evaluate_episodes(
     as in training by default. ``sample_actions`` draws actions from the policy's Gaussian with a
     generator seeded from ``seed`` (torch's global generator is restored afterwards).
     ``commands`` (num_episodes, 3) fixes every episode's target (θ̃, φ rad, r m) instead of drawing
-    it; ``payload_kg`` adds a mass to the base (the humanoid's torso).
+    it; ``payload_kg`` adds a mass to the base (the humanoid's torso). ``record_motion`` keeps
+    every episode's motion (:class:`EpisodeMotion`, ~100 bytes per episode and step) for replays.
     """
     if commands is not None:
         num_episodes = int(commands.shape[0])
@@ -249,6 +276,7 @@ def evaluate_episodes(
     miss = torch.full((n, 3), math.nan)
     flight_seen = torch.zeros(n, dtype=torch.bool)
     release_cmd_s = torch.full((n,), math.nan)
+    recorder = _MotionRecorder(env) if record_motion else None
     rng_state = torch.get_rng_state()
     if sample_actions:
         torch.manual_seed(seed)
@@ -283,6 +311,8 @@ def evaluate_episodes(
                 miss[began] = ballistics.miss_components(offset, start_pos, target).to(miss.dtype)
                 flight_seen |= began
             active &= ~first
+            if recorder is not None:
+                recorder.add(active)
             if not bool(active.any()):
                 break
     finally:
@@ -302,7 +332,55 @@ def evaluate_episodes(
         failure=failure,
         miss_m=torch.where(torch.isnan(error)[:, None], math.nan, miss),
         release_command_s=release_cmd_s,
+        motion=recorder.motion() if recorder is not None else None,
     )
+
+
+class _MotionRecorder:
+    """Collects :class:`EpisodeMotion` frames: the first at construction (after the reset), then
+    one per step for the episodes still running (ended ones keep their last frame)."""
+
+    def __init__(self, env: ThrowEnv) -> None:
+        self.env = env
+        self.target_pos_w = env.state.target_pos_w.clone()
+        self.frames = torch.ones(env.num_envs, dtype=torch.long)
+        self.rows: list[tuple[torch.Tensor, ...]] = [self._snapshot()]
+
+    def _snapshot(self) -> tuple[torch.Tensor, ...]:
+        s = self.env.sim.state
+        return (
+            s.base_pos_w.float().clone(),
+            s.base_quat_w.float().clone(),
+            s.joint_pos.float().clone(),
+            s.ball_pos_w.float().clone(),
+            self.env.state.released.clone(),
+        )
+
+    def add(self, running: torch.Tensor) -> None:
+        frame = self._snapshot()
+        last = self.rows[-1]
+        self.rows.append(
+            tuple(torch.where(_expand(running, new), new, old) for new, old in zip(frame, last, strict=True))
+        )
+        self.frames += running.long()
+
+    def motion(self) -> EpisodeMotion:
+        base_pos, base_quat, joints, ball, released = (torch.stack(c) for c in zip(*self.rows, strict=True))
+        used = int(self.frames.max())
+        return EpisodeMotion(
+            base_pos_w=base_pos[:used],
+            base_quat_w=base_quat[:used],
+            joint_pos=joints[:used],
+            ball_pos_w=ball[:used],
+            released=released[:used],
+            frames=self.frames.clone(),
+            target_pos_w=self.target_pos_w.float(),
+            control_dt_s=float(self.env.control_dt_s),
+        )
+
+
+def _expand(mask: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
+    return mask.reshape(mask.shape + (1,) * (like.dim() - 1))
 
 
 def _failure_reason(out) -> torch.Tensor:
@@ -342,6 +420,19 @@ def evaluate_policy(
         commands=commands,
         payload_kg=payload_kg,
     )
+    return summarize_episodes(
+        rec,
+        domain_randomization=domain_randomization,
+        seed=seed,
+        sample_actions=sample_actions,
+        actuator_model=policy.env_cfg.resolved_actuator_model,
+    )
+
+
+def summarize_episodes(
+    rec: EpisodeRecords, *, domain_randomization: bool, seed: int, sample_actions: bool, actuator_model: str
+) -> EvalResult:
+    """:class:`EvalResult` of one evaluation's episodes (the arguments as :func:`evaluate_episodes` ran)."""
     num_episodes = int(rec.command.shape[0])
     thrown = ~torch.isnan(rec.throw_error_m)
     mean, std, median = _stats(rec.throw_error_m)
@@ -381,7 +472,7 @@ def evaluate_policy(
         std_miss_long_m=long[1],
         mean_miss_left_m=left[0],
         std_miss_left_m=left[1],
-        actuator_model=policy.env_cfg.resolved_actuator_model,
+        actuator_model=actuator_model,
     )
 
 

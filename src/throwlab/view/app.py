@@ -5,7 +5,9 @@ Aim with the sliders (θ̃, φ, r) or click the ground (φ and r so that the tar
 clicked point, θ̃ kept); *Throw* runs one nominal episode (no randomisation, deterministic
 actions) of the same CPU simulation as training and evaluation, streamed at the chosen speed.
 With a trajectory file (``throwlab replay``'s), *Throw* replays it open loop on the deploy path's
-simulated robot instead. No display and no GPU are needed: the page renders in the browser.
+simulated robot instead; with an episode file (``throwlab eval --record-episodes``), *Replay*
+shows the chosen evaluation episode's recorded motion. No display and no GPU are needed: the page
+renders in the browser.
 """
 
 from __future__ import annotations
@@ -45,7 +47,9 @@ class ThrowResult:
     release_speed_mps: float
     frames: int
     replay: bool
-    """True for an open-loop replay of a trajectory file."""
+    """True for a replay (of a trajectory file or a recorded evaluation episode)."""
+    failure: str = ""
+    """A recorded episode's failure reason ("" when stable or not recorded)."""
 
     def markdown(self) -> str:
         theta, phi, r = self.target
@@ -53,8 +57,9 @@ class ThrowResult:
         err = "not thrown" if math.isnan(self.throw_error_m) else f"E = {self.throw_error_m:.3f} m"
         balance = "fell" if self.fell else ("stable" if self.stable else "not stable")
         speed = "" if math.isnan(self.release_speed_mps) else f", release {self.release_speed_mps:.1f} m/s"
+        why = f" ({self.failure.replace('_', ' ')})" if self.failure else ""
         return (
-            f"**{what}: {err}**, {balance}{speed}  \n"
+            f"**{what}: {err}**, {balance}{why}{speed}  \n"
             f"target θ̃ {theta:.2f}, φ {math.degrees(phi):.0f}°, r {r:.2f} m ({self.frames} frames)"
         )
 
@@ -103,7 +108,26 @@ class ThrowViewer:
         self.results: list[ThrowResult] = []
         self._requests: queue.Queue[tuple[float, float, float] | None] = queue.Queue()
         self.trajectory = None
-        if cfg.trajectory:
+        self.episodes = None
+        if cfg.episodes:
+            from throwlab.episode_file import load_episodes
+            from throwlab.robots.loader import load_model
+            from throwlab.robots.specs import get_robot_spec
+            from throwlab.sim.addresses import model_addresses
+
+            self.episodes = load_episodes(cfg.episodes)
+            self.episodes.episode(cfg.episode)  # a one-line error if it is not in the file
+            spec = get_robot_spec(self.episodes.robot, self.episodes.meta.get("actuator_model"))
+            model = load_model(spec)
+            self._addresses = model_addresses(model, spec)
+            self._episode_index = cfg.episode
+            self.policy = None
+            self.general = True
+            theta_range, phi_range, r_range = ((0.0, 1.0), (0.0, 2 * math.pi), (0.1, 50.0))
+            start = self.episodes.episode(cfg.episode)["command"]
+            a = self.episodes.arrays
+            self._set_frame_from(a["base_pos_w"][0, cfg.episode], a["base_quat_w"][0, cfg.episode])
+        elif cfg.trajectory:
             from throwlab.deploy.contract import load_contract
             from throwlab.sim2sim.mujoco_robot import MujocoRobot
             from throwlab.sim2sim.replay import Trajectory
@@ -144,9 +168,11 @@ class ThrowViewer:
         camera.look_at = (*(self._origin_xy + [reach / 2, 0.0]), 0.5)
         camera.position = (*(self._origin_xy + [reach / 2 - 1.5, -(0.8 * reach + 1.5)]), 0.3 * reach + 1.0)
         self.sim_scene = MujocoScene(self.server.scene, model)
-        self._build_gui(theta_range, phi_range, start)
         self._target_node = self.server.scene.add_icosphere("/target", radius=0.12, color=_TARGET_RGB)
+        self._build_gui(theta_range, phi_range, start)
         self._show_target(start)
+        if self.episodes is not None:
+            self.select_episode(cfg.episode)
         self._closed = threading.Event()
 
     @property
@@ -157,9 +183,20 @@ class ThrowViewer:
 
     def _build_gui(self, theta_range, phi_range, start) -> None:
         gui = self.server.gui
-        title = f"replay of {Path(self.cfg.trajectory).name}" if self.trajectory else f"policy {self.cfg.policy}"
+        if self.episodes is not None:
+            title = f"episodes of {self.episodes.meta.get('policy', '?')} ({self.episodes.meta.get('actions', '?')} actions)"
+        elif self.trajectory is not None:
+            title = f"replay of {Path(self.cfg.trajectory).name}"
+        else:
+            title = f"policy {self.cfg.policy}"
         gui.add_markdown(f"**throwlab** · {title}")
-        fixed = self.trajectory is not None
+        fixed = self.trajectory is not None or self.episodes is not None
+        if self.episodes is not None:
+            self._order = gui.add_dropdown("episodes", ("evaluated", "worst", "unstable"), initial_value="evaluated")
+            n = self.episodes.num_episodes
+            self._pick = gui.add_slider("episode (in that order)", min=0, max=max(n - 1, 1), step=1, initial_value=0)
+            self._order.on_update(lambda _: self._on_pick(reset=True))
+            self._pick.on_update(lambda _: self._on_pick(reset=False))
         self._theta = gui.add_slider(
             "θ̃ (height / r)", min=0.0, max=1.0, step=0.01, initial_value=start[0], disabled=fixed or not self.general
         )
@@ -174,14 +211,89 @@ class ThrowViewer:
         self._ranges = (theta_range, phi_range)
         self._speed = gui.add_slider("speed (× real time)", min=0.05, max=10.0, step=0.05, initial_value=self.cfg.speed)
         self._button = gui.add_button("Replay" if fixed else "Throw")
+        if self.episodes is not None:
+            self._episode_info = gui.add_markdown("")
         self._result = gui.add_markdown("Aim with the sliders or click the ground, then throw.")
-        for slider in (self._theta, self._phi, self._r):
-            slider.on_update(lambda _: self._show_target(self._slider_target()))
+        if not fixed:
+            for slider in (self._theta, self._phi, self._r):
+                slider.on_update(lambda _: self._show_target(self._slider_target()))
         self._button.on_click(lambda _: self._requests.put(self._slider_target()))
         if not fixed and self.general:
             self.server.scene.on_click()(self._on_scene_click)
 
+    # --- recorded episodes ---------------------------------------------------------------------
+
+    def select_episode(self, index: int) -> dict:
+        """Show episode ``index`` of the episode file (its target, its first frame, its record)."""
+        assert self.episodes is not None
+        info = self.episodes.episode(index)
+        self._episode_index = index
+        a = self.episodes.arrays
+        self._set_frame_from(a["base_pos_w"][0, index], a["base_quat_w"][0, index])
+        theta, phi, r = info["command"]
+        self._theta.value, self._phi.value = round(theta, 2), round(math.degrees(phi)) % 360
+        self._r.value = min(max(round(r, 2), self._r.min), self._r.max)
+        self._target_node.position = info["target_pos_w"]
+        for name in ("/predicted", "/trail"):
+            self.server.scene.remove_by_name(name)
+        self._pose_recorded(index, 0)
+        self.sim_scene.update(self._data)
+        e = info["throw_error_m"]
+        outcome = "not thrown" if math.isnan(e) else f"E {e:.3f} m"
+        balance = "stable" if info["stable"] else f"not stable: {info['failure'].replace('_', ' ')}"
+        self._episode_info.content = (
+            f"episode **{index}** of {self.episodes.num_episodes}: {outcome}, {balance}, {info['frames']} frames"
+        )
+        return info
+
+    def _on_pick(self, *, reset: bool) -> None:
+        order = self.episodes.order(str(self._order.value))
+        if not order:
+            self._episode_info.content = f"no {self._order.value} episodes in this file"
+            return
+        if reset:
+            self._pick.value = 0
+        self.select_episode(order[min(int(self._pick.value), len(order) - 1)])
+
+    def _pose_recorded(self, index: int, frame: int) -> None:
+        """Write episode ``index``'s recorded frame into the viewer's MjData and run kinematics."""
+        a, adr, q = self.episodes.arrays, self._addresses, self._data.qpos
+        q[0:3], q[3:7] = a["base_pos_w"][frame, index], a["base_quat_w"][frame, index]
+        q[adr.qpos_adr] = a["joint_pos"][frame, index]
+        for follower, leader in adr.coupled:
+            q[follower] = q[leader]
+        q[adr.ball_qpos : adr.ball_qpos + 3] = a["ball_pos_w"][frame, index]
+        q[adr.ball_qpos + 3 : adr.ball_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
+        mujoco.mj_kinematics(self.model, self._data)
+
+    def _replay_episode(self) -> ThrowResult:
+        assert self.episodes is not None
+        index = self._episode_index
+        info = self.select_episode(index)
+        a = self.episodes.arrays
+        trail, t0 = [], time.perf_counter()
+        for frame in range(info["frames"]):
+            self._pose_recorded(index, frame)
+            released = bool(a["released"][frame, index])
+            if released:
+                trail.append(a["ball_pos_w"][frame, index].astype(np.float64))
+            self._draw_scene(released, trail)
+            self._pace(t0, self.episodes.control_dt_s)
+            t0 = time.perf_counter()
+        return ThrowResult(
+            target=info["command"],
+            throw_error_m=info["throw_error_m"],
+            stable=info["stable"],
+            fell=info["fell"],
+            release_speed_mps=info["release_speed_mps"],
+            frames=info["frames"],
+            replay=True,
+            failure=info["failure"],
+        )
+
     def _slider_target(self) -> tuple[float, float, float]:
+        if self.episodes is not None:
+            return self.episodes.episode(self._episode_index)["command"]
         if self.trajectory is not None:
             return tuple(self.trajectory.target)  # type: ignore[return-value]
         # Within the policy's trained ranges (a distance policy's are (0, 0)).
@@ -200,10 +312,13 @@ class ThrowViewer:
 
     def _set_frame(self, sim_state) -> None:
         """The throw's command frame, from the base at the reset (as the env and MujocoRobot fix it)."""
+        self._set_frame_from(sim_state.base_pos_w[0], sim_state.base_quat_w[0])
+
+    def _set_frame_from(self, base_pos_w, base_quat_w) -> None:
         from throwlab.targets import heading_rad
 
-        self._base_pos_w = sim_state.base_pos_w[:1].double().clone()
-        self._base_quat_w = sim_state.base_quat_w[:1].double().clone()
+        self._base_pos_w = torch.as_tensor(np.asarray(base_pos_w, dtype=np.float64)).reshape(1, 3).clone()
+        self._base_quat_w = torch.as_tensor(np.asarray(base_quat_w, dtype=np.float64)).reshape(1, 4).clone()
         self._origin_xy = self._base_pos_w[0, :2].numpy()
         self._yaw_rad = float(heading_rad(self._base_quat_w)[0])
 
@@ -219,13 +334,17 @@ class ThrowViewer:
     def _draw(self, sim, released: bool, trail: list[np.ndarray], drag_per_m: float) -> None:
         sim.batch.get_data(0, self._data)
         mujoco.mj_kinematics(self.model, self._data)
-        ball_pos = sim.state.ball_pos_w[0].double()
-        ball_vel = sim.state.ball_lin_vel_w[0].double()
+        ball = (sim.state.ball_pos_w[0].double(), sim.state.ball_lin_vel_w[0].double(), drag_per_m)
+        self._draw_scene(released, trail, ball)
+
+    def _draw_scene(self, released: bool, trail: list[np.ndarray], ball=None) -> None:
+        """The robot as ``self._data`` poses it, the trail, and (``ball`` = (position, velocity,
+        drag), before the release) the path predicted from the ball's state."""
         scene = self.server.scene
         with self.server.atomic():
             self.sim_scene.update(self._data)
-            if not released and float(torch.linalg.vector_norm(ball_vel)) > _MIN_PATH_SPEED_MPS:
-                path = ballistics.trajectory(ball_pos, ball_vel, drag=drag_per_m, dt=0.02).numpy()
+            if ball is not None and not released and float(torch.linalg.vector_norm(ball[1])) > _MIN_PATH_SPEED_MPS:
+                path = ballistics.trajectory(ball[0], ball[1], drag=ball[2], dt=0.02).numpy()
                 if len(path) > 1:
                     segments = np.stack([path[:-1], path[1:]], axis=1).astype(np.float32)
                     scene.add_line_segments("/predicted", segments, _PATH_RGB, thickness=0.02)
@@ -247,7 +366,12 @@ class ThrowViewer:
         for name in ("/predicted", "/trail"):
             self.server.scene.remove_by_name(name)
         try:
-            result = self._replay() if self.trajectory is not None else self._throw_policy(target)
+            if self.episodes is not None:
+                result = self._replay_episode()
+            elif self.trajectory is not None:
+                result = self._replay()
+            else:
+                result = self._throw_policy(target)
         finally:
             self._button.disabled = False
         self.results.append(result)

@@ -13,6 +13,11 @@ class ViewCfg:
     """A shipped policy name or a policy.pt path."""
     trajectory: str | None = None
     """A ``throwlab replay`` trajectory file: *Throw* replays it open loop (the policy is not used)."""
+    episodes: str | None = None
+    """An episode file (``throwlab eval --out DIR --record-episodes``): pick one of its episodes
+    (as evaluated, worst first, or the unstable ones) and replay its recorded motion."""
+    episode: int = 0
+    """With --episodes: the episode shown first (its index in the file)."""
     host: str = "127.0.0.1"
     """Interface to serve on (loopback by default: reach it through ``ssh -L PORT:localhost:PORT``)."""
     port: int = 8080
@@ -22,6 +27,10 @@ class ViewCfg:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        if self.trajectory and self.episodes:
+            raise ValueError("--trajectory and --episodes are two kinds of replay: give one")
+        if not (isinstance(self.episode, int) and self.episode >= 0):
+            raise ValueError(f"episode must be an index >= 0, got {self.episode!r}")
         if not (isinstance(self.port, int) and 0 <= self.port < 65536):
             raise ValueError(f"port must be 0-65535, got {self.port!r}")
         if not (isinstance(self.speed, (int, float)) and 0.05 <= self.speed <= 10.0):
