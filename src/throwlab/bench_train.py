@@ -71,6 +71,11 @@ GENERAL_BAR = {"quadruped_arm": (0.55, 0.90), "humanoid": (0.90, 0.85)}
 share with sampled actions (the paper's protocol). The paper's full-body E (quadruped 0.55 m,
 humanoid 0.914 m on stable policies) with at least its stability (81.8 %, 84.2 %)."""
 
+GENERAL_ITERATIONS = 900
+"""The general-task benchmark's default schedule (iterations): both robots' presets met their bar
+in 2 of 2 seeds at 900 (docs/efficiency.md); the held-out E falls most over the last 100, where
+the privileged observation fades to noise, so the schedule has to finish inside the budget."""
+
 
 def bench_train_options(opts: BenchTrainOptions) -> str:
     """``throwlab bench train``: :func:`bench_train` or, with ``opts.task == "general"``,
@@ -159,7 +164,7 @@ def bench_train_general(
         cfg = presets.make_preset(
             preset,
             num_envs=num_envs,
-            max_iterations=1500 if max_iterations is None else max_iterations,
+            max_iterations=GENERAL_ITERATIONS if max_iterations is None else max_iterations,
             seed=seed,
             efficiency_changes=efficiency_changes,
         )

@@ -69,7 +69,7 @@ class BenchTrainOptions:
     stability: float | None = None
     """Target share of stable episodes (default: 0.9; general, sampled actions: quadruped 0.90, humanoid 0.85)."""
     max_iterations: int | None = None
-    """Iterations of the run (default: the preset's, 200; general: 1500); not reached by then is reported as such."""
+    """Iterations of the run (default: the preset's, 200; general: 900); not reached by then is reported as such."""
     minutes: float = 60.0
     """--task general: the training budget (min, evaluations excluded)."""
     continue_after_bar: bool = False
