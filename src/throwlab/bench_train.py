@@ -199,7 +199,7 @@ def bench_train_general(
     lo, hi = presets.GENERAL_RANGE_M[robot]
     first = metrics["first_target_met"]
     head = (
-        f"bench train --task general: {preset}, {cfg.env.num_envs} envs, seed {seed}, "
+        f"bench train --task general: {preset}, {cfg.env.num_envs} envs, seed {cfg.env.seed}, "
         f"{'all CPU' if threads == 0 else threads} thread{'' if threads == 1 else 's'}; bar: held-out E <= {bar_e:g} m "
         f"(mean actions) with >= {bar_stable:.0%} stable (sampled actions) on {lo:g}-{hi:g} m targets"
     )
@@ -224,7 +224,7 @@ def bench_train_general(
             f"\n  last evaluation (iteration {int(last['iteration']) + 1}): E {e(last)}, stable "
             f"{last['sampled_stability']:.2f}; best E {e(best)} at iteration {int(best['iteration']) + 1}"
         )
-    png = _draw_bench_curve(curve, directory / "bench_curve.png", bar_e, bar_stable, title=f"{preset}, seed {seed}")
+    png = _draw_bench_curve(curve, directory / "bench_curve.png", bar_e, bar_stable, title=f"{preset}, seed {cfg.env.seed}")
     (directory / "bench.json").write_text(
         json.dumps({"bar_throw_error_m": bar_e, "bar_stability": bar_stable, "metrics": metrics}, indent=2)
     )

@@ -194,7 +194,9 @@ class ThrowViewer:
         if self.episodes is not None:
             self._order = gui.add_dropdown("episodes", ("evaluated", "worst", "unstable"), initial_value="evaluated")
             n = self.episodes.num_episodes
-            self._pick = gui.add_slider("episode (in that order)", min=0, max=max(n - 1, 1), step=1, initial_value=0)
+            self._pick = gui.add_slider(
+                "episode (in that order)", min=0, max=max(n - 1, 1), step=1, initial_value=min(self.cfg.episode, n - 1)
+            )
             self._order.on_update(lambda _: self._on_pick(reset=True))
             self._pick.on_update(lambda _: self._on_pick(reset=False))
         self._theta = gui.add_slider(
