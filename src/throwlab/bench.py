@@ -157,10 +157,15 @@ def bench_env(
 ) -> EnvBenchResult:
     """Env steps/s of :class:`ThrowEnv` under random actions vs raw ``mujoco.batch`` stepping.
 
-    The raw side runs the same compiled model at the same decimation with the same joint targets
-    the env would send for the same random actions (home + scaled action), without resets, so
-    the ratio is the cost of everything the task adds around physics. Rounds alternate; the rates
-    are each side's best round, the ratio the median of the per-round ratios with their range. Actions ~ N(0, action_std²), PPO's initial exploration noise.
+    Each round steps the env ``steps_per_round`` times, recording the physics state (controls and
+    solver warm start included) its simulator steps from each time; then raw ``mujoco.batch``
+    (non-persistent, the same model, per-env masses and threads) steps from exactly those states
+    at the same decimation. Both sides therefore run the same physics — the same contacts, falls
+    and resets — and the ratio is the cost of everything the task and the simulator layer add
+    around it. (Raw stepping left to run on its own drifts into other states than the env's, whose
+    resets keep its robots standing: its cost then differs for reasons that are not overhead.)
+    The rates are each side's best round, the ratio the median of the per-round ratios with their
+    range. Actions ~ N(0, action_std²), PPO's initial exploration noise.
 
     ``torch_threads`` is torch's intra-op thread count while the env steps (restored after): the
     env's tensors are small, and with more than one thread torch's OpenMP workers spin on the
@@ -180,48 +185,58 @@ def _bench_env(
     from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 
     env = ThrowEnv(ThrowEnvCfg(robot=robot, num_envs=num_envs, num_threads=num_threads, seed=seed))
-    model = load_model(robot)
-    raw = mujoco.batch.Batch(model, num_envs, nthread=num_threads)
-    raw.reset(keyframe=0)
-    raw_ctrl = raw.bind("ctrl")
+    raw = replay_batch(env.sim.batch, num_threads)
     generator = torch.Generator().manual_seed(seed)
     actions = [action_std * torch.randn(num_envs, env.num_actions, generator=generator) for _ in range(steps_per_round)]
-    release_off = torch.zeros(num_envs, dtype=torch.bool)
-    raw_targets = [env._joint_targets(a, release_off).numpy() for a in actions]
 
-    physics_s = [0.0]
+    # The env's round records the physics state (controls and warm start included) its simulator
+    # steps from at each control step; the raw round then steps raw mujoco.batch from exactly those
+    # states, so both sides run the same physics (the same contacts, falls and resets) and the
+    # ratio is the cost of everything else. Recording is excluded from the env's time.
+    states = np.empty((steps_per_round, num_envs, raw.nstate))
+    call = [0]
+    physics_s, record_s = [0.0], [0.0]
     sim_step = env.sim.step
 
-    def timed_sim_step(decimation: int) -> torch.Tensor:
+    def recorded_sim_step(decimation: int) -> torch.Tensor:
         t = time.perf_counter()
+        np.copyto(states[call[0] % steps_per_round], env.sim.batch.state)
+        call[0] += 1
+        t1 = time.perf_counter()
         out = sim_step(decimation)
-        physics_s[0] += time.perf_counter() - t
+        physics_s[0] += time.perf_counter() - t1
+        record_s[0] += t1 - t
         return out
 
-    env.sim.step = timed_sim_step  # type: ignore[method-assign]
-
-    def run_raw() -> float:
-        t0 = time.perf_counter()
-        for targets in raw_targets:
-            raw_ctrl[:] = targets
-            raw.step(nstep=env.decimation)
-        return time.perf_counter() - t0
+    env.sim.step = recorded_sim_step  # type: ignore[method-assign]
 
     def run_env() -> tuple[float, float]:
-        physics_s[0] = 0.0
+        physics_s[0] = record_s[0] = 0.0
+        call[0] = 0
         t0 = time.perf_counter()
         for a in actions:
             env.step(a)
-        return time.perf_counter() - t0, physics_s[0]
+        if call[0] != steps_per_round:
+            raise RuntimeError(f"ThrowEnv.step stepped its simulator {call[0]} times in {steps_per_round} steps")
+        return time.perf_counter() - t0 - record_s[0], physics_s[0]
 
-    run_raw(), run_env()  # warm up
+    def run_raw() -> float:
+        elapsed = 0.0
+        for state in states:
+            raw.state[:] = state
+            t0 = time.perf_counter()
+            raw.step(nstep=env.decimation)
+            elapsed += time.perf_counter() - t0
+        return elapsed
+
+    run_env(), run_raw()  # warm up
     env.pop_stats()
     raw_s, env_s, shares = [], [], []
     for _ in range(rounds):
-        raw_s.append(run_raw())
         elapsed, physics = run_env()
         env_s.append(elapsed)
         shares.append(physics / elapsed)
+        raw_s.append(run_raw())
     stats = env.pop_stats()
     steps = num_envs * steps_per_round
     return EnvBenchResult(
@@ -237,6 +252,17 @@ def _bench_env(
         torch.get_num_threads(),
         PairedRatio.of(raw_s, env_s),
     )
+
+
+def replay_batch(batch: mujoco.batch.Batch, num_threads: int) -> mujoco.batch.Batch:
+    """A raw (non-persistent) ``mujoco.batch.Batch`` of ``batch``'s model, simulations and per-env
+    masses, to step from ``batch``'s recorded states (``raw.state[:] = recorded``)."""
+    raw = mujoco.batch.Batch(batch.model, batch.nsim, nthread=num_threads)
+    masses = batch.expanded("body_mass")
+    if masses is not None:
+        raw.expand("body_mass")[:] = masses
+        raw.set_const()
+    return raw
 
 
 @dataclass(frozen=True)

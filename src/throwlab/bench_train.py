@@ -224,7 +224,9 @@ def bench_train_general(
             f"\n  last evaluation (iteration {int(last['iteration']) + 1}): E {e(last)}, stable "
             f"{last['sampled_stability']:.2f}; best E {e(best)} at iteration {int(best['iteration']) + 1}"
         )
-    png = _draw_bench_curve(curve, directory / "bench_curve.png", bar_e, bar_stable, title=f"{preset}, seed {cfg.env.seed}")
+    png = _draw_bench_curve(
+        curve, directory / "bench_curve.png", bar_e, bar_stable, title=f"{preset}, seed {cfg.env.seed}"
+    )
     (directory / "bench.json").write_text(
         json.dumps({"bar_throw_error_m": bar_e, "bar_stability": bar_stable, "metrics": metrics}, indent=2)
     )
