@@ -91,6 +91,10 @@ CPU_QUADRUPED_GENERAL_GAMMA = 0.998
 # with γ alone the median release command came at 0.04 s; with both the held-out error at
 # iteration 600 fell from 0.94 to 0.57 m (seed 0, docs/efficiency.md). In the deploy contract too.
 CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S = 0.3
+# ... and does not observe the privileged displacement E (the guidance above carries what a robot
+# can know of it): the policy never has to unlearn it in a final fade, and it met the bar at
+# iteration 500 instead of 900, ending at 0.303 instead of 0.396 m (seed 0, docs/efficiency.md).
+CPU_QUADRUPED_GENERAL_OBSERVE_DISPLACEMENT = False
 
 
 def make_preset(
@@ -112,7 +116,7 @@ def make_preset(
     instead of the paper's action std 0.5 and desired KL 0.01 (see there). ``efficiency_changes``
     (CPU general presets only): :data:`CPU_GENERAL_ENV`, the quadruped's
     :data:`CPU_QUADRUPED_DISTANCE_PPO`, :data:`CPU_QUADRUPED_GENERAL_GAMMA` and
-    :data:`CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S`, the humanoid's
+    :data:`CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S`, :data:`CPU_QUADRUPED_GENERAL_OBSERVE_DISPLACEMENT`, the humanoid's
     :data:`CPU_HUMANOID_GENERAL_STABILITY_WEIGHT`. ``actuator_model``: the robot's
     (None: its default, ``paper``)."""
     preset = get_preset(name)
@@ -181,11 +185,17 @@ def make_preset(
         )
     if general_cpu and robot == "quadruped_arm":
         ppo = dataclasses.replace(ppo, gamma=CPU_QUADRUPED_GENERAL_GAMMA)
-        env = dataclasses.replace(env, min_release_time_s=CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S)
+        env = dataclasses.replace(
+            env,
+            min_release_time_s=CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S,
+            observe_displacement=CPU_QUADRUPED_GENERAL_OBSERVE_DISPLACEMENT,
+        )
         notes += (
             f" Discount γ = {CPU_QUADRUPED_GENERAL_GAMMA:g} instead of 0.99: the paper's taxes every step "
             "of a throw's wind-up and taught a release at the first step. Release commands ignored for the "
-            f"first {CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S:g} s (also in the export): a throw winds up."
+            f"first {CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S:g} s (also in the export): a throw winds up. "
+            "No privileged displacement observation (the guidance replaces it): nothing to unlearn in a "
+            "final fade."
         )
     # The privileged displacement observation fades to noise over the final 100 iterations, so
     # the policy learns with it and ends without it (the paper fades it over 100 iterations and
