@@ -61,7 +61,7 @@ class SimBenchResult:
 
 
 def bench_sim(
-    robot: str, num_envs: int, *, num_threads: int = 0, decimation: int = 4, rounds: int = 11, calls_per_round: int = 20
+    robot: str, num_envs: int, *, num_threads: int = 0, decimation: int = 4, rounds: int = 41, calls_per_round: int = 20
 ) -> SimBenchResult:
     """Physics steps/s of raw ``mujoco.batch`` and of :class:`MujocoBatchSim` on the same model.
 
@@ -149,7 +149,7 @@ def bench_env(
     num_envs: int,
     *,
     num_threads: int = 0,
-    rounds: int = 11,
+    rounds: int = 41,
     steps_per_round: int = 20,
     action_std: float = 0.5,
     seed: int = 0,

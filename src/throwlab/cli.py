@@ -46,9 +46,9 @@ class BenchSim:
     """Worker threads (0: all CPUs)."""
     decimation: int = 4
     """Physics steps per call (4 x 5 ms = one 50 Hz control step)."""
-    rounds: int = 11
-    """Alternating timing rounds: the rates are each side's best, the ratio the median of the
-    per-round ratios with their range."""
+    rounds: int = 41
+    """Paired timing rounds: the rates are each side's best, the ratio the median of the per-round
+    ratios with their range (41: two runs agree within 0.5 % on a shared 2-core machine; 11: 3-4 %)."""
 
     def run(self) -> None:
         from throwlab.bench import bench_sim
@@ -72,9 +72,9 @@ class BenchEnv:
     """Number of parallel envs."""
     num_threads: int = 0
     """Worker threads (0: all CPUs)."""
-    rounds: int = 11
-    """Alternating timing rounds: the rates are each side's best, the ratio the median of the
-    per-round ratios with their range."""
+    rounds: int = 41
+    """Paired timing rounds: the rates are each side's best, the ratio the median of the per-round
+    ratios with their range (41: two runs agree within 0.5 % on a shared 2-core machine; 11: 3-4 %)."""
     steps_per_round: int = 20
     """50 Hz env steps per round."""
     torch_threads: int = 1
