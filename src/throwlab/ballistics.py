@@ -1,4 +1,4 @@
-"""Ball flight and the paper's throwing error E, batched in torch (no simulator).
+"""Ball flight and the paper's throwing error E, batched, on torch tensors (no simulator).
 
 E (paper Eq. 1) is the minimum distance between the ball and the target A over the flight, from
 the ball's state now until it reaches the ground plane z = 0. Without drag the flight is a
@@ -7,13 +7,16 @@ an end point or at a real root of its derivative, a cubic solved in closed form.
 quadratic drag (acceleration ``g − k |v| v``, k in 1/m) the flight is integrated with RK4 and the
 minimum is taken over the chords between steps (chord error ≈ |a| dt²/8, 30 µm at dt = 5 ms).
 
-All computation runs in float64 and the result is cast back to the input dtype.
+All computation runs in float64 and the result is cast back to the input dtype and device. The
+closed form runs in numpy on the host (its few dozen operations on small arrays cost half of
+torch's per-operation dispatch there); the drag integration in torch.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 
 GRAVITY_M_S2 = 9.81
@@ -23,11 +26,17 @@ def _as64(*xs: torch.Tensor) -> list[torch.Tensor]:
     return [torch.as_tensor(x).to(torch.float64) for x in xs]
 
 
+@np.errstate(all="ignore")
+def _ground_time_np(pos_z: np.ndarray, vel_z: np.ndarray, g: float) -> np.ndarray:
+    disc = vel_z**2 + 2.0 * g * np.maximum(pos_z, 0.0)
+    t = (vel_z + np.sqrt(disc)) / g
+    return np.where(pos_z > 0, np.maximum(t, 0.0), 0.0)
+
+
 def ground_time(pos_z: torch.Tensor, vel_z: torch.Tensor, g: float) -> torch.Tensor:
     """Time (s) until z = pos_z + vel_z t − g t²/2 reaches 0; 0 for a ball on or below the ground."""
-    disc = vel_z**2 + 2.0 * g * torch.clamp(pos_z, min=0.0)
-    t = (vel_z + torch.sqrt(disc)) / g
-    return torch.where(pos_z > 0, torch.clamp(t, min=0.0), torch.zeros_like(t))
+    z, vz = (torch.as_tensor(x) for x in (pos_z, vel_z))
+    return torch.from_numpy(_ground_time_np(z.detach().cpu().numpy(), vz.detach().cpu().numpy(), g)).to(z.device)
 
 
 def landing_distance(
@@ -44,58 +53,63 @@ def landing_distance(
     return (land - o).norm(dim=-1).to(torch.as_tensor(pos).dtype)
 
 
-def _cubic_real_roots(a2: torch.Tensor, a1: torch.Tensor, a0: torch.Tensor) -> torch.Tensor:
+@np.errstate(all="ignore")  # like torch: NaN and ±inf propagate silently
+def _cubic_real_roots(a2: np.ndarray, a1: np.ndarray, a0: np.ndarray) -> np.ndarray:
     """(N, 3) real roots of t³ + a2 t² + a1 t + a0 (a repeated root where fewer are real)."""
     shift = a2 / 3.0
     p = a1 - a2 * shift
     q = 2.0 * shift**3 - shift * a1 + a0
-    disc = (q / 2.0) ** 2 + (p / 3.0) ** 3
+    half_q = q / 2.0
+    disc = half_q**2 + (p / 3.0) ** 3
     # One real root (disc >= 0): Cardano.
-    sq = torch.sqrt(torch.clamp(disc, min=0.0))
-    u, v = -q / 2.0 + sq, -q / 2.0 - sq
-    cbrt = torch.pow(torch.abs(torch.stack((u, v))), 1.0 / 3.0) * torch.sign(torch.stack((u, v)))
-    one = cbrt[0] + cbrt[1]
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    one = np.cbrt(-half_q + sq) + np.cbrt(-half_q - sq)
     # Three real roots (disc < 0, so p < 0): trigonometric form.
-    m = 2.0 * torch.sqrt(torch.clamp(-p / 3.0, min=0.0))
-    safe_p = torch.where(p < 0, p, -torch.ones_like(p))
-    arg = torch.clamp(3.0 * q / (2.0 * safe_p) * torch.sqrt(-3.0 / safe_p), -1.0, 1.0)
-    theta = torch.arccos(arg) / 3.0
-    three = torch.stack([m * torch.cos(theta - 2.0 * math.pi * k / 3.0) for k in range(3)], dim=1)
-    roots = torch.where((disc < 0).unsqueeze(1), three, one.unsqueeze(1).expand(-1, 3)) - shift.unsqueeze(1)
+    m = 2.0 * np.sqrt(np.maximum(-p / 3.0, 0.0))
+    safe_p = np.where(p < 0, p, -1.0)
+    theta = np.arccos(np.clip(3.0 * q / (2.0 * safe_p) * np.sqrt(-3.0 / safe_p), -1.0, 1.0)) / 3.0
+    three = m[:, None] * np.cos(theta[:, None] - _TWO_THIRDS_PI_K)
+    roots = np.where((disc < 0)[:, None], three, one[:, None]) - shift[:, None]
     # A Newton step polishes roots that cancellation left a little off (a second changes E by
     # < 1e-9 m on random throws).
-    for _ in range(1):
-        f = ((roots + a2[:, None]) * roots + a1[:, None]) * roots + a0[:, None]
-        df = (3.0 * roots + 2.0 * a2[:, None]) * roots + a1[:, None]
-        step = torch.where(df.abs() > 1e-12, f / torch.where(df.abs() > 1e-12, df, torch.ones_like(df)), 0.0)
-        roots = roots - step
-    return roots
+    f = ((roots + a2[:, None]) * roots + a1[:, None]) * roots + a0[:, None]
+    df = (3.0 * roots + 2.0 * a2[:, None]) * roots + a1[:, None]
+    return roots - np.where(np.abs(df) > 1e-12, f / df, 0.0)
 
 
-def _closest_offset_no_drag(pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, g: float) -> torch.Tensor:
-    """(N, 3) p(t*) − target at the drag-free flight's closest approach t* ∈ [0, t_ground]."""
+_TWO_THIRDS_PI_K = 2.0 * math.pi * np.arange(3) / 3.0
+
+
+@np.errstate(all="ignore")
+def _closest_offset_np(pos: np.ndarray, vel: np.ndarray, target: np.ndarray, g: float) -> np.ndarray:
+    """(N, 3) p(t*) − target at the drag-free flight's closest approach t* ∈ [0, t_ground], float64.
+
+    In numpy on the host: its ~50 operations on (N,) arrays are dispatch-bound at the env's batch
+    sizes, where numpy dispatches an operation in about half torch's time (docs/benchmarks.md).
+    """
     delta = pos - target
-    t_end = ground_time(pos[:, 2], vel[:, 2], g)
+    t_end = _ground_time_np(pos[:, 2], vel[:, 2], g)
     # With a = (0, 0, −g): d/dt ‖Δ + v t + a t²/2‖² / 2 = (g²/2) t³ − (3/2) g v_z t² + (v·v − g Δ_z) t + Δ·v
     c3 = 0.5 * g * g
     a2 = (-1.5 * g / c3) * vel[:, 2]
-    a1 = ((vel * vel).sum(1) - g * delta[:, 2]) / c3
-    a0 = (delta * vel).sum(1) / c3
+    a1 = (np.einsum("ij,ij->i", vel, vel) - g * delta[:, 2]) / c3
+    a0 = np.einsum("ij,ij->i", delta, vel) / c3
     roots = _cubic_real_roots(a2, a1, a0)
-    roots = torch.where(torch.isfinite(roots), roots, torch.zeros_like(roots))
-    t = torch.cat(
-        [torch.zeros_like(t_end)[:, None], t_end[:, None], torch.minimum(roots.clamp(min=0.0), t_end[:, None])], dim=1
-    )
-    offsets = torch.stack(
-        (
-            delta[:, 0:1] + vel[:, 0:1] * t,
-            delta[:, 1:2] + vel[:, 1:2] * t,
-            delta[:, 2:3] + (vel[:, 2:3] - 0.5 * g * t) * t,
-        ),
-        dim=2,
-    )  # (N, candidates, 3)
-    best = (offsets * offsets).sum(2).argmin(dim=1)
-    return offsets[torch.arange(offsets.shape[0]), best]
+    t = np.empty((pos.shape[0], 5))
+    t[:, 0] = 0.0
+    t[:, 1] = t_end
+    t[:, 2:] = np.minimum(np.maximum(np.where(np.isfinite(roots), roots, 0.0), 0.0), t_end[:, None])
+    dx, dy, dz = delta[:, 0:1], delta[:, 1:2], delta[:, 2:3]
+    vx, vy, vz = vel[:, 0:1], vel[:, 1:2], vel[:, 2:3]
+    ox, oy, oz = dx + vx * t, dy + vy * t, dz + (vz - 0.5 * g * t) * t  # (N, candidates) each
+    best = np.take_along_axis(t, (ox * ox + oy * oy + oz * oz).argmin(axis=1)[:, None], axis=1)
+    return np.concatenate((dx + vx * best, dy + vy * best, dz + (vz - 0.5 * g * best) * best), axis=1)
+
+
+def _closest_offset_no_drag(pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, g: float) -> torch.Tensor:
+    """(N, 3) float64 :func:`_closest_offset_np` of (N, 3) float64 tensors, on their device."""
+    arrays = [x.detach().cpu().numpy() for x in (pos, vel, target)]
+    return torch.from_numpy(_closest_offset_np(*arrays, g)).to(pos.device)
 
 
 def _min_distance_no_drag(pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor, g: float) -> torch.Tensor:
