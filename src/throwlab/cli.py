@@ -48,7 +48,8 @@ class BenchSim:
     """Physics steps per call (4 x 5 ms = one 50 Hz control step)."""
     rounds: int = 41
     """Paired timing rounds: the rates are each side's best, the ratio the median of the per-round
-    ratios with their range (41: two runs agree within 0.5 % on a shared 2-core machine; 11: 3-4 %)."""
+    ratios with their range (on a shared 2-core machine two 41-round runs agreed within 0.5 % one
+    night and 4 % another time, 11-round runs within 3-4 %: docs/benchmarks.md)."""
 
     def run(self) -> None:
         from throwlab.bench import bench_sim
@@ -74,7 +75,8 @@ class BenchEnv:
     """Worker threads (0: all CPUs)."""
     rounds: int = 41
     """Paired timing rounds: the rates are each side's best, the ratio the median of the per-round
-    ratios with their range (41: two runs agree within 0.5 % on a shared 2-core machine; 11: 3-4 %)."""
+    ratios with their range (on a shared 2-core machine two 41-round runs agreed within 0.5 % one
+    night and 4 % another time, 11-round runs within 3-4 %: docs/benchmarks.md)."""
     steps_per_round: int = 20
     """50 Hz env steps per round."""
     torch_threads: int = 1
