@@ -1,8 +1,8 @@
 """Every `throwlab …` command in the README's and docs/' code blocks parses and passes its checks
 as written: each is run through ``throwlab.cli.main`` with the work it would start replaced by a
 sentinel (as in the CLI fuzz test), from the repository root. A command whose input is a
-placeholder (``runs/RUN/policy.pt``) or the output of an earlier documented step (``export/``) may
-stop at its one-line "does not exist" error, and only there."""
+placeholder (``runs/RUN/policy.pt``) or the output of an earlier documented step (``export/``,
+``eval/``) may stop at its one-line "does not exist" error, and only there."""
 
 import re
 from pathlib import Path
@@ -15,7 +15,7 @@ from throwlab import cli
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 # Inputs a reader makes first: a placeholder in capitals, or the output of an earlier step.
-PRODUCED = re.compile(r"(^|/)[A-Z][A-Z_]*(/|$)|^(runs|tune|export)/")
+PRODUCED = re.compile(r"(^|/)[A-Z][A-Z_]*(/|$)|^(runs|tune|export|eval)/")
 
 
 def documented_commands() -> list[tuple[str, str]]:

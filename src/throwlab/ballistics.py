@@ -53,6 +53,9 @@ def landing_distance(
     return (land - o).norm(dim=-1).to(torch.as_tensor(pos).dtype)
 
 
+_TWO_THIRDS_PI_K = 2.0 * math.pi * np.arange(3) / 3.0
+
+
 @np.errstate(all="ignore")  # like torch: NaN and ±inf propagate silently
 def _cubic_real_roots(a2: np.ndarray, a1: np.ndarray, a0: np.ndarray) -> np.ndarray:
     """(N, 3) real roots of t³ + a2 t² + a1 t + a0 (a repeated root where fewer are real)."""
@@ -75,9 +78,6 @@ def _cubic_real_roots(a2: np.ndarray, a1: np.ndarray, a0: np.ndarray) -> np.ndar
     f = ((roots + a2[:, None]) * roots + a1[:, None]) * roots + a0[:, None]
     df = (3.0 * roots + 2.0 * a2[:, None]) * roots + a1[:, None]
     return roots - np.where(np.abs(df) > 1e-12, f / df, 0.0)
-
-
-_TWO_THIRDS_PI_K = 2.0 * math.pi * np.arange(3) / 3.0
 
 
 @np.errstate(all="ignore")

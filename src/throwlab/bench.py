@@ -169,7 +169,7 @@ def bench_env(
 
     ``torch_threads`` is torch's intra-op thread count while the env steps (restored after): the
     env's tensors are small, and with more than one thread torch's OpenMP workers spin on the
-    cores the physics threads need (measured: ratio 0.89–0.91 with 2, ~0.915 with 1).
+    cores the physics threads need, so the default is 1.
     """
     previous_threads = torch.get_num_threads()
     torch.set_num_threads(torch_threads)
