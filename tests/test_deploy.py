@@ -443,7 +443,10 @@ def test_the_open_finger_may_pass_its_limit_by_the_hand_margin_not_an_arm_joint(
     assert monitor.problem(reading(finger, 0.15)) is None  # the sim-to-sim run's 0.101 rad, and more
     assert monitor.problem(reading(finger, 0.25))[0] == "joint_limit"
     assert monitor.problem(reading(arm, 0.05)) is None
-    assert monitor.problem(reading(arm, 0.15))[0] == "joint_limit"
+    kind, message = monitor.problem(reading(arm, 0.15))
+    low, high = contract.joint_pos_limits_rad[names.index(arm)]
+    assert kind == "joint_limit"
+    assert message == f"joint_2 at {lower[arm] - 0.15:.3f} rad, range [{low:.3f}, {high:.3f}] rad"
     with pytest.raises(ValueError, match="margins"):
         SafetyCfg(hand_joint_limit_margin_rad=-0.1)
 

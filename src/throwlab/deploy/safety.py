@@ -137,7 +137,8 @@ class SafetyMonitor:
         beyond = (q < self.limits[:, 0] - margin) | (q > self.limits[:, 1] + margin)
         if beyond.any():
             j = int(np.flatnonzero(beyond)[0])
-            return "joint_limit", f"{self.joint_names[j]} at {q[j]:.3f} rad, range {tuple(self.limits[j])}"
+            low, high = self.limits[j]
+            return "joint_limit", f"{self.joint_names[j]} at {q[j]:.3f} rad, range [{low:.3f}, {high:.3f}] rad"
         tilt = tilt_rad(g)
         if tilt > self.safety.max_tilt_rad:
             return "tilt", f"base tilt {tilt:.2f} rad > {self.safety.max_tilt_rad:.2f} rad"
