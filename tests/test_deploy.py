@@ -523,6 +523,33 @@ def test_sim_to_sim_matches_eval_on_the_same_targets(quad_export):
     assert result.deploy_stability >= 0.9 and result.faults == 0
 
 
+def test_a_flight_the_throw_end_cuts_short_goes_on_as_the_drag_free_parabola():
+    """The deploy scorer's E along the simulated flight follows the env's rule: a ball still in the
+    air when the throw ends is followed along its drag-free parabola from the last sample."""
+    from types import SimpleNamespace
+
+    from throwlab.sim2sim.throws import ThrowRecord, ThrowScorer
+
+    pos, vel = np.array([0.0, 0.0, 1.0]), np.array([2.0, 0.0, 0.0])
+    t = 0.3  # s: the target lies on the parabola, 0.3 s on
+    target = np.array([2.0 * t, 0.0, 1.0 - 0.5 * 9.81 * t * t])
+    robot = SimpleNamespace(
+        released=True,
+        release_speed_mps=2.0,
+        ball_pos_w=pos,
+        ball_vel_w=vel,
+        ball_radius_m=0.03,
+        hand_pos_w=np.array([0.0, 0.0, 2.0]),  # 1 m from the ball: the flight has started
+    )
+    rec = ThrowRecord(target=(0.0, 0.0, 1.0), target_w=target)
+    scorer = ThrowScorer(robot, target, rec)  # type: ignore[arg-type]
+    scorer.update(0)
+    assert rec.thrown and rec.throw_error_m == pytest.approx(0.0, abs=1e-6)
+    assert rec.simulated_error_m == pytest.approx(float(np.linalg.norm(pos - target)))  # 0.75 m so far
+    scorer.finish()
+    assert rec.flight_truncated and rec.simulated_error_m == pytest.approx(0.0, abs=1e-6)
+
+
 def test_replay_reproduces_the_recorded_landing_point(quad_export, tmp_path):
     out, _ = quad_export
     traj, rec = record_trajectory(out, (0.0, 0.0, 4.0))

@@ -38,7 +38,10 @@ class ThrowRecord:
     throw_error_m: float = math.nan
     """E predicted once the ball is 25 cm from the hand (training's score)."""
     simulated_error_m: float = math.nan
-    """Closest approach of the simulated ball path to the target, until it lands."""
+    """Closest approach of the simulated ball path to the target, until it lands; a flight the
+    throw's end cut short goes on as the drag-free parabola from its last sample (as in training)."""
+    flight_truncated: bool = False
+    """The throw ended (wait passed, a fall) with the ball still in the air."""
     landing_point_w: np.ndarray | None = None
     release_speed_mps: float = math.nan
     stable: bool = False
@@ -98,6 +101,17 @@ class ThrowScorer:
             self.landed = True
             rec.landing_point_w = self._landing_point(pos)
         self.last_pos, self.last_vel = pos, vel
+
+    def finish(self) -> None:
+        """End of the throw: a flight still in the air goes on as the drag-free parabola from its
+        last sample (the env's rule for flights its episode end cuts short)."""
+        if not self.in_flight or self.landed or self.last_pos is None or self.last_vel is None:
+            return
+        tail = ballistics.min_distance(
+            torch.from_numpy(self.last_pos), torch.from_numpy(self.last_vel), torch.from_numpy(self.target_w)
+        )
+        self.rec.simulated_error_m = min(self.rec.simulated_error_m, float(tail))
+        self.rec.flight_truncated = True
 
     def _landing_point(self, pos: np.ndarray) -> np.ndarray:
         """Where the ball centre crossed its resting height, on the chord from the last airborne sample."""
@@ -174,6 +188,7 @@ def run_throw(
                 break
         if state["done"] and scorer.landed:
             break
+    scorer.finish()
     rec.faults = list(controller.faults)
     if record:
         rec.joint_targets_rad = np.stack(targets) if targets else np.zeros((0, len(contract.joint_names)))
@@ -194,6 +209,7 @@ class SimToSimResult:
     deploy_stability: float
     median_abs_diff_m: float
     """Median over episodes of |E_deploy − E_eval|."""
+    eval_mean_simulated_error_m: float
     deploy_mean_simulated_error_m: float
     max_tilt_rad: float
     faults: int
@@ -204,8 +220,8 @@ class SimToSimResult:
             f"sim-to-sim on {self.episodes} targets (nominal system): throwlab eval {self.eval_mean_error_m:.3f} m, "
             f"ONNX runtime on MujocoRobot {self.deploy_mean_error_m:.3f} m (gap {gap:+.3f} m, "
             f"{100 * gap / self.eval_mean_error_m:+.1f} %; per-target median |Δ| {self.median_abs_diff_m:.3f} m); "
-            f"stable {100 * self.eval_stability:.1f} % vs {100 * self.deploy_stability:.1f} %; simulated-flight "
-            f"error {self.deploy_mean_simulated_error_m:.3f} m; max tilt {self.max_tilt_rad:.2f} rad; {self.faults} faults"
+            f"stable {100 * self.eval_stability:.1f} % vs {100 * self.deploy_stability:.1f} %; E along the simulated "
+            f"flight {self.eval_mean_simulated_error_m:.3f} m vs {self.deploy_mean_simulated_error_m:.3f} m; max tilt {self.max_tilt_rad:.2f} rad; {self.faults} faults"
         )
 
 
@@ -262,6 +278,7 @@ def sim_to_sim(
         eval_stability=float(rec.stable.float().mean()),
         deploy_stability=float(np.mean([t.stable for t in throws])),
         median_abs_diff_m=float(np.median(np.abs(deploy_e[both] - eval_e[both]))) if both.any() else math.nan,
+        eval_mean_simulated_error_m=float(np.nanmean(rec.simulated_error_m.double().numpy())),
         deploy_mean_simulated_error_m=float(np.nanmean([t.simulated_error_m for t in throws])),
         max_tilt_rad=float(max(t.max_tilt_rad for t in throws)),
         faults=sum(len(t.faults) for t in throws),
