@@ -99,15 +99,20 @@ def test_bench_train_general_runs_a_given_config_on_past_the_bar(tmp_path, capsy
     again = tmp_path / "again"
     args = ["bench", "train", "--task", "general", "--robot", "humanoid", "--config", str(tmp_path / "variant.json")]
     args += ["--max-iterations", "2", "--eval-every", "1", "--throw-error", "100", "--stability", "0"]
-    assert main(args + ["--continue-after-bar", "--run-dir", str(again)]) == 0
+    assert main(args + ["--continue-after-bar", "--seed", "3", "--run-dir", str(again)]) == 0
     out = capsys.readouterr().out
-    assert "reached at iteration 1:" in out
+    assert "reached at iteration 1:" in out and "16 envs, seed 3" in out
     cfg = json.loads((again / "config.json").read_text())
     assert not cfg["env"]["observe_release_guidance"] and cfg["stop"]["stop_at_target"] is False
+    assert cfg["env"]["seed"] == 3 and variant["env"]["seed"] == 0  # --seed replaces the config's own
     assert json.loads((again / "metrics.json").read_text())["iterations"] == 2
     quad = ["bench", "train", "--task", "general", "--robot", "quadruped_arm", "--config", str(first / "config.json")]
     assert main(quad + ["--run-dir", str(tmp_path / "x")]) == 2
     assert "the benchmark needs quadruped_arm's general task" in capsys.readouterr().err
+    assert main(args + ["--no-efficiency-changes", "--run-dir", str(tmp_path / "y")]) == 2
+    assert "the config file already fixes it" in capsys.readouterr().err
+    assert main(["bench", "train", "--config", str(tmp_path / "variant.json")]) == 2
+    assert "--config applies to --task general" in capsys.readouterr().err
 
 
 def test_training_budget_stops_a_run(tmp_path):

@@ -244,6 +244,12 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
     assert again == dataclasses.replace(
         cfg, max_iterations=12, env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards)
     )
+    # ... --seed and --num-envs replace its own; the preset-building options are refused.
+    seeded = presets.resolve_train_cfg(TrainOptions(config=str(path), seed=7, num_envs=32))
+    assert (seeded.env.seed, seeded.env.num_envs, seeded.max_iterations) == (7, 32, 30)
+    for refused, flag in (({"distance": 3.0}, "--distance"), ({"paper": True}, "--paper")):
+        with pytest.raises(ValueError, match=f"{flag} build a preset's config"):
+            presets.resolve_train_cfg(TrainOptions(config=str(path), **refused))
     # --resume continues a run as it was configured: any other option is refused before anything runs.
     with pytest.raises(ValueError, match="drop --seed, --gru"):
         presets.launch(TrainOptions(seed=3, gru=True), resume=str(tmp_path / "run"))

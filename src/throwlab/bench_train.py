@@ -99,13 +99,15 @@ def bench_train_options(opts: BenchTrainOptions) -> str:
             threads=opts.threads,
         )
     else:
+        if opts.config is not None:
+            raise ValueError("--config applies to --task general (the distance benchmark runs --preset)")
         text = bench_train(
             preset=opts.preset,
             throw_error_m=0.3 if opts.throw_error is None else opts.throw_error,
             stability=0.9 if opts.stability is None else opts.stability,
             max_iterations=opts.max_iterations,
             num_envs=opts.num_envs,
-            seed=opts.seed,
+            seed=0 if opts.seed is None else opts.seed,
             run_dir=opts.run_dir,
             eval_every=opts.eval_every or 10,
         )
@@ -120,7 +122,7 @@ def bench_train_general(
     max_minutes: float = 60.0,
     max_iterations: int | None = None,
     num_envs: int | None = None,
-    seed: int = 0,
+    seed: int | None = None,
     run_dir: str | None = None,
     eval_every: int = 25,
     eval_episodes: int = 256,
@@ -141,7 +143,8 @@ def bench_train_general(
     privileged observation's fade). ``threads``: physics and PPO-update threads (0: all CPUs; 1
     lets two benchmarks share a 2-core machine, each on one core). ``config``: a
     :class:`~throwlab.train.TrainCfg` of the robot's general task to benchmark instead of the preset
-    (a variant; ``max_iterations`` None keeps its own). Writes the curve as
+    (a variant; ``max_iterations``, ``seed`` and ``num_envs`` replace its own when given;
+    ``efficiency_changes`` False is refused with it). ``seed`` None: 0, or the config's. Writes the curve as
     ``eval.csv`` and ``bench_curve.png`` in the run directory (bar default: :data:`GENERAL_BAR`).
     """
     import dataclasses
@@ -165,7 +168,7 @@ def bench_train_general(
             preset,
             num_envs=num_envs,
             max_iterations=GENERAL_ITERATIONS if max_iterations is None else max_iterations,
-            seed=seed,
+            seed=0 if seed is None else seed,
             efficiency_changes=efficiency_changes,
         )
     else:
@@ -173,7 +176,9 @@ def bench_train_general(
             raise ValueError(
                 f"the config trains {config.env.robot}'s {config.env.task} task; the benchmark needs {robot}'s general task"
             )
-        cfg = config if max_iterations is None else dataclasses.replace(config, max_iterations=max_iterations)
+        if not efficiency_changes:
+            raise ValueError("--no-efficiency-changes builds the preset's config; the config file already fixes it")
+        cfg = presets.config_with_overrides(config, max_iterations=max_iterations, seed=seed, num_envs=num_envs)
         preset = config.preset
     cfg = dataclasses.replace(
         cfg,

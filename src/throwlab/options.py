@@ -25,10 +25,11 @@ class TrainOptions:
     distance: float | None = None
     """Distance task: the (maximum) target distance in m (default 4)."""
     num_envs: int | None = None
-    """Parallel envs (default 512 on the CPU; 4096 with --paper)."""
+    """Parallel envs (default 512 on the CPU; 4096 with --paper; with --config, the config's own)."""
     max_iterations: int | None = None
     """PPO iterations (default 200; 1500 with --paper)."""
-    seed: int = 0
+    seed: int | None = None
+    """Seed of the env, the networks and the targets (default 0; with --config, the config's own)."""
     paper: bool = False
     """The paper's GPU-scale settings (4096 envs, 1500 iterations) instead of the CPU preset."""
     gru: bool = False
@@ -78,14 +79,17 @@ class BenchTrainOptions:
     """--task general: physics and PPO-update threads (0: all CPUs; 1: two benchmarks share 2 cores)."""
     config: str | None = None
     """--task general: a training config (JSON, e.g. a run's config.json) of ROBOT's general task to
-    benchmark instead of its preset (its seed, envs and schedule; --max-iterations may change)."""
+    benchmark instead of its preset (its seed, envs and schedule; --max-iterations, --seed and
+    --num-envs may change)."""
     efficiency_changes: bool = True
     """--task general: the preset's ballistic guidance (and humanoid stability weight); --no-efficiency-changes
     benchmarks the paper's observations and rewards (docs/efficiency.md)."""
     eval_every: int | None = None
     """Evaluate every N iterations (default: 10; general: 25)."""
     num_envs: int | None = None
-    seed: int = 0
+    """Parallel envs (default: the preset's, 512; with --config, the config's own)."""
+    seed: int | None = None
+    """Seed of the run (default 0; with --config, the config's own)."""
     run_dir: str | None = None
     """Keep the run here (default: a temporary directory)."""
 

@@ -211,14 +211,41 @@ def quick(cfg: TrainCfg, *, max_iterations: int | None = None) -> TrainCfg:
     return dataclasses.replace(cfg, max_iterations=60 if max_iterations is None else max_iterations, save_every=20)
 
 
+def config_with_overrides(
+    cfg: TrainCfg, *, max_iterations: int | None = None, seed: int | None = None, num_envs: int | None = None
+) -> TrainCfg:
+    """``cfg`` with those of ``max_iterations``, ``seed`` (the env's, which also seeds the networks)
+    and ``num_envs`` that are given (None: its own)."""
+    env = cfg.env
+    if seed is not None:
+        env = dataclasses.replace(env, seed=seed)
+    if num_envs is not None:
+        env = dataclasses.replace(env, num_envs=num_envs)
+    cfg = dataclasses.replace(cfg, env=env)
+    return cfg if max_iterations is None else dataclasses.replace(cfg, max_iterations=max_iterations)
+
+
 def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
-    """The training config ``opts`` asks for: its ``config`` file (only ``max_iterations`` then
-    comes from the preset options) or its preset, with every override applied."""
+    """The training config ``opts`` asks for: its ``config`` file or its preset, with every
+    override applied. A config file already fixes what the preset options build (``distance``,
+    ``paper``, ``efficiency_changes``: refused with it); ``max_iterations``, ``seed`` and
+    ``num_envs``, when given, replace its own."""
     replace = dataclasses.replace
     if opts.config is not None:
-        cfg = load_config(opts.config)
-        if opts.max_iterations is not None:
-            cfg = replace(cfg, max_iterations=opts.max_iterations)
+        defaults = TrainOptions()
+        preset_only = [
+            f"--{name.replace('_', '-')}" if name != "efficiency_changes" else "--no-efficiency-changes"
+            for name in ("distance", "paper", "efficiency_changes")
+            if getattr(opts, name) != getattr(defaults, name)
+        ]
+        if preset_only:
+            raise ValueError(
+                f"{', '.join(preset_only)} build a preset's config; --config {opts.config} already fixes "
+                "what they set: drop them"
+            )
+        cfg = config_with_overrides(
+            load_config(opts.config), max_iterations=opts.max_iterations, seed=opts.seed, num_envs=opts.num_envs
+        )
     else:
         cfg = make_preset(
             opts.preset,
@@ -226,7 +253,7 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
             paper=opts.paper,
             num_envs=opts.num_envs,
             max_iterations=opts.max_iterations,
-            seed=opts.seed,
+            seed=0 if opts.seed is None else opts.seed,
             efficiency_changes=opts.efficiency_changes,
         )
     if opts.gru:
