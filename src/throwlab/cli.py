@@ -104,6 +104,8 @@ class BenchEnv:
                 )
                 print(result.report(), flush=True)
             return
+        if self.sizes or self.device != "cuda":
+            raise ValueError("--sizes and --device apply to --sim warp (the CPU benchmark runs --num-envs on the CPU)")
         result = bench_env(
             self.robot,
             self.num_envs,
