@@ -196,6 +196,10 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
         assert cfg.env.observe_release_guidance == general and ("Ballistic guidance" in cfg.notes) == general
         assert not presets.make_preset(name, paper=True).env.observe_release_guidance
         assert not presets.make_preset(name, efficiency_changes=False).env.observe_release_guidance
+        # ... and drop the privileged displacement observation, which the paper's setup keeps.
+        assert cfg.env.observe_displacement == (not general) and ("No privileged" in cfg.notes) == general
+        assert presets.make_preset(name, paper=True).env.observe_displacement
+        assert presets.make_preset(name, efficiency_changes=False).env.observe_displacement
         stability = cfg.env.resolved_rewards.stability
         assert stability == (
             0.5 if general and name.startswith("humanoid") else 0.1 if "quadruped" in name else 2.54 * 0.02

@@ -80,7 +80,15 @@ CPU_QUADRUPED_DISTANCE_PPO = {"init_noise_std": 0.8, "final_noise_std": 0.25, "d
 # exploration (CPU_QUADRUPED_DISTANCE_PPO); for the humanoid a stability weight of 0.5 instead
 # of the paper's 0.05 (its balance collapsed as accuracy rose: 57 % stable at 600 iterations,
 # results/humanoid-general-600).
-CPU_GENERAL_ENV = {"observe_release_guidance": True}
+# Neither robot's CPU general presets observe the privileged displacement E (the guidance above
+# carries what a robot can know of it): the policy never has to unlearn it in a final fade. Full
+# body, 2 seeds each: the quadruped met the bar at iteration 500 and 450 instead of 900, ending at
+# 0.303 and 0.321 instead of 0.396 m; the humanoid at 350 and 400 instead of 600 and 450, ending at
+# 0.346 and 0.259 m on 1000 targets against the privileged seeds' 0.410 and 0.357 m, steadier
+# through the deploy runtime. The quadruped's arm-only preset: the bar at 700 instead of never in
+# 900 iterations (one seed); the humanoid's arm-only preset follows unmeasured (docs/efficiency.md).
+CPU_GENERAL_OBSERVE_DISPLACEMENT = False
+CPU_GENERAL_ENV = {"observe_release_guidance": True, "observe_displacement": CPU_GENERAL_OBSERVE_DISPLACEMENT}
 CPU_HUMANOID_GENERAL_STABILITY_WEIGHT = 0.5
 # The quadruped's general preset also discounts less: γ = 0.998 instead of 0.99. A throw's reward
 # comes once, a few steps after the release command, so γ^t taxes every step of wind-up (0.99^15
@@ -91,10 +99,6 @@ CPU_QUADRUPED_GENERAL_GAMMA = 0.998
 # with γ alone the median release command came at 0.04 s; with both the held-out error at
 # iteration 600 fell from 0.94 to 0.57 m (seed 0, docs/efficiency.md). In the deploy contract too.
 CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S = 0.3
-# ... and does not observe the privileged displacement E (the guidance above carries what a robot
-# can know of it): the policy never has to unlearn it in a final fade, and it met the bar at
-# iteration 500 instead of 900, ending at 0.303 instead of 0.396 m (seed 0, docs/efficiency.md).
-CPU_QUADRUPED_GENERAL_OBSERVE_DISPLACEMENT = False
 
 
 def make_preset(
@@ -116,7 +120,7 @@ def make_preset(
     instead of the paper's action std 0.5 and desired KL 0.01 (see there). ``efficiency_changes``
     (CPU general presets only): :data:`CPU_GENERAL_ENV`, the quadruped's
     :data:`CPU_QUADRUPED_DISTANCE_PPO`, :data:`CPU_QUADRUPED_GENERAL_GAMMA` and
-    :data:`CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S`, :data:`CPU_QUADRUPED_GENERAL_OBSERVE_DISPLACEMENT`, the humanoid's
+    :data:`CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S`, the humanoid's
     :data:`CPU_HUMANOID_GENERAL_STABILITY_WEIGHT`. ``actuator_model``: the robot's
     (None: its default, ``paper``)."""
     preset = get_preset(name)
@@ -164,7 +168,8 @@ def make_preset(
         env = dataclasses.replace(env, **CPU_GENERAL_ENV)
         notes += (
             " Ballistic guidance observed (the release velocity the held ball lacks to hit the target, "
-            "docs/efficiency.md): the general task learns in fewer env steps."
+            "docs/efficiency.md): the general task learns in fewer env steps. No privileged displacement "
+            "observation (the guidance replaces it): nothing to unlearn in a final fade."
         )
         if robot == "humanoid":
             weights = dataclasses.replace(env.resolved_rewards, stability=CPU_HUMANOID_GENERAL_STABILITY_WEIGHT)
@@ -185,17 +190,11 @@ def make_preset(
         )
     if general_cpu and robot == "quadruped_arm":
         ppo = dataclasses.replace(ppo, gamma=CPU_QUADRUPED_GENERAL_GAMMA)
-        env = dataclasses.replace(
-            env,
-            min_release_time_s=CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S,
-            observe_displacement=CPU_QUADRUPED_GENERAL_OBSERVE_DISPLACEMENT,
-        )
+        env = dataclasses.replace(env, min_release_time_s=CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S)
         notes += (
             f" Discount γ = {CPU_QUADRUPED_GENERAL_GAMMA:g} instead of 0.99: the paper's taxes every step "
             "of a throw's wind-up and taught a release at the first step. Release commands ignored for the "
-            f"first {CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S:g} s (also in the export): a throw winds up. "
-            "No privileged displacement observation (the guidance replaces it): nothing to unlearn in a "
-            "final fade."
+            f"first {CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S:g} s (also in the export): a throw winds up."
         )
     # The privileged displacement observation fades to noise over the final 100 iterations, so
     # the policy learns with it and ends without it (the paper fades it over 100 iterations and
