@@ -59,6 +59,18 @@ def test_a_config_written_before_a_field_existed_groups_with_one_that_has_its_de
     assert load_run(a).group_key == load_run(b).group_key != load_run(c).group_key
 
 
+def test_thread_counts_do_not_split_a_group_but_a_learning_setting_does(tmp_path):
+    a = _run(tmp_path, "guided-s0", seed=0, guided=True, errors=[4.0, 3.0])
+    b = _run(tmp_path, "guided-s1", seed=1, guided=True, errors=[5.0, 2.0])
+    c = _run(tmp_path, "guided-s2", seed=2, guided=True, errors=[5.0, 2.0])
+    for d, changes in ((a, {"num_threads": 1}), (c, {"num_envs": 1024})):
+        config = json.loads((d / "config.json").read_text())
+        config["env"].update(changes)
+        config.update({"update_torch_threads": 1, "rollout_torch_threads": 1} if d is a else {})
+        (d / "config.json").write_text(json.dumps(config))
+    assert load_run(a).group_key == load_run(b).group_key != load_run(c).group_key
+
+
 def test_plot_command_and_its_errors(tmp_path, capsys):
     a = _run(tmp_path, "guided-s0", seed=0, guided=True, errors=[4.0, 3.0])
     assert cli.main(["plot", str(a), "--out", str(tmp_path / "c.png"), "--x", "iterations"]) == 0

@@ -93,13 +93,15 @@ def _default_config() -> dict:
 
 
 def _without_seeds(config: dict) -> dict:
-    """The config without its seed and what does not change what is learnt: its notes (prose) and
-    its stop rule (the curves show where a run stopped); entries at ``TrainCfg``'s defaults are
-    dropped, so that a run written before a field existed groups with a later one that has the
-    field at its default."""
+    """The config without its seed and what does not change what is learnt: its notes (prose),
+    its stop rule (the curves show where a run stopped) and its thread counts (how fast, not what:
+    one run on one core, its second seed on both); entries at ``TrainCfg``'s defaults are dropped,
+    so that a run written before a field existed groups with a later one that has the field at its
+    default."""
     config = json.loads(json.dumps(config))
-    config.get("env", {}).pop("seed", None)
-    for key in ("seed", "notes", "stop"):
+    for key in ("seed", "num_threads"):
+        config.get("env", {}).pop(key, None)
+    for key in ("seed", "notes", "stop", "rollout_torch_threads", "update_torch_threads"):
         config.pop(key, None)
     return _drop_defaults(config, _default_config())
 
