@@ -251,6 +251,18 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
     # ... --seed and --num-envs replace its own; the preset-building options are refused.
     seeded = presets.resolve_train_cfg(TrainOptions(config=str(path), seed=7, num_envs=32))
     assert (seeded.env.seed, seeded.env.num_envs, seeded.max_iterations) == (7, 32, 30)
+    # A fade the presets placed over the final 100 iterations moves with --max-iterations (900 → 500:
+    # from iteration 800 to 400); one the config placed elsewhere stays.
+    long = presets.make_preset("quadruped_arm-distance-full", distance_m=25.0, max_iterations=900)
+    assert long.curriculum.privileged_fade_start_iteration == 800
+    for fade_start, expected in ((800, 400), (50, 50)):
+        c = dataclasses.replace(
+            long, curriculum=dataclasses.replace(long.curriculum, privileged_fade_start_iteration=fade_start)
+        )
+        path.write_text(json.dumps(c.to_dict()))
+        shorter = presets.resolve_train_cfg(TrainOptions(config=str(path), max_iterations=500))
+        assert (shorter.max_iterations, shorter.curriculum.privileged_fade_start_iteration) == (500, expected)
+    path.write_text(json.dumps(cfg.to_dict()))
     for refused, flag in (({"distance": 3.0}, "--distance"), ({"paper": True}, "--paper")):
         with pytest.raises(ValueError, match=f"{flag} build a preset's config"):
             presets.resolve_train_cfg(TrainOptions(config=str(path), **refused))

@@ -200,7 +200,7 @@ def make_preset(
     # the policy learns with it and ends without it (the paper fades it over 100 iterations and
     # does not say when; fading from the start left our 200-iteration runs without it for half
     # the run and stalled their accuracy at ~0.4 m).
-    cc = dataclasses.replace(cc, privileged_fade_start_iteration=max(0, iterations - cc.privileged_fade_iterations))
+    cc = dataclasses.replace(cc, privileged_fade_start_iteration=_final_fade_start(iterations, cc))
     return TrainCfg(preset=name, env=env, ppo=ppo, curriculum=cc, max_iterations=iterations, notes=notes)
 
 
@@ -214,14 +214,26 @@ def config_with_overrides(
     cfg: TrainCfg, *, max_iterations: int | None = None, seed: int | None = None, num_envs: int | None = None
 ) -> TrainCfg:
     """``cfg`` with those of ``max_iterations``, ``seed`` (the env's, which also seeds the networks)
-    and ``num_envs`` that are given (None: its own)."""
+    and ``num_envs`` that are given (None: its own). A privileged fade that the presets' rule placed
+    over the run's final iterations moves with a new ``max_iterations`` (as the curriculum's final
+    ramp does); one placed otherwise stays where the config puts it."""
     env = cfg.env
     if seed is not None:
         env = dataclasses.replace(env, seed=seed)
     if num_envs is not None:
         env = dataclasses.replace(env, num_envs=num_envs)
     cfg = dataclasses.replace(cfg, env=env)
-    return cfg if max_iterations is None else dataclasses.replace(cfg, max_iterations=max_iterations)
+    if max_iterations is None:
+        return cfg
+    cc = cfg.curriculum
+    if cc.privileged_fade_start_iteration == _final_fade_start(cfg.max_iterations, cc):
+        cc = dataclasses.replace(cc, privileged_fade_start_iteration=_final_fade_start(max_iterations, cc))
+    return dataclasses.replace(cfg, max_iterations=max_iterations, curriculum=cc)
+
+
+def _final_fade_start(iterations: int, cc: cur.CurriculumCfg) -> int:
+    """The iteration the privileged fade starts at to end with a run of ``iterations``."""
+    return max(0, iterations - cc.privileged_fade_iterations)
 
 
 def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
