@@ -25,7 +25,7 @@ from throwlab.deploy.safety import Fault, SafetyCfg, tilt_rad
 from throwlab.sim2sim.mujoco_robot import MujocoRobot
 from throwlab.targets import target_position_w
 from throwlab.tasks.throw.cfg import ThrowEnvCfg
-from throwlab.tasks.throw.scoring import ball_on_ground, flight_started
+from throwlab.tasks.throw.scoring import ball_on_ground, flight_started, with_parabola_tail_m
 
 
 @dataclass
@@ -107,10 +107,14 @@ class ThrowScorer:
         last sample (the env's rule for flights its episode end cuts short)."""
         if not self.in_flight or self.landed or self.last_pos is None or self.last_vel is None:
             return
-        tail = ballistics.min_distance(
-            torch.from_numpy(self.last_pos), torch.from_numpy(self.last_vel), torch.from_numpy(self.target_w)
+        self.rec.simulated_error_m = float(
+            with_parabola_tail_m(
+                torch.tensor(self.rec.simulated_error_m, dtype=torch.float64),
+                torch.from_numpy(self.last_pos),
+                torch.from_numpy(self.last_vel),
+                torch.from_numpy(self.target_w),
+            )
         )
-        self.rec.simulated_error_m = min(self.rec.simulated_error_m, float(tail))
         self.rec.flight_truncated = True
 
     def _landing_point(self, pos: np.ndarray) -> np.ndarray:

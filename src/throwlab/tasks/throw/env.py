@@ -50,7 +50,7 @@ from throwlab.tasks.throw.rewards import (
     stability_reward,
     throw_reward,
 )
-from throwlab.tasks.throw.scoring import ball_on_ground, flight_started
+from throwlab.tasks.throw.scoring import ball_on_ground, flight_started, with_parabola_tail_m
 from throwlab.tasks.throw.state import EpisodeOutcomes, EpisodeStats, ThrowState
 
 
@@ -406,8 +406,9 @@ class ThrowEnv(VecEnv):
         st.flight_last_vel_w[:] = torch.where(track[:, None], ball_vel, st.flight_last_vel_w)
         if bool(lands.any()):
             # The final partial step, where the floor contact would bend the path: the free parabola.
-            tail = ballistics.min_distance(st.flight_last_pos_w[lands], st.flight_last_vel_w[lands], target[lands])
-            st.flight_error_m[lands] = torch.minimum(st.flight_error_m[lands], tail)
+            st.flight_error_m[lands] = with_parabola_tail_m(
+                st.flight_error_m[lands], st.flight_last_pos_w[lands], st.flight_last_vel_w[lands], target[lands]
+            )
         st.flight_landed |= lands
 
         if cfg.throw_eval == "predicted":
@@ -516,10 +517,12 @@ class ThrowEnv(VecEnv):
         simulated = st.flight_error_m.clone()
         truncated = ended & st.in_flight & ~st.flight_landed
         if bool(truncated.any()):
-            tail = ballistics.min_distance(
-                st.flight_last_pos_w[truncated], st.flight_last_vel_w[truncated], st.target_pos_w[truncated]
+            simulated[truncated] = with_parabola_tail_m(
+                simulated[truncated],
+                st.flight_last_pos_w[truncated],
+                st.flight_last_vel_w[truncated],
+                st.target_pos_w[truncated],
             )
-            simulated[truncated] = torch.minimum(simulated[truncated], tail)
         outcomes = EpisodeOutcomes(
             ended=ended,
             thrown=st.throw_scored.clone(),

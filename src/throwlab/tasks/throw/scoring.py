@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import torch
 
+from throwlab import ballistics
+
 BALL_GROUND_TOLERANCE_M = 2e-3
 """The ball is on the ground when its centre is within this (m) of its resting height."""
 
@@ -21,3 +23,13 @@ def flight_started(
     """(...,) bool: a released ball is in flight once ‖p_ball − p_hand‖ ≥ d_start (m), or once it is
     on the ground (dropped at the feet); the throw is scored from that sample (E, Eq. 1)."""
     return (torch.linalg.vector_norm(ball_pos_w_m - hand_pos_w_m, dim=-1) >= flight_start_distance_m) | on_ground
+
+
+def with_parabola_tail_m(
+    error_so_far_m: torch.Tensor, last_pos_w_m: torch.Tensor, last_vel_w_m: torch.Tensor, target_w_m: torch.Tensor
+) -> torch.Tensor:
+    """(...,) E along the simulated flight (m) for a flight whose simulated samples stop early — at
+    the episode's or throw's end with the ball still in the air, or in a last partial step the floor
+    contact bends: min(E so far, closest approach of the drag-free parabola from the last airborne
+    sample (p, v) to the target) (Eq. 1 on the remaining path)."""
+    return torch.minimum(error_so_far_m, ballistics.min_distance(last_pos_w_m, last_vel_w_m, target_w_m))
