@@ -49,6 +49,8 @@ def test_bench_env_prints_both_rates_ratio_and_physics_share(capsys):
     assert "torch-threads must be >= 1" in capsys.readouterr().err
     assert main(["bench", "env", "--sizes", "16", "32"]) == 2
     assert "--sizes and --device apply to --sim warp" in capsys.readouterr().err
+    assert main(["bench", "env", "--device", "cuda"]) == 2  # even the warp default, named, is refused
+    assert "--sizes and --device apply to --sim warp" in capsys.readouterr().err
 
 
 def test_bench_train_reports_when_the_target_is_not_reached(tmp_path, capsys):

@@ -83,8 +83,8 @@ class BenchEnv:
     """torch intra-op threads while the env steps (1: torch's OpenMP workers leave the cores to physics)."""
     sim: Literal["cpu", "warp"] = "cpu"
     """cpu: ThrowEnv vs raw mujoco.batch; warp: ThrowEnv on MuJoCo Warp vs its physics alone (`pip install 'throwlab[gpu]'`)."""
-    device: str = "cuda"
-    """--sim warp only: cuda, cuda:K, or cpu (Warp's CPU device: slow, for checks)."""
+    device: str | None = None
+    """--sim warp only: cuda (the default), cuda:K, or cpu (Warp's CPU device: slow, for checks)."""
     sizes: tuple[int, ...] = ()
     """--sim warp only: several env counts in one run (e.g. --sizes 4096 16384); default --num-envs."""
 
@@ -100,11 +100,15 @@ class BenchEnv:
                 if n < 1:
                     raise ValueError("env counts must be >= 1")
                 result = bench_env_warp(
-                    self.robot, n, device=self.device, rounds=self.rounds, steps_per_round=self.steps_per_round
+                    self.robot,
+                    n,
+                    device=self.device or "cuda",
+                    rounds=self.rounds,
+                    steps_per_round=self.steps_per_round,
                 )
                 print(result.report(), flush=True)
             return
-        if self.sizes or self.device != "cuda":
+        if self.sizes or self.device is not None:
             raise ValueError("--sizes and --device apply to --sim warp (the CPU benchmark runs --num-envs on the CPU)")
         result = bench_env(
             self.robot,
