@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import math
 
 import pytest
 import torch
@@ -176,24 +177,28 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
         assert "4096" in cfg.notes
         paper = presets.make_preset(name, paper=True).ppo
         assert (paper.init_noise_std, paper.final_noise_std, paper.desired_kl, paper.gamma) == (0.5, None, 0.01, 0.99)
-        # The quadruped's CPU general presets discount less (γ 0.998); every other preset keeps 0.99.
-        assert cfg.ppo.gamma == (0.998 if name.startswith("quadruped_arm-general") else 0.99)
-        assert ("Discount γ = 0.998" in cfg.notes) == name.startswith("quadruped_arm-general")
-        # ... and ignore release commands for 0.3 s; the paper's setup releases from the first step.
-        assert cfg.env.min_release_time_s == (0.3 if name.startswith("quadruped_arm-general") else 0.0)
-        assert presets.make_preset(name, paper=True).env.min_release_time_s == 0.0
+        # The quadruped's CPU presets discount less (γ 0.998) and ignore release commands for 0.3 s;
+        # the humanoid's, the paper's setup and --no-efficiency-changes keep γ 0.99 and release at once.
+        quadruped = name.startswith("quadruped_arm")
+        assert cfg.ppo.gamma == (0.998 if quadruped else 0.99)
+        assert ("Discount γ = 0.998" in cfg.notes) == quadruped
+        assert cfg.env.min_release_time_s == (0.3 if quadruped else 0.0)
+        for original in (presets.make_preset(name, paper=True), presets.make_preset(name, efficiency_changes=False)):
+            assert original.ppo.gamma == 0.99 and original.env.min_release_time_s == 0.0
         # The CPU quadruped presets explore more (and say so); the humanoid's keep the paper's.
-        if name.startswith("quadruped_arm"):
+        if quadruped:
             assert (cfg.ppo.init_noise_std, cfg.ppo.final_noise_std, cfg.ppo.desired_kl) == (0.8, 0.25, 0.02)
             assert "initial action std 0.8" in cfg.notes and "`--paper` restores" in cfg.notes
-            off = {"cpu_exploration": False} if "distance" in name else {"efficiency_changes": False}
+            off = {"efficiency_changes": False} | ({"cpu_exploration": False} if "distance" in name else {})
             assert presets.make_preset(name, **off).ppo == dataclasses.replace(paper, num_learning_epochs=3)
         else:
             assert cfg.ppo.init_noise_std == 0.5 and cfg.ppo.final_noise_std is None and cfg.ppo.desired_kl == 0.01
-        # The CPU general presets observe the ballistic guidance; the paper's setup and the distance
-        # presets do not; the humanoid's general presets weigh stability 0.5 instead of 0.051.
+        # The CPU general presets and the quadruped's distance presets observe the ballistic guidance;
+        # the paper's setup and the humanoid's distance presets do not; the humanoid's general presets
+        # weigh stability 0.5 instead of 0.051.
         general = "-general-" in name
-        assert cfg.env.observe_release_guidance == general and ("Ballistic guidance" in cfg.notes) == general
+        guided = general or quadruped
+        assert cfg.env.observe_release_guidance == guided and ("Ballistic guidance" in cfg.notes) == guided
         assert not presets.make_preset(name, paper=True).env.observe_release_guidance
         assert not presets.make_preset(name, efficiency_changes=False).env.observe_release_guidance
         # ... and drop the privileged displacement observation, which the paper's setup keeps.
@@ -275,7 +280,9 @@ def test_short_training_run_reduces_the_throw_error(tmp_path):
     cfg = presets.make_preset("quadruped_arm-distance-full", num_envs=128, max_iterations=40, seed=3)
     metrics = tr.train(cfg, tmp_path / "run", quiet=True)
     rows = list(csv.DictReader(open(tmp_path / "run" / "progress.csv")))
-    errors = [float(r["throw_error_m"]) for r in rows]
+    # An iteration in which no throw ended logs NaN (the first, when releases wait 0.3 s).
+    errors = [float(r["throw_error_m"]) for r in rows if math.isfinite(float(r["throw_error_m"]))]
+    assert len(errors) >= 35
     first, last = sum(errors[:5]) / 5, sum(errors[-5:]) / 5
     assert metrics["iterations"] == 40
     assert last < 0.8 * first, (first, last)

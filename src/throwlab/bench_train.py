@@ -24,6 +24,7 @@ def bench_train(
     run_dir: str | None = None,
     eval_every: int = 10,
     eval_episodes: int = 256,
+    efficiency_changes: bool = True,
 ) -> str:
     """Training minutes and env steps until the default run first reaches ``throw_error_m`` with ``stability``.
 
@@ -33,6 +34,8 @@ def bench_train(
     Evaluation time is excluded from the training minutes. Also reports the PPO update's share of
     each iteration. ``max_iterations`` None runs the preset's own schedule (the default run's 200
     iterations, whose curriculum and privileged-observation fade depend on that length).
+    ``efficiency_changes`` False: the preset without its CPU departures from the paper's method
+    (:func:`throwlab.presets.make_preset`; the exploration stays).
     """
     import dataclasses
     import tempfile
@@ -40,7 +43,9 @@ def bench_train(
     from throwlab import presets
     from throwlab import train as tr
 
-    cfg = presets.make_preset(preset, num_envs=num_envs, max_iterations=max_iterations, seed=seed)
+    cfg = presets.make_preset(
+        preset, num_envs=num_envs, max_iterations=max_iterations, seed=seed, efficiency_changes=efficiency_changes
+    )
     cfg = dataclasses.replace(
         cfg,
         stop=tr.StopCfg(throw_error_m=throw_error_m, stability=stability),
@@ -110,6 +115,7 @@ def bench_train_options(opts: BenchTrainOptions) -> str:
             seed=0 if opts.seed is None else opts.seed,
             run_dir=opts.run_dir,
             eval_every=opts.eval_every or 10,
+            efficiency_changes=opts.efficiency_changes,
         )
     return text
 

@@ -50,8 +50,10 @@ class TrainOptions:
     """The robot's actuator model: paper (default: the paper's Isaac Lab setup) or, for quadruped_arm,
     gen3-rated (the real Kinova Gen3's rated joint speeds). Recorded in the run and its policy."""
     efficiency_changes: bool = True
-    """General presets on the CPU: the ballistic guidance observation and, for the humanoid, a stability
-    weight of 0.5 (docs/efficiency.md); --no-efficiency-changes trains the paper's observations and rewards."""
+    """CPU presets: the general task's ballistic guidance and no privileged observation, the humanoid's
+    stability weight 0.5, the quadruped's γ 0.998 and 0.3 s before a release (both tasks; its distance
+    task observes the guidance too) (docs/efficiency.md); --no-efficiency-changes trains the paper's
+    observations, rewards and discount."""
 
 
 @dataclass(kw_only=True)
@@ -82,8 +84,8 @@ class BenchTrainOptions:
     benchmark instead of its preset (its seed, envs and schedule; --max-iterations, --seed and
     --num-envs may change)."""
     efficiency_changes: bool = True
-    """--task general: the preset's ballistic guidance (and humanoid stability weight); --no-efficiency-changes
-    benchmarks the paper's observations and rewards (docs/efficiency.md)."""
+    """The preset's CPU departures from the paper's method (as `throwlab train`'s); --no-efficiency-changes
+    benchmarks the paper's observations, rewards and discount (docs/efficiency.md)."""
     eval_every: int | None = None
     """Evaluate every N iterations (default: 10; general: 25)."""
     num_envs: int | None = None

@@ -90,15 +90,23 @@ CPU_QUADRUPED_DISTANCE_PPO = {"init_noise_std": 0.8, "final_noise_std": 0.25, "d
 CPU_GENERAL_OBSERVE_DISPLACEMENT = False
 CPU_GENERAL_ENV = {"observe_release_guidance": True, "observe_displacement": CPU_GENERAL_OBSERVE_DISPLACEMENT}
 CPU_HUMANOID_GENERAL_STABILITY_WEIGHT = 0.5
-# The quadruped's general preset also discounts less: γ = 0.998 instead of 0.99. A throw's reward
-# comes once, a few steps after the release command, so γ^t taxes every step of wind-up (0.99^15
-# = 0.86, 0.998^15 = 0.97) and the paper's γ taught a release at the first step; with 0.998 the
-# held-out error at 600 iterations fell from 1.52 to 0.94 m (seed 0, docs/efficiency.md).
-CPU_QUADRUPED_GENERAL_GAMMA = 0.998
-# ... and ignores release commands for the first 0.3 s (15 control steps), so that a throw winds up:
-# with γ alone the median release command came at 0.04 s; with both the held-out error at
-# iteration 600 fell from 0.94 to 0.57 m (seed 0, docs/efficiency.md). In the deploy contract too.
-CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S = 0.3
+# The quadruped's CPU presets (general and distance) also discount less: γ = 0.998 instead of
+# 0.99. A throw's reward comes once, a few steps after the release command, so γ^t taxes every
+# step of wind-up (0.99^15 = 0.86, 0.998^15 = 0.97) and the paper's γ taught a release at the first
+# step; with 0.998 the general task's held-out error at 600 iterations fell from 1.52 to 0.94 m
+# (seed 0, docs/efficiency.md).
+CPU_QUADRUPED_GAMMA = 0.998
+# ... and ignore release commands for the first 0.3 s (15 control steps), so that a throw winds up:
+# with γ alone the median release command came at 0.04 s; with both the general task's held-out
+# error at iteration 600 fell from 0.94 to 0.57 m (seed 0, docs/efficiency.md). In the deploy
+# contract too.
+CPU_QUADRUPED_MIN_RELEASE_TIME_S = 0.3
+# The quadruped's distance presets observe the ballistic guidance as well (the general presets'
+# CPU_GENERAL_ENV); they keep the privileged observation and its final fade. With these three
+# changes (200 iterations, 500 held-out targets, seed 0) the held-out error at 25 m fell from 13.7
+# to 1.5 m, at 14 m from 4.1 to 0.41 m, at 4 m to 0.16 m (docs/evaluation.md, "The quadruped's
+# long throws").
+CPU_QUADRUPED_DISTANCE_ENV = {"observe_release_guidance": True}
 
 
 def make_preset(
@@ -118,10 +126,10 @@ def make_preset(
 
     ``cpu_exploration`` (CPU quadruped distance presets only): :data:`CPU_QUADRUPED_DISTANCE_PPO`
     instead of the paper's action std 0.5 and desired KL 0.01 (see there). ``efficiency_changes``
-    (CPU general presets only): :data:`CPU_GENERAL_ENV`, the quadruped's
-    :data:`CPU_QUADRUPED_DISTANCE_PPO`, :data:`CPU_QUADRUPED_GENERAL_GAMMA` and
-    :data:`CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S`, the humanoid's
-    :data:`CPU_HUMANOID_GENERAL_STABILITY_WEIGHT`. ``actuator_model``: the robot's
+    (CPU presets, not ``paper``): for the general task :data:`CPU_GENERAL_ENV`, the quadruped's
+    :data:`CPU_QUADRUPED_DISTANCE_PPO` and the humanoid's :data:`CPU_HUMANOID_GENERAL_STABILITY_WEIGHT`;
+    for the quadruped (both tasks) :data:`CPU_QUADRUPED_GAMMA` and
+    :data:`CPU_QUADRUPED_MIN_RELEASE_TIME_S`, and for its distance task :data:`CPU_QUADRUPED_DISTANCE_ENV`. ``actuator_model``: the robot's
     (None: its default, ``paper``)."""
     preset = get_preset(name)
     robot, task, mode = preset.robot, preset.task, preset.mode
@@ -188,14 +196,20 @@ def make_preset(
             "(measured on the default run: held-out 0.26 m at final difficulty at iteration 139, vs not "
             "reached in 200 iterations); `--paper` restores the paper's."
         )
-    if general_cpu and robot == "quadruped_arm":
-        ppo = dataclasses.replace(ppo, gamma=CPU_QUADRUPED_GENERAL_GAMMA)
-        env = dataclasses.replace(env, min_release_time_s=CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S)
+    if efficiency_changes and not paper and robot == "quadruped_arm":
+        ppo = dataclasses.replace(ppo, gamma=CPU_QUADRUPED_GAMMA)
+        env = dataclasses.replace(env, min_release_time_s=CPU_QUADRUPED_MIN_RELEASE_TIME_S)
         notes += (
-            f" Discount γ = {CPU_QUADRUPED_GENERAL_GAMMA:g} instead of 0.99: the paper's taxes every step "
+            f" Discount γ = {CPU_QUADRUPED_GAMMA:g} instead of 0.99: the paper's taxes every step "
             "of a throw's wind-up and taught a release at the first step. Release commands ignored for the "
-            f"first {CPU_QUADRUPED_GENERAL_MIN_RELEASE_TIME_S:g} s (also in the export): a throw winds up."
+            f"first {CPU_QUADRUPED_MIN_RELEASE_TIME_S:g} s (also in the export): a throw winds up."
         )
+        if task == "distance":
+            env = dataclasses.replace(env, **CPU_QUADRUPED_DISTANCE_ENV)
+            notes += (
+                " Ballistic guidance observed (the release velocity the held ball lacks to hit the target): "
+                "the long throws learn (docs/evaluation.md)."
+            )
     # The privileged displacement observation fades to noise over the final 100 iterations, so
     # the policy learns with it and ends without it (the paper fades it over 100 iterations and
     # does not say when; fading from the start left our 200-iteration runs without it for half
