@@ -39,19 +39,20 @@ def test_onnx_and_torchscript_match_torch_on_recorded_observations(quad_export):
     out, result = quad_export
     ref = np.load(out / "reference.npz")
     obs = ref["observations"]
-    assert obs.ndim == 3 and obs.shape[0] == 4 and obs.shape[2] == 66
+    dim = load_contract(out).observation_dim
+    assert obs.ndim == 3 and obs.shape[0] == 4 and obs.shape[2] == dim
     # Recompute the torch actions here, independently of the export's own check.
     actor = load_policy("quadruped_arm-distance-4m").actor
     with torch.inference_mode():
         torch_actions = actor(
-            TensorDict({"policy": torch.from_numpy(obs.reshape(-1, 66))}, batch_size=[obs.shape[0] * obs.shape[1]])
+            TensorDict({"policy": torch.from_numpy(obs.reshape(-1, dim))}, batch_size=[obs.shape[0] * obs.shape[1]])
         )
     onnx = OnnxPolicy(out / "policy.onnx", load_contract(out))
-    onnx_actions = np.stack([onnx(o) for o in obs.reshape(-1, 66)])
+    onnx_actions = np.stack([onnx(o) for o in obs.reshape(-1, dim)])
     assert np.abs(onnx_actions - torch_actions.numpy()).max() <= 1e-5
     jit = torch.jit.load(str(out / "policy.jit.pt"))
     with torch.inference_mode():
-        jit_actions = torch.cat([jit(torch.from_numpy(o[None])) for o in obs.reshape(-1, 66)])
+        jit_actions = torch.cat([jit(torch.from_numpy(o[None])) for o in obs.reshape(-1, dim)])
     assert (jit_actions - torch_actions).abs().max() <= 1e-5
     assert result.max_abs_diff_onnx <= 1e-5 and result.reference_steps == obs.shape[0] * obs.shape[1]
     # The actions are not trivially equal: they vary across the recorded observations.
@@ -82,8 +83,10 @@ def test_gru_policy_exports_with_its_recurrent_state(tmp_path):
 def test_metadata_describes_the_contract(quad_export):
     out, _ = quad_export
     c = load_contract(out)
-    env = ThrowEnv(ThrowEnvCfg(num_envs=1))
+    env = ThrowEnv(dataclasses.replace(load_policy("quadruped_arm-distance-4m").env_cfg, num_envs=1))
     assert c.robot == "quadruped_arm" and c.control_dt_s == 0.02 and c.release_delay_s == 0.1
+    guidance = c.term("release_velocity_error")
+    assert c.min_release_time_s == 0.3 and guidance.stop - guidance.start == 3
     assert c.joint_names == env.robot.actuated_joints and len(c.kp_nm_per_rad) == len(c.joint_names)
     assert c.action_joints == env.action_joint_names and c.num_actions == env.num_actions
     assert [t.name for t in c.observation_terms] == [t.name for t in env.layouts["policy"].terms]
@@ -104,7 +107,7 @@ def test_malformed_metadata_is_a_clear_error(quad_export, tmp_path):
     for change, match in (
         ({"format": "x"}, "not a throwlab deploy metadata"),
         ({"home_joint_pos_rad": [0.0]}, "home_joint_pos_rad has 1 entries"),
-        ({"observation_dim": 65}, "cover 66 entries"),
+        ({"observation_dim": data["observation_dim"] - 1}, f"cover {data['observation_dim']} entries"),
         ({"extra": 1}, "unknown keys: extra"),
         ({"foot_names": None}, "foot_names must be a list, got NoneType"),
     ):
@@ -140,15 +143,23 @@ def test_runtime_reproduces_the_env_step_for_step(quad_export):
     """Same actions → the runtime's observations (bar the privileged term) and the simulated robot
     match ThrowEnv's exactly: action scales, release command and delay, finger opening, zeroing."""
     out, _ = quad_export
-    contract = load_contract(out)
+    # Releases from the first step on both sides (the policy's 0.3 s minimum has its own test below);
+    # the env observes what the policy does, the ballistic guidance included.
+    contract = dataclasses.replace(load_contract(out), min_release_time_s=0.0)
     steps = 40
     gen = np.random.default_rng(0)
     actions = gen.normal(0.0, 0.6, (steps, contract.num_actions)).astype(np.float32).astype(np.float64)
     actions[:, -1] = -1.0
     actions[3, -1] = 2.0  # release command at step 3; the ball leaves at step 8, zeroing from step 21
-    cfg = ThrowEnvCfg(
-        num_envs=1, domain_randomization=DomainRandomizationCfg(enabled=False), stability_wait_s=2.0, seed=5
+    cfg = dataclasses.replace(
+        load_policy("quadruped_arm-distance-4m").env_cfg,
+        num_envs=1,
+        domain_randomization=DomainRandomizationCfg(enabled=False),
+        stability_wait_s=2.0,
+        seed=5,
+        min_release_time_s=0.0,
     )
+    assert cfg.observe_release_guidance
     env = ThrowEnv(cfg)
     env.set_difficulty(body_action_scale=1.0, target_r_range_m=(4.0, 4.0))
     obs = env.reset()
@@ -621,6 +632,7 @@ def test_deploy_docs_robot_interface_example_runs(quad_export, tmp_path, monkeyp
         "my_state_estimator": SimpleNamespace(base_velocity=lambda: state().base_lin_vel_b_mps),
         "my_imu": SimpleNamespace(gravity_in_base=lambda: state().projected_gravity_b),
         "my_gripper": SimpleNamespace(open=robot.command_release),
+        "my_kinematics": SimpleNamespace(held_ball=lambda: (state().ball_pos_c_m, state().ball_vel_c_mps)),
     }
     monkeypatch.chdir(tmp_path)
     (tmp_path / "export").symlink_to(quad_export[0])
@@ -818,14 +830,15 @@ c = controller.contract
 home = np.asarray(c.home_joint_pos_rad)
 
 
-class Robot:  # a robot holding still at home, level
+class Robot:  # a robot holding still at home, level, the ball held still in its hand
     def __init__(self):
         self.t, self.targets, self.released = 0.0, [], False
 
     def read_state(self):
         self.t += 0.02
         zero = np.zeros(len(home))
-        return d.RobotState(home.copy(), zero, np.zeros(3), np.array([0.0, 0.0, -1.0]), self.t)
+        ball = {"ball_pos_c_m": np.array([0.3, 0.0, 0.9]), "ball_vel_c_mps": np.zeros(3)}
+        return d.RobotState(home.copy(), zero, np.zeros(3), np.array([0.0, 0.0, -1.0]), self.t, **ball)
 
     def write_joint_targets(self, targets_rad):
         self.targets.append(np.array(targets_rad))

@@ -46,9 +46,9 @@ def test_miss_components_are_the_predicted_error_split_along_and_across_the_thro
     # Drag-free prediction: the miss vector's length is E itself, from the same flight-start state.
     norm = torch.linalg.vector_norm(rec.miss_m, dim=1)
     assert torch.allclose(norm, rec.throw_error_m.to(norm.dtype), atol=1e-4)
-    # A ground target at 4 m: the ball passes it low and mostly long/short, not up/down.
-    long, left, up = rec.miss_m.abs().mean(0).tolist()
-    assert long > left and long > up
+    # Each component is measured, not a constant (which one dominates is the policy's: the policy
+    # shipped until 2026-12-18 missed mostly long/short, today's about equally in all three).
+    assert (rec.miss_m.std(0) > 0.0).all() and (rec.miss_m.abs().mean(0) > 0.01).all()
     r = evaluate_policy(quad, num_episodes=24, seed=7)
     assert r.mean_miss_long_m == pytest.approx(float(rec.miss_m[:, 0].double().mean()))
     assert r.std_miss_long_m > 0 and r.std_release_speed_mps > 0
@@ -66,8 +66,10 @@ def test_randomization_sweep_brackets_the_full_and_the_nominal_evaluation(quad):
     # standard errors of 6 episodes).
     spread = max(rows["none"].std_throw_error_m, nominal.std_throw_error_m)
     assert rows["none"].mean_throw_error_m == pytest.approx(nominal.mean_throw_error_m, abs=3 * spread / math.sqrt(6))
-    # The arm's initial offset alone changes the throws; with nothing randomised they repeat.
-    assert rows["throwing_arm_init_rad"].std_throw_error_m > 3 * rows["none"].std_throw_error_m
+    # The arm's initial offset alone changes the throws; with nothing randomised they repeat up to
+    # the displacement noise (6 episodes: 0.084 against 0.030 m for the policy shipped 2026-12-18,
+    # whose wind-up corrects much of the offset; the one before it spread 3× more).
+    assert rows["throwing_arm_init_rad"].std_throw_error_m > 2 * rows["none"].std_throw_error_m
     md = sweep_markdown("p", list(rows.items()), "cmd")
     assert md.count("\n| ") == len(rows) + 1 and "| throwing_arm_init_rad |" in md
 

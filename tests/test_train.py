@@ -376,3 +376,19 @@ def test_a_config_file_with_a_wrong_value_is_one_line_naming_the_field(tmp_path,
     assert main(["train", "--config", str(tmp_path / "cfg.json"), "--run-dir", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and not (tmp_path / "r").exists()
+
+
+def test_the_progress_line_says_no_throw_instead_of_a_nan_error():
+    """Early in a run whose releases wait 0.3 s the deterministic policy may not release at all: its
+    held-out E is undefined, and the line says so rather than printing "err nan ± nan m"."""
+    from types import SimpleNamespace
+
+    from throwlab.train.trainer import _eval_error_text
+
+    none = SimpleNamespace(throws=0, episodes=256, mean_throw_error_m=math.nan, std_throw_error_m=math.nan)
+    assert _eval_error_text(none) == "no throw (the ball was never released)"
+    some = SimpleNamespace(throws=200, episodes=256, mean_throw_error_m=1.25, std_throw_error_m=0.5)
+    assert _eval_error_text(some) == "err 1.250 ± 0.500 m over 200 throws"
+    every = SimpleNamespace(**{**vars(some), "throws": 256})
+    assert _eval_error_text(every) == "err 1.250 ± 0.500 m"
+    assert _eval_error_text(some, std=False) == "err 1.250 m over 200 throws"

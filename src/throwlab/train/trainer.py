@@ -113,6 +113,16 @@ class EvalRecord:
     """With ``TrainCfg.eval_sampled``: the stable share with sampled actions."""
 
 
+def _eval_error_text(result, *, std: bool = True) -> str:
+    """The held-out E of an :class:`~throwlab.evaluate.EvalResult` for the progress line; "no throw"
+    when no episode released the ball (early in a run whose releases wait, E is undefined), and the
+    number of throws when only some did."""
+    if result.throws == 0:
+        return "no throw (the ball was never released)"
+    text = f"err {result.mean_throw_error_m:.3f}" + (f" ± {result.std_throw_error_m:.3f}" if std else "") + " m"
+    return text if result.throws == result.episodes else f"{text} over {result.throws} throws"
+
+
 def eta_s(elapsed_this_process_s: float, iterations_this_process: int, iterations_left: int) -> float:
     """Seconds left: t_left = (t_process / n_process) · n_left.
 
@@ -369,10 +379,10 @@ class Trainer:
         self._write_csv(ev, self.run_dir / "eval.csv")
         if not self.quiet:
             print(
-                f"  eval @ it {ev.iteration + 1}: err {ev.throw_error_m:.3f} ± {ev.throw_error_std_m:.3f} m, "
+                f"  eval @ it {ev.iteration + 1}: {_eval_error_text(result)}, "
                 f"stable {ev.stability:.2f} ({self.cfg.eval_episodes} held-out targets, deterministic)"
                 + (
-                    f"; sampled actions: err {ev.sampled_throw_error_m:.3f} m, stable {ev.sampled_stability:.2f}"
+                    f"; sampled actions: {_eval_error_text(sampled, std=False)}, stable {ev.sampled_stability:.2f}"
                     if sampled
                     else ""
                 ),
