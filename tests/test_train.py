@@ -177,12 +177,15 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
         assert "4096" in cfg.notes
         paper = presets.make_preset(name, paper=True).ppo
         assert (paper.init_noise_std, paper.final_noise_std, paper.desired_kl, paper.gamma) == (0.5, None, 0.01, 0.99)
-        # The quadruped's CPU presets discount less (γ 0.998) and ignore release commands for 0.3 s;
-        # the humanoid's, the paper's setup and --no-efficiency-changes keep γ 0.99 and release at once.
+        # The quadruped's CPU presets and the humanoid's distance presets discount less (γ 0.998) and
+        # ignore release commands for 0.3 s; the humanoid's general presets, the paper's setup and
+        # --no-efficiency-changes keep γ 0.99 and release at once.
         quadruped = name.startswith("quadruped_arm")
-        assert cfg.ppo.gamma == (0.998 if quadruped else 0.99)
-        assert ("Discount γ = 0.998" in cfg.notes) == quadruped
-        assert cfg.env.min_release_time_s == (0.3 if quadruped else 0.0)
+        general = "-general-" in name
+        windup = quadruped or not general
+        assert cfg.ppo.gamma == (0.998 if windup else 0.99)
+        assert ("Discount γ = 0.998" in cfg.notes) == windup
+        assert cfg.env.min_release_time_s == (0.3 if windup else 0.0)
         for original in (presets.make_preset(name, paper=True), presets.make_preset(name, efficiency_changes=False)):
             assert original.ppo.gamma == 0.99 and original.env.min_release_time_s == 0.0
         # The CPU quadruped presets explore more (and say so); the humanoid's keep the paper's.
@@ -192,22 +195,24 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
             off = {"efficiency_changes": False} | ({"cpu_exploration": False} if "distance" in name else {})
             assert presets.make_preset(name, **off).ppo == dataclasses.replace(paper, num_learning_epochs=3)
         else:
-            assert cfg.ppo.init_noise_std == 0.5 and cfg.ppo.final_noise_std is None and cfg.ppo.desired_kl == 0.01
-        # The CPU general presets and the quadruped's distance presets observe the ballistic guidance;
-        # the paper's setup and the humanoid's distance presets do not; the humanoid's general presets
-        # weigh stability 0.5 instead of 0.051.
-        general = "-general-" in name
-        guided = general or quadruped
-        assert cfg.env.observe_release_guidance == guided and ("Ballistic guidance" in cfg.notes) == guided
+            # The humanoid's keep the paper's std 0.5 and KL 0.01; its distance presets cap the std
+            # down to 0.25 over the run.
+            assert cfg.ppo.init_noise_std == 0.5 and cfg.ppo.desired_kl == 0.01
+            assert cfg.ppo.final_noise_std == (None if general else 0.25)
+            assert ("Action std capped" in cfg.notes) == (not general)
+        # Every CPU preset observes the ballistic guidance; the paper's setup does not.
+        assert cfg.env.observe_release_guidance and "Ballistic guidance" in cfg.notes
         assert not presets.make_preset(name, paper=True).env.observe_release_guidance
         assert not presets.make_preset(name, efficiency_changes=False).env.observe_release_guidance
-        # ... and drop the privileged displacement observation, which the paper's setup keeps.
+        # The general ones drop the privileged displacement observation, which the paper's setup keeps.
         assert cfg.env.observe_displacement == (not general) and ("No privileged" in cfg.notes) == general
         assert presets.make_preset(name, paper=True).env.observe_displacement
         assert presets.make_preset(name, efficiency_changes=False).env.observe_displacement
         stability = cfg.env.resolved_rewards.stability
-        assert stability == (
-            0.5 if general and name.startswith("humanoid") else 0.1 if "quadruped" in name else 2.54 * 0.02
+        # The humanoid's CPU presets weigh stability 0.5 instead of the paper's 0.051.
+        assert stability == (0.1 if quadruped else 0.5)
+        assert presets.make_preset(name, efficiency_changes=False).env.resolved_rewards.stability == (
+            0.1 if quadruped else 2.54 * 0.02
         )
     assert presets.make_preset("humanoid-general-full").curriculum.final_range_m == (1.0, 5.0)
     assert presets.make_preset("quadruped_arm-general-full").curriculum.final_range_m == (1.0, 8.0)
@@ -386,7 +391,7 @@ def test_the_progress_line_says_no_throw_instead_of_a_nan_error():
     from throwlab.train.trainer import _eval_error_text
 
     none = SimpleNamespace(throws=0, episodes=256, mean_throw_error_m=math.nan, std_throw_error_m=math.nan)
-    assert _eval_error_text(none) == "no throw (the ball was never released)"
+    assert _eval_error_text(none) == "no throw scored"
     some = SimpleNamespace(throws=200, episodes=256, mean_throw_error_m=1.25, std_throw_error_m=0.5)
     assert _eval_error_text(some) == "err 1.250 ± 0.500 m over 200 throws"
     every = SimpleNamespace(**{**vars(some), "throws": 256})

@@ -56,12 +56,12 @@ def test_default_params_are_the_presets_own():
     q = default_params("quadruped_arm-distance-full")  # λ = (1, 0.1, 0): scale 1.1, stability share 1/11
     assert q["reward_scale"] == pytest.approx(1.1) and q["stability_reward_share"] == pytest.approx(1 / 11)
     assert q["roll_reward_share"] == 0.0 and q["observe_displacement"] and not q["observe_body_roll"]
-    h = default_params("humanoid-distance-full")  # the paper's tuned humanoid weights
-    assert (h["reward_scale"], h["stability_reward_share"], h["roll_reward_share"]) == pytest.approx((2.54, 0.02, 0.17))
-    # The CPU general humanoid preset weighs stability 0.5: λ = (2.0574, 0.5, 0.4318), scale 2.9892.
-    h = default_params("humanoid-general-full")
+    # The paper's tuned humanoid weights λ = 2.54 · (0.81, 0.02, 0.17), with the CPU presets' stability
+    # weight 0.5 instead of 0.0508: λ = (2.0574, 0.5, 0.4318), scale 2.9892.
     expected = (2.9892, 0.5 / 2.9892, 0.4318 / 2.9892)
-    assert (h["reward_scale"], h["stability_reward_share"], h["roll_reward_share"]) == pytest.approx(expected)
+    for preset in ("humanoid-distance-full", "humanoid-general-full"):
+        h = default_params(preset)
+        assert (h["reward_scale"], h["stability_reward_share"], h["roll_reward_share"]) == pytest.approx(expected)
 
 
 def test_objective_and_trial_config_at_hand_computed_points(tmp_path):

@@ -75,11 +75,11 @@ def get_preset(name: str) -> Preset:
 CPU_QUADRUPED_DISTANCE_PPO = {"init_noise_std": 0.8, "final_noise_std": 0.25, "desired_kl": 0.02}
 
 
-# The CPU general presets' departures from the paper, measured in docs/efficiency.md: the
-# ballistic guidance observation (both robots); for the quadruped the distance presets'
-# exploration (CPU_QUADRUPED_DISTANCE_PPO); for the humanoid a stability weight of 0.5 instead
-# of the paper's 0.05 (its balance collapsed as accuracy rose: 57 % stable at 600 iterations,
-# results/humanoid-general-600).
+# Every CPU preset observes the ballistic guidance (the release velocity the held ball lacks to
+# hit the target, docs/efficiency.md): the general task learns in fewer env steps, and the long
+# throws learn at all (the quadruped's 25 m held-out error 13.7 -> 1.5 m with the wind-up changes
+# below, docs/evaluation.md). The paper's setup does not.
+CPU_OBSERVE_RELEASE_GUIDANCE = True
 # Neither robot's CPU general presets observe the privileged displacement E (the guidance above
 # carries what a robot can know of it): the policy never has to unlearn it in a final fade. Full
 # body, 2 seeds each: the quadruped met the bar at iteration 500 and 450 instead of 900, ending at
@@ -87,26 +87,31 @@ CPU_QUADRUPED_DISTANCE_PPO = {"init_noise_std": 0.8, "final_noise_std": 0.25, "d
 # 0.346 and 0.259 m on 1000 targets against the privileged seeds' 0.410 and 0.357 m, steadier
 # through the deploy runtime. The quadruped's arm-only preset: the bar at 700 instead of never in
 # 900 iterations (one seed); the humanoid's arm-only preset follows unmeasured (docs/efficiency.md).
+# The distance presets keep the privileged observation and its final fade.
 CPU_GENERAL_OBSERVE_DISPLACEMENT = False
-CPU_GENERAL_ENV = {"observe_release_guidance": True, "observe_displacement": CPU_GENERAL_OBSERVE_DISPLACEMENT}
-CPU_HUMANOID_GENERAL_STABILITY_WEIGHT = 0.5
-# The quadruped's CPU presets (general and distance) also discount less: γ = 0.998 instead of
-# 0.99. A throw's reward comes once, a few steps after the release command, so γ^t taxes every
-# step of wind-up (0.99^15 = 0.86, 0.998^15 = 0.97) and the paper's γ taught a release at the first
-# step; with 0.998 the general task's held-out error at 600 iterations fell from 1.52 to 0.94 m
-# (seed 0, docs/efficiency.md).
-CPU_QUADRUPED_GAMMA = 0.998
-# ... and ignore release commands for the first 0.3 s (15 control steps), so that a throw winds up:
-# with γ alone the median release command came at 0.04 s; with both the general task's held-out
-# error at iteration 600 fell from 0.94 to 0.57 m (seed 0, docs/efficiency.md). In the deploy
-# contract too.
-CPU_QUADRUPED_MIN_RELEASE_TIME_S = 0.3
-# The quadruped's distance presets observe the ballistic guidance as well (the general presets'
-# CPU_GENERAL_ENV); they keep the privileged observation and its final fade. With these three
-# changes (200 iterations, 500 held-out targets, seed 0) the held-out error at 25 m fell from 13.7
-# to 1.5 m, at 14 m from 4.1 to 0.41 m, at 4 m to 0.16 m (docs/evaluation.md, "The quadruped's
-# long throws").
-CPU_QUADRUPED_DISTANCE_ENV = {"observe_release_guidance": True}
+# The humanoid's CPU presets weigh stability 0.5 instead of the paper's 0.05: its balance collapsed
+# as accuracy rose (general task: 57 % stable at 600 iterations, results/humanoid-general-600).
+CPU_HUMANOID_STABILITY_WEIGHT = 0.5
+# The wind-up changes (the quadruped's CPU presets, both tasks, and the humanoid's distance presets):
+# γ = 0.998 instead of 0.99. A throw's reward comes once, a few steps after the release command,
+# so γ^t taxes every step of wind-up (0.99^15 = 0.86, 0.998^15 = 0.97) and the paper's γ taught a
+# release at the first step; with 0.998 the quadruped's general held-out error at 600 iterations
+# fell from 1.52 to 0.94 m (seed 0, docs/efficiency.md).
+CPU_WINDUP_GAMMA = 0.998
+# ... and release commands ignored for the first 0.3 s (15 control steps), so that a throw winds
+# up: with γ alone the median release command came at 0.04 s; with both the quadruped's general
+# held-out error at iteration 600 fell from 0.94 to 0.57 m (seed 0, docs/efficiency.md). In the
+# deploy contract too. The humanoid's distance presets with both (and the stability weight and std
+# cap below): stable with sampled actions in 99.4 and 99.0 % of the 12 and 16 m throws instead of
+# 19-55 and 3-48 %, at 0.92 and 1.16 m (the paper's method: 0.75-2.28 and 0.93-7.54 m over two
+# seeds; one seed, 200 iterations, docs/evaluation.md).
+CPU_WINDUP_MIN_RELEASE_TIME_S = 0.3
+# The humanoid's distance presets cap the action std linearly down to 0.25 over the run (from the
+# paper's 0.5; the quadruped's CPU_QUADRUPED_DISTANCE_PPO ends there too): with the wind-up changes
+# and the std left at ~0.45, the mean action threw 0.3-0.4 m/s faster than the sampled ones it was
+# trained with (4 m: 0.42 m off with mean actions, 0.29 m sampled); with the cap 0.23 m and 0.25 m
+# (seed 0, 500 held-out targets, results/humanoid-distance-windup).
+CPU_HUMANOID_DISTANCE_PPO = {"final_noise_std": 0.25}
 
 
 def make_preset(
@@ -126,11 +131,12 @@ def make_preset(
 
     ``cpu_exploration`` (CPU quadruped distance presets only): :data:`CPU_QUADRUPED_DISTANCE_PPO`
     instead of the paper's action std 0.5 and desired KL 0.01 (see there). ``efficiency_changes``
-    (CPU presets, not ``paper``): for the general task :data:`CPU_GENERAL_ENV`, the quadruped's
-    :data:`CPU_QUADRUPED_DISTANCE_PPO` and the humanoid's :data:`CPU_HUMANOID_GENERAL_STABILITY_WEIGHT`;
-    for the quadruped (both tasks) :data:`CPU_QUADRUPED_GAMMA` and
-    :data:`CPU_QUADRUPED_MIN_RELEASE_TIME_S`, and for its distance task :data:`CPU_QUADRUPED_DISTANCE_ENV`. ``actuator_model``: the robot's
-    (None: its default, ``paper``)."""
+    (CPU presets, not ``paper``): :data:`CPU_OBSERVE_RELEASE_GUIDANCE`; for the general task
+    :data:`CPU_GENERAL_OBSERVE_DISPLACEMENT` and the quadruped's :data:`CPU_QUADRUPED_DISTANCE_PPO`;
+    the humanoid's :data:`CPU_HUMANOID_STABILITY_WEIGHT`, and for its distance task
+    :data:`CPU_HUMANOID_DISTANCE_PPO`; the wind-up changes
+    :data:`CPU_WINDUP_GAMMA` and :data:`CPU_WINDUP_MIN_RELEASE_TIME_S` for the quadruped (both tasks)
+    and the humanoid's distance task. ``actuator_model``: the robot's (None: its default, ``paper``)."""
     preset = get_preset(name)
     robot, task, mode = preset.robot, preset.task, preset.mode
     # An explicit 0 is an error (ThrowEnvCfg, TrainCfg), never a silent default.
@@ -171,21 +177,26 @@ def make_preset(
         body_action_scale=state.body_action_scale if mode == "full" else 0.0,
         stability_wait_s=state.stability_wait_s,
     )
-    general_cpu = efficiency_changes and not paper and task == "general"
-    if general_cpu:
-        env = dataclasses.replace(env, **CPU_GENERAL_ENV)
+    cpu = efficiency_changes and not paper
+    general_cpu = cpu and task == "general"
+    if cpu:
+        env = dataclasses.replace(env, observe_release_guidance=CPU_OBSERVE_RELEASE_GUIDANCE)
         notes += (
             " Ballistic guidance observed (the release velocity the held ball lacks to hit the target, "
-            "docs/efficiency.md): the general task learns in fewer env steps. No privileged displacement "
-            "observation (the guidance replaces it): nothing to unlearn in a final fade."
+            "docs/efficiency.md): the general task learns in fewer env steps, the long throws learn at all."
         )
-        if robot == "humanoid":
-            weights = dataclasses.replace(env.resolved_rewards, stability=CPU_HUMANOID_GENERAL_STABILITY_WEIGHT)
-            env = dataclasses.replace(env, rewards=weights)
-            notes += (
-                f" Stability weight {CPU_HUMANOID_GENERAL_STABILITY_WEIGHT:g} instead of the paper's "
-                f"{default_reward_weights(robot).stability:.3f}: its balance collapsed as accuracy rose."
-            )
+    if general_cpu:
+        env = dataclasses.replace(env, observe_displacement=CPU_GENERAL_OBSERVE_DISPLACEMENT)
+        notes += (
+            " No privileged displacement observation (the guidance replaces it): nothing to unlearn in a final fade."
+        )
+    if cpu and robot == "humanoid":
+        weights = dataclasses.replace(env.resolved_rewards, stability=CPU_HUMANOID_STABILITY_WEIGHT)
+        env = dataclasses.replace(env, rewards=weights)
+        notes += (
+            f" Stability weight {CPU_HUMANOID_STABILITY_WEIGHT:g} instead of the paper's "
+            f"{default_reward_weights(robot).stability:.3f}: its balance collapsed as accuracy rose."
+        )
     iterations = max_iterations if max_iterations is not None else (1500 if paper else 200)
     ppo = PPOCfg(num_learning_epochs=epochs)
     if not paper and robot == "quadruped_arm" and ((cpu_exploration and task == "distance") or general_cpu):
@@ -196,20 +207,20 @@ def make_preset(
             "(measured on the default run: held-out 0.26 m at final difficulty at iteration 139, vs not "
             "reached in 200 iterations); `--paper` restores the paper's."
         )
-    if efficiency_changes and not paper and robot == "quadruped_arm":
-        ppo = dataclasses.replace(ppo, gamma=CPU_QUADRUPED_GAMMA)
-        env = dataclasses.replace(env, min_release_time_s=CPU_QUADRUPED_MIN_RELEASE_TIME_S)
+    if cpu and robot == "humanoid" and task == "distance":
+        ppo = dataclasses.replace(ppo, **CPU_HUMANOID_DISTANCE_PPO)
         notes += (
-            f" Discount γ = {CPU_QUADRUPED_GAMMA:g} instead of 0.99: the paper's taxes every step "
-            "of a throw's wind-up and taught a release at the first step. Release commands ignored for the "
-            f"first {CPU_QUADRUPED_MIN_RELEASE_TIME_S:g} s (also in the export): a throw winds up."
+            f" Action std capped linearly from 0.5 down to {CPU_HUMANOID_DISTANCE_PPO['final_noise_std']:g} over "
+            "the run: the mean action then throws as the sampled ones it learned from."
         )
-        if task == "distance":
-            env = dataclasses.replace(env, **CPU_QUADRUPED_DISTANCE_ENV)
-            notes += (
-                " Ballistic guidance observed (the release velocity the held ball lacks to hit the target): "
-                "the long throws learn (docs/evaluation.md)."
-            )
+    if cpu and (robot == "quadruped_arm" or task == "distance"):
+        ppo = dataclasses.replace(ppo, gamma=CPU_WINDUP_GAMMA)
+        env = dataclasses.replace(env, min_release_time_s=CPU_WINDUP_MIN_RELEASE_TIME_S)
+        notes += (
+            f" Discount γ = {CPU_WINDUP_GAMMA:g} instead of 0.99: the paper's taxes every step "
+            "of a throw's wind-up and taught a release at the first step. Release commands ignored for the "
+            f"first {CPU_WINDUP_MIN_RELEASE_TIME_S:g} s (also in the export): a throw winds up."
+        )
     # The privileged displacement observation fades to noise over the final 100 iterations, so
     # the policy learns with it and ends without it (the paper fades it over 100 iterations and
     # does not say when; fading from the start left our 200-iteration runs without it for half

@@ -114,11 +114,11 @@ class EvalRecord:
 
 
 def _eval_error_text(result, *, std: bool = True) -> str:
-    """The held-out E of an :class:`~throwlab.evaluate.EvalResult` for the progress line; "no throw"
-    when no episode released the ball (early in a run whose releases wait, E is undefined), and the
-    number of throws when only some did."""
+    """The held-out E of an :class:`~throwlab.evaluate.EvalResult` for the progress line; "no throw
+    scored" when no episode's throw was scored (early in a run whose releases wait, E is undefined),
+    and the number of scored throws when only some episodes had one."""
     if result.throws == 0:
-        return "no throw (the ball was never released)"
+        return "no throw scored"
     text = f"err {result.mean_throw_error_m:.3f}" + (f" ± {result.std_throw_error_m:.3f}" if std else "") + " m"
     return text if result.throws == result.episodes else f"{text} over {result.throws} throws"
 
