@@ -177,15 +177,12 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
         assert "4096" in cfg.notes
         paper = presets.make_preset(name, paper=True).ppo
         assert (paper.init_noise_std, paper.final_noise_std, paper.desired_kl, paper.gamma) == (0.5, None, 0.01, 0.99)
-        # The quadruped's CPU presets and the humanoid's distance presets discount less (γ 0.998) and
-        # ignore release commands for 0.3 s; the humanoid's general presets, the paper's setup and
-        # --no-efficiency-changes keep γ 0.99 and release at once.
+        # The CPU presets discount less (γ 0.998) and ignore release commands for 0.3 s; the paper's
+        # setup and --no-efficiency-changes keep γ 0.99 and release at once.
         quadruped = name.startswith("quadruped_arm")
         general = "-general-" in name
-        windup = quadruped or not general
-        assert cfg.ppo.gamma == (0.998 if windup else 0.99)
-        assert ("Discount γ = 0.998" in cfg.notes) == windup
-        assert cfg.env.min_release_time_s == (0.3 if windup else 0.0)
+        assert cfg.ppo.gamma == 0.998 and "Discount γ = 0.998" in cfg.notes
+        assert cfg.env.min_release_time_s == 0.3
         for original in (presets.make_preset(name, paper=True), presets.make_preset(name, efficiency_changes=False)):
             assert original.ppo.gamma == 0.99 and original.env.min_release_time_s == 0.0
         # The CPU quadruped presets explore more (and say so); the humanoid's keep the paper's.

@@ -92,16 +92,17 @@ CPU_GENERAL_OBSERVE_DISPLACEMENT = False
 # The humanoid's CPU presets weigh stability 0.5 instead of the paper's 0.05: its balance collapsed
 # as accuracy rose (general task: 57 % stable at 600 iterations, results/humanoid-general-600).
 CPU_HUMANOID_STABILITY_WEIGHT = 0.5
-# The wind-up changes (the quadruped's CPU presets, both tasks, and the humanoid's distance presets):
-# γ = 0.998 instead of 0.99. A throw's reward comes once, a few steps after the release command,
-# so γ^t taxes every step of wind-up (0.99^15 = 0.86, 0.998^15 = 0.97) and the paper's γ taught a
-# release at the first step; with 0.998 the quadruped's general held-out error at 600 iterations
-# fell from 1.52 to 0.94 m (seed 0, docs/efficiency.md).
+# The wind-up changes (every CPU preset): γ = 0.998 instead of 0.99. A throw's reward comes once, a
+# few steps after the release command, so γ^t taxes every step of wind-up (0.99^15 = 0.86, 0.998^15
+# = 0.97) and the paper's γ taught a release at the first step; with 0.998 the quadruped's general
+# held-out error at 600 iterations fell from 1.52 to 0.94 m (seed 0, docs/efficiency.md).
 CPU_WINDUP_GAMMA = 0.998
-# ... and release commands ignored for the first 0.3 s (15 control steps), so that a throw winds
-# up: with γ alone the median release command came at 0.04 s; with both the quadruped's general
-# held-out error at iteration 600 fell from 0.94 to 0.57 m (seed 0, docs/efficiency.md). In the
-# deploy contract too. The humanoid's distance presets with both (and the stability weight and std
+# ... and release commands ignored for the first 0.3 s (15 control steps), so that a throw winds up:
+# with γ alone the median release command came at 0.04 s; with both the quadruped's general held-out
+# error at iteration 600 fell from 0.94 to 0.57 m (seed 0, docs/efficiency.md). In the deploy
+# contract too. The humanoid's general preset with both: the bar at iteration 250 and 350 instead of
+# 400 and 350 (seeds 1 and 0), seed 1's held-out error at 600 iterations 0.18 instead of 0.40 m
+# (docs/efficiency.md). The humanoid's distance presets with both (and the stability weight and std
 # cap below): stable with sampled actions in 99.4 and 99.0 % of the 12 and 16 m throws instead of
 # 19-55 and 3-48 %, at 0.92 and 1.16 m (the paper's method: 0.75-2.28 and 0.93-7.54 m over two
 # seeds; one seed, 200 iterations, docs/evaluation.md).
@@ -134,9 +135,8 @@ def make_preset(
     (CPU presets, not ``paper``): :data:`CPU_OBSERVE_RELEASE_GUIDANCE`; for the general task
     :data:`CPU_GENERAL_OBSERVE_DISPLACEMENT` and the quadruped's :data:`CPU_QUADRUPED_DISTANCE_PPO`;
     the humanoid's :data:`CPU_HUMANOID_STABILITY_WEIGHT`, and for its distance task
-    :data:`CPU_HUMANOID_DISTANCE_PPO`; the wind-up changes
-    :data:`CPU_WINDUP_GAMMA` and :data:`CPU_WINDUP_MIN_RELEASE_TIME_S` for the quadruped (both tasks)
-    and the humanoid's distance task. ``actuator_model``: the robot's (None: its default, ``paper``)."""
+    :data:`CPU_HUMANOID_DISTANCE_PPO`; the wind-up changes :data:`CPU_WINDUP_GAMMA` and
+    :data:`CPU_WINDUP_MIN_RELEASE_TIME_S`. ``actuator_model``: the robot's (None: its default, ``paper``)."""
     preset = get_preset(name)
     robot, task, mode = preset.robot, preset.task, preset.mode
     # An explicit 0 is an error (ThrowEnvCfg, TrainCfg), never a silent default.
@@ -213,7 +213,7 @@ def make_preset(
             f" Action std capped linearly from 0.5 down to {CPU_HUMANOID_DISTANCE_PPO['final_noise_std']:g} over "
             "the run: the mean action then throws as the sampled ones it learned from."
         )
-    if cpu and (robot == "quadruped_arm" or task == "distance"):
+    if cpu:
         ppo = dataclasses.replace(ppo, gamma=CPU_WINDUP_GAMMA)
         env = dataclasses.replace(env, min_release_time_s=CPU_WINDUP_MIN_RELEASE_TIME_S)
         notes += (
