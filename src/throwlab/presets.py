@@ -101,9 +101,9 @@ CPU_WINDUP_GAMMA = 0.998
 # with γ alone the median release command came at 0.04 s; with both the quadruped's general held-out
 # error at iteration 600 fell from 0.94 to 0.57 m (seed 0, docs/efficiency.md). In the deploy
 # contract too. The humanoid's general preset with both: the bar at iteration 250 and 350 instead of
-# 400 and 350 (seeds 1 and 0), seed 1's held-out error at 600 iterations 0.18 instead of 0.40 m
-# (docs/efficiency.md). The humanoid's distance presets with both (and the stability weight and std
-# cap below): stable with sampled actions in 99.4 and 99.0 % of the 12 and 16 m throws instead of
+# 400 and 350 (seeds 1 and 0); at 900 iterations 0.150 and 0.240 m on 1000 held-out targets instead
+# of 0.259 and 0.346 m (docs/efficiency.md). The humanoid's distance presets with both (and the
+# stability weight and std cap below): stable with sampled actions in 99.4 and 99.0 % of the 12 and 16 m throws instead of
 # 19-55 and 3-48 %, at 0.92 and 1.16 m (the paper's method: 0.75-2.28 and 0.93-7.54 m over two
 # seeds; one seed, 200 iterations, docs/evaluation.md).
 CPU_WINDUP_MIN_RELEASE_TIME_S = 0.3
