@@ -179,12 +179,6 @@ def make_preset(
     )
     cpu = efficiency_changes and not paper
     general_cpu = cpu and task == "general"
-    if cpu:
-        env = dataclasses.replace(env, observe_release_guidance=CPU_OBSERVE_RELEASE_GUIDANCE)
-        notes += (
-            " Ballistic guidance observed (the release velocity the held ball lacks to hit the target, "
-            "docs/efficiency.md): the general task learns in fewer env steps, the long throws learn at all."
-        )
     if general_cpu:
         env = dataclasses.replace(env, observe_displacement=CPU_GENERAL_OBSERVE_DISPLACEMENT)
         notes += (
@@ -215,7 +209,15 @@ def make_preset(
         )
     if cpu:
         ppo = dataclasses.replace(ppo, gamma=CPU_WINDUP_GAMMA)
-        env = dataclasses.replace(env, min_release_time_s=CPU_WINDUP_MIN_RELEASE_TIME_S)
+        env = dataclasses.replace(
+            env,
+            min_release_time_s=CPU_WINDUP_MIN_RELEASE_TIME_S,
+            observe_release_guidance=CPU_OBSERVE_RELEASE_GUIDANCE,
+        )
+        notes += (
+            " Ballistic guidance observed (the release velocity the held ball lacks to hit the target, "
+            "docs/efficiency.md): the general task learns in fewer env steps, the long throws learn at all."
+        )
         notes += (
             f" Discount γ = {CPU_WINDUP_GAMMA:g} instead of 0.99: the paper's taxes every step "
             "of a throw's wind-up and taught a release at the first step. Release commands ignored for the "
