@@ -256,20 +256,28 @@ def test_runtime_builds_switched_observations_like_the_env(tmp_path):
     np.testing.assert_array_equal(out.joint_targets_rad, np.asarray(contract.home_joint_pos_rad))
 
 
-def test_runtime_builds_the_ballistic_guidance_like_the_env(tmp_path):
-    """A general-task policy that observes the release-velocity error: the runtime computes it from
-    the reading's ball state in the command frame and its own target, entry for entry the env's,
-    through a release (zero from the tick the ball has left); a reading without it holds the pose."""
+@pytest.mark.parametrize(
+    ("switch", "name"),
+    [
+        ("observe_release_guidance", "release_velocity_error"),
+        ("observe_release_guidance_target_frame", "release_velocity_error_t"),
+    ],
+)
+def test_runtime_builds_the_ballistic_guidance_like_the_env(tmp_path, switch, name):
+    """A general-task policy that observes the release-velocity error (in the command or the target
+    frame): the runtime computes it from the reading's ball state in the command frame and its own
+    target, entry for entry the env's, through a release (zero from the tick the ball has left); a
+    reading without it holds the pose."""
     cfg = ThrowEnvCfg(
         num_envs=1,
         seed=6,
         task="general",
         target_r_range_m=(3.0, 8.0),
         domain_randomization=DomainRandomizationCfg(enabled=False),
-        observe_release_guidance=True,
+        **{switch: True},
     )
     env, contract = _export_untrained(cfg, tmp_path, torch_seed=2)
-    term = contract.term("release_velocity_error")
+    term = contract.term(name)
     assert term.stop - term.start == 3 and term.unit == "m/s"
     obs = env.reset()
     gen = np.random.default_rng(3)

@@ -196,6 +196,7 @@ def test_summary_markdown_table_has_one_column_per_mode(quad):
     wide = evaluate_policy(quad, num_episodes=4, seed=1, target_r_range_m=(3.0, 5.0))
     md = summary_markdown("p", {"mean": wide}, "cmd")
     assert len(wide.by_distance) == 5 and "| 4.6–5 |" in md
+    assert wide.by_direction == () and "By target direction" not in md  # the distance task: straight ahead
 
 
 def test_error_by_distance_bins_the_range_equally_and_closes_the_last_bin():
@@ -224,6 +225,48 @@ def test_error_by_distance_bins_the_range_equally_and_closes_the_last_bin():
     assert bins[4]["mean_throw_error_m"] == pytest.approx(1.0) and bins[4]["mean_release_speed_mps"] == 9.0
     assert math.isnan(bins[1]["mean_throw_error_m"])
     assert _by_distance(dataclasses.replace(rec, target_r_range_m=(4.0, 4.0))) == ()
+
+
+def test_error_by_direction_bins_the_azimuth_and_reports_the_side_bias():
+    from throwlab.evaluate import EpisodeRecords, _by_direction
+
+    # φ (rad): 0.1 and 0.7 in bin 0 (0–45°), 2π − 0.1 in the last bin (315–360°), 3.2 in 180–225°;
+    # one throw never happened (NaN), its target still counted as an episode.
+    phi = torch.tensor([0.1, 0.7, 2 * math.pi - 0.1, 3.2, 3.3])
+    n = 5
+    nan = math.nan
+    rec = EpisodeRecords(
+        command=torch.stack([torch.full((n,), 0.5), phi, torch.full((n,), 5.0)], dim=1),
+        throw_error_m=torch.tensor([0.2, 0.4, 0.3, 1.0, nan]),
+        release_speed_mps=torch.tensor([8.0, 8.0, 9.0, 7.0, nan]),
+        stable=torch.ones(n, dtype=torch.bool),
+        fell=torch.zeros(n, dtype=torch.bool),
+        target_r_range_m=(5.0, 5.0),
+        stability_wait_s=1.0,
+        simulated_error_m=torch.zeros(n),
+        flight_truncated=torch.zeros(n, dtype=torch.bool),
+        failure=[""] * n,
+        miss_m=torch.tensor([[0.0, 0.1, 0], [0.2, 0.3, 0], [0.0, -0.3, 0], [-1.0, 0.0, 0], [nan, nan, nan]]),
+    )
+    bins = _by_direction(rec)
+    assert len(bins) == 8 and [b["episodes"] for b in bins] == [2, 0, 0, 0, 2, 0, 0, 1]
+    assert bins[0]["phi_low_deg"] == 0 and bins[0]["phi_high_deg"] == pytest.approx(45.0)
+    assert bins[0]["mean_throw_error_m"] == pytest.approx(0.3) and bins[0]["mean_miss_left_m"] == pytest.approx(0.2)
+    assert bins[7]["mean_miss_left_m"] == pytest.approx(-0.3) and bins[7]["phi_high_deg"] == pytest.approx(360.0)
+    assert bins[4]["mean_throw_error_m"] == pytest.approx(1.0) and bins[4]["mean_miss_long_m"] == pytest.approx(-1.0)
+    assert math.isnan(bins[1]["mean_throw_error_m"])
+    # One azimuth for every target (the distance task): no table.
+    assert _by_direction(dataclasses.replace(rec, command=rec.command[:, :] * torch.tensor([1.0, 0.0, 1.0]))) == ()
+
+
+def test_general_policy_eval_reports_error_by_direction():
+    general = load_policy("humanoid-general-1to5m")
+    r = evaluate_policy(general, num_episodes=16, seed=2)
+    assert sum(b["episodes"] for b in r.by_direction) == 16 and len(r.by_direction) == 8
+    thrown = [b for b in r.by_direction if b["episodes"] and b["mean_throw_error_m"] == b["mean_throw_error_m"]]
+    assert thrown and all(math.isfinite(b["mean_miss_left_m"]) for b in thrown)
+    md = summary_markdown("humanoid-general-1to5m", {"mean": r}, "cmd")
+    assert "By target direction" in md and "| 0–45 |" in md and "| 315–360 |" in md
 
 
 def test_play_target_parsing():

@@ -580,6 +580,34 @@ def test_release_guidance_is_the_velocity_the_held_ball_lacks_in_the_command_fra
     assert bool(env.state.released.all()) and float(obs[:, term.start : term.stop].abs().max()) == 0.0
 
 
+def test_release_guidance_in_the_target_frame_is_the_command_frames_turned_by_phi():
+    """The target-frame switch adds the same Δv turned by −φ: for a target at φ its first entry is
+    along the throw's azimuth and its second across it, so a target straight ahead (φ = 0) reads
+    as the command frame does and one to the left (φ = 90°) reads (Δv_y, −Δv_x, Δv_z)."""
+    env = make_env(
+        num_envs=4,
+        task="general",
+        observe_release_guidance=True,
+        observe_release_guidance_target_frame=True,
+        target_r_range_m=(4.0, 4.0),
+    )
+    pol = env.layouts["policy"]
+    c_term, t_term = pol.term("release_velocity_error"), pol.term("release_velocity_error_t")
+    assert t_term.stop - t_term.start == 3 and pol.dim == make_env(num_envs=4, task="general").layouts["policy"].dim + 6
+    phi = torch.tensor([0.0, math.pi / 2, math.pi, 2.5])
+    obs = env.set_commands(torch.stack([torch.full((4,), 0.3), phi, torch.full((4,), 4.0)], dim=1))["policy"].double()
+    dv_c, dv_t = obs[:, c_term.start : c_term.stop], obs[:, t_term.start : t_term.stop]
+    c, s = torch.cos(phi.double()), torch.sin(phi.double())
+    expected = torch.stack((c * dv_c[:, 0] + s * dv_c[:, 1], -s * dv_c[:, 0] + c * dv_c[:, 1], dv_c[:, 2]), -1)
+    assert torch.allclose(dv_t, expected, atol=1e-5)
+    assert torch.allclose(dv_t[0], dv_c[0], atol=1e-6)
+    assert torch.allclose(dv_t[1], torch.stack((dv_c[1, 1], -dv_c[1, 0], dv_c[1, 2])), atol=1e-5)
+    # At rest the throw's missing velocity points at the target: mostly along, little across.
+    assert float(dv_t[:, 0].min()) > 2.0 and float(dv_t[:, 1].abs().max()) < 0.5 * float(dv_t[:, 0].min())
+    # Off: not in the critic either (it follows from the critic's other terms).
+    assert "release_velocity_error_t" not in [t.name for t in make_env(num_envs=4).layouts["critic"].terms]
+
+
 def test_foot_pitch_observation_is_each_foots_world_pitch():
     """The switch adds one entry per foot: the world pitch of the foot geom, checked against the
     rotation matrix MuJoCo's own kinematics gives for the same pose (asin(−R[2, 0]))."""

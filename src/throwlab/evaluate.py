@@ -31,30 +31,57 @@ FAILURE_REASONS = (
 DISTANCE_BINS = 5
 """Equal-width target-distance bins of :attr:`EvalResult.by_distance`."""
 
+DIRECTION_BINS = 8
+"""Equal-width bins of the target's azimuth φ (45° each, from straight ahead, counter-clockwise)
+of :attr:`EvalResult.by_direction`."""
+
+
+def _bin_rows(rec: EpisodeRecords, index: torch.Tensor, n_bins: int) -> list[dict[str, float]]:
+    """Per bin of ``index`` (N,): episodes, mean E, mean miss along and across the throw, mean
+    release speed (NaN where nothing was thrown)."""
+    rows = []
+    for k in range(n_bins):
+        sel = index == k
+        miss = rec.miss_m[sel] if rec.miss_m is not None else None
+        rows.append(
+            {
+                "episodes": int(sel.sum()),
+                "mean_throw_error_m": _stats(rec.throw_error_m[sel])[0],
+                "mean_miss_long_m": _stats(miss[:, 0])[0] if miss is not None else math.nan,
+                "mean_miss_left_m": _stats(miss[:, 1])[0] if miss is not None else math.nan,
+                "mean_release_speed_mps": _stats(rec.release_speed_mps[sel])[0],
+            }
+        )
+    return rows
+
 
 def _by_distance(rec: EpisodeRecords) -> tuple[dict[str, float], ...]:
     """Per bin of the target distance r (the last bin closed): episodes, mean E, mean miss along
-    the throw, mean release speed."""
+    and across the throw, mean release speed."""
     lo, hi = rec.target_r_range_m
     if not hi > lo:
         return ()
     r = rec.command[:, 2].double()
     edges = torch.linspace(lo, hi, DISTANCE_BINS + 1, dtype=torch.float64)
     index = torch.clamp(torch.bucketize(r, edges, right=True) - 1, 0, DISTANCE_BINS - 1)
-    rows = []
-    for k in range(DISTANCE_BINS):
-        sel = index == k
-        rows.append(
-            {
-                "r_low_m": float(edges[k]),
-                "r_high_m": float(edges[k + 1]),
-                "episodes": int(sel.sum()),
-                "mean_throw_error_m": _stats(rec.throw_error_m[sel])[0],
-                "mean_miss_long_m": _stats(rec.miss_m[sel, 0])[0] if rec.miss_m is not None else math.nan,
-                "mean_release_speed_mps": _stats(rec.release_speed_mps[sel])[0],
-            }
-        )
-    return tuple(rows)
+    rows = _bin_rows(rec, index, DISTANCE_BINS)
+    return tuple({"r_low_m": float(edges[k]), "r_high_m": float(edges[k + 1]), **row} for k, row in enumerate(rows))
+
+
+def _by_direction(rec: EpisodeRecords) -> tuple[dict[str, float], ...]:
+    """Per 45° bin of the target's azimuth φ: episodes, mean E, mean miss along and across the
+    throw (a bias that changes sign with the side is an aim the policy has not learnt), mean
+    release speed. None where every target has one azimuth (the distance task)."""
+    phi = torch.remainder(rec.command[:, 1].double(), 2 * math.pi)
+    if not float(phi.max() - phi.min()) > 1e-6:
+        return ()
+    width = 2 * math.pi / DIRECTION_BINS
+    index = torch.clamp((phi / width).floor().long(), 0, DIRECTION_BINS - 1)
+    rows = _bin_rows(rec, index, DIRECTION_BINS)
+    return tuple(
+        {"phi_low_deg": math.degrees(k * width), "phi_high_deg": math.degrees((k + 1) * width), **row}
+        for k, row in enumerate(rows)
+    )
 
 
 def _stats(values: torch.Tensor) -> tuple[float, float, float]:
@@ -112,7 +139,11 @@ class EvalResult:
     by_distance: tuple[dict[str, float], ...] = ()
     """E by target distance: the range split into :data:`DISTANCE_BINS` equal bins (none for a
     single distance), each ``{r_low_m, r_high_m, episodes, mean_throw_error_m, mean_miss_long_m,
-    mean_release_speed_mps}`` (NaN where nothing was thrown)."""
+    mean_miss_left_m, mean_release_speed_mps}`` (NaN where nothing was thrown)."""
+    by_direction: tuple[dict[str, float], ...] = ()
+    """E by the target's azimuth φ in :data:`DIRECTION_BINS` bins (none where every target has
+    one azimuth), each ``{phi_low_deg, phi_high_deg, episodes, mean_throw_error_m,
+    mean_miss_long_m, mean_miss_left_m, mean_release_speed_mps}``."""
     actuator_model: str = ""
     """The actuator model simulated (the policy's own unless overridden, see
     :func:`throwlab.policies.on_actuator_model`)."""
@@ -468,6 +499,7 @@ def summarize_episodes(
         mean_release_command_s=release_cmd[0],
         median_release_command_s=release_cmd[2],
         by_distance=_by_distance(rec),
+        by_direction=_by_direction(rec),
         mean_miss_long_m=long[0],
         std_miss_long_m=long[1],
         mean_miss_left_m=left[0],
@@ -624,23 +656,33 @@ def summary_markdown(policy_name: str, results: dict[str, EvalResult], command: 
         "Sampled actions are drawn from the policy's Gaussian, as in training; the paper measured "
         "stability that way.",
     ]
-    if first.by_distance:
-        lines += [
-            "",
-            "By target distance (" + ", ".join(f"{c} actions" for c in cols) + "): E (m) / miss along the throw (m) / "
-            "release speed (m/s)",
-            "",
-            "| r (m) | episodes | " + " | ".join(cols) + " |",
-            "|---|---|" + "---|" * len(cols),
+    modes = ", ".join(f"{c} actions" for c in cols)
+
+    def binned(field: str, title: str, column: str, bin_label, keys: tuple[str, ...]) -> list[str]:
+        """One row per bin of ``EvalResult.<field>``, one cell (the ``keys`` joined by /) per mode."""
+        head = ["", title, "", f"| {column} | episodes | " + " | ".join(cols) + " |", "|---|---|" + "---|" * len(cols)]
+        return head + [
+            f"| {bin_label(b)} | {b['episodes']} | "
+            + " | ".join(" / ".join(m(getattr(results[c], field)[k][key]) for key in keys) for c in cols)
+            + " |"
+            for k, b in enumerate(getattr(first, field))
         ]
-        for k, b in enumerate(first.by_distance):
-            cells = [results[c].by_distance[k] for c in cols]
-            lines.append(
-                f"| {b['r_low_m']:g}–{b['r_high_m']:g} | {b['episodes']} | "
-                + " | ".join(
-                    f"{m(x['mean_throw_error_m'])} / {m(x['mean_miss_long_m'])} / {m(x['mean_release_speed_mps'])}"
-                    for x in cells
-                )
-                + " |"
-            )
+
+    if first.by_distance:
+        lines += binned(
+            "by_distance",
+            f"By target distance ({modes}): E (m) / miss along the throw (m) / release speed (m/s)",
+            "r (m)",
+            lambda b: f"{b['r_low_m']:g}–{b['r_high_m']:g}",
+            ("mean_throw_error_m", "mean_miss_long_m", "mean_release_speed_mps"),
+        )
+    if first.by_direction:
+        lines += binned(
+            "by_direction",
+            f"By target direction φ (counter-clockwise from straight ahead; {modes}): E (m) / miss along "
+            "the throw (m, + beyond) / miss across (m, + left)",
+            "φ (°)",
+            lambda b: f"{b['phi_low_deg']:g}–{b['phi_high_deg']:g}",
+            ("mean_throw_error_m", "mean_miss_long_m", "mean_miss_left_m"),
+        )
     return "\n".join(lines) + "\n"

@@ -67,3 +67,11 @@ def release_velocity_error(ball_pos: np.ndarray, ball_vel: np.ndarray, target: n
     """(..., 3) Δv = v_hit − v_ball (m/s): what the held ball's velocity lacks to hit ``target``
     from where it is (v_hit: :func:`hitting_velocity` nearest the ball's velocity); one frame."""
     return hitting_velocity(ball_pos, target, ball_vel) - np.asarray(ball_vel, dtype=np.float64)
+
+
+def to_target_frame(v_c: np.ndarray, phi_rad: float) -> np.ndarray:
+    """(..., 3) a command-frame vector in the throw's target frame, R_z(−φ) v: x along the
+    command's azimuth φ, y to its left, z up."""
+    v = np.asarray(v_c, dtype=np.float64)
+    c, s = math.cos(phi_rad), math.sin(phi_rad)
+    return np.stack((c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1], v[..., 2]), axis=-1)

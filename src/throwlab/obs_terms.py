@@ -62,6 +62,14 @@ OBSERVATION_TERMS: tuple[ObservationTermSpec, ...] = (
     ObservationTermSpec(
         "release_velocity_error", 3, "m/s", "switchable", switch="observe_release_guidance", critic_when_off=False
     ),
+    ObservationTermSpec(
+        "release_velocity_error_t",
+        3,
+        "m/s",
+        "switchable",
+        switch="observe_release_guidance_target_frame",
+        critic_when_off=False,
+    ),
     # Only a simulator knows these.
     ObservationTermSpec("base_height", 1, "m", "critic"),
     ObservationTermSpec("projected_gravity_b", 3, "1", "critic"),
@@ -79,6 +87,10 @@ TERMS: dict[str, ObservationTermSpec] = {t.name: t for t in OBSERVATION_TERMS}
 
 DEPLOYABLE_TERMS: tuple[str, ...] = tuple(t.name for t in OBSERVATION_TERMS if t.role != "critic")
 """Terms a policy may observe, so the deploy runtime must be able to build."""
+
+GUIDANCE_TERMS: tuple[str, ...] = ("release_velocity_error", "release_velocity_error_t")
+"""The ballistic guidance in its two frames (command, target): 3 entries each, built from the held
+ball's state."""
 
 SWITCHES: tuple[str, ...] = tuple(t.switch for t in OBSERVATION_TERMS if t.switch)
 """The env flags that switch terms into the policy group."""

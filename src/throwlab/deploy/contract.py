@@ -17,7 +17,7 @@ from typing import Any
 
 from throwlab.curriculum import Difficulty
 from throwlab.obs_layout import ObsTerm
-from throwlab.obs_terms import DEPLOYABLE_TERMS
+from throwlab.obs_terms import DEPLOYABLE_TERMS, GUIDANCE_TERMS
 
 FORMAT = "throwlab-deploy-1"
 METADATA_FILE = "metadata.json"
@@ -127,10 +127,8 @@ class PolicyContract:
             if t.start != stop or t.stop <= t.start:
                 raise ValueError(f"metadata observation term {t.name!r} is not contiguous ({t.start}:{t.stop})")
             stop = t.stop
-            if t.name == "release_velocity_error" and t.stop - t.start != 3:
-                raise ValueError(
-                    f"metadata observation term 'release_velocity_error' has {t.stop - t.start} entries, expected 3"
-                )
+            if t.name in GUIDANCE_TERMS and t.stop - t.start != 3:
+                raise ValueError(f"metadata observation term {t.name!r} has {t.stop - t.start} entries, expected 3")
             if t.name == "foot_pitch_w" and t.stop - t.start != len(self.foot_names):
                 raise ValueError(
                     f"metadata observation term 'foot_pitch_w' has {t.stop - t.start} entries, "

@@ -44,6 +44,7 @@ from throwlab import guidance
 from throwlab.deploy.contract import PolicyContract, load_contract
 from throwlab.deploy.robot import RobotInterface, RobotState, SteppedRobot, TickOutput
 from throwlab.deploy.safety import Fault, SafetyCfg, SafetyMonitor
+from throwlab.obs_terms import GUIDANCE_TERMS
 from throwlab.robots.specs import check_actuator_model
 
 log = logging.getLogger(__name__)
@@ -78,6 +79,12 @@ class TermReading:
 # The optional readings each observation term needs, one declaration per term (the required
 # fields, joint state and IMU, are the SafetyMonitor's). A reading without one holds the pose.
 TERM_READINGS: dict[str, tuple[TermReading, ...]] = {
+    term: tuple(
+        TermReading(term, name, f"the held ball's {what} in the throw's command frame", lambda c: 3, True)
+        for name, what in (("ball_pos_c_m", "position (m)"), ("ball_vel_c_mps", "velocity (m/s)"))
+    )
+    for term in GUIDANCE_TERMS
+} | {
     "foot_pitch_w": (
         TermReading(
             "foot_pitch_w",
@@ -85,12 +92,6 @@ TERM_READINGS: dict[str, tuple[TermReading, ...]] = {
             "the pitch (rad) of each foot in foot_names order",
             lambda c: len(c.foot_names),
         ),
-    ),
-    "release_velocity_error": tuple(
-        TermReading(
-            "release_velocity_error", name, f"the held ball's {what} in the throw's command frame", lambda c: 3, True
-        )
-        for name, what in (("ball_pos_c_m", "position (m)"), ("ball_vel_c_mps", "velocity (m/s)"))
     ),
 }
 
@@ -115,6 +116,13 @@ OBSERVATION_BUILDERS: dict[str, Callable[[ThrowController, RobotState], object]]
     "foot_pitch_w": lambda c, s: s.foot_pitch_w_rad,
     "release_velocity_error": lambda c, s: (
         np.zeros(3) if c.released else guidance.release_velocity_error(s.ball_pos_c_m, s.ball_vel_c_mps, c.target_c)
+    ),
+    "release_velocity_error_t": lambda c, s: (
+        np.zeros(3)
+        if c.released
+        else guidance.to_target_frame(
+            guidance.release_velocity_error(s.ball_pos_c_m, s.ball_vel_c_mps, c.target_c), c.phi_rad
+        )
     ),
 }
 
@@ -219,6 +227,7 @@ class ThrowController:
         if not (0.0 <= theta <= 1.0) or not (r > 0 and math.isfinite(r)) or not math.isfinite(phi):
             raise ValueError(f"target must have 0 <= theta_tilde <= 1, finite phi and r > 0; got {target}")
         self.command = command_obs(theta, phi, r)
+        self.phi_rad = phi
         self.target_c = guidance.target_point_c(theta, phi, r)
         self.tick_count = 0
         self.prev_action = np.zeros(self.contract.num_actions, dtype=np.float64)

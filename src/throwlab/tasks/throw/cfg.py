@@ -173,6 +173,10 @@ class ThrowEnvCfg:
     observe_release_guidance: bool = False
     """Policy observes the ballistic guidance Δv (m/s), the release-velocity error of the held ball
     in the command frame (beyond the paper: :func:`~throwlab.tasks.throw.observations.release_velocity_error_c`)."""
+    observe_release_guidance_target_frame: bool = False
+    """Policy observes the same Δv (m/s) in the throw's target frame: along the target's azimuth,
+    to its left, up (:func:`~throwlab.tasks.throw.observations.release_velocity_error_t`), so its
+    second entry is the sideways miss whatever the direction of the throw."""
 
     body_action_scale: float = 1.0
     """Initial factor in [0, 1] on body actions (the quadruped curriculum ramps it 0 → 1); arm-only

@@ -92,6 +92,25 @@ def release_velocity_error_c(
     return torch.where(released[:, None], 0.0, dv_c)
 
 
+def release_velocity_error_t(
+    ball_pos_w: torch.Tensor,
+    ball_vel_w: torch.Tensor,
+    target_w: torch.Tensor,
+    command_yaw_rad: torch.Tensor,
+    phi_rad: torch.Tensor,
+    released: torch.Tensor,
+) -> torch.Tensor:
+    """(N, 3) Δv_t = R_z(−(ψ₀ + φ)) (v_hit − v_ball) (m/s) in the throw's target frame: x along
+    the commanded azimuth φ (from the heading ψ₀ at the reset), y to its left, z up; 0 once the ball
+    has left the hand.
+
+    :func:`release_velocity_error_c` turned by −φ: the same guidance, with its entries along and
+    across the throw whatever its direction (a throw behind the robot needs no rotation by the
+    policy to read its sideways error).
+    """
+    return release_velocity_error_c(ball_pos_w, ball_vel_w, target_w, command_yaw_rad + phi_rad, released)
+
+
 def blend_with_noise(value: torch.Tensor, blend: float, generator: torch.Generator) -> torch.Tensor:
     """Replace each entry, with probability ``blend``, by the entry of a random env.
 
