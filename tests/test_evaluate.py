@@ -199,24 +199,38 @@ def test_summary_markdown_table_has_one_column_per_mode(quad):
     assert wide.by_direction == () and "By target direction" not in md  # the distance task: straight ahead
 
 
-def test_error_by_distance_bins_the_range_equally_and_closes_the_last_bin():
-    from throwlab.evaluate import EpisodeRecords, _by_distance
+def _records(command, *, throw_error_m, release_speed_mps, miss_m, target_r_range_m):
+    """Hand-made EpisodeRecords: every episode stable, the simulated E 0."""
+    from throwlab.evaluate import EpisodeRecords
 
-    n = 5
-    r = torch.tensor([1.0, 2.9, 3.0, 5.0, 5.0])
-    nan = math.nan
-    rec = EpisodeRecords(
-        command=torch.stack([torch.full((n,), 0.5), torch.zeros(n), r], dim=1),
-        throw_error_m=torch.tensor([0.1, 0.2, 0.4, nan, 1.0]),
-        release_speed_mps=torch.tensor([5.0, 6.0, 7.0, nan, 9.0]),
+    n = command.shape[0]
+    return EpisodeRecords(
+        command=command,
+        throw_error_m=torch.tensor(throw_error_m),
+        release_speed_mps=torch.tensor(release_speed_mps),
         stable=torch.ones(n, dtype=torch.bool),
         fell=torch.zeros(n, dtype=torch.bool),
-        target_r_range_m=(1.0, 5.0),
+        target_r_range_m=target_r_range_m,
         stability_wait_s=1.0,
         simulated_error_m=torch.zeros(n),
         flight_truncated=torch.zeros(n, dtype=torch.bool),
         failure=[""] * n,
-        miss_m=torch.tensor([[-0.1, 0, 0], [0.2, 0, 0], [0.0, 0, 0], [nan, nan, nan], [-1.0, 0, 0]]),
+        miss_m=torch.tensor(miss_m),
+    )
+
+
+def test_error_by_distance_bins_the_range_equally_and_closes_the_last_bin():
+    from throwlab.evaluate import _by_distance
+
+    n = 5
+    r = torch.tensor([1.0, 2.9, 3.0, 5.0, 5.0])
+    nan = math.nan
+    rec = _records(
+        torch.stack([torch.full((n,), 0.5), torch.zeros(n), r], dim=1),
+        throw_error_m=[0.1, 0.2, 0.4, nan, 1.0],
+        release_speed_mps=[5.0, 6.0, 7.0, nan, 9.0],
+        miss_m=[[-0.1, 0, 0], [0.2, 0, 0], [0.0, 0, 0], [nan, nan, nan], [-1.0, 0, 0]],
+        target_r_range_m=(1.0, 5.0),
     )
     bins = _by_distance(rec)
     assert [b["episodes"] for b in bins] == [1, 0, 2, 0, 2]
@@ -228,25 +242,19 @@ def test_error_by_distance_bins_the_range_equally_and_closes_the_last_bin():
 
 
 def test_error_by_direction_bins_the_azimuth_and_reports_the_side_bias():
-    from throwlab.evaluate import EpisodeRecords, _by_direction
+    from throwlab.evaluate import _by_direction
 
     # φ (rad): 0.1 and 0.7 in bin 0 (0–45°), 2π − 0.1 in the last bin (315–360°), 3.2 in 180–225°;
     # one throw never happened (NaN), its target still counted as an episode.
     phi = torch.tensor([0.1, 0.7, 2 * math.pi - 0.1, 3.2, 3.3])
     n = 5
     nan = math.nan
-    rec = EpisodeRecords(
-        command=torch.stack([torch.full((n,), 0.5), phi, torch.full((n,), 5.0)], dim=1),
-        throw_error_m=torch.tensor([0.2, 0.4, 0.3, 1.0, nan]),
-        release_speed_mps=torch.tensor([8.0, 8.0, 9.0, 7.0, nan]),
-        stable=torch.ones(n, dtype=torch.bool),
-        fell=torch.zeros(n, dtype=torch.bool),
+    rec = _records(
+        torch.stack([torch.full((n,), 0.5), phi, torch.full((n,), 5.0)], dim=1),
+        throw_error_m=[0.2, 0.4, 0.3, 1.0, nan],
+        release_speed_mps=[8.0, 8.0, 9.0, 7.0, nan],
+        miss_m=[[0.0, 0.1, 0], [0.2, 0.3, 0], [0.0, -0.3, 0], [-1.0, 0.0, 0], [nan, nan, nan]],
         target_r_range_m=(5.0, 5.0),
-        stability_wait_s=1.0,
-        simulated_error_m=torch.zeros(n),
-        flight_truncated=torch.zeros(n, dtype=torch.bool),
-        failure=[""] * n,
-        miss_m=torch.tensor([[0.0, 0.1, 0], [0.2, 0.3, 0], [0.0, -0.3, 0], [-1.0, 0.0, 0], [nan, nan, nan]]),
     )
     bins = _by_direction(rec)
     assert len(bins) == 8 and [b["episodes"] for b in bins] == [2, 0, 0, 0, 2, 0, 0, 1]
