@@ -15,7 +15,7 @@ class Reached(Exception):  # noqa: N818 (a signal, not an error)
 
 HEAVY = {
     "throwlab.train": ["train", "resume"],
-    "throwlab.evaluate": ["evaluate_policy", "angle_heatmap", "randomization_sweep"],
+    "throwlab.evaluate": ["evaluate_policy", "evaluate_episodes", "angle_heatmap", "randomization_sweep"],
     "throwlab.capacity": ["probe"],
     "throwlab.export": ["export_policy"],
     "throwlab.reproduce": ["reproduce", "write_status"],
