@@ -89,8 +89,8 @@ DEPLOYABLE_TERMS: tuple[str, ...] = tuple(t.name for t in OBSERVATION_TERMS if t
 """Terms a policy may observe, so the deploy runtime must be able to build."""
 
 GUIDANCE_TERMS: tuple[str, ...] = ("release_velocity_error", "release_velocity_error_t")
-"""The ballistic guidance in its two frames (command, target): 3 entries each, built from the held
-ball's state."""
+"""The ballistic guidance in its two frames (command, target): both built from the held ball's
+state, so the deploy runtime needs the same two readings for either."""
 
 SWITCHES: tuple[str, ...] = tuple(t.switch for t in OBSERVATION_TERMS if t.switch)
 """The env flags that switch terms into the policy group."""

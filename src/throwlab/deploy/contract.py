@@ -17,7 +17,7 @@ from typing import Any
 
 from throwlab.curriculum import Difficulty
 from throwlab.obs_layout import ObsTerm
-from throwlab.obs_terms import DEPLOYABLE_TERMS, GUIDANCE_TERMS
+from throwlab.obs_terms import DEPLOYABLE_TERMS, TERMS
 
 FORMAT = "throwlab-deploy-1"
 METADATA_FILE = "metadata.json"
@@ -120,6 +120,8 @@ class PolicyContract:
             raise ValueError("metadata hand_open_pos_rad must have one entry per hand joint")
         if not (self.control_dt_s > 0 and math.isfinite(self.control_dt_s)):
             raise ValueError(f"metadata control_dt_s must be > 0, got {self.control_dt_s}")
+        # Each term's size from the task's table (throwlab.obs_terms), robot-sized ones from the contract.
+        sizes = {"joints": n, "actions": self.num_actions, "feet": len(self.foot_names)}
         stop = 0
         for t in self.observation_terms:
             if t.name not in KNOWN_TERMS:
@@ -127,12 +129,12 @@ class PolicyContract:
             if t.start != stop or t.stop <= t.start:
                 raise ValueError(f"metadata observation term {t.name!r} is not contiguous ({t.start}:{t.stop})")
             stop = t.stop
-            if t.name in GUIDANCE_TERMS and t.stop - t.start != 3:
-                raise ValueError(f"metadata observation term {t.name!r} has {t.stop - t.start} entries, expected 3")
-            if t.name == "foot_pitch_w" and t.stop - t.start != len(self.foot_names):
+            dim = TERMS[t.name].dim
+            expected = sizes.get(dim, dim)
+            if t.stop - t.start != expected:
                 raise ValueError(
-                    f"metadata observation term 'foot_pitch_w' has {t.stop - t.start} entries, "
-                    f"expected {len(self.foot_names)} (foot_names)"
+                    f"metadata observation term {t.name!r} has {t.stop - t.start} entries, expected {expected}"
+                    + (f" ({dim})" if dim in sizes else "")
                 )
         if stop != self.observation_dim:
             raise ValueError(
