@@ -167,6 +167,43 @@ def test_action_std_schedule_caps_the_learned_std(tmp_path):
         tr.PPOCfg(final_noise_std=0.0)
 
 
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"gamma": 2.0}, r"gamma \(the discount\) must be in \(0, 1\], got 2.0"),
+        ({"gamma": 0.0}, "gamma"),
+        ({"lam": -0.1}, r"lam \(GAE λ\) must be in \[0, 1\]"),
+        ({"learning_rate": 0.0}, "learning_rate must be > 0"),
+        ({"clip_param": -0.2}, "clip_param must be > 0"),
+        ({"max_grad_norm": 0.0}, "max_grad_norm must be > 0"),
+        ({"entropy_coef": -0.01}, "entropy_coef must be >= 0"),
+        ({"hidden_dims": ()}, "hidden_dims must be one or more layer widths"),
+        ({"hidden_dims": (64, 0)}, "hidden_dims"),
+        ({"num_learning_epochs": 0}, "num_learning_epochs"),
+        ({"schedule": "cosine"}, "schedule must be 'adaptive' or 'fixed'"),
+        ({"desired_kl": -1.0}, "desired_kl must be > 0 with the adaptive schedule"),
+    ],
+)
+def test_ppo_config_rejects_values_rsl_rl_would_train_with_silently(change, message):
+    with pytest.raises(ValueError, match=message):
+        tr.PPOCfg(**change)
+
+
+def test_ppo_config_a_fixed_schedule_needs_no_kl_target():
+    assert tr.PPOCfg(schedule="fixed", desired_kl=0.0).to_rsl_rl(save_interval=1)["algorithm"]["schedule"] == "fixed"
+
+
+def test_a_training_config_file_with_a_bad_ppo_value_is_a_one_line_error(tmp_path, capsys):
+    data = presets.make_preset("humanoid-general-full").to_dict()
+    data["ppo"]["gamma"] = 2.0
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    assert main(["train", "--config", str(path), "--max-iterations", "1", "--run-dir", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == "throwlab: error: gamma (the discount) must be in (0, 1], got 2.0"
+    assert not (tmp_path / "run").exists()
+
+
 def test_presets_cover_the_paper_and_say_where_they_differ():
     names = presets.preset_names()
     assert len(names) == 8

@@ -53,6 +53,28 @@ class PPOCfg:
     def __post_init__(self) -> None:
         if not self.init_noise_std > 0 or (self.final_noise_std is not None and not self.final_noise_std > 0):
             raise ValueError("init_noise_std and final_noise_std must be > 0")
+        if not self.hidden_dims or any(int(d) < 1 for d in self.hidden_dims):
+            raise ValueError(f"hidden_dims must be one or more layer widths >= 1, got {list(self.hidden_dims)}")
+        if self.gru_hidden_dim < 1:
+            raise ValueError(f"gru_hidden_dim must be >= 1, got {self.gru_hidden_dim}")
+        if not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"gamma (the discount) must be in (0, 1], got {self.gamma}")
+        if not 0.0 <= self.lam <= 1.0:
+            raise ValueError(f"lam (GAE λ) must be in [0, 1], got {self.lam}")
+        for name in ("clip_param", "learning_rate", "max_grad_norm"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("entropy_coef", "value_loss_coef"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.num_steps_per_env < 1 or self.num_learning_epochs < 1 or self.num_mini_batches < 1:
+            raise ValueError("num_steps_per_env, num_learning_epochs and num_mini_batches must be >= 1")
+        if self.schedule not in ("adaptive", "fixed"):
+            raise ValueError(
+                f"schedule must be 'adaptive' or 'fixed' (rsl_rl's learning-rate schedules), got {self.schedule!r}"
+            )
+        if self.schedule == "adaptive" and not self.desired_kl > 0:
+            raise ValueError(f"desired_kl must be > 0 with the adaptive schedule, got {self.desired_kl}")
 
     def to_rsl_rl(self, *, save_interval: int) -> dict[str, Any]:
         """The train config dict of rsl_rl 5.x."""

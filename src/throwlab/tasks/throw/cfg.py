@@ -276,6 +276,7 @@ def unrecorded_actuator_model(robot: str) -> str:
         raise ValueError(
             f"this {robot} file (run config, policy or export) predates recorded actuator models: it was trained with throwlab's "
             "retired 10 / 12 rad/s Kinova arm, which no simulator here runs any more; retrain it "
-            "(the default arm is now 'paper', the paper's torque-limited arm)"
+            "(the default arm is now 'paper', the paper's torque-limited arm); a config written by hand: give its env "
+            'section an "actuator_model" ("paper")'
         )
     return model
