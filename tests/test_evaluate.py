@@ -56,7 +56,10 @@ def test_miss_components_are_the_predicted_error_split_along_and_across_the_thro
 
 def test_randomization_sweep_brackets_the_full_and_the_nominal_evaluation(quad):
     rows = dict(randomization_sweep(quad, num_episodes=6, seed=3))
-    terms = [f.name for f in dataclasses.fields(DomainRandomizationCfg) if f.name != "enabled"]
+    # Each term the policy's config randomises (its release-delay jitter is 0: skipped).
+    dr = quad.env_cfg.domain_randomization
+    terms = [f.name for f in dataclasses.fields(DomainRandomizationCfg) if f.name != "enabled" and getattr(dr, f.name)]
+    assert "release_delay_jitter_s" not in terms and "throwing_arm_init_rad" in terms
     assert list(rows) == ["all terms", *terms, "none"]
     full = evaluate_policy(quad, num_episodes=6, seed=3)
     nominal = evaluate_policy(quad, num_episodes=6, seed=3, domain_randomization=False)
@@ -173,6 +176,22 @@ def test_env_tracks_the_simulated_flight_in_predicted_mode_as_simulated_mode_sco
     assert errors["predicted"][1] == pytest.approx(errors["simulated"][0], abs=1e-6)
     assert errors["simulated"][1] == pytest.approx(errors["simulated"][0], abs=1e-6)
     assert abs(errors["predicted"][0] - errors["predicted"][1]) < 0.05
+
+
+def test_eval_with_another_release_delay_runs_the_hand_with_it(quad, tmp_path, capsys):
+    own = evaluate_episodes(quad, num_episodes=4, seed=3)
+    late = evaluate_episodes(quad, num_episodes=4, seed=3, release_delay_s=0.12)
+    assert own.release_delay_s == 0.1 and late.release_delay_s == 0.12
+    # The same targets and the same commands; the ball leaves one step later, so the throws differ.
+    assert torch.equal(own.command, late.command) and torch.equal(own.release_command_s, late.release_command_s)
+    assert not torch.equal(own.throw_error_m, late.throw_error_m)
+    out = tmp_path / "ev"
+    assert main(["eval", "--episodes", "4", "--actions", "mean", "--release-delay", "0.12", "--out", str(out)]) == 0
+    assert "hand opens 0.12 s after the command" in capsys.readouterr().out
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["mean"]["release_delay_s"] == 0.12 and "--release-delay 0.12" in data["command"]
+    assert main(["eval", "--episodes", "4", "--release-delay", "0.11"]) == 2
+    assert "multiple of the control step" in capsys.readouterr().err
 
 
 def test_cli_eval_writes_json_and_markdown(tmp_path, capsys):

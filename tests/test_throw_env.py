@@ -73,6 +73,37 @@ def test_release_commands_before_the_minimum_release_time_are_ignored():
         make_env(min_release_time_s=0.03)
 
 
+def test_release_delay_jitter_offsets_each_episodes_opening_by_whole_steps():
+    # Only the jitter on (±2 steps around 5): every other draw of the randomisation is zero.
+    zero = {f.name: 0.0 for f in dataclasses.fields(DomainRandomizationCfg) if f.name != "enabled"}
+    jitter = DomainRandomizationCfg(**{**zero, "release_delay_jitter_s": 0.04})
+    env = make_env(num_envs=64, domain_randomization=jitter, task="general", target_r_range_m=(1.0, 5.0))
+    fixed = make_env(
+        num_envs=64, domain_randomization=DomainRandomizationCfg(**zero), task="general", target_r_range_m=(1.0, 5.0)
+    )
+    delays = env.state.release_delay_steps
+    assert set(delays.tolist()) == {3, 4, 5, 6, 7}
+    assert fixed.state.release_delay_steps.tolist() == [5] * 64
+    # Drawn after everything else: the targets are those of the env without it.
+    assert torch.equal(env.state.command, fixed.state.command)
+    a = torch.zeros(64, env.num_actions)
+    for k in range(10):
+        a[:, -1] = 2.0 if k == 1 else 0.0
+        env.step(a)
+    st = env.state
+    assert st.release_cmd_step.tolist() == [1] * 64
+    assert torch.equal(st.release_step, 1 + delays)
+    # Off with the randomisation (evaluation of the nominal system).
+    nominal = make_env(domain_randomization=dataclasses.replace(jitter, enabled=False))
+    assert nominal.state.release_delay_steps.tolist() == [5] * 4
+
+
+@pytest.mark.parametrize(("jitter_s", "message"), [(0.03, "multiple of the control step"), (0.12, "must not exceed")])
+def test_release_delay_jitter_is_whole_steps_and_no_longer_than_the_delay(jitter_s, message):
+    with pytest.raises(ValueError, match=message):
+        make_env(domain_randomization=DomainRandomizationCfg(release_delay_jitter_s=jitter_s))
+
+
 def test_release_below_threshold_never_releases():
     env = make_env()
     a = torch.zeros(env.num_envs, env.num_actions)

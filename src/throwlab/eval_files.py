@@ -36,6 +36,9 @@ class EvalRunCfg(ActuatorOptions):
     record_episodes: bool = False
     """With --out: also write every episode's motion as episodes_MODE.npz (about 100 bytes per
     episode and control step), to replay in ``throwlab view --episodes``."""
+    release_delay: float | None = None
+    """Run the hand with this opening delay (s, a whole number of 20 ms control steps) instead of
+    the policy's own (0.1 s): how much the policy relies on its gripper's timing."""
     randomization_sweep: bool = False
     """Instead: where the error comes from — mean-action evaluations with all randomisation terms,
     each term alone and none (a Markdown table; randomization_sweep.md with --out)."""
@@ -43,6 +46,7 @@ class EvalRunCfg(ActuatorOptions):
     def command(self) -> str:
         """The ``throwlab eval`` command line that reproduces this evaluation."""
         parts = [f"throwlab eval --policy {self.policy} --episodes {self.episodes} --seed {self.seed}"]
+        parts += [f"--release-delay {self.release_delay:g}"] if self.release_delay is not None else []
         if self.randomization_sweep:
             parts += [f"--r-range {self.r_range[0]:g} {self.r_range[1]:g}"] if self.r_range else []
             return " ".join([*parts, "--randomization-sweep"])
@@ -75,7 +79,11 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
     if cfg.randomization_sweep:
         rows = []
         for label, result in evaluate.randomization_sweep(
-            policy, num_episodes=cfg.episodes, seed=cfg.seed, target_r_range_m=cfg.r_range
+            policy,
+            num_episodes=cfg.episodes,
+            seed=cfg.seed,
+            target_r_range_m=cfg.r_range,
+            release_delay_s=cfg.release_delay,
         ):
             log(f"{label}: {result.report()}")
             rows.append((label, result))
@@ -97,6 +105,7 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
             target_r_range_m=cfg.r_range,
             sample_actions=mode == "sampled",
             record_motion=cfg.record_episodes,
+            release_delay_s=cfg.release_delay,
         )
         results[mode] = evaluate.summarize_episodes(
             rec,

@@ -147,6 +147,9 @@ class EvalResult:
     actuator_model: str = ""
     """The actuator model simulated (the policy's own unless overridden, see
     :func:`throwlab.policies.on_actuator_model`)."""
+    release_delay_s: float = math.nan
+    """The hand's opening delay (s) simulated: the ball left the hand this long after the release
+    command (the policy's own unless overridden)."""
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -156,7 +159,8 @@ class EvalResult:
             f"{self.episodes} episodes (targets r in [{self.target_r_range_m[0]:g}, {self.target_r_range_m[1]:g}] m, "
             f"wait {self.stability_wait_s:g} s, DR {'on' if self.domain_randomization else 'off'}, "
             f"{'sampled' if self.sample_actions else 'mean'} actions, seed {self.seed}"
-            f"{f', actuators {self.actuator_model}' if self.actuator_model else ''}): "
+            f"{f', actuators {self.actuator_model}' if self.actuator_model else ''}"
+            f"{f', hand opens {self.release_delay_s:g} s after the command' if math.isfinite(self.release_delay_s) else ''}): "
             f"throw error {self.mean_throw_error_m:.3f} ± {self.std_throw_error_m:.3f} m "
             f"(median {self.median_throw_error_m:.3f}; simulated flight {self.mean_simulated_error_m:.3f}), "
             f"stable {100 * self.stability_rate:.1f} %, fell {100 * self.fall_rate:.1f} %, {self.throws} thrown, "
@@ -189,6 +193,8 @@ class EpisodeRecords:
     """(n,) when the release was commanded (s after the episode's start); NaN where never."""
     motion: EpisodeMotion | None = None
     """Every episode's motion, with ``record_motion``."""
+    release_delay_s: float = math.nan
+    """The hand's opening delay (s) the episodes ran with (the policy's own unless overridden)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -256,6 +262,7 @@ def evaluate_episodes(
     commands: torch.Tensor | None = None,
     payload_kg: float = 0.0,
     record_motion: bool = False,
+    release_delay_s: float | None = None,
 ) -> EpisodeRecords:
     """Run ``num_episodes`` envs for one episode each on targets the training never drew (own seed).
 
@@ -265,6 +272,8 @@ def evaluate_episodes(
     ``commands`` (num_episodes, 3) fixes every episode's target (θ̃, φ rad, r m) instead of drawing
     it; ``payload_kg`` adds a mass to the base (the humanoid's torso). ``record_motion`` keeps
     every episode's motion (:class:`EpisodeMotion`, ~100 bytes per episode and step) for replays.
+    ``release_delay_s`` runs the hand with another opening delay than the policy was trained with
+    (a whole number of control steps): how much the policy relies on its gripper's timing.
     """
     if commands is not None:
         num_episodes = int(commands.shape[0])
@@ -276,6 +285,7 @@ def evaluate_episodes(
         num_envs=num_episodes,
         seed=seed,
         domain_randomization=dataclasses.replace(base.domain_randomization, enabled=domain_randomization),
+        release_delay_s=base.release_delay_s if release_delay_s is None else release_delay_s,
     )
     env = ThrowEnv(cfg)
     knobs = policy.difficulty
@@ -364,6 +374,7 @@ def evaluate_episodes(
         miss_m=torch.where(torch.isnan(error)[:, None], math.nan, miss),
         release_command_s=release_cmd_s,
         motion=recorder.motion() if recorder is not None else None,
+        release_delay_s=cfg.release_delay_s,
     )
 
 
@@ -438,6 +449,7 @@ def evaluate_policy(
     sample_actions: bool = False,
     commands: torch.Tensor | None = None,
     payload_kg: float = 0.0,
+    release_delay_s: float | None = None,
 ) -> EvalResult:
     """Summary of :func:`evaluate_episodes`: a throw that never happens counts as unstable and has no error."""
     rec = evaluate_episodes(
@@ -450,6 +462,7 @@ def evaluate_policy(
         sample_actions=sample_actions,
         commands=commands,
         payload_kg=payload_kg,
+        release_delay_s=release_delay_s,
     )
     return summarize_episodes(
         rec,
@@ -505,6 +518,7 @@ def summarize_episodes(
         mean_miss_left_m=left[0],
         std_miss_left_m=left[1],
         actuator_model=actuator_model,
+        release_delay_s=rec.release_delay_s,
     )
 
 
@@ -542,12 +556,18 @@ def angle_heatmap(
 
 
 def randomization_sweep(
-    policy: Policy, *, num_episodes: int = 300, seed: int = 10_000, target_r_range_m: tuple[float, float] | None = None
+    policy: Policy,
+    *,
+    num_episodes: int = 300,
+    seed: int = 10_000,
+    target_r_range_m: tuple[float, float] | None = None,
+    release_delay_s: float | None = None,
 ) -> list[tuple[str, EvalResult]]:
     """Where a policy's error comes from: mean-action evaluations with every randomisation term of
-    the policy's config on, then each term alone, then none (the same target seed every time)."""
+    the policy's config on, then each term alone (the terms the config leaves at 0 skipped), then
+    none (the same target seed every time)."""
     dr = policy.env_cfg.domain_randomization
-    terms = [f.name for f in dataclasses.fields(dr) if f.name != "enabled"]
+    terms = [f.name for f in dataclasses.fields(dr) if f.name != "enabled" and getattr(dr, f.name) != 0]
     cases = [("all terms", {})] + [(name, {o: 0.0 for o in terms if o != name}) for name in terms]
     cases.append(("none", {o: 0.0 for o in terms}))
     out = []
@@ -558,6 +578,7 @@ def randomization_sweep(
             num_episodes=num_episodes,
             seed=seed,
             target_r_range_m=target_r_range_m,
+            release_delay_s=release_delay_s,
         )
         out.append((label, r))
     return out

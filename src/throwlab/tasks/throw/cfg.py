@@ -70,6 +70,11 @@ class DomainRandomizationCfg:
     """Observation noise on joint velocities, U(±·) (rad/s)."""
     base_mass_kg: float = 0.5
     """Base mass offset per env, drawn once when the env is built, U(±·) (kg)."""
+    release_delay_jitter_s: float = 0.0
+    """Offset of the hand's opening delay (``ThrowEnvCfg.release_delay_s``) per episode (s): a whole
+    number of control steps drawn uniformly from [−·, +·], so a policy cannot rely on one exact
+    opening time (beyond the paper, whose Table II has none: 0). A whole number of control steps,
+    at most ``release_delay_s``."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -222,6 +227,12 @@ class ThrowEnvCfg:
         ):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        jitter = self.domain_randomization.release_delay_jitter_s
+        if jitter > self.release_delay_s + 1e-9:
+            raise ValueError(
+                f"domain randomisation release_delay_jitter_s ({jitter:g} s) must not exceed release_delay_s "
+                f"({self.release_delay_s:g} s): the ball cannot leave the hand before the command"
+            )
         check_unit_interval("body_action_scale", self.body_action_scale)
         check_unit_interval("privileged_noise_blend", self.privileged_noise_blend)
         check_wait(self.stability_wait_s)

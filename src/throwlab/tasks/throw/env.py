@@ -6,8 +6,9 @@ One 50 Hz step:
    curriculum's body-action scale), clipped to the joint ranges; the last action is the release,
    commanded when it exceeds 1 (from ``min_release_time_s`` after the start, default at once). 250 ms after the ball left the hand every action is zeroed, so
    the targets return to home. The hand's fingers open when the release is commanded.
-2. The ball leaves the hand exactly ``release_delay_s`` (100 ms) after the command: the hold
-   constraint is switched off before the physics steps of the control step that begins then.
+2. The ball leaves the hand exactly ``release_delay_s`` (100 ms) after the command, offset per
+   episode by whole control steps when the randomisation's ``release_delay_jitter_s`` is on: the
+   hold constraint is switched off before the physics steps of the control step that begins then.
 3. Physics: ``decimation`` steps with the DC motors in the loop (the simulator).
 4. Throw score: once the ball is 25 cm from the hand (or reaches the ground first), E is
    predicted with :func:`throwlab.ballistics.min_distance` and r_throw = 1 − min(E/r, 1) is paid
@@ -88,6 +89,12 @@ class ThrowEnv(VecEnv):
         self.decimation = _steps(cfg.control_dt_s, self.sim.physics_dt_s, "control_dt_s", exact=True)
         self.max_episode_length = _steps(cfg.episode_length_s, cfg.control_dt_s, "episode_length_s", exact=False)
         self.release_delay_steps = _steps(cfg.release_delay_s, cfg.control_dt_s, "release_delay_s", exact=True)
+        dr = cfg.domain_randomization
+        self.release_delay_jitter_steps = (
+            _steps(dr.release_delay_jitter_s, cfg.control_dt_s, "release_delay_jitter_s", exact=True)
+            if dr.enabled
+            else 0
+        )
         self.min_release_steps = _steps(cfg.min_release_time_s, cfg.control_dt_s, "min_release_time_s", exact=True)
         self.zero_actions_after_steps = _steps(cfg.zero_actions_after_s, cfg.control_dt_s, "", exact=False)
 
@@ -131,7 +138,6 @@ class ThrowEnv(VecEnv):
         self.divergences_total = 0
         self.state = ThrowState.zeros(self.num_envs, self.num_actions, self.device)
         num_joints = len(joints)
-        dr = cfg.domain_randomization
         # Both groups' layouts from the term table (throwlab.obs_terms): sizes from this robot,
         # the policy group's noise from the randomisation config.
         sizes = {"joints": num_joints, "actions": self.num_actions, "feet": len(spec.foot_geoms)}
@@ -210,8 +216,8 @@ class ThrowEnv(VecEnv):
         )
         st.release_cmd_step[:] = torch.where(commanded, st.step, st.release_cmd_step)
 
-        # 2. The ball leaves the hand release_delay_s after the command.
-        due = (st.release_cmd_step >= 0) & ~st.released & (st.step - st.release_cmd_step >= self.release_delay_steps)
+        # 2. The ball leaves the hand this episode's opening delay after the command.
+        due = (st.release_cmd_step >= 0) & ~st.released & (st.step - st.release_cmd_step >= st.release_delay_steps)
         if bool(due.any()):
             sim.release_ball(due.nonzero().squeeze(1))
             st.released |= due
@@ -451,6 +457,11 @@ class ThrowEnv(VecEnv):
         )
         st.target_pos_w[env_ids] = target
         st.command_yaw_rad[env_ids] = heading_rad(s.base_quat_w[env_ids].to(torch.float32))
+        delay = torch.full((n,), self.release_delay_steps, dtype=torch.long)
+        if self.release_delay_jitter_steps:
+            # Drawn last, and only when on, so that every other draw is the same with and without it.
+            delay += randomization.release_delay_offsets(n, self.release_delay_jitter_steps, g)
+        st.release_delay_steps[env_ids] = delay.to(self.device)
 
     def _compute_observations(self) -> TensorDict:
         """Both groups from one concatenation: the policy group is the critic's first terms plus noise."""

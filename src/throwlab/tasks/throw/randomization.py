@@ -25,6 +25,12 @@ def joint_init_offsets(
     return uniform((num, throwing_arm_mask.numel()), half, generator, torch.float64)
 
 
+def release_delay_offsets(num: int, max_steps: int, generator: torch.Generator) -> torch.Tensor:
+    """(num,) long: offsets of the hand's opening delay in control steps, uniform over the integers
+    in [−max_steps, max_steps]."""
+    return torch.randint(-max_steps, max_steps + 1, (num,), generator=generator)
+
+
 def base_masses(num: int, nominal_kg: float, half_width_kg: float, generator: torch.Generator) -> torch.Tensor:
     """(num,) base masses (kg): nominal + U(±half_width)."""
     return nominal_kg + uniform((num,), half_width_kg, generator, torch.float64)

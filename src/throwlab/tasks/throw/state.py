@@ -37,6 +37,9 @@ class ThrowState:
     """(N,) bool: the ball has left the hand."""
     release_step: torch.Tensor
     """(N,) long: step at which the ball left the hand, −1 before."""
+    release_delay_steps: torch.Tensor
+    """(N,) long: control steps from the release command to the ball leaving the hand, this
+    episode's (``release_delay_s``, offset by the randomisation's ``release_delay_jitter_s``)."""
     release_speed_mps: torch.Tensor
     """(N,) ball speed (m/s) when it left the hand."""
     in_flight: torch.Tensor
@@ -77,6 +80,7 @@ class ThrowState:
             release_cmd_step=i() - 1,
             released=b(),
             release_step=i() - 1,
+            release_delay_steps=i(),
             release_speed_mps=f(),
             in_flight=b(),
             throw_scored=b(),
