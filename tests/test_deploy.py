@@ -205,6 +205,22 @@ def test_runtime_ignores_release_commands_before_the_minimum_release_time(quad_e
         dataclasses.replace(contract, min_release_time_s=-0.1)
 
 
+@pytest.mark.parametrize(("delay_s", "leaves_at_step"), [(None, 7), (0.14, 9), (0.06, 5)])
+def test_simulated_robot_hand_opens_after_the_contracts_delay_or_the_one_given(quad_export, delay_s, leaves_at_step):
+    out, _ = quad_export
+    robot = MujocoRobot.from_contract(load_contract(out), release_delay_s=delay_s)
+    released = []
+    for k in range(12):
+        if k == 2:
+            robot.command_release()
+        robot.advance(0.02)
+        released.append(robot.released)
+    # Commanded at the start of step 2 (t = 0.04 s): the ball leaves in the step that begins then + delay.
+    assert released.index(True) == leaves_at_step
+    with pytest.raises(ValueError, match="release delay must be >= 0"):
+        MujocoRobot.from_contract(load_contract(out), release_delay_s=-0.02)
+
+
 def _export_untrained(cfg: ThrowEnvCfg, out, *, torch_seed: int):
     """An untrained small actor for ``cfg``'s observations, exported to ``out``: (env, contract)."""
     env = ThrowEnv(cfg)

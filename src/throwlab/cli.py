@@ -368,6 +368,9 @@ class Sim2Sim(ActuatorOptions):
     episodes: int = 50
     seed: int = 10_000
     """Seed of the held-out targets (the same for both)."""
+    release_delay: float | None = None
+    """Both simulated hands open this long (s, whole 20 ms steps) after the release command instead
+    of the policy's delay; the deploy runtime still assumes the policy's, as with a real gripper."""
 
     def run(self) -> None:
         from throwlab.sim2sim.throws import sim_to_sim
@@ -381,6 +384,7 @@ class Sim2Sim(ActuatorOptions):
             seed=self.seed,
             actuator_model=self.actuator_model,
             allow_actuator_mismatch=self.allow_actuator_mismatch,
+            release_delay_s=self.release_delay,
         )
         print(result.report())
 

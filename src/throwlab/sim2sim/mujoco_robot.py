@@ -44,14 +44,24 @@ class MujocoRobot:
 
     @classmethod
     def from_contract(
-        cls, contract, *, actuator_model: str | None = None, allow_actuator_mismatch: bool = False
+        cls,
+        contract,
+        *,
+        actuator_model: str | None = None,
+        allow_actuator_mismatch: bool = False,
+        release_delay_s: float | None = None,
     ) -> MujocoRobot:
-        """The contract's robot with its actuator model, or ``actuator_model`` (a mismatch needs the flag)."""
+        """The contract's robot with its actuator model, or ``actuator_model`` (a mismatch needs the
+        flag); its hand opens the contract's delay after the command, or ``release_delay_s`` (a
+        gripper slower or faster than the policy assumes)."""
         simulated = actuator_model or contract.actuator_model
         check_actuator_model(
             contract.actuator_model, simulated, what="the exported policy", allow_mismatch=allow_actuator_mismatch
         )
-        robot = cls(contract.robot, actuator_model=simulated, release_delay_s=contract.release_delay_s)
+        delay = contract.release_delay_s if release_delay_s is None else release_delay_s
+        if not delay >= 0:
+            raise ValueError(f"the hand's release delay must be >= 0 s, got {delay}")
+        robot = cls(contract.robot, actuator_model=simulated, release_delay_s=delay)
         if tuple(robot.joint_names) != tuple(contract.joint_names):
             raise ValueError("the policy's joint order does not match this robot's")
         return robot

@@ -238,10 +238,14 @@ def sim_to_sim(
     safety: SafetyCfg | None = None,
     actuator_model: str | None = None,
     allow_actuator_mismatch: bool = False,
+    release_delay_s: float | None = None,
 ) -> SimToSimResult:
     """``throwlab eval`` (domain randomisation off) vs the exported policy on MujocoRobot, same targets.
 
     Both run on the policy's actuator model, or on ``actuator_model`` (a mismatch needs the flag).
+    ``release_delay_s``: both hands open this long after the command instead of the contract's
+    delay (a whole number of control steps), while the runtime still assumes the contract's, as it
+    would with a real gripper of another timing.
     """
     from throwlab.evaluate import evaluate_episodes
     from throwlab.export import export_policy, policy_fingerprint
@@ -257,10 +261,15 @@ def sim_to_sim(
             f"{export_dir} holds an export of another policy (preset {contract.preset!r}); export this one"
         )
     robot = MujocoRobot.from_contract(
-        contract, actuator_model=actuator_model, allow_actuator_mismatch=allow_actuator_mismatch
+        contract,
+        actuator_model=actuator_model,
+        allow_actuator_mismatch=allow_actuator_mismatch,
+        release_delay_s=release_delay_s,
     )
     simulated = on_actuator_model(policy, actuator_model, allow_mismatch=allow_actuator_mismatch)
-    rec = evaluate_episodes(simulated, num_episodes=num_episodes, seed=seed, domain_randomization=False)
+    rec = evaluate_episodes(
+        simulated, num_episodes=num_episodes, seed=seed, domain_randomization=False, release_delay_s=release_delay_s
+    )
     controller = load_exported(export_dir, safety=safety, seed=seed)
     throws = [
         run_throw(
