@@ -185,6 +185,12 @@ def test_eval_with_another_release_delay_runs_the_hand_with_it(quad, tmp_path, c
     # The same targets and the same commands; the ball leaves one step later, so the throws differ.
     assert torch.equal(own.command, late.command) and torch.equal(own.release_command_s, late.release_command_s)
     assert not torch.equal(own.throw_error_m, late.throw_error_m)
+    # Exactly that delay: a policy trained with the delay's jitter is evaluated without it.
+    dr = dataclasses.replace(quad.env_cfg.domain_randomization, release_delay_jitter_s=0.04)
+    jittered = dataclasses.replace(quad, env_cfg=dataclasses.replace(quad.env_cfg, domain_randomization=dr))
+    assert torch.equal(
+        evaluate_episodes(jittered, num_episodes=4, seed=3, release_delay_s=0.12).throw_error_m, late.throw_error_m
+    )
     out = tmp_path / "ev"
     assert main(["eval", "--episodes", "4", "--actions", "mean", "--release-delay", "0.12", "--out", str(out)]) == 0
     assert "hand opens 0.12 s after the command" in capsys.readouterr().out

@@ -37,8 +37,8 @@ class EvalRunCfg(ActuatorOptions):
     """With --out: also write every episode's motion as episodes_MODE.npz (about 100 bytes per
     episode and control step), to replay in ``throwlab view --episodes``."""
     release_delay: float | None = None
-    """Run the hand with this opening delay (s, a whole number of 20 ms control steps) instead of
-    the policy's own (0.1 s): how much the policy relies on its gripper's timing."""
+    """Run the hand with exactly this opening delay (s, a whole number of 20 ms control steps; no
+    jitter) instead of the policy's own (0.1 s): how much the policy relies on its gripper's timing."""
     randomization_sweep: bool = False
     """Instead: where the error comes from — mean-action evaluations with all randomisation terms,
     each term alone and none (a Markdown table; randomization_sweep.md with --out)."""

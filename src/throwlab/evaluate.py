@@ -272,19 +272,23 @@ def evaluate_episodes(
     ``commands`` (num_episodes, 3) fixes every episode's target (θ̃, φ rad, r m) instead of drawing
     it; ``payload_kg`` adds a mass to the base (the humanoid's torso). ``record_motion`` keeps
     every episode's motion (:class:`EpisodeMotion`, ~100 bytes per episode and step) for replays.
-    ``release_delay_s`` runs the hand with another opening delay than the policy was trained with
-    (a whole number of control steps): how much the policy relies on its gripper's timing.
+    ``release_delay_s`` runs the hand with exactly this opening delay (a whole number of control
+    steps; the randomisation's jitter of it off) instead of the policy's: how much the policy
+    relies on its gripper's timing.
     """
     if commands is not None:
         num_episodes = int(commands.shape[0])
     if num_episodes < 1:
         raise ValueError("num_episodes must be >= 1")
     base = policy.env_cfg
+    dr = dataclasses.replace(base.domain_randomization, enabled=domain_randomization)
+    if release_delay_s is not None:
+        dr = dataclasses.replace(dr, release_delay_jitter_s=0.0)
     cfg: ThrowEnvCfg = dataclasses.replace(
         base,
         num_envs=num_episodes,
         seed=seed,
-        domain_randomization=dataclasses.replace(base.domain_randomization, enabled=domain_randomization),
+        domain_randomization=dr,
         release_delay_s=base.release_delay_s if release_delay_s is None else release_delay_s,
     )
     env = ThrowEnv(cfg)
