@@ -272,7 +272,7 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
     # Every override lands in the config, each where it belongs.
     opts = TrainOptions(
         preset="quadruped_arm-general-arm", num_envs=64, max_iterations=30, seed=5, gru=True, eval_every=10,
-        stop_at_error=0.4, actuator_model="gen3-rated", efficiency_changes=False,
+        stop_at_error=0.4, actuator_model="gen3-rated", efficiency_changes=False, release_delay_jitter=0.04,
     )  # fmt: skip
     cfg = presets.resolve_train_cfg(opts)
     assert (cfg.preset, cfg.env.num_envs, cfg.max_iterations, cfg.env.seed, cfg.ppo.gru) == (
@@ -283,6 +283,11 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
         True,
     )
     assert (cfg.eval_every, cfg.stop.throw_error_m, cfg.env.actuator_model) == (10, 0.4, "gen3-rated")
+    assert cfg.env.domain_randomization.release_delay_jitter_s == 0.04
+    # A jitter the hand cannot run is refused while the config is built, before a run directory exists.
+    for jitter, message in ((0.03, "multiple of the control step"), (0.12, "must not exceed release_delay_s")):
+        with pytest.raises(ValueError, match=message):
+            presets.resolve_train_cfg(TrainOptions(release_delay_jitter=jitter))
     assert not cfg.env.observe_release_guidance and cfg.ppo.gamma == 0.99
     assert presets.resolve_train_cfg(TrainOptions(quick=True)).max_iterations == 60
     # A config file: its own settings; only --max-iterations (and the explicit overrides) change it.
@@ -293,8 +298,9 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
         cfg, max_iterations=12, env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards)
     )
     # ... --seed and --num-envs replace its own; the preset-building options are refused.
-    seeded = presets.resolve_train_cfg(TrainOptions(config=str(path), seed=7, num_envs=32))
+    seeded = presets.resolve_train_cfg(TrainOptions(config=str(path), seed=7, num_envs=32, release_delay_jitter=0.0))
     assert (seeded.env.seed, seeded.env.num_envs, seeded.max_iterations) == (7, 32, 30)
+    assert seeded.env.domain_randomization.release_delay_jitter_s == 0.0
     # A fade the presets placed over the final 100 iterations moves with --max-iterations (900 → 500:
     # from iteration 800 to 400); one the config placed elsewhere stays.
     long = presets.make_preset("quadruped_arm-distance-full", distance_m=25.0, max_iterations=900)

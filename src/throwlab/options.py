@@ -49,6 +49,10 @@ class TrainOptions:
     actuator_model: str | None = None
     """The robot's actuator model: paper (default: the paper's Isaac Lab setup) or, for quadruped_arm,
     gen3-rated (the real Kinova Gen3's rated joint speeds). Recorded in the run and its policy."""
+    release_delay_jitter: float | None = None
+    """Train for a gripper whose opening time is not exact: the hand opens the policy's delay (0.1 s)
+    ± up to this (s, whole 20 ms steps) after the command, drawn per episode (default: off; with
+    --config, the config's own). docs/evaluation.md, "The hand's opening time"."""
     efficiency_changes: bool = True
     """CPU presets: the general task's ballistic guidance and no privileged observation, the humanoid's
     stability weight 0.5, the quadruped's γ 0.998 and 0.3 s before a release (both tasks; its distance

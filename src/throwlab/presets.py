@@ -304,6 +304,9 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
         cfg = replace(cfg, stop=replace(cfg.stop, throw_error_m=opts.stop_at_error))
     if opts.actuator_model is not None:
         cfg = replace(cfg, env=replace(cfg.env, actuator_model=opts.actuator_model))
+    if opts.release_delay_jitter is not None:
+        dr = replace(cfg.env.domain_randomization, release_delay_jitter_s=opts.release_delay_jitter)
+        cfg = replace(cfg, env=replace(cfg.env, domain_randomization=dr))
     if opts.sim is not None or opts.device is not None:
         backend = cfg.env.sim_backend if opts.sim is None else SIM_BACKENDS[opts.sim]
         cfg = replace(cfg, env=replace(cfg.env, sim_backend=backend, sim_device=opts.device))
