@@ -322,6 +322,55 @@ def test_runtime_builds_the_ballistic_guidance_like_the_env(tmp_path, switch, na
     assert "ball_vel_c_mps" in controller.faults[-1].message
 
 
+def test_a_policy_that_observes_its_grippers_delay_is_told_the_one_measured(tmp_path, quad_export):
+    """A policy trained over opening delays 0.08-0.12 s that observes its episode's: the export
+    records the range; the runtime observes the delay it is given (default the contract's 0.1 s),
+    counts the ball released that long after the command, and refuses a delay outside the range or
+    between control periods with one line. A policy that does not observe it takes any delay, and
+    an export written before the range was recorded loads with none."""
+    cfg = ThrowEnvCfg(
+        num_envs=1,
+        seed=8,
+        domain_randomization=DomainRandomizationCfg(release_delay_jitter_s=0.02),
+        observe_release_delay=True,
+    )
+    _, contract = _export_untrained(cfg, tmp_path / "observes", torch_seed=3)
+    assert contract.release_delay_jitter_s == pytest.approx(0.02)
+    assert contract.release_delay_range_s == pytest.approx((0.08, 0.12))
+    term = contract.term("release_delay")
+    actions = np.zeros((25, contract.num_actions))
+    actions[:, -1] = -1.0
+    actions[16, -1] = 2.0
+    robot = MujocoRobot.from_contract(contract)
+    for delay_s, ticks in ((None, 5), (0.12, 6), (0.08, 4)):
+        controller = ThrowController(contract, _Scripted(actions), release_delay_s=delay_s)
+        controller.reset((0.5, 0.0, 4.0))
+        for _ in range(25):
+            controller.tick(robot.read_state())
+            robot.advance(contract.control_dt_s)
+        assert controller.last_obs[term.start] == pytest.approx(0.1 if delay_s is None else delay_s)
+        assert controller.release_cmd_tick == 16 and controller.release_tick == 16 + ticks
+    for delay_s, match in (
+        (0.14, "trained for opening delays of 0.08-0.12 s"),
+        (0.09, "whole number of control periods"),
+        (float("nan"), "finite delay"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            ThrowController(contract, _Scripted(actions), release_delay_s=delay_s)
+    # The shipped 4 m policy does not observe it: any delay (it throws for its own 0.1 s).
+    other = load_contract(quad_export[0])
+    assert other.release_delay_range_s == (0.1, 0.1)
+    assert ThrowController(other, _Scripted(actions), release_delay_s=0.14).delay_ticks == 7
+    data = json.loads((quad_export[0] / "metadata.json").read_text())
+    del data["release_delay_jitter_s"]
+    (tmp_path / "metadata.json").write_text(json.dumps(data))
+    assert load_contract(tmp_path).release_delay_jitter_s == 0.0
+    data["release_delay_jitter_s"] = 0.2
+    (tmp_path / "metadata.json").write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="release_delay_jitter_s must be <= 0.1"):
+        load_contract(tmp_path)
+
+
 def test_each_terms_readings_are_declared_once_and_checked_until_release():
     from throwlab.deploy.contract import KNOWN_TERMS
     from throwlab.deploy.runtime import OBSERVATION_BUILDERS, TERM_READINGS

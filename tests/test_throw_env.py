@@ -98,6 +98,31 @@ def test_release_delay_jitter_offsets_each_episodes_opening_by_whole_steps():
     assert nominal.state.release_delay_steps.tolist() == [5] * 4
 
 
+def test_a_policy_that_observes_the_release_delay_sees_its_episodes_own():
+    """With the jitter on, the policy's release_delay column is each episode's delay in s (the
+    delay steps times 0.02 s: 0.06 ... 0.14), the same after a reset; the critic sees it too; without
+    the switch neither group has it (the layouts stay as they were)."""
+    zero = {f.name: 0.0 for f in dataclasses.fields(DomainRandomizationCfg) if f.name != "enabled"}
+    jitter = DomainRandomizationCfg(**{**zero, "release_delay_jitter_s": 0.04})
+    env = make_env(num_envs=64, domain_randomization=jitter, observe_release_delay=True)
+    pol, critic = env.layouts["policy"], env.layouts["critic"]
+    assert pol.term("release_delay").stop - pol.term("release_delay").start == 1
+    col = pol.term("release_delay").start
+    obs = env.get_observations()
+    expected = env.state.release_delay_steps.to(torch.float32) * 0.02
+    assert set(torch.round(expected * 100).int().tolist()) == {6, 8, 10, 12, 14}
+    torch.testing.assert_close(obs["policy"][:, col], expected)
+    torch.testing.assert_close(obs["critic"][:, critic.term("release_delay").start], expected)
+    env.reset()
+    torch.testing.assert_close(
+        env.get_observations()["policy"][:, col], env.state.release_delay_steps.to(torch.float32) * 0.02
+    )
+    without = make_env(num_envs=4, domain_randomization=jitter)
+    for layout in without.layouts.values():
+        assert "release_delay" not in [t.name for t in layout.terms]
+    assert without.layouts["policy"].dim == pol.dim - 1
+
+
 @pytest.mark.parametrize(("jitter_s", "message"), [(0.03, "multiple of the control step"), (0.12, "must not exceed")])
 def test_release_delay_jitter_is_whole_steps_and_no_longer_than_the_delay(jitter_s, message):
     with pytest.raises(ValueError, match=message):

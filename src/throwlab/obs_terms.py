@@ -70,6 +70,9 @@ OBSERVATION_TERMS: tuple[ObservationTermSpec, ...] = (
         switch="observe_release_guidance_target_frame",
         critic_when_off=False,
     ),
+    # The gripper's opening delay, measured once on the robot (the critic sees it only where the
+    # policy does, so that layouts without it stay as they were).
+    ObservationTermSpec("release_delay", 1, "s", "switchable", switch="observe_release_delay", critic_when_off=False),
     # Only a simulator knows these.
     ObservationTermSpec("base_height", 1, "m", "critic"),
     ObservationTermSpec("projected_gravity_b", 3, "1", "critic"),

@@ -53,6 +53,9 @@ class TrainOptions:
     """Train for a gripper whose opening time is not exact: the hand opens the policy's delay (0.1 s)
     ± up to this (s, whole 20 ms steps) after the command, drawn per episode (default: off; with
     --config, the config's own). docs/evaluation.md, "The hand's opening time"."""
+    observe_release_delay: bool = False
+    """The policy observes its episode's opening delay: with --release-delay-jitter, a policy for any
+    gripper in that range, told its own at deployment (with --config: on, or the config's own)."""
     efficiency_changes: bool = True
     """CPU presets: the general task's ballistic guidance and no privileged observation, the humanoid's
     stability weight 0.5, the quadruped's γ 0.998 and 0.3 s before a release (both tasks; its distance

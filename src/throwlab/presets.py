@@ -307,6 +307,8 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
     if opts.release_delay_jitter is not None:
         dr = replace(cfg.env.domain_randomization, release_delay_jitter_s=opts.release_delay_jitter)
         cfg = replace(cfg, env=replace(cfg.env, domain_randomization=dr))
+    if opts.observe_release_delay:
+        cfg = replace(cfg, env=replace(cfg.env, observe_release_delay=True))
     if opts.sim is not None or opts.device is not None:
         backend = cfg.env.sim_backend if opts.sim is None else SIM_BACKENDS[opts.sim]
         cfg = replace(cfg, env=replace(cfg.env, sim_backend=backend, sim_device=opts.device))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 import numbers
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -100,6 +100,10 @@ class PolicyContract:
     min_release_time_s: float = 0.0
     """A release command counts only from this long after the throw's start (earlier ones are
     ignored, as in training; 0 in exports that predate it)."""
+    release_delay_jitter_s: float = 0.0
+    """The policy was trained over opening delays ``release_delay_s`` ± this (whole control steps;
+    0 in exports that predate it). A policy that observes ``release_delay`` can be told any delay in
+    that range (:class:`throwlab.deploy.runtime.ThrowController`'s ``release_delay_s``)."""
 
     def __post_init__(self) -> None:
         if self.format != FORMAT:
@@ -169,6 +173,7 @@ class PolicyContract:
         _numbers("release_threshold", [self.release_threshold])
         _numbers("release_delay_s", [self.release_delay_s], low=0.0)
         _numbers("min_release_time_s", [self.min_release_time_s], low=0.0)
+        _numbers("release_delay_jitter_s", [self.release_delay_jitter_s], low=0.0, high=self.release_delay_s)
         _numbers("zero_actions_after_s", [self.zero_actions_after_s], low=0.0)
         _numbers("privileged_noise_blend", [self.privileged_noise_blend], low=0.0, high=1.0)
         _numbers("displacement_samples_m", self.displacement_samples_m, low=0.0)
@@ -199,6 +204,11 @@ class PolicyContract:
                 return t
         raise KeyError(name)
 
+    @property
+    def release_delay_range_s(self) -> tuple[float, float]:
+        """(shortest, longest) opening delay (s) the policy was trained with."""
+        return self.release_delay_s - self.release_delay_jitter_s, self.release_delay_s + self.release_delay_jitter_s
+
     def steps(self, duration_s: float) -> int:
         """A duration in whole control steps (rounded up)."""
         return int(math.ceil(duration_s / self.control_dt_s - 1e-6))
@@ -215,7 +225,9 @@ class PolicyContract:
                 f"not a throwlab deploy metadata file (format {data.get('format')!r}, expected {FORMAT!r})"
             )
         known = {f.name for f in fields(cls)}
-        missing = sorted(known - set(data))
+        # Fields with a default were added later: an export that predates them has the default.
+        required = {f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING}
+        missing = sorted(required - set(data))
         if missing:
             raise ValueError(f"metadata lacks {', '.join(missing)}")
         unknown = sorted(set(data) - known)

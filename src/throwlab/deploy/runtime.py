@@ -124,6 +124,8 @@ OBSERVATION_BUILDERS: dict[str, Callable[[ThrowController, RobotState], object]]
             guidance.release_velocity_error(s.ball_pos_c_m, s.ball_vel_c_mps, c.target_c), c.phi_rad
         )
     ),
+    # The gripper's opening delay the controller was given (measured on the robot).
+    "release_delay": lambda c, s: (c.release_delay_s,),
 }
 
 
@@ -179,6 +181,27 @@ def command_obs(theta_tilde: float, phi_rad: float, r_m: float) -> np.ndarray:
     return np.array([theta_tilde, math.cos(phi_rad), math.sin(phi_rad), r_m])
 
 
+def check_release_delay(contract: PolicyContract, release_delay_s: float | None) -> float:
+    """The gripper's opening delay (s) to run ``contract``'s policy with, or a one-line error."""
+    if release_delay_s is None:
+        return contract.release_delay_s
+    delay = float(release_delay_s)
+    if not (math.isfinite(delay) and delay >= 0):
+        raise ValueError(f"release_delay_s must be a finite delay >= 0 s, got {release_delay_s}")
+    steps = delay / contract.control_dt_s
+    if abs(steps - round(steps)) > 1e-6:
+        raise ValueError(
+            f"release_delay_s ({delay:g} s) must be a whole number of control periods ({contract.control_dt_s:g} s)"
+        )
+    lo, hi = contract.release_delay_range_s
+    if any(t.name == "release_delay" for t in contract.observation_terms) and not lo - 1e-9 <= delay <= hi + 1e-9:
+        raise ValueError(
+            f"this policy was trained for opening delays of {lo:g}-{hi:g} s and observes its gripper's; "
+            f"{delay:g} s lies outside them"
+        )
+    return delay
+
+
 class ThrowController:
     """Observation building, policy, action mapping and safety for one throw at a time."""
 
@@ -189,8 +212,16 @@ class ThrowController:
         *,
         safety: SafetyCfg | None = None,
         seed: int = 0,
+        release_delay_s: float | None = None,
     ) -> None:
+        """``release_delay_s``: the robot's gripper opening time (s) from the release command to the
+        ball leaving the hand, measured on the robot; default the contract's (the policy's training
+        delay). The runtime counts the ball as released that long after the command, and a policy
+        that observes ``release_delay`` is told it: such a policy takes any delay in the range it was
+        trained over (:attr:`PolicyContract.release_delay_range_s`), others any delay (they throw
+        for the contract's)."""
         self.contract = c = contract
+        self.release_delay_s = check_release_delay(c, release_delay_s)
         self.period_s = c.control_dt_s
         self.policy = policy
         self.monitor = SafetyMonitor(c, safety)
@@ -202,7 +233,7 @@ class ThrowController:
         self.action_scale = np.asarray(c.action_scale_rad, dtype=np.float64)
         self.hand_ids = np.array([names.index(j) for j in c.hand_joints], dtype=np.int64)
         self.hand_open = np.asarray(c.hand_open_pos_rad, dtype=np.float64)
-        self.delay_ticks = c.steps(c.release_delay_s)
+        self.delay_ticks = c.steps(self.release_delay_s)
         self.min_release_ticks = c.steps(c.min_release_time_s)
         self.zero_ticks = c.steps(c.zero_actions_after_s)
         self.samples = np.asarray(c.displacement_samples_m, dtype=np.float32)
@@ -449,10 +480,15 @@ def run_loop(
     return stats
 
 
-def load_exported(directory: str | Path, *, safety: SafetyCfg | None = None, seed: int = 0) -> ThrowController:
-    """A controller for an export directory (``throwlab export``): metadata + ONNX policy."""
+def load_exported(
+    directory: str | Path, *, safety: SafetyCfg | None = None, seed: int = 0, release_delay_s: float | None = None
+) -> ThrowController:
+    """A controller for an export directory (``throwlab export``): metadata + ONNX policy;
+    ``release_delay_s``: the robot's gripper opening time (see :class:`ThrowController`)."""
     contract = load_contract(directory)
     onnx_path = Path(directory) / contract.onnx_file
     if not onnx_path.exists():
         raise FileNotFoundError(f"no {contract.onnx_file} in {directory}")
-    return ThrowController(contract, OnnxPolicy(onnx_path, contract), safety=safety, seed=seed)
+    return ThrowController(
+        contract, OnnxPolicy(onnx_path, contract), safety=safety, seed=seed, release_delay_s=release_delay_s
+    )

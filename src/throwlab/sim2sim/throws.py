@@ -20,7 +20,7 @@ import torch
 from throwlab import ballistics
 from throwlab.deploy.contract import load_contract
 from throwlab.deploy.robot import TickOutput
-from throwlab.deploy.runtime import ThrowController, load_exported, run_loop
+from throwlab.deploy.runtime import ThrowController, check_release_delay, load_exported, run_loop
 from throwlab.deploy.safety import Fault, SafetyCfg, tilt_rad
 from throwlab.sim2sim.mujoco_robot import MujocoRobot
 from throwlab.targets import target_position_w
@@ -244,8 +244,9 @@ def sim_to_sim(
 
     Both run on the policy's actuator model, or on ``actuator_model`` (a mismatch needs the flag).
     ``release_delay_s``: both hands open this long after the command instead of the contract's
-    delay (a whole number of control steps), while the runtime still assumes the contract's, as it
-    would with a real gripper of another timing.
+    delay (a whole number of control steps). A policy that observes its gripper's delay is told it
+    on both sides (a gripper measured on the robot); for any other the runtime still assumes the
+    contract's, as it would with a real gripper of another timing.
     """
     from throwlab.evaluate import evaluate_episodes
     from throwlab.export import export_policy, policy_fingerprint
@@ -260,6 +261,8 @@ def sim_to_sim(
         raise ValueError(
             f"{export_dir} holds an export of another policy (preset {contract.preset!r}); export this one"
         )
+    observes_delay = any(t.name == "release_delay" for t in contract.observation_terms)
+    runtime_delay_s = check_release_delay(contract, release_delay_s) if observes_delay else None
     robot = MujocoRobot.from_contract(
         contract,
         actuator_model=actuator_model,
@@ -270,7 +273,7 @@ def sim_to_sim(
     rec = evaluate_episodes(
         simulated, num_episodes=num_episodes, seed=seed, domain_randomization=False, release_delay_s=release_delay_s
     )
-    controller = load_exported(export_dir, safety=safety, seed=seed)
+    controller = load_exported(export_dir, safety=safety, seed=seed, release_delay_s=runtime_delay_s)
     throws = [
         run_throw(
             robot,

@@ -182,6 +182,11 @@ class ThrowEnvCfg:
     """Policy observes the same Δv (m/s) in the throw's target frame: along the target's azimuth,
     to its left, up (:func:`~throwlab.tasks.throw.observations.release_velocity_error_t`), so its
     second entry is the sideways miss whatever the direction of the throw."""
+    observe_release_delay: bool = False
+    """Policy observes the hand's opening delay (s) of the episode: ``release_delay_s`` plus the
+    randomisation's jitter of it (beyond the paper). A gripper's delay is measured once on the real
+    robot, so a policy trained over a range of delays can be told its gripper's and throw for it;
+    docs/evaluation.md, "The hand's opening time"."""
 
     body_action_scale: float = 1.0
     """Initial factor in [0, 1] on body actions (the quadruped curriculum ramps it 0 → 1); arm-only

@@ -486,6 +486,7 @@ class ThrowEnv(VecEnv):
             "release_velocity_error_t": lambda: obs_terms.release_velocity_error_t(
                 s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w, st.command_yaw_rad, st.command[:, 1], st.released
             ),
+            "release_delay": lambda: st.release_delay_steps[:, None] * self.control_dt_s,
             "base_height": lambda: s.base_pos_w[:, 2:3],
             "projected_gravity_b": lambda: obs_terms.projected_gravity_b(s.base_quat_w),
             "base_ang_vel_b": lambda: s.base_ang_vel_b,
