@@ -607,6 +607,28 @@ def test_sim_to_sim_matches_eval_on_the_same_targets(quad_export):
     assert result.deploy_stability >= 0.9 and result.faults == 0
 
 
+def test_each_throw_reports_only_its_own_faults(quad_export):
+    """The controller keeps every fault it latched; a throw's record, and so sim2sim's count, holds
+    only those of that throw: a policy that fails in the first throw and not in the second."""
+    from throwlab.sim2sim.throws import run_throw
+
+    contract = load_contract(quad_export[0])
+
+    class _FailsOnce:
+        calls = 0
+
+        def __call__(self, obs):
+            self.calls += 1
+            return np.full(contract.num_actions, np.nan if self.calls == 1 else -1.0)
+
+    controller = ThrowController(contract, _FailsOnce())
+    robot = MujocoRobot.from_contract(contract)
+    first = run_throw(robot, controller, (0.5, 0.0, 4.0), episode_length_s=0.2)
+    second = run_throw(robot, controller, (0.5, 0.0, 4.0), episode_length_s=0.2)
+    assert [f.kind for f in first.faults] == ["nan_action"] and second.faults == []
+    assert len(controller.faults) == 1
+
+
 def test_a_flight_the_throw_end_cuts_short_goes_on_as_the_drag_free_parabola():
     """The deploy scorer's E along the simulated flight follows the env's rule: a ball still in the
     air when the throw ends is followed along its drag-free parabola from the last sample."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -160,6 +161,7 @@ def run_throw(
     wait_s = contract.trained_difficulty.stability_wait_s if stability_wait_s is None else stability_wait_s
     robot.reset(joint_pos_offset_rad)
     controller.reset(target)
+    earlier_faults = len(controller.faults)  # the controller keeps every throw's
     target_w = target_world_position(robot, target)
     rec = ThrowRecord(target=tuple(float(v) for v in target), target_w=target_w)
     scorer = ThrowScorer(robot, target_w, rec)
@@ -193,7 +195,7 @@ def run_throw(
         if state["done"] and scorer.landed:
             break
     scorer.finish()
-    rec.faults = list(controller.faults)
+    rec.faults = list(controller.faults[earlier_faults:])
     if record:
         rec.joint_targets_rad = np.stack(targets) if targets else np.zeros((0, len(contract.joint_names)))
     return rec
@@ -217,15 +219,20 @@ class SimToSimResult:
     deploy_mean_simulated_error_m: float
     max_tilt_rad: float
     faults: int
+    """Throws in which the runtime held the pose (one fault latches the hold until the next throw)."""
+    fault_kinds: dict[str, int] = field(default_factory=dict)
+    """Those faults by kind."""
 
     def report(self) -> str:
         gap = self.deploy_mean_error_m - self.eval_mean_error_m
+        kinds = ", ".join(f"{kind} {n}" for kind, n in sorted(self.fault_kinds.items()))
         return (
             f"sim-to-sim on {self.episodes} targets (nominal system): throwlab eval {self.eval_mean_error_m:.3f} m, "
             f"ONNX runtime on MujocoRobot {self.deploy_mean_error_m:.3f} m (gap {gap:+.3f} m, "
             f"{100 * gap / self.eval_mean_error_m:+.1f} %; per-target median |Δ| {self.median_abs_diff_m:.3f} m); "
             f"stable {100 * self.eval_stability:.1f} % vs {100 * self.deploy_stability:.1f} %; E along the simulated "
             f"flight {self.eval_mean_simulated_error_m:.3f} m vs {self.deploy_mean_simulated_error_m:.3f} m; max tilt {self.max_tilt_rad:.2f} rad; {self.faults} faults"
+            + (f" ({kinds}; the pose held from then on)" if kinds else "")
         )
 
 
@@ -298,4 +305,5 @@ def sim_to_sim(
         deploy_mean_simulated_error_m=float(np.nanmean([t.simulated_error_m for t in throws])),
         max_tilt_rad=float(max(t.max_tilt_rad for t in throws)),
         faults=sum(len(t.faults) for t in throws),
+        fault_kinds=dict(Counter(f.kind for t in throws for f in t.faults)),
     )
