@@ -359,6 +359,7 @@ def test_a_policy_that_observes_its_grippers_delay_is_told_the_one_measured(tmp_
             ThrowController(contract, _Scripted(actions), release_delay_s=delay_s)
     # The shipped 4 m policy does not observe it: any delay (it throws for its own 0.1 s).
     other = load_contract(quad_export[0])
+    assert contract.observes_release_delay and not other.observes_release_delay
     assert other.release_delay_range_s == (0.1, 0.1)
     assert ThrowController(other, _Scripted(actions), release_delay_s=0.14).delay_ticks == 7
     data = json.loads((quad_export[0] / "metadata.json").read_text())

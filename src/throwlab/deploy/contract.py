@@ -205,6 +205,11 @@ class PolicyContract:
         raise KeyError(name)
 
     @property
+    def observes_release_delay(self) -> bool:
+        """The policy observes its gripper's opening delay (the ``release_delay`` term)."""
+        return any(t.name == "release_delay" for t in self.observation_terms)
+
+    @property
     def release_delay_range_s(self) -> tuple[float, float]:
         """(shortest, longest) opening delay (s) the policy was trained with."""
         return self.release_delay_s - self.release_delay_jitter_s, self.release_delay_s + self.release_delay_jitter_s

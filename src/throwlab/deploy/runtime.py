@@ -194,7 +194,7 @@ def check_release_delay(contract: PolicyContract, release_delay_s: float | None)
             f"release_delay_s ({delay:g} s) must be a whole number of control periods ({contract.control_dt_s:g} s)"
         )
     lo, hi = contract.release_delay_range_s
-    if any(t.name == "release_delay" for t in contract.observation_terms) and not lo - 1e-9 <= delay <= hi + 1e-9:
+    if contract.observes_release_delay and not lo - 1e-9 <= delay <= hi + 1e-9:
         raise ValueError(
             f"this policy was trained for opening delays of {lo:g}-{hi:g} s and observes its gripper's; "
             f"{delay:g} s lies outside them"

@@ -268,8 +268,7 @@ def sim_to_sim(
         raise ValueError(
             f"{export_dir} holds an export of another policy (preset {contract.preset!r}); export this one"
         )
-    observes_delay = any(t.name == "release_delay" for t in contract.observation_terms)
-    runtime_delay_s = check_release_delay(contract, release_delay_s) if observes_delay else None
+    runtime_delay_s = check_release_delay(contract, release_delay_s) if contract.observes_release_delay else None
     robot = MujocoRobot.from_contract(
         contract,
         actuator_model=actuator_model,
