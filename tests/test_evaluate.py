@@ -188,6 +188,9 @@ def test_eval_with_another_release_delay_runs_the_hand_with_it(quad, tmp_path, c
     # Exactly that delay: a policy trained with the delay's jitter is evaluated without it.
     dr = dataclasses.replace(quad.env_cfg.domain_randomization, release_delay_jitter_s=0.04)
     jittered = dataclasses.replace(quad, env_cfg=dataclasses.replace(quad.env_cfg, domain_randomization=dr))
+    # (The displacement observation's noise comes from the policy's own recorded distribution, which
+    # a policy trained with the jitter records under it: the same samples here, to compare the throws.)
+    jittered.displacement_samples = quad.displacement_samples
     assert torch.equal(
         evaluate_episodes(jittered, num_episodes=4, seed=3, release_delay_s=0.12).throw_error_m, late.throw_error_m
     )
