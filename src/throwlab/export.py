@@ -137,9 +137,7 @@ def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dic
         release_threshold=cfg.release_threshold,
         release_delay_s=cfg.release_delay_s,
         min_release_time_s=cfg.min_release_time_s,
-        release_delay_jitter_s=(
-            cfg.domain_randomization.release_delay_jitter_s if cfg.domain_randomization.enabled else 0.0
-        ),
+        release_delay_jitter_s=env.release_delay_jitter_steps * cfg.control_dt_s,
         zero_actions_after_s=cfg.zero_actions_after_s,
         foot_names=tuple(spec.foot_geoms),
         observation_dim=int(layout["dim"]),

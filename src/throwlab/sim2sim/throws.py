@@ -218,10 +218,13 @@ class SimToSimResult:
     eval_mean_simulated_error_m: float
     deploy_mean_simulated_error_m: float
     max_tilt_rad: float
-    faults: int
-    """Throws in which the runtime held the pose (one fault latches the hold until the next throw)."""
     fault_kinds: dict[str, int] = field(default_factory=dict)
-    """Those faults by kind."""
+    """Faults by kind: throws in which the runtime held the pose (one fault latches the hold until
+    the next throw)."""
+
+    @property
+    def faults(self) -> int:
+        return sum(self.fault_kinds.values())
 
     def report(self) -> str:
         gap = self.deploy_mean_error_m - self.eval_mean_error_m
@@ -303,6 +306,5 @@ def sim_to_sim(
         eval_mean_simulated_error_m=float(np.nanmean(rec.simulated_error_m.double().numpy())),
         deploy_mean_simulated_error_m=float(np.nanmean([t.simulated_error_m for t in throws])),
         max_tilt_rad=float(max(t.max_tilt_rad for t in throws)),
-        faults=sum(len(t.faults) for t in throws),
         fault_kinds=dict(Counter(f.kind for t in throws for f in t.faults)),
     )
