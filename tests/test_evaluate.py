@@ -247,6 +247,27 @@ def _records(command, *, throw_error_m, release_speed_mps, miss_m, target_r_rang
     )
 
 
+def test_joint_overshoot_counts_the_episodes_past_the_deploy_runtimes_margin():
+    from throwlab.deploy import SafetyCfg
+    from throwlab.evaluate import summarize_episodes
+
+    assert SafetyCfg().joint_limit_margin_rad == 0.1
+    n = 4
+    rec = _records(
+        torch.stack([torch.full((n,), 0.5), torch.zeros(n), torch.full((n,), 4.0)], dim=1),
+        throw_error_m=[0.1] * n,
+        release_speed_mps=[6.0] * n,
+        miss_m=[[0.0, 0.0, 0.0]] * n,
+        target_r_range_m=(4.0, 4.0),
+    )
+    rec = dataclasses.replace(
+        rec, release_command_s=torch.full((n,), 0.5), max_joint_overshoot_rad=torch.tensor([0.0, 0.05, 0.12, 0.3])
+    )
+    result = summarize_episodes(rec, domain_randomization=True, seed=0, sample_actions=False, actuator_model="")
+    assert result.max_joint_overshoot_rad == pytest.approx(0.3) and result.joint_overshoot_rate == 0.5
+    assert "50.0 % of episodes past the deploy runtime's 0.1 rad" in result.report()
+
+
 def test_error_by_distance_bins_the_range_equally_and_closes_the_last_bin():
     from throwlab.evaluate import _by_distance
 

@@ -16,6 +16,7 @@ from throwlab.tasks.throw.rewards import (
     RewardInputs,
     base_tilt_rad,
     fallen,
+    joint_overshoot_rad,
     roll_reward,
     throw_reward,
 )
@@ -287,6 +288,29 @@ def test_base_tilt_is_the_angle_of_the_base_z_axis_from_up_and_a_fall_beyond_the
     assert falls == {None: 0, 0.05: 2}
 
 
+def test_joint_overshoot_is_the_distance_of_the_furthest_joint_beyond_its_range():
+    limits = torch.tensor([[-1.0, 1.0], [0.0, 2.0]], dtype=torch.float64)
+    q = torch.tensor([[0.0, 1.0], [1.3, 1.0], [0.5, -0.2], [-1.05, 2.4], [1.0, 2.0]], dtype=torch.float64)
+    assert joint_overshoot_rad(q, limits).tolist() == pytest.approx([0.0, 0.3, 0.2, 0.4, 0.0])
+
+
+def test_a_joint_swung_past_its_range_is_recorded_and_with_the_limit_a_fall():
+    # joint_3 rests 0.1 rad inside its lower limit; at 20 rad/s towards it, MuJoCo's soft limit
+    # lets it pass by ~0.11 rad within the first control step, at 5 rad/s by ~0.04 rad.
+    results = {}
+    for limit in (None, 0.1):
+        env = make_env(num_envs=2, max_joint_overshoot_rad=limit)
+        dof = int(env.sim._adr.dof_adr[env.robot.actuated_joints.index("joint_3")])
+        env.sim._qvel[:, dof] = torch.tensor([-20.0, -5.0], dtype=torch.float64)
+        _, _, dones, extras = env.step(torch.zeros(2, env.num_actions))
+        results[limit] = dones.tolist(), extras["outcomes"].fell.tolist(), env.state.max_joint_overshoot_rad.clone()
+    dones, fell, overshoot = results[None]
+    assert dones == [0, 0] and fell == [False, False]
+    assert 0.1 < float(overshoot[0]) < 0.2 and 0.0 < float(overshoot[1]) < 0.1
+    dones, fell, _ = results[0.1]
+    assert dones == [1, 0] and fell == [True, False]
+
+
 def test_roll_reward_formula_and_humanoid_pays_it_every_step():
     assert float(roll_reward(torch.tensor(0.0))) == pytest.approx((math.e - 1) / (1 + math.exp(3.0)))
     assert float(roll_reward(torch.tensor(0.1))) == pytest.approx(0.0, abs=1e-7)
@@ -484,6 +508,8 @@ def test_every_preset_builds_and_steps(robot, task, mode):
         ({"body_action_scale": 1.5}, "body_action_scale"),
         ({"max_base_tilt_rad": 0.0}, "max_base_tilt_rad"),
         ({"max_base_tilt_rad": 4.0}, "max_base_tilt_rad"),
+        ({"max_joint_overshoot_rad": -0.1}, "max_joint_overshoot_rad"),
+        ({"max_joint_overshoot_rad": math.inf}, "max_joint_overshoot_rad"),
     ],
 )
 def test_invalid_config_fails_at_construction(overrides, message):

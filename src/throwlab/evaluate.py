@@ -15,6 +15,7 @@ from typing import Any
 import torch
 
 from throwlab import ballistics
+from throwlab.deploy import SafetyCfg
 from throwlab.policies import Policy
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 
@@ -150,6 +151,13 @@ class EvalResult:
     release_delay_s: float = math.nan
     """The hand's opening delay (s) simulated: the ball left the hand this long after the release
     command (the policy's own unless overridden)."""
+    max_joint_overshoot_rad: float = math.nan
+    """The furthest (rad) any body or arm joint went beyond its range, over all episodes (MuJoCo's
+    joint limits are soft; a real arm meets its end stop)."""
+    joint_overshoot_rate: float = math.nan
+    """Share of episodes in which a body or arm joint went further beyond its range than the deploy
+    runtime's margin (``SafetyCfg.joint_limit_margin_rad``): on a robot the runtime would have
+    held the home pose there."""
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -164,7 +172,10 @@ class EvalResult:
             f"throw error {self.mean_throw_error_m:.3f} ± {self.std_throw_error_m:.3f} m "
             f"(median {self.median_throw_error_m:.3f}; simulated flight {self.mean_simulated_error_m:.3f}), "
             f"stable {100 * self.stability_rate:.1f} %, fell {100 * self.fall_rate:.1f} %, {self.throws} thrown, "
-            f"release commanded {self.median_release_command_s:.2f} s after the start (median)"
+            f"release commanded {self.median_release_command_s:.2f} s after the start (median), "
+            f"joints at most {self.max_joint_overshoot_rad:.3f} rad past their ranges "
+            f"({100 * self.joint_overshoot_rate:.1f} % of episodes past the deploy runtime's "
+            f"{SafetyCfg().joint_limit_margin_rad:g} rad)"
         )
 
 
@@ -195,6 +206,8 @@ class EpisodeRecords:
     """Every episode's motion, with ``record_motion``."""
     release_delay_s: float = math.nan
     """The hand's opening delay (s) the episodes ran with (the policy's own unless overridden)."""
+    max_joint_overshoot_rad: torch.Tensor | None = None
+    """(n,) the furthest (rad) a body or arm joint went beyond its range in each episode."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -321,6 +334,7 @@ def evaluate_episodes(
     miss = torch.full((n, 3), math.nan)
     flight_seen = torch.zeros(n, dtype=torch.bool)
     release_cmd_s = torch.full((n,), math.nan)
+    overshoot = torch.zeros(n)
     recorder = _MotionRecorder(env) if record_motion else None
     rng_state = torch.get_rng_state()
     if sample_actions:
@@ -344,6 +358,7 @@ def evaluate_episodes(
             truncated |= thrown & out.flight_truncated
             stable |= first & out.stable
             fell |= first & out.fell
+            overshoot = torch.where(first, out.max_joint_overshoot_rad, overshoot)
             reason = torch.where(first & ~out.stable, _failure_reason(out), reason)
             # The step the flight begins (25 cm from the hand) the env's flight tracker holds the
             # ball's state there: the state the reward's projectile prediction starts from.
@@ -379,6 +394,7 @@ def evaluate_episodes(
         release_command_s=release_cmd_s,
         motion=recorder.motion() if recorder is not None else None,
         release_delay_s=cfg.release_delay_s,
+        max_joint_overshoot_rad=overshoot,
     )
 
 
@@ -490,6 +506,7 @@ def summarize_episodes(
     r_throw = torch.where(thrown, 1.0 - torch.clamp(rec.throw_error_m / rec.command[:, 2], max=1.0), 0.0)
     long, left = (_stats(rec.miss_m[:, k]) for k in (0, 1))
     release_cmd = _stats(rec.release_command_s)
+    overshoot, margin = rec.max_joint_overshoot_rad, SafetyCfg().joint_limit_margin_rad
     return EvalResult(
         episodes=num_episodes,
         throws=int(thrown.sum()),
@@ -523,6 +540,8 @@ def summarize_episodes(
         std_miss_left_m=left[1],
         actuator_model=actuator_model,
         release_delay_s=rec.release_delay_s,
+        max_joint_overshoot_rad=float(overshoot.max()) if overshoot is not None else math.nan,
+        joint_overshoot_rate=float((overshoot > margin).float().mean()) if overshoot is not None else math.nan,
     )
 
 
@@ -667,6 +686,11 @@ def summary_markdown(policy_name: str, results: dict[str, EvalResult], command: 
             lambda r: f"{m(r.mean_miss_left_m)} ± {m(r.std_miss_left_m)}",
         ),
         row("flights cut short by the episode end", lambda r: str(r.flights_truncated)),
+        row(
+            "furthest past a joint's range (rad) / episodes past the deploy runtime's "
+            f"{SafetyCfg().joint_limit_margin_rad:g} rad",
+            lambda r: f"{m(r.max_joint_overshoot_rad)} / {100 * r.joint_overshoot_rate:.1f} %",
+        ),
         row(
             "failures",
             lambda r: ", ".join(f"{k} {v}" for k, v in r.failures.items()) or "none",

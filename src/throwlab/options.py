@@ -56,6 +56,10 @@ class TrainOptions:
     observe_release_delay: bool = False
     """The policy observes its episode's opening delay: with --release-delay-jitter, a policy for any
     gripper in that range, told its own at deployment (with --config: on, or the config's own)."""
+    max_joint_overshoot: float | None = None
+    """Count a body or arm joint swung this far (rad) beyond its range as a fall, as the deploy runtime
+    holds the home pose past 0.1 rad (default: off; with --config, the config's own). MuJoCo's limits
+    are soft; a real arm meets its end stop. docs/environment.md."""
     efficiency_changes: bool = True
     """CPU presets: the general task's ballistic guidance and no privileged observation, the humanoid's
     stability weight 0.5, the quadruped's γ 0.998 and 0.3 s before a release (both tasks; its distance

@@ -309,6 +309,8 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
         cfg = replace(cfg, env=replace(cfg.env, domain_randomization=dr))
     if opts.observe_release_delay:
         cfg = replace(cfg, env=replace(cfg.env, observe_release_delay=True))
+    if opts.max_joint_overshoot is not None:
+        cfg = replace(cfg, env=replace(cfg.env, max_joint_overshoot_rad=opts.max_joint_overshoot))
     if opts.sim is not None or opts.device is not None:
         backend = cfg.env.sim_backend if opts.sim is None else SIM_BACKENDS[opts.sim]
         cfg = replace(cfg, env=replace(cfg.env, sim_backend=backend, sim_device=opts.device))

@@ -164,6 +164,12 @@ class ThrowEnvCfg:
     """Also a fall: the base tilting beyond this angle (rad) between its z axis and up, the limit
     beyond which the deploy runtime holds the home pose (``SafetyCfg.max_tilt_rad``); None: the
     paper's fall test (contact and height only)."""
+    max_joint_overshoot_rad: float | None = None
+    """Also a fall: a body or arm joint beyond its range by more than this (rad), the margin beyond
+    which the deploy runtime holds the home pose (``SafetyCfg.joint_limit_margin_rad``, 0.1 rad).
+    MuJoCo's limits are soft, so a fast swing carries a joint past its range where a real arm meets
+    its end stop. The hand's joints, which the release drives onto their limit, are not checked.
+    None: off (the paper)."""
 
     observe_ball_released: bool = True
     """Policy observes the ball-released flag (paper: on; a tuned switch)."""
@@ -249,6 +255,10 @@ class ThrowEnvCfg:
         check_wait(self.stability_wait_s)
         if self.max_base_tilt_rad is not None and not (0 < self.max_base_tilt_rad <= math.pi):
             raise ValueError(f"max_base_tilt_rad must be in (0, pi] rad or None, got {self.max_base_tilt_rad}")
+        if self.max_joint_overshoot_rad is not None and not (0 <= self.max_joint_overshoot_rad < math.inf):
+            raise ValueError(
+                f"max_joint_overshoot_rad must be a finite angle >= 0 rad or None, got {self.max_joint_overshoot_rad}"
+            )
         if self.base_height_range_m is not None and not (
             0 <= self.base_height_range_m[0] < self.base_height_range_m[1]
         ):

@@ -4,8 +4,8 @@ One 50 Hz step:
 
 1. Actions: relative joint targets around home, ``a · scale`` (body columns also times the
    curriculum's body-action scale), clipped to the joint ranges; the last action is the release,
-   commanded when it exceeds 1 (from ``min_release_time_s`` after the start, default at once). 250 ms after the ball left the hand every action is zeroed, so
-   the targets return to home. The hand's fingers open when the release is commanded.
+   commanded when it exceeds 1 (from ``min_release_time_s`` after the start, default at once).
+   250 ms after the ball left the hand every action is zeroed, so the targets return to home. The hand's fingers open when the release is commanded.
 2. The ball leaves the hand exactly ``release_delay_s`` (100 ms) after the command, offset per
    episode by whole control steps when the randomisation's ``release_delay_jitter_s`` is on: the
    hold constraint is switched off before the physics steps of the control step that begins then.
@@ -16,7 +16,9 @@ One 50 Hz step:
    over the chords between control steps, whose sag is g·dt²/8 = 0.5 mm) until it touches the
    ground; the final partial step, where the floor contact would bend the path, is the free
    parabola from the last airborne sample.
-5. Falls (a non-foot link on the ground, base height out of range) terminate; an episode whose
+5. Falls (a non-foot link on the ground, base height out of range; where configured, a base tilt
+   or a body or arm joint beyond its range past the deploy runtime's limits) terminate. The
+   furthest any body or arm joint went beyond its range is recorded either way. An episode whose
    throw is scored and whose stability wait after release has passed ends with r_stab = 1 unless
    it fell; the time limit is reported in ``extras["time_outs"]``.
 6. Envs that finished, fell, timed out or whose simulation diverged are reset; observations are
@@ -48,6 +50,7 @@ from throwlab.tasks.throw.rewards import (
     base_roll_rad,
     base_tilt_rad,
     fallen,
+    joint_overshoot_rad,
     stability_reward,
     throw_reward,
 )
@@ -111,6 +114,9 @@ class ThrowEnv(VecEnv):
         self.num_actions = len(driven) + 1
         self.home_joint_pos = self.sim.home_joint_pos.to(torch.float64)
         self.joint_limits = self.sim.joint_pos_limits.to(torch.float64)
+        # The joints whose range overshoot is measured: every actuated joint but the hand's.
+        self.limited_joint_ids = torch.tensor([k for k, j in enumerate(joints) if j not in spec.hand_joints])
+        self.limited_joint_limits = self.joint_limits[self.limited_joint_ids]
         # Open hand: the fingers' lower limit.
         self.hand_open_pos = self.joint_limits[self.hand_joint_ids, 0]
         self.throwing_arm_mask = torch.tensor([j in spec.throwing_arm_joints for j in joints])
@@ -235,6 +241,11 @@ class ThrowEnv(VecEnv):
         s = sim.state
         tilt = base_tilt_rad(s.base_quat_w) if self.cfg.max_base_tilt_rad is not None else None
         st.fell |= fallen(s.nonfoot_contact, s.base_pos_w[:, 2], self.height_range_m, tilt, self.cfg.max_base_tilt_rad)
+        q = s.joint_pos[:, self.limited_joint_ids]
+        overshoot = joint_overshoot_rad(q, self.limited_joint_limits).to(torch.float32)
+        st.max_joint_overshoot_rad[:] = torch.maximum(st.max_joint_overshoot_rad, overshoot)
+        if self.cfg.max_joint_overshoot_rad is not None:
+            st.fell |= overshoot > self.cfg.max_joint_overshoot_rad
         wait_steps = _steps(self.difficulty.stability_wait_s, self.control_dt_s, "", exact=False)
         finished = st.throw_scored & (st.step - st.release_step >= wait_steps)
         terminated = finished | (st.fell & self.cfg.terminate_on_fall)
@@ -551,6 +562,7 @@ class ThrowEnv(VecEnv):
             release_commanded=st.release_cmd_step >= 0,
             released=st.released.clone(),
             timed_out=timeout.clone(),
+            max_joint_overshoot_rad=st.max_joint_overshoot_rad.clone(),
         )
         log: dict[str, float | torch.Tensor] = {
             "/sim/divergences_total": float(self.divergences_total),

@@ -50,6 +50,14 @@ def base_tilt_rad(base_quat_w: torch.Tensor) -> torch.Tensor:
     return torch.arccos(torch.clamp(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))
 
 
+def joint_overshoot_rad(joint_pos_rad: torch.Tensor, limits_rad: torch.Tensor) -> torch.Tensor:
+    """(N,) how far (rad) the joint furthest outside its range is beyond it: max_j max(low_j − q_j,
+    q_j − high_j, 0), for joint positions (N, J) and ranges (J, 2) as (low, high). MuJoCo's joint
+    limits are soft: a fast swing carries a joint past its range; a real arm meets its end stop."""
+    beyond = torch.maximum(limits_rad[:, 0] - joint_pos_rad, joint_pos_rad - limits_rad[:, 1])
+    return torch.clamp(beyond.amax(dim=-1), min=0.0)
+
+
 def fallen(
     robot_nonfoot_contact: torch.Tensor,
     base_height_m: torch.Tensor,

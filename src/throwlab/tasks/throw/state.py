@@ -58,6 +58,8 @@ class ThrowState:
     """(N, 3) ball velocity (m/s) at the previous step of the simulated flight."""
     fell: torch.Tensor
     """(N,) bool: a non-foot link touched the ground or the base height left range this episode."""
+    max_joint_overshoot_rad: torch.Tensor
+    """(N,) the furthest (rad) any body or arm joint has been beyond its range this episode (0 within)."""
 
     @classmethod
     def zeros(cls, num_envs: int, num_actions: int, device: torch.device) -> ThrowState:
@@ -90,6 +92,7 @@ class ThrowState:
             flight_last_pos_w=f(3),
             flight_last_vel_w=f(3),
             fell=b(),
+            max_joint_overshoot_rad=f(),
         )
 
     def clear(self, env_ids: torch.Tensor) -> None:
@@ -122,6 +125,8 @@ class EpisodeOutcomes:
     release_commanded: torch.Tensor
     released: torch.Tensor
     timed_out: torch.Tensor
+    max_joint_overshoot_rad: torch.Tensor
+    """(N,) the furthest (rad) a body or arm joint went beyond its range during the episode."""
 
 
 @dataclass
