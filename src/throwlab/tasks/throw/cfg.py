@@ -244,12 +244,19 @@ class ThrowEnvCfg:
                 f"domain randomisation release_delay_jitter_s ({jitter:g} s) must not exceed release_delay_s "
                 f"({self.release_delay_s:g} s): the ball cannot leave the hand before the command"
             )
-        jitter_steps = jitter / self.control_dt_s
-        if abs(jitter_steps - round(jitter_steps)) > 1e-6:
-            raise ValueError(
-                f"domain randomisation release_delay_jitter_s ({jitter:g} s) must be a multiple of the control "
-                f"step ({self.control_dt_s:g} s): the hand opens at the start of a control step"
-            )
+        # The hand opens, and a release may be commanded, only at the start of a control step.
+        whole_steps = {
+            "release_delay_s": self.release_delay_s,
+            "min_release_time_s": self.min_release_time_s,
+            "domain randomisation release_delay_jitter_s": jitter,
+        }
+        for name, duration_s in whole_steps.items():
+            steps = duration_s / self.control_dt_s
+            if abs(steps - round(steps)) > 1e-6:
+                raise ValueError(
+                    f"{name} ({duration_s:g} s) must be a multiple of the control step ({self.control_dt_s:g} s): "
+                    "the hand opens, and a release is commanded, at the start of a control step"
+                )
         check_unit_interval("body_action_scale", self.body_action_scale)
         check_unit_interval("privileged_noise_blend", self.privileged_noise_blend)
         check_wait(self.stability_wait_s)
