@@ -45,6 +45,9 @@ def test_bench_env_prints_both_rates_ratio_and_physics_share(capsys):
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "raw mujoco.batch" in out and "ThrowEnv.step" in out and "ratio env/raw" in out and "physics share" in out
+    # Where the task's own time goes, part by part, the rest as "other".
+    parts = out.split("task ms per step")[1].split("\n")[0]
+    assert all(f"{name} " in parts for name in ("resets", "sim.reset", "observations", "scoring", "logging", "other"))
     assert main(["bench", "env", "--torch-threads", "0"]) == 2
     assert "torch-threads must be >= 1" in capsys.readouterr().err
     assert main(["bench", "env", "--sizes", "16", "32"]) == 2

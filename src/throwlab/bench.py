@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import mujoco.batch
@@ -125,12 +125,16 @@ class EnvBenchResult:
     divergences: int
     torch_threads: int
     paired: PairedRatio
+    task_ms: dict[str, float] = field(default_factory=dict)
+    """Mean ms per env step of each part of the task's own work (:data:`TASK_PARTS`), and
+    ``other`` (the rest of ``ThrowEnv.step`` outside physics), over the timed rounds."""
 
     @property
     def ratio(self) -> float:
         return self.paired.median
 
     def report(self) -> str:
+        parts = ", ".join(f"{name} {ms:.2f}" for name, ms in self.task_ms.items())
         return (
             f"robot={self.robot} envs={self.num_envs} threads={self.num_threads} decimation={self.decimation} "
             f"torch_threads={self.torch_threads} (random actions, no policy)\n"
@@ -140,8 +144,22 @@ class EnvBenchResult:
             f"(best round; actions, release, scoring, rewards, resets, observations)\n"
             f"  ratio env/raw         {self.paired}\n"
             f"  physics share of env  {self.physics_share:12.3f}   "
-            f"({self.episodes} episodes ended, {self.divergences} divergences)"
+            f"({self.episodes} episodes ended, {self.divergences} divergences)\n"
+            f"  task ms per step      {parts}"
         )
+
+
+TASK_PARTS = {
+    "resets": "_reset_envs",
+    "sim.reset": "sim.reset",
+    "observations": "_compute_observations",
+    "scoring": "_score_throws",
+    "logging": "_log",
+    "targets": "_joint_targets",
+    "reward": "_reward",
+}
+"""The parts of ``ThrowEnv.step``'s own work that ``bench env`` times: a name, and the env's method
+(``sim.reset``, the simulator's, is a part of ``resets``)."""
 
 
 def bench_env(
@@ -209,6 +227,21 @@ def _bench_env(
         return out
 
     env.sim.step = recorded_sim_step  # type: ignore[method-assign]
+    part_s = dict.fromkeys(TASK_PARTS, 0.0)
+
+    def timed(name: str, method):
+        def call(*args, **kwargs):
+            t = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                part_s[name] += time.perf_counter() - t
+
+        return call
+
+    for name, attr in TASK_PARTS.items():
+        owner, attr = (env.sim, attr[4:]) if attr.startswith("sim.") else (env, attr)
+        setattr(owner, attr, timed(name, getattr(owner, attr)))
 
     def run_env() -> tuple[float, float]:
         physics_s[0] = record_s[0] = 0.0
@@ -231,14 +264,20 @@ def _bench_env(
 
     run_env(), run_raw()  # warm up
     env.pop_stats()
-    raw_s, env_s, shares = [], [], []
+    part_s.update(dict.fromkeys(part_s, 0.0))
+    raw_s, env_s, shares, task_s = [], [], [], 0.0
     for _ in range(rounds):
         elapsed, physics = run_env()
         env_s.append(elapsed)
         shares.append(physics / elapsed)
+        task_s += elapsed - physics
         raw_s.append(run_raw())
     stats = env.pop_stats()
     steps = num_envs * steps_per_round
+    per_step_ms = 1e3 / (rounds * steps_per_round)
+    task_ms = {name: t * per_step_ms for name, t in part_s.items()}
+    top_level = sum(t for name, t in task_ms.items() if name != "sim.reset")
+    task_ms["other"] = task_s * per_step_ms - top_level
     return EnvBenchResult(
         robot,
         num_envs,
@@ -251,6 +290,7 @@ def _bench_env(
         env.divergences_total,
         torch.get_num_threads(),
         PairedRatio.of(raw_s, env_s),
+        task_ms,
     )
 
 
