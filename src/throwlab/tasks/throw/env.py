@@ -5,7 +5,8 @@ One 50 Hz step:
 1. Actions: relative joint targets around home, ``a · scale`` (body columns also times the
    curriculum's body-action scale), clipped to the joint ranges; the last action is the release,
    commanded when it exceeds 1 (from ``min_release_time_s`` after the start, default at once).
-   250 ms after the ball left the hand every action is zeroed, so the targets return to home. The hand's fingers open when the release is commanded.
+   250 ms after the ball left the hand every action is zeroed, so the targets return to home. The
+   hand's fingers open when the release is commanded.
 2. The ball leaves the hand exactly ``release_delay_s`` (100 ms) after the command, offset per
    episode by whole control steps when the randomisation's ``release_delay_jitter_s`` is on: the
    hold constraint is switched off before the physics steps of the control step that begins then.

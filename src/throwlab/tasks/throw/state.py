@@ -57,7 +57,8 @@ class ThrowState:
     flight_last_vel_w: torch.Tensor
     """(N, 3) ball velocity (m/s) at the previous step of the simulated flight."""
     fell: torch.Tensor
-    """(N,) bool: a non-foot link touched the ground or the base height left range this episode."""
+    """(N,) bool: a non-foot link touched the ground or the base height left range this episode
+    (or, where the config sets their limits, the base tilted or a joint went past its range)."""
     max_joint_overshoot_rad: torch.Tensor
     """(N,) the furthest (rad) any body or arm joint has been beyond its range this episode (0 within)."""
 
