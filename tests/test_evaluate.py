@@ -16,6 +16,7 @@ from throwlab.evaluate import (
     evaluate_episodes,
     evaluate_policy,
     randomization_sweep,
+    summarize_episodes,
     summary_markdown,
     sweep_markdown,
 )
@@ -191,9 +192,15 @@ def test_eval_with_another_release_delay_runs_the_hand_with_it(quad, tmp_path, c
     # (The displacement observation's noise comes from the policy's own recorded distribution, which
     # a policy trained with the jitter records under it: the same samples here, to compare the throws.)
     jittered.displacement_samples = quad.displacement_samples
-    assert torch.equal(
-        evaluate_episodes(jittered, num_episodes=4, seed=3, release_delay_s=0.12).throw_error_m, late.throw_error_m
+    fixed = evaluate_episodes(jittered, num_episodes=4, seed=3, release_delay_s=0.12)
+    assert torch.equal(fixed.throw_error_m, late.throw_error_m) and fixed.release_delay_jitter_s == 0.0
+    # Its own evaluation runs with the jitter, and says so.
+    own_jitter = evaluate_episodes(jittered, num_episodes=4, seed=3)
+    assert own_jitter.release_delay_jitter_s == 0.04 and own.release_delay_jitter_s == 0.0
+    summary = summarize_episodes(
+        own_jitter, domain_randomization=True, seed=3, sample_actions=False, actuator_model="paper"
     )
+    assert "hand opens 0.1 ± 0.04 s after the command" in summary.report()
     out = tmp_path / "ev"
     assert main(["eval", "--episodes", "4", "--actions", "mean", "--release-delay", "0.12", "--out", str(out)]) == 0
     assert "hand opens 0.12 s after the command" in capsys.readouterr().out
@@ -249,7 +256,6 @@ def _records(command, *, throw_error_m, release_speed_mps, miss_m, target_r_rang
 
 def test_joint_overshoot_counts_the_episodes_past_the_deploy_runtimes_margin():
     from throwlab.deploy import SafetyCfg
-    from throwlab.evaluate import summarize_episodes
 
     assert SafetyCfg().joint_limit_margin_rad == 0.1
     n = 4

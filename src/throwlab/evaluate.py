@@ -151,6 +151,9 @@ class EvalResult:
     release_delay_s: float = math.nan
     """The hand's opening delay (s) simulated: the ball left the hand this long after the release
     command (the policy's own unless overridden)."""
+    release_delay_jitter_s: float = 0.0
+    """The randomisation's offset of that delay per episode, ± whole control steps (s; the
+    policy's own with randomisation on, 0 with ``release_delay_s`` given)."""
     max_joint_overshoot_rad: float = math.nan
     """The furthest (rad) any body or arm joint went beyond its range, over all episodes (MuJoCo's
     joint limits are soft; a real arm meets its end stop)."""
@@ -162,13 +165,19 @@ class EvalResult:
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
+    def _delay_text(self) -> str:
+        if not math.isfinite(self.release_delay_s):
+            return ""
+        jitter = f" ± {self.release_delay_jitter_s:g}" if self.release_delay_jitter_s else ""
+        return f", hand opens {self.release_delay_s:g}{jitter} s after the command"
+
     def report(self) -> str:
         return (
             f"{self.episodes} episodes (targets r in [{self.target_r_range_m[0]:g}, {self.target_r_range_m[1]:g}] m, "
             f"wait {self.stability_wait_s:g} s, DR {'on' if self.domain_randomization else 'off'}, "
             f"{'sampled' if self.sample_actions else 'mean'} actions, seed {self.seed}"
             f"{f', actuators {self.actuator_model}' if self.actuator_model else ''}"
-            f"{f', hand opens {self.release_delay_s:g} s after the command' if math.isfinite(self.release_delay_s) else ''}): "
+            f"{self._delay_text()}): "
             f"throw error {self.mean_throw_error_m:.3f} ± {self.std_throw_error_m:.3f} m "
             f"(median {self.median_throw_error_m:.3f}; simulated flight {self.mean_simulated_error_m:.3f}), "
             f"stable {100 * self.stability_rate:.1f} %, fell {100 * self.fall_rate:.1f} %, {self.throws} thrown, "
@@ -206,6 +215,8 @@ class EpisodeRecords:
     """Every episode's motion, with ``record_motion``."""
     release_delay_s: float = math.nan
     """The hand's opening delay (s) the episodes ran with (the policy's own unless overridden)."""
+    release_delay_jitter_s: float = 0.0
+    """Its per-episode offset (± s, whole control steps) where the randomisation's jitter was on."""
     max_joint_overshoot_rad: torch.Tensor | None = None
     """(n,) the furthest (rad) a body or arm joint went beyond its range in each episode."""
 
@@ -394,6 +405,7 @@ def evaluate_episodes(
         release_command_s=release_cmd_s,
         motion=recorder.motion() if recorder is not None else None,
         release_delay_s=cfg.release_delay_s,
+        release_delay_jitter_s=cfg.domain_randomization.release_delay_jitter_s if dr.enabled else 0.0,
         max_joint_overshoot_rad=overshoot,
     )
 
@@ -540,6 +552,7 @@ def summarize_episodes(
         std_miss_left_m=left[1],
         actuator_model=actuator_model,
         release_delay_s=rec.release_delay_s,
+        release_delay_jitter_s=rec.release_delay_jitter_s,
         max_joint_overshoot_rad=float(overshoot.max()) if overshoot is not None else math.nan,
         joint_overshoot_rate=float((overshoot > margin).float().mean()) if overshoot is not None else math.nan,
     )
