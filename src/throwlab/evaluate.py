@@ -19,6 +19,9 @@ from throwlab.deploy import SafetyCfg
 from throwlab.policies import Policy
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 
+_JOINT_MARGIN_RAD = SafetyCfg().joint_limit_margin_rad
+"""The deploy runtime's joint-range margin, against which evaluation counts overshoots."""
+
 FAILURE_REASONS = (
     "fell_before_release",
     "fell_after_release",
@@ -184,7 +187,7 @@ class EvalResult:
             f"release commanded {self.median_release_command_s:.2f} s after the start (median), "
             f"joints at most {self.max_joint_overshoot_rad:.3f} rad past their ranges "
             f"({100 * self.joint_overshoot_rate:.1f} % of episodes past the deploy runtime's "
-            f"{SafetyCfg().joint_limit_margin_rad:g} rad)"
+            f"{_JOINT_MARGIN_RAD:g} rad)"
         )
 
 
@@ -405,7 +408,7 @@ def evaluate_episodes(
         release_command_s=release_cmd_s,
         motion=recorder.motion() if recorder is not None else None,
         release_delay_s=cfg.release_delay_s,
-        release_delay_jitter_s=cfg.domain_randomization.release_delay_jitter_s if dr.enabled else 0.0,
+        release_delay_jitter_s=env.release_delay_jitter_steps * env.control_dt_s,
         max_joint_overshoot_rad=overshoot,
     )
 
@@ -518,7 +521,7 @@ def summarize_episodes(
     r_throw = torch.where(thrown, 1.0 - torch.clamp(rec.throw_error_m / rec.command[:, 2], max=1.0), 0.0)
     long, left = (_stats(rec.miss_m[:, k]) for k in (0, 1))
     release_cmd = _stats(rec.release_command_s)
-    overshoot, margin = rec.max_joint_overshoot_rad, SafetyCfg().joint_limit_margin_rad
+    overshoot = rec.max_joint_overshoot_rad
     return EvalResult(
         episodes=num_episodes,
         throws=int(thrown.sum()),
@@ -554,7 +557,9 @@ def summarize_episodes(
         release_delay_s=rec.release_delay_s,
         release_delay_jitter_s=rec.release_delay_jitter_s,
         max_joint_overshoot_rad=float(overshoot.max()) if overshoot is not None else math.nan,
-        joint_overshoot_rate=float((overshoot > margin).float().mean()) if overshoot is not None else math.nan,
+        joint_overshoot_rate=float((overshoot > _JOINT_MARGIN_RAD).float().mean())
+        if overshoot is not None
+        else math.nan,
     )
 
 
@@ -700,8 +705,7 @@ def summary_markdown(policy_name: str, results: dict[str, EvalResult], command: 
         ),
         row("flights cut short by the episode end", lambda r: str(r.flights_truncated)),
         row(
-            "furthest past a joint's range (rad) / episodes past the deploy runtime's "
-            f"{SafetyCfg().joint_limit_margin_rad:g} rad",
+            f"furthest past a joint's range (rad) / episodes past the deploy runtime's {_JOINT_MARGIN_RAD:g} rad",
             lambda r: f"{m(r.max_joint_overshoot_rad)} / {100 * r.joint_overshoot_rate:.1f} %",
         ),
         row(
