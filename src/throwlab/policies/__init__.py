@@ -22,7 +22,13 @@ from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.tasks.throw import ThrowEnvCfg
 
 FORMAT = "throwlab-policy-1"
-SHIPPED = ("quadruped_arm-distance-4m", "quadruped_arm-general-3to8m", "humanoid-distance-4m", "humanoid-general-1to5m")
+SHIPPED = (
+    "quadruped_arm-distance-4m",
+    "quadruped_arm-general-3to8m",
+    "quadruped_arm-general-3to8m-delay",
+    "humanoid-distance-4m",
+    "humanoid-general-1to5m",
+)
 DEFAULT_SHIPPED = "quadruped_arm-distance-4m"
 
 
