@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from throwlab.robots.loader import load_model
-from throwlab.sim.mujoco_cpu import MujocoBatchSim
+from throwlab.sim.mujoco_cpu import DERIVED_FIELDS, STEP_STAGE, MujocoBatchSim
 
 
 @dataclass(frozen=True)
@@ -125,6 +125,11 @@ class EnvBenchResult:
     divergences: int
     torch_threads: int
     paired: PairedRatio
+    raw_current_env_steps_per_s: float
+    """Raw ``mujoco.batch`` asked for what the env's simulator asks of MuJoCo: the same stages at
+    the new state (sensors current) and the same derived fields copied out. Best round."""
+    paired_current: PairedRatio
+    """The env against that raw side."""
     task_ms: dict[str, float] = field(default_factory=dict)
     """Mean ms per env step of each part of the task's own work (:data:`TASK_PARTS`), and
     ``other`` (the rest of ``ThrowEnv.step`` outside physics), over the timed rounds."""
@@ -143,6 +148,9 @@ class EnvBenchResult:
             f"  ThrowEnv.step         {self.env_steps_per_s:12,.0f} env steps/s "
             f"(best round; actions, release, scoring, rewards, resets, observations)\n"
             f"  ratio env/raw         {self.paired}\n"
+            f"  raw, sensors current  {self.raw_current_env_steps_per_s:12,.0f} env steps/s "
+            f"(best round; the stages and derived fields the env's simulator asks of MuJoCo)\n"
+            f"  ratio env/that        {self.paired_current}\n"
             f"  physics share of env  {self.physics_share:12.3f}   "
             f"({self.episodes} episodes ended, {self.divergences} divergences)\n"
             f"  task ms per step      {parts}"
@@ -182,6 +190,10 @@ def bench_env(
     and resets — and the ratio is the cost of everything the task and the simulator layer add
     around it. (Raw stepping left to run on its own drifts into other states than the env's, whose
     resets keep its robots standing: its cost then differs for reasons that are not overhead.)
+    A second raw side, timed in the same rounds, also computes what the simulator asks of MuJoCo
+    besides stepping (:data:`~throwlab.sim.mujoco_cpu.STEP_STAGE` at the new state, the
+    :data:`~throwlab.sim.mujoco_cpu.DERIVED_FIELDS` copied out): the env against it is the cost of
+    throwlab's own code alone.
     The rates are each side's best round, the ratio the median of the per-round ratios with their
     range. Actions ~ N(0, action_std²), PPO's initial exploration noise.
 
@@ -204,6 +216,7 @@ def _bench_env(
 
     env = ThrowEnv(ThrowEnvCfg(robot=robot, num_envs=num_envs, num_threads=num_threads, seed=seed))
     raw = replay_batch(env.sim.batch, num_threads)
+    raw_current = replay_batch(env.sim.batch, num_threads, current_sensors=True)
     generator = torch.Generator().manual_seed(seed)
     actions = [action_std * torch.randn(num_envs, env.num_actions, generator=generator) for _ in range(steps_per_round)]
 
@@ -253,25 +266,26 @@ def _bench_env(
             raise RuntimeError(f"ThrowEnv.step stepped its simulator {call[0]} times in {steps_per_round} steps")
         return time.perf_counter() - t0 - record_s[0], physics_s[0]
 
-    def run_raw() -> float:
+    def run_raw(batch: mujoco.batch.Batch, stage: int = mujoco.mjtStage.mjSTAGE_NONE) -> float:
         elapsed = 0.0
         for state in states:
-            raw.state[:] = state
+            batch.state[:] = state
             t0 = time.perf_counter()
-            raw.step(nstep=env.decimation)
+            batch.step(nstep=env.decimation, stage=stage)
             elapsed += time.perf_counter() - t0
         return elapsed
 
-    run_env(), run_raw()  # warm up
+    run_env(), run_raw(raw), run_raw(raw_current, STEP_STAGE)  # warm up
     env.pop_stats()
     part_s.update(dict.fromkeys(part_s, 0.0))
-    raw_s, env_s, shares, task_s = [], [], [], 0.0
+    raw_s, raw_current_s, env_s, shares, task_s = [], [], [], [], 0.0
     for _ in range(rounds):
         elapsed, physics = run_env()
         env_s.append(elapsed)
         shares.append(physics / elapsed)
         task_s += elapsed - physics
-        raw_s.append(run_raw())
+        raw_s.append(run_raw(raw))
+        raw_current_s.append(run_raw(raw_current, STEP_STAGE))
     stats = env.pop_stats()
     steps = num_envs * steps_per_round
     per_step_ms = 1e3 / (rounds * steps_per_round)
@@ -290,14 +304,22 @@ def _bench_env(
         env.divergences_total,
         torch.get_num_threads(),
         PairedRatio.of(raw_s, env_s),
+        steps / min(raw_current_s),
+        PairedRatio.of(raw_current_s, env_s),
         task_ms,
     )
 
 
-def replay_batch(batch: mujoco.batch.Batch, num_threads: int) -> mujoco.batch.Batch:
+def replay_batch(batch: mujoco.batch.Batch, num_threads: int, *, current_sensors: bool = False) -> mujoco.batch.Batch:
     """A raw (non-persistent) ``mujoco.batch.Batch`` of ``batch``'s model, simulations and per-env
-    masses, to step from ``batch``'s recorded states (``raw.state[:] = recorded``)."""
+    masses, to step from ``batch``'s recorded states (``raw.state[:] = recorded``).
+
+    ``current_sensors``: with the derived fields the simulator reads bound, so that a call stepped
+    with ``stage=STEP_STAGE`` copies them out at the new state, as the simulator's does."""
     raw = mujoco.batch.Batch(batch.model, batch.nsim, nthread=num_threads)
+    if current_sensors:
+        for name in DERIVED_FIELDS:
+            raw.bind(name)
     masses = batch.expanded("body_mass")
     if masses is not None:
         raw.expand("body_mass")[:] = masses

@@ -32,6 +32,13 @@ _DIVERGENCE_WARNINGS = (
 )
 
 
+DERIVED_FIELDS = ("sensordata", "site_xpos", "xquat")
+"""The derived MjData fields the simulator reads (bound, so every call copies them out)."""
+STEP_STAGE = mujoco.mjtStage.mjSTAGE_VEL
+"""The stages each step computes at the new state, so that positions, velocities and sensors
+describe the state after the step (MuJoCo's own describe the state before its last substep)."""
+
+
 def _tensor(array: np.ndarray) -> torch.Tensor:
     """Zero-copy tensor over a batch array (outputs are read-only arrays; so are their tensors)."""
     with warnings.catch_warnings():
@@ -69,7 +76,8 @@ class MujocoBatchSim:
         self.num_actuators = m.nu
         self.physics_dt_s = float(m.opt.timestep)
         # persistent: one MjData per env, so that the VEL stage computed after each step (which
-        # makes sensors current at the new state) is reused by the next step at no extra cost.
+        # makes sensors current at the new state) is reused by the next step. Measured, that saves
+        # about what the per-env MjData's memory traffic costs (docs/benchmarks.md).
         self.batch = mujoco.batch.Batch(m, num_envs, nthread=num_threads, persistent=True)
         b = self.batch
 
@@ -79,9 +87,7 @@ class MujocoBatchSim:
         self._eq_active = b.bind("eq_active")
         self._time = b.bind("time")
         # Derived fields must be bound before the first call to be filled by it.
-        self._sensordata = b.bind("sensordata")
-        self._site_xpos = b.bind("site_xpos")
-        self._xquat = b.bind("xquat")
+        self._sensordata, self._site_xpos, self._xquat = (b.bind(name) for name in DERIVED_FIELDS)
         self._mass = b.expand("body_mass")
 
         self._adr = model_addresses(m, self.robot)
@@ -202,7 +208,7 @@ class MujocoBatchSim:
         self._qpos[ids, self._adr.ball_qpos : self._adr.ball_qpos + 3] = self._site_xpos[ids, self._adr.hand_site]
         self._qpos[ids, self._adr.ball_qpos + 3 : self._adr.ball_qpos + 7] = self._xquat[ids, self._adr.hand_body]
         self._qvel[ids, self._adr.ball_dof : self._adr.ball_dof + 6] = 0.0
-        b.forward(ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        b.forward(ids, stage=STEP_STAGE)
 
     # --- stepping ---------------------------------------------------------------------------
 
@@ -214,7 +220,7 @@ class MujocoBatchSim:
             raise ValueError(f"decimation must be >= 1, got {decimation}")
         failed = np.zeros(self.num_envs, dtype=bool)
         try:
-            self.batch.step(nstep=decimation, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            self.batch.step(nstep=decimation, stage=STEP_STAGE)
         except mujoco.batch.SimulationError as err:
             failed[err.ids] = True
             log.warning("MuJoCo raised in %d envs: %s", len(err.ids), err)
