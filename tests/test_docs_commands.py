@@ -5,6 +5,7 @@ placeholder (``runs/RUN/policy.pt``) or the output of an earlier documented step
 ``eval/``) may stop at its one-line "does not exist" error, and only there."""
 
 import re
+import shutil
 from pathlib import Path
 
 import pytest
@@ -61,10 +62,33 @@ def problem(command: str, capsys) -> str | None:
     return err
 
 
+def new_top_dirs(command: str) -> set[Path]:
+    """The topmost of each path in ``command`` that does not exist yet in the repository: the
+    commands check their output directories before work starts, and so create them."""
+    import shlex
+
+    tops = set()
+    for arg in shlex.split(command)[1:]:
+        path = (ROOT / arg).resolve()
+        if ROOT not in path.parents or path.exists():
+            continue
+        while not path.parent.exists():
+            path = path.parent
+        tops.add(path)
+    return tops
+
+
 @pytest.mark.parametrize(("doc", "command"), COMMANDS, ids=[f"{d}:{c[:60]}" for d, c in COMMANDS])
 def test_a_documented_command_parses_and_passes_its_checks(doc, command, sentinels, monkeypatch, capsys):
     monkeypatch.chdir(ROOT)
-    assert problem(command, capsys) is None, f"{doc}: `{command}`: {problem(command, capsys)}"
+    made = new_top_dirs(command)
+    try:
+        assert problem(command, capsys) is None, f"{doc}: `{command}`: {problem(command, capsys)}"
+    finally:
+        # Leave the repository as it was: remove the (empty) output directories the checks made.
+        for top in made:
+            if top.is_dir() and not any(p.is_file() for p in top.rglob("*")):
+                shutil.rmtree(top)
 
 
 def test_a_broken_command_is_caught(sentinels, monkeypatch, capsys):
