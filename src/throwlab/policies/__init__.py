@@ -28,6 +28,7 @@ SHIPPED = (
     "quadruped_arm-general-3to8m-delay",
     "humanoid-distance-4m",
     "humanoid-general-1to5m",
+    "humanoid-general-1to5m-delay",
 )
 DEFAULT_SHIPPED = "quadruped_arm-distance-4m"
 
