@@ -15,10 +15,8 @@ def test_bench_env_raw_side_steps_the_envs_very_physics_bit_for_bit():
     releases, falls and resets happen; per-env base masses are randomised) ends in the state the
     env's simulator reached, exactly. A raw batch without the env's masses does not."""
     env = ThrowEnv(ThrowEnvCfg(robot="quadruped_arm", num_envs=6, num_threads=1, seed=0))
-    before, after = [], []
+    before, after, sensors = [], [], []
     sim_step = env.sim.step
-
-    sensors = []
 
     def recorded(decimation: int) -> torch.Tensor:
         before.append(env.sim.batch.state.copy())

@@ -5,6 +5,7 @@ placeholder (``runs/RUN/policy.pt``) or the output of an earlier documented step
 ``eval/``) may stop at its one-line "does not exist" error, and only there."""
 
 import re
+import shlex
 import shutil
 from pathlib import Path
 
@@ -43,8 +44,6 @@ def test_the_docs_have_commands():
 def problem(command: str, capsys) -> str | None:
     """None if ``command`` reaches its work, exits 0, or stops only at a produced input's one-line
     "does not exist" error; otherwise what went wrong."""
-    import shlex
-
     args = shlex.split(command)[1:]
     try:
         code = cli.main(args)
@@ -65,8 +64,6 @@ def problem(command: str, capsys) -> str | None:
 def new_top_dirs(command: str) -> set[Path]:
     """The topmost of each path in ``command`` that does not exist yet in the repository: the
     commands check their output directories before work starts, and so create them."""
-    import shlex
-
     tops = set()
     for arg in shlex.split(command)[1:]:
         path = (ROOT / arg).resolve()
