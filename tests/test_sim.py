@@ -104,6 +104,20 @@ def test_divergence_is_detected_per_env():
     assert not sim.step(4).any()
 
 
+def test_an_env_reset_after_diverging_is_caught_diverging_again_even_at_once():
+    # MuJoCo resets a diverging simulation itself and counts one warning; the reset must clear
+    # the counter (as mj_resetData does) or the next divergence leaves it at one, unseen.
+    sim = MujocoBatchSim("quadruped_arm", 3)
+    sim.set_joint_targets(sim.home_joint_pos.expand(3, -1).clone())
+    for settle_steps in (0, 1, 0):
+        for _ in range(settle_steps):
+            assert not sim.step(4).any()
+        sim.batch.bind("qvel")[1, 6] = 1e12
+        assert sim.step(4).tolist() == [False, True, False]
+        sim.reset(torch.tensor([1]))
+    assert sim.divergences_total == 3
+
+
 def test_contact_flags_detect_a_fallen_robot():
     sim = MujocoBatchSim("quadruped_arm", 2)
     sim.reset(torch.arange(2))

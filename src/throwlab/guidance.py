@@ -34,8 +34,10 @@ def hitting_velocity(
     v(t) = d / t + (0, 0, g t / 2). The nearest to u = ``near_vel`` minimises ‖v(t) − u‖², whose
     stationary points are the roots of the quartic (g²/4) t⁴ − (g u_z / 2) t³ + (u·d) t − ‖d‖² = 0.
     It is found on a log-spaced grid of ``grid`` flight times in ``flight_time_range_s`` and refined
-    by Newton steps on that quartic, kept between the grid's neighbouring points. For u = 0 it is
-    the minimum-speed throw: t = √(2‖d‖ / g) and ‖v‖² = g (‖d‖ + d_z).
+    by Newton steps on that quartic, kept between the grid's neighbouring points. On the grid,
+    ‖v(t) − u‖² less its terms constant in t, ‖d‖²/t² + (g²/4) t² − 2 (u·d)/t − g u_z t, is
+    compared: (N, grid) operations instead of (N, grid, 3). For u = 0 it is the minimum-speed
+    throw: t = √(2‖d‖ / g) and ‖v‖² = g (‖d‖ + d_z).
     """
     p, a, u = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in (pos, target, near_vel)))
     batch = p.shape[:-1]
@@ -43,10 +45,11 @@ def hitting_velocity(
     lift = np.array([0.0, 0.0, 0.5 * g])
     lo, hi = flight_time_range_s
     ts = np.logspace(math.log10(lo), math.log10(hi), grid)
-    family = d[:, None, :] / ts[None, :, None] + lift * ts[None, :, None]
-    best = np.argmin(((family - u[:, None, :]) ** 2).sum(-1), axis=1)
-    t_lo, t_hi, t = ts[np.maximum(best - 1, 0)], ts[np.minimum(best + 1, grid - 1)], ts[best]
     dd, ud, uz = (d * d).sum(-1), (u * d).sum(-1), u[:, 2]
+    inv_t = 1.0 / ts
+    cost = (dd[:, None] * inv_t - 2.0 * ud[:, None]) * inv_t - g * uz[:, None] * ts + (0.25 * g * g) * ts * ts
+    best = np.argmin(cost, axis=1)
+    t_lo, t_hi, t = ts[np.maximum(best - 1, 0)], ts[np.minimum(best + 1, grid - 1)], ts[best]
     for _ in range(6):
         q = 0.25 * g * g * t**4 - 0.5 * g * uz * t**3 + ud * t - dd
         dq = g * g * t**3 - 1.5 * g * uz * t**2 + ud

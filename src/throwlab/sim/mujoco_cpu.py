@@ -97,7 +97,12 @@ class MujocoBatchSim:
         self._warning_count = self._divergence_warnings()
         self.divergences_total = 0
 
-        self.batch.reset(keyframe=0)
+        # The home keyframe's state row (mjSTATE_INTEGRATION), which a reset writes: what
+        # mj_resetDataKeyframe leaves in the state, for the cost of a copy, where the batch's reset
+        # call re-initialises each env's persistent MjData (docs/benchmarks.md).
+        b.reset([0], keyframe=0, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self._home_state_row = b.state[0].copy()
+        b.reset(keyframe=0)
         self._state = self._make_state()
 
     # --- views ------------------------------------------------------------------------------
@@ -192,7 +197,12 @@ class MujocoBatchSim:
         if ids.size == 0:
             return
         b = self.batch
-        b.reset(ids, keyframe=0, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        # As b.reset(ids, keyframe=0, stage=NONE): the keyframe's state, and the warning counters
+        # cleared (as mj_resetData does) with the divergence check's last count, so that it sees
+        # the next warning, even in the next step.
+        b.state[ids] = self._home_state_row
+        self._warnings[ids] = 0
+        self._warning_count[ids] = 0
         if joint_pos_offset is not None:
             offset = np.asarray(joint_pos_offset.detach().cpu(), dtype=np.float64)
             q = self._adr.home_qpos[self._adr.qpos_adr] + offset

@@ -59,6 +59,14 @@ from throwlab.tasks.throw.scoring import ball_on_ground, flight_started, with_pa
 from throwlab.tasks.throw.state import EpisodeOutcomes, EpisodeStats, ThrowState
 
 
+def _columns(ids: torch.Tensor) -> slice | torch.Tensor:
+    """Column selector for ``ids``: a slice where they are consecutive (a view, where indexing
+    with a tensor copies; both robots' joint groups are), the ids otherwise."""
+    if ids.numel() > 0 and bool((ids.diff() == 1).all()):
+        return slice(int(ids[0]), int(ids[-1]) + 1)
+    return ids
+
+
 def _steps(duration_s: float, dt_s: float, name: str, *, exact: bool) -> int:
     n = duration_s / dt_s
     if exact:
@@ -118,6 +126,10 @@ class ThrowEnv(VecEnv):
         # The joints whose range overshoot is measured: every actuated joint but the hand's.
         self.limited_joint_ids = torch.tensor([k for k, j in enumerate(joints) if j not in spec.hand_joints])
         self.limited_joint_limits = self.joint_limits[self.limited_joint_ids]
+        self._driven_cols, self._hand_cols, self._limited_cols = (
+            _columns(ids) for ids in (self.action_joint_ids, self.hand_joint_ids, self.limited_joint_ids)
+        )
+        self._action_scale_at = (math.nan, self.action_scale_rad)  # (body-action scale, scales at it)
         # Open hand: the fingers' lower limit.
         self.hand_open_pos = self.joint_limits[self.hand_joint_ids, 0]
         self.throwing_arm_mask = torch.tensor([j in spec.throwing_arm_joints for j in joints])
@@ -242,7 +254,7 @@ class ThrowEnv(VecEnv):
         s = sim.state
         tilt = base_tilt_rad(s.base_quat_w) if self.cfg.max_base_tilt_rad is not None else None
         st.fell |= fallen(s.nonfoot_contact, s.base_pos_w[:, 2], self.height_range_m, tilt, self.cfg.max_base_tilt_rad)
-        q = s.joint_pos[:, self.limited_joint_ids]
+        q = s.joint_pos[:, self._limited_cols]
         overshoot = joint_overshoot_rad(q, self.limited_joint_limits).to(torch.float32)
         st.max_joint_overshoot_rad[:] = torch.maximum(st.max_joint_overshoot_rad, overshoot)
         if self.cfg.max_joint_overshoot_rad is not None:
@@ -366,12 +378,13 @@ class ThrowEnv(VecEnv):
 
     def _joint_targets(self, action: torch.Tensor, release_commanded: torch.Tensor) -> torch.Tensor:
         """(N, J) absolute targets (rad): home + scaled actions, fingers open once release is commanded."""
-        scale = torch.where(
-            self.is_body_action, self.action_scale_rad * self.difficulty.body_action_scale, self.action_scale_rad
-        )
+        body_scale = self.difficulty.body_action_scale
+        if self._action_scale_at[0] != body_scale:  # the curriculum moves it between iterations
+            scale = torch.where(self.is_body_action, self.action_scale_rad * body_scale, self.action_scale_rad)
+            self._action_scale_at = (body_scale, scale)
         targets = self.home_joint_pos.expand(self.num_envs, -1).clone()
-        targets[:, self.action_joint_ids] += action[:, :-1].to(torch.float64) * scale
-        targets[:, self.hand_joint_ids] = torch.where(
+        targets[:, self._driven_cols] += action[:, :-1].to(torch.float64) * self._action_scale_at[1]
+        targets[:, self._hand_cols] = torch.where(
             release_commanded[:, None], self.hand_open_pos, self.home_joint_pos[self.hand_joint_ids]
         )
         return torch.clamp(targets, self.joint_limits[:, 0], self.joint_limits[:, 1])
