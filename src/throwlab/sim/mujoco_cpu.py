@@ -25,10 +25,12 @@ from throwlab.sim.protocol import SimState
 log = logging.getLogger(__name__)
 
 # MuJoCo warnings that mean the simulation blew up (mj_step resets such a simulation itself).
-_DIVERGENCE_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQACC,
+_DIVERGENCE_WARNINGS = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+    ]
 )
 
 
@@ -223,7 +225,7 @@ class MujocoBatchSim:
     # --- stepping ---------------------------------------------------------------------------
 
     def _divergence_warnings(self) -> np.ndarray:
-        return self._warnings[:, [int(w) for w in _DIVERGENCE_WARNINGS], 1].sum(axis=1)
+        return self._warnings[:, _DIVERGENCE_WARNINGS, 1].sum(axis=1)
 
     def step(self, decimation: int) -> torch.Tensor:
         if decimation < 1:

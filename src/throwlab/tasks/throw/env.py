@@ -522,7 +522,9 @@ class ThrowEnv(VecEnv):
             "body_action_scale": lambda: knobs[0:1].expand(self.num_envs, 1),
             "stability_wait": lambda: knobs[1:2].expand(self.num_envs, 1),
         }
-        critic = torch.cat([values[t.name]().to(torch.float32) for t in self.layouts["critic"].terms], dim=1)
+        # One concatenation in the terms' promoted dtype (float64 where a term is), then one cast:
+        # the same float32 values as casting each term first, in fewer operations.
+        critic = torch.cat([values[t.name]() for t in self.layouts["critic"].terms], dim=1).to(torch.float32)
         policy = critic[:, : self.layouts["policy"].dim].clone()
         if self._noise_terms:
             width = sum(cols.stop - cols.start for cols, _ in self._noise_terms)

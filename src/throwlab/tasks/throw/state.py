@@ -99,8 +99,8 @@ class ThrowState:
     def clear(self, env_ids: torch.Tensor) -> None:
         """Start new episodes in ``env_ids``: every field back to its initial value (commands too)."""
         for f in fields(self):
-            value = getattr(self, f.name)
-            value[env_ids] = -1 if f.name in ("release_cmd_step", "release_step") else 0
+            # index_fill_: the same values as ``value[env_ids] = …`` in fewer dispatches
+            getattr(self, f.name).index_fill_(0, env_ids, -1 if f.name in ("release_cmd_step", "release_step") else 0)
 
 
 @dataclass(frozen=True)
