@@ -149,6 +149,18 @@ def test_explicit_zeros_and_bad_sizes_are_one_line_errors_before_any_work(tmp_pa
     assert f"cannot write into {blocker / 'out'}" in capsys.readouterr().err
 
 
+def test_a_command_that_fails_after_its_checks_leaves_no_directory_behind(tmp_path, capsys):
+    from throwlab.config_check import check_writable_dir
+
+    out = tmp_path / "new" / "eval"
+    assert main(["eval", "--policy", str(tmp_path / "missing.pt"), "--out", str(out)]) == 2
+    assert "missing.pt" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []  # the check made new/eval to write into it, then removed both
+    (tmp_path / "kept").mkdir()
+    check_writable_dir(tmp_path / "kept" / "a" / "b")
+    assert [p.name for p in tmp_path.rglob("*")] == ["kept"]  # what was there stays
+
+
 def test_a_damaged_policy_file_is_a_clear_error(tmp_path):
     import torch
 

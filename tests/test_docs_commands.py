@@ -63,7 +63,7 @@ def problem(command: str, capsys) -> str | None:
 
 def new_top_dirs(command: str) -> set[Path]:
     """The topmost of each path in ``command`` that does not exist yet in the repository: the
-    commands check their output directories before work starts, and so create them."""
+    commands check their output directories before work starts, and must leave them as they were."""
     tops = set()
     for arg in shlex.split(command)[1:]:
         path = (ROOT / arg).resolve()
@@ -81,8 +81,10 @@ def test_a_documented_command_parses_and_passes_its_checks(doc, command, sentine
     made = new_top_dirs(command)
     try:
         assert problem(command, capsys) is None, f"{doc}: `{command}`: {problem(command, capsys)}"
+        left = sorted(str(top.relative_to(ROOT)) for top in made if top.exists())
+        assert not left, f"{doc}: `{command}` left {left} behind after its checks"
     finally:
-        # Leave the repository as it was: remove the (empty) output directories the checks made.
+        # Leave the repository as it was, even where the assertion above fails.
         for top in made:
             if top.is_dir() and not any(p.is_file() for p in top.rglob("*")):
                 shutil.rmtree(top)

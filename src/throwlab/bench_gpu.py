@@ -101,6 +101,7 @@ def bench_gpu(cfg: GpuBenchCfg, *, log: Callable[[str], None] = print) -> dict[s
     result["wall_s"] = time.perf_counter() - t_start
     log(summary_table(result))
     if out is not None:
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
         Path(out).write_text(json.dumps(result, indent=2) + "\n")
         log(f"wrote {out}")
     return result

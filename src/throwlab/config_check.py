@@ -7,6 +7,7 @@ deep inside MuJoCo or torch. JSON lists become the tuples the dataclasses declar
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import types
@@ -137,12 +138,26 @@ def check_wait(wait_s: float) -> None:
 
 
 def check_writable_dir(path: str | Path) -> None:
-    """Create ``path`` and check that files can be written there, before any long work starts."""
+    """Check that the directory ``path`` can be made and written into, before any long work starts.
+
+    The check makes what is missing of ``path`` and writes a temporary file there, then removes
+    the directories it made, so that a command that fails later leaves nothing behind: each
+    writer makes its own directory when it writes.
+    """
     import tempfile
 
+    made: list[Path] = []  # the directories this check creates, deepest first
+    missing = Path(path).absolute()
+    while not missing.exists() and missing != missing.parent:
+        made.append(missing)
+        missing = missing.parent
     try:
         Path(path).mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=path):
             pass
     except OSError as err:
         raise ValueError(f"cannot write into {path}: {err.strerror or err}") from None
+    finally:
+        for directory in made:
+            with contextlib.suppress(OSError):  # not made (the error above), or no longer empty
+                directory.rmdir()

@@ -90,6 +90,7 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
         text = evaluate.sweep_markdown(cfg.policy, rows, cfg.command())
         log(text.rstrip("\n"))
         if out:
+            out.mkdir(parents=True, exist_ok=True)
             (out / "randomization_sweep.md").write_text(text)
             log(f"wrote {out / 'randomization_sweep.md'}")
         return
@@ -130,6 +131,7 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
         log(result.report())
     if out:
         metrics = {"policy": cfg.policy, "command": command, **{m: r.to_dict() for m, r in results.items()}}
+        out.mkdir(parents=True, exist_ok=True)
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
         (out / "summary.md").write_text(evaluate.summary_markdown(cfg.policy, results, command))
         log(f"wrote {out / 'metrics.json'} and {out / 'summary.md'}")
