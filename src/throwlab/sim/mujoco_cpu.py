@@ -89,7 +89,8 @@ class MujocoBatchSim:
         self._eq_active = b.bind("eq_active")
         self._time = b.bind("time")
         # Derived fields must be bound before the first call to be filled by it.
-        self._sensordata, self._site_xpos, self._xquat = (b.bind(name) for name in DERIVED_FIELDS)
+        derived = {name: b.bind(name) for name in DERIVED_FIELDS}
+        self._sensordata, self._site_xpos, self._xquat = derived["sensordata"], derived["site_xpos"], derived["xquat"]
         self._mass = b.expand("body_mass")
 
         self._adr = model_addresses(m, self.robot)
