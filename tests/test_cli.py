@@ -56,6 +56,26 @@ def test_bench_env_prints_both_rates_ratio_and_physics_share(capsys):
     assert "--sizes and --device apply to --sim warp" in capsys.readouterr().err
 
 
+def test_bench_env_times_a_presets_env_when_asked(monkeypatch, capsys):
+    import throwlab.tasks.throw as throw
+
+    built = []
+
+    class Spy(throw.ThrowEnv):
+        def __init__(self, cfg, sim=None):
+            built.append(cfg)
+            super().__init__(cfg, sim)
+
+    monkeypatch.setattr(throw, "ThrowEnv", Spy)
+    args = ["bench", "env", "--preset", "humanoid-general-full", "--num-envs", "8", "--rounds", "1"]
+    assert main([*args, "--steps-per-round", "2"]) == 0
+    assert "robot=humanoid preset=humanoid-general-full envs=8" in capsys.readouterr().out
+    (cfg,) = built  # the preset's env (its task and observations), at the benchmark's size
+    assert (cfg.robot, cfg.task, cfg.num_envs, cfg.observe_release_guidance) == ("humanoid", "general", 8, True)
+    assert main(["bench", "env", "--preset", "humanoid-general-full", "--robot", "quadruped_arm"]) == 2
+    assert "preset humanoid-general-full is the humanoid's, not the quadruped_arm's" in capsys.readouterr().err
+
+
 def test_bench_train_reports_when_the_target_is_not_reached(tmp_path, capsys):
     args = ["bench", "train", "--num-envs", "16", "--max-iterations", "2", "--run-dir", str(tmp_path / "b")]
     assert main(args) == 0

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import mujoco.batch
@@ -133,6 +133,8 @@ class EnvBenchResult:
     task_ms: dict[str, float] = field(default_factory=dict)
     """Mean ms per env step of each part of the task's own work (:data:`TASK_PARTS`), and
     ``other`` (the rest of ``ThrowEnv.step`` outside physics), over the timed rounds."""
+    preset: str | None = None
+    """The preset whose env was timed; None: the robot's default env config."""
 
     @property
     def ratio(self) -> float:
@@ -141,7 +143,8 @@ class EnvBenchResult:
     def report(self) -> str:
         parts = ", ".join(f"{name} {ms:.2f}" for name, ms in self.task_ms.items())
         return (
-            f"robot={self.robot} envs={self.num_envs} threads={self.num_threads} decimation={self.decimation} "
+            f"robot={self.robot}{f' preset={self.preset}' if self.preset else ''} envs={self.num_envs} "
+            f"threads={self.num_threads} decimation={self.decimation} "
             f"torch_threads={self.torch_threads} (random actions, no policy)\n"
             f"  raw mujoco.batch      {self.raw_env_steps_per_s:12,.0f} env steps/s "
             f"({self.raw_env_steps_per_s * self.decimation:,.0f} physics steps/s; best round)\n"
@@ -180,8 +183,12 @@ def bench_env(
     action_std: float = 0.5,
     seed: int = 0,
     torch_threads: int = 1,
+    preset: str | None = None,
 ) -> EnvBenchResult:
     """Env steps/s of :class:`ThrowEnv` under random actions vs raw ``mujoco.batch`` stepping.
+
+    The env is ``robot``'s default :class:`ThrowEnvCfg`, or with ``preset`` that preset's env as its
+    training starts (its task, observations and randomisation; ``num_envs`` envs).
 
     Each round steps the env ``steps_per_round`` times, recording the physics state (controls and
     solver warm start included) its simulator steps from each time; then raw ``mujoco.batch``
@@ -204,17 +211,32 @@ def bench_env(
     previous_threads = torch.get_num_threads()
     torch.set_num_threads(torch_threads)
     try:
-        return _bench_env(robot, num_envs, num_threads, rounds, steps_per_round, action_std, seed)
+        return _bench_env(robot, num_envs, num_threads, rounds, steps_per_round, action_std, seed, preset)
     finally:
         torch.set_num_threads(previous_threads)
 
 
 def _bench_env(
-    robot: str, num_envs: int, num_threads: int, rounds: int, steps_per_round: int, action_std: float, seed: int
+    robot: str,
+    num_envs: int,
+    num_threads: int,
+    rounds: int,
+    steps_per_round: int,
+    action_std: float,
+    seed: int,
+    preset: str | None,
 ) -> EnvBenchResult:
     from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 
-    env = ThrowEnv(ThrowEnvCfg(robot=robot, num_envs=num_envs, num_threads=num_threads, seed=seed))
+    if preset is None:
+        cfg = ThrowEnvCfg(robot=robot, num_envs=num_envs, num_threads=num_threads, seed=seed)
+    else:
+        from throwlab.presets import make_preset
+
+        cfg = replace(make_preset(preset, num_envs=num_envs).env, num_threads=num_threads, seed=seed)
+        if cfg.robot != robot:
+            raise ValueError(f"preset {preset} is the {cfg.robot}'s, not the {robot}'s")
+    env = ThrowEnv(cfg)
     raw = replay_batch(env.sim.batch, num_threads)
     raw_current = replay_batch(env.sim.batch, num_threads, current_sensors=True)
     generator = torch.Generator().manual_seed(seed)
@@ -307,6 +329,7 @@ def _bench_env(
         steps / min(raw_current_s),
         PairedRatio.of(raw_current_s, env_s),
         task_ms,
+        preset,
     )
 
 

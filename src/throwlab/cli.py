@@ -67,8 +67,11 @@ class BenchSim:
 class BenchEnv:
     """Env steps/s of ThrowEnv under random actions vs raw mujoco.batch stepping, measured in one run."""
 
-    robot: RobotName = "quadruped_arm"
-    """Robot to simulate."""
+    robot: RobotName | None = None
+    """Robot to simulate (default: the preset's, or quadruped_arm)."""
+    preset: str | None = None
+    """Time this preset's env as its training starts (its task, observations and randomisation);
+    default: the robot's default env config."""
     num_envs: int = 1024
     """Number of parallel envs."""
     num_threads: int = 0
@@ -93,6 +96,13 @@ class BenchEnv:
 
         if self.num_envs < 1 or self.rounds < 1 or self.steps_per_round < 1 or self.torch_threads < 1:
             raise ValueError("num-envs, rounds, steps-per-round and torch-threads must be >= 1")
+        robot = self.robot or "quadruped_arm"
+        if self.preset is not None:
+            from throwlab.presets import get_preset
+
+            robot = self.robot or get_preset(self.preset).robot
+            if self.sim == "warp":
+                raise ValueError("--preset applies to the CPU benchmark (--sim cpu)")
         if self.sim == "warp":
             from throwlab.bench import bench_env_warp
 
@@ -100,7 +110,7 @@ class BenchEnv:
                 if n < 1:
                     raise ValueError("env counts must be >= 1")
                 result = bench_env_warp(
-                    self.robot,
+                    robot,
                     n,
                     device=self.device or "cuda",
                     rounds=self.rounds,
@@ -111,12 +121,13 @@ class BenchEnv:
         if self.sizes or self.device is not None:
             raise ValueError("--sizes and --device apply to --sim warp (the CPU benchmark runs --num-envs on the CPU)")
         result = bench_env(
-            self.robot,
+            robot,
             self.num_envs,
             num_threads=self.num_threads,
             rounds=self.rounds,
             steps_per_round=self.steps_per_round,
             torch_threads=self.torch_threads,
+            preset=self.preset,
         )
         print(result.report())
 

@@ -9,6 +9,7 @@ ground below the base at the throw's start, x along the base's heading then, z u
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -16,6 +17,14 @@ import numpy as np
 GRAVITY_M_S2 = 9.81
 FLIGHT_TIME_RANGE_S = (0.05, 4.0)
 """Flight times (s) searched for the hitting velocity: 5 cm at 1 m/s to a 4 s lob (a 19.6 m rise)."""
+
+
+@functools.lru_cache(maxsize=8)
+def _flight_times(lo_s: float, hi_s: float, grid: int) -> np.ndarray:
+    """(grid,) log-spaced flight times (s) from ``lo_s`` to ``hi_s``, made once (read-only)."""
+    ts = np.logspace(math.log10(lo_s), math.log10(hi_s), grid)
+    ts.flags.writeable = False
+    return ts
 
 
 def hitting_velocity(
@@ -43,8 +52,7 @@ def hitting_velocity(
     batch = p.shape[:-1]
     d, u = (a - p).reshape(-1, 3), u.reshape(-1, 3)
     lift = np.array([0.0, 0.0, 0.5 * g])
-    lo, hi = flight_time_range_s
-    ts = np.logspace(math.log10(lo), math.log10(hi), grid)
+    ts = _flight_times(*flight_time_range_s, grid)
     dd, ud, uz = (d * d).sum(-1), (u * d).sum(-1), u[:, 2]
     inv_t = 1.0 / ts
     cost = (dd[:, None] * inv_t - 2.0 * ud[:, None]) * inv_t - g * uz[:, None] * ts + (0.25 * g * g) * ts * ts
