@@ -152,6 +152,28 @@ def test_failure_reasons_at_hand_made_policies():
     assert 3.0 < drop.mean_throw_error_m < 4.5
 
 
+def test_a_fall_past_the_joint_range_limit_has_its_own_reason():
+    from types import SimpleNamespace
+
+    from throwlab.evaluate import FAILURE_REASONS, _failure_reason
+
+    def flags(*values):
+        return torch.tensor(values)
+
+    out = SimpleNamespace(
+        fell=flags(True, True, True, False),
+        released=flags(True, False, True, True),
+        max_joint_overshoot_rad=flags(0.15, 0.2, 0.05, 0.3),
+        release_commanded=flags(True, True, True, True),
+        thrown=flags(True, False, True, True),
+    )
+    reasons = [[FAILURE_REASONS[k] for k in _failure_reason(out, limit).tolist()] for limit in (0.1, None)]
+    # With the limit, the falls whose joint went past it by more are the limit's (the env ended
+    # them for it); a joint past its range in an episode that did not fall is no failure of it.
+    assert reasons[0] == ["joint_range", "joint_range", "fell_after_release", "time_limit"]
+    assert reasons[1] == ["fell_after_release", "fell_before_release", "fell_after_release", "time_limit"]
+
+
 def test_env_tracks_the_simulated_flight_in_predicted_mode_as_simulated_mode_scores_it():
     """The same episode in both modes: the predicted-mode env's simulated E equals the simulated-mode score."""
     actions = torch.zeros(150, 1, 19)

@@ -25,6 +25,7 @@ _JOINT_MARGIN_RAD = SafetyCfg().joint_limit_margin_rad
 FAILURE_REASONS = (
     "fell_before_release",
     "fell_after_release",
+    "joint_range",
     "no_release",
     "released_not_scored",
     "time_limit",
@@ -373,7 +374,7 @@ def evaluate_episodes(
             stable |= first & out.stable
             fell |= first & out.fell
             overshoot = torch.where(first, out.max_joint_overshoot_rad, overshoot)
-            reason = torch.where(first & ~out.stable, _failure_reason(out), reason)
+            reason = torch.where(first & ~out.stable, _failure_reason(out, env.cfg.max_joint_overshoot_rad), reason)
             # The step the flight begins (25 cm from the hand) the env's flight tracker holds the
             # ball's state there: the state the reward's projectile prediction starts from.
             began = env.state.in_flight & ~flight_seen & active
@@ -460,9 +461,11 @@ def _expand(mask: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
     return mask.reshape(mask.shape + (1,) * (like.dim() - 1))
 
 
-def _failure_reason(out) -> torch.Tensor:
+def _failure_reason(out, max_joint_overshoot_rad: float | None) -> torch.Tensor:
     """(N,) index into :data:`FAILURE_REASONS` of why each episode would not earn r_stab, in order:
-    fell after / before the release, never commanded it, released but not scored, time limit."""
+    a body or arm joint past its range by more than the env's ``max_joint_overshoot_rad`` (which
+    the env counts as a fall; None: no such limit), fell after / before the release, never
+    commanded it, released but not scored, time limit."""
     code = {name: torch.tensor(FAILURE_REASONS.index(name)) for name in FAILURE_REASONS}
     not_fell = torch.where(
         ~out.release_commanded,
@@ -470,6 +473,8 @@ def _failure_reason(out) -> torch.Tensor:
         torch.where(~out.thrown, code["released_not_scored"], code["time_limit"]),
     )
     fell = torch.where(out.released, code["fell_after_release"], code["fell_before_release"])
+    if max_joint_overshoot_rad is not None:
+        fell = torch.where(out.max_joint_overshoot_rad > max_joint_overshoot_rad, code["joint_range"], fell)
     return torch.where(out.fell, fell, not_fell)
 
 
