@@ -96,13 +96,11 @@ class BenchEnv:
 
         if self.num_envs < 1 or self.rounds < 1 or self.steps_per_round < 1 or self.torch_threads < 1:
             raise ValueError("num-envs, rounds, steps-per-round and torch-threads must be >= 1")
-        robot = self.robot or "quadruped_arm"
-        if self.preset is not None:
-            from throwlab.presets import get_preset
+        if self.preset is not None and self.sim == "warp":
+            raise ValueError("--preset applies to the CPU benchmark (--sim cpu)")
+        from throwlab.presets import get_preset
 
-            robot = self.robot or get_preset(self.preset).robot
-            if self.sim == "warp":
-                raise ValueError("--preset applies to the CPU benchmark (--sim cpu)")
+        robot = self.robot or (get_preset(self.preset).robot if self.preset else "quadruped_arm")
         if self.sim == "warp":
             from throwlab.bench import bench_env_warp
 

@@ -129,7 +129,6 @@ class ThrowEnv(VecEnv):
         self._driven_cols, self._hand_cols, self._limited_cols = (
             _columns(ids) for ids in (self.action_joint_ids, self.hand_joint_ids, self.limited_joint_ids)
         )
-        self._action_scale_at = (math.nan, self.action_scale_rad)  # (body-action scale, scales at it)
         # Open hand: the fingers' lower limit.
         self.hand_open_pos = self.joint_limits[self.hand_joint_ids, 0]
         self.throwing_arm_mask = torch.tensor([j in spec.throwing_arm_joints for j in joints])
@@ -378,12 +377,11 @@ class ThrowEnv(VecEnv):
 
     def _joint_targets(self, action: torch.Tensor, release_commanded: torch.Tensor) -> torch.Tensor:
         """(N, J) absolute targets (rad): home + scaled actions, fingers open once release is commanded."""
-        body_scale = self.difficulty.body_action_scale
-        if self._action_scale_at[0] != body_scale:  # the curriculum moves it between iterations
-            scale = torch.where(self.is_body_action, self.action_scale_rad * body_scale, self.action_scale_rad)
-            self._action_scale_at = (body_scale, scale)
+        scale = torch.where(
+            self.is_body_action, self.action_scale_rad * self.difficulty.body_action_scale, self.action_scale_rad
+        )
         targets = self.home_joint_pos.expand(self.num_envs, -1).clone()
-        targets[:, self._driven_cols] += action[:, :-1].to(torch.float64) * self._action_scale_at[1]
+        targets[:, self._driven_cols] += action[:, :-1].to(torch.float64) * scale
         targets[:, self._hand_cols] = torch.where(
             release_commanded[:, None], self.hand_open_pos, self.home_joint_pos[self.hand_joint_ids]
         )
