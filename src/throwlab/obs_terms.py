@@ -41,26 +41,40 @@ class ObservationTermSpec:
     critic_when_off: bool = True
     """switchable terms: the critic observes the term while the policy does not (False where it
     follows from the critic's other terms)."""
+    measured: bool = False
+    """Read from the robot's sensors (IMU, joint encoders, and what is computed from them): what a
+    sensor latency delays. The command, the previous action and the release flags are the
+    controller's own and current."""
 
 
 OBSERVATION_TERMS: tuple[ObservationTermSpec, ...] = (
     # The paper's policy state.
-    ObservationTermSpec("base_lin_vel_b", 3, "m/s", "policy", noise_field="base_lin_vel_noise_mps"),
+    ObservationTermSpec("base_lin_vel_b", 3, "m/s", "policy", noise_field="base_lin_vel_noise_mps", measured=True),
     ObservationTermSpec("command", 4, "(θ̃, cos φ, sin φ, r m)", "policy"),
-    ObservationTermSpec("joint_pos_rel", "joints", "rad", "policy", noise_field="joint_pos_noise_rad"),
-    ObservationTermSpec("joint_vel", "joints", "rad/s", "policy", scale=0.1, noise_field="joint_vel_noise_rad_s"),
+    ObservationTermSpec("joint_pos_rel", "joints", "rad", "policy", noise_field="joint_pos_noise_rad", measured=True),
+    ObservationTermSpec(
+        "joint_vel", "joints", "rad/s", "policy", scale=0.1, noise_field="joint_vel_noise_rad_s", measured=True
+    ),
     ObservationTermSpec("prev_action", "actions", "1", "policy"),
     # Switchable (tuning, paper Table III; the guidance: docs/efficiency.md).
     ObservationTermSpec("ball_released", 1, "1", "switchable", switch="observe_ball_released"),
-    ObservationTermSpec("displacement_if_released", 1, "m", "switchable", switch="observe_displacement"),
+    ObservationTermSpec("displacement_if_released", 1, "m", "switchable", switch="observe_displacement", measured=True),
     # (The roll is already in the critic's projected gravity; the feet's pitch follows from the base
     # orientation and the joint positions; the guidance from the ball's state and the command.)
-    ObservationTermSpec("base_roll", 1, "rad", "switchable", switch="observe_body_roll", critic_when_off=False),
     ObservationTermSpec(
-        "foot_pitch_w", "feet", "rad", "switchable", switch="observe_foot_pitch", critic_when_off=False
+        "base_roll", 1, "rad", "switchable", switch="observe_body_roll", critic_when_off=False, measured=True
     ),
     ObservationTermSpec(
-        "release_velocity_error", 3, "m/s", "switchable", switch="observe_release_guidance", critic_when_off=False
+        "foot_pitch_w", "feet", "rad", "switchable", switch="observe_foot_pitch", critic_when_off=False, measured=True
+    ),
+    ObservationTermSpec(
+        "release_velocity_error",
+        3,
+        "m/s",
+        "switchable",
+        switch="observe_release_guidance",
+        critic_when_off=False,
+        measured=True,
     ),
     ObservationTermSpec(
         "release_velocity_error_t",
@@ -69,6 +83,7 @@ OBSERVATION_TERMS: tuple[ObservationTermSpec, ...] = (
         "switchable",
         switch="observe_release_guidance_target_frame",
         critic_when_off=False,
+        measured=True,
     ),
     # The gripper's opening delay, measured once on the robot (the critic sees it only where the
     # policy does, so that layouts without it stay as they were).

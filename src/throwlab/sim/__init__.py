@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Literal
 
 from throwlab.robots.specs import RobotSpec
-from throwlab.sim.protocol import SimState, Simulator
+from throwlab.sim.protocol import PhysicsVariation, SimState, Simulator
 
 Backend = Literal["mujoco_cpu", "mujoco_warp"]
 BACKENDS: tuple[str, ...] = ("mujoco_cpu", "mujoco_warp")
@@ -35,4 +35,4 @@ def make_simulator(
     return MujocoWarpSim(robot, num_envs, device=device)
 
 
-__all__ = ["BACKENDS", "DEFAULT_DEVICE", "Backend", "SimState", "Simulator", "make_simulator"]
+__all__ = ["BACKENDS", "DEFAULT_DEVICE", "Backend", "PhysicsVariation", "SimState", "Simulator", "make_simulator"]

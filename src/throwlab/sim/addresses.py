@@ -34,6 +34,16 @@ class ModelAddresses:
     """Keyframe ``home`` ctrl: the home joint targets (rad)."""
     nominal_base_mass_kg: float
     ball_radius_m: float
+    ball_body: int
+    ball_geom: int
+    robot_bodies: np.ndarray
+    """Ids of the robot's bodies (every body but the world and the ball)."""
+    contact_geoms: np.ndarray
+    """Ids of the floor and every robot geom (every geom but the ball's)."""
+    dcmotor_actuators: np.ndarray
+    """Actuator ids of the DC motors (gains in ``gainprm``)."""
+    servo_actuators: np.ndarray
+    """Actuator ids of the torque-limited position servos (gains in ``gainprm``, ``biasprm``)."""
 
 
 def model_addresses(m: mujoco.MjModel, robot: RobotSpec) -> ModelAddresses:
@@ -50,6 +60,16 @@ def model_addresses(m: mujoco.MjModel, robot: RobotSpec) -> ModelAddresses:
         raise ValueError(f"{robot.name}: the ball body must have exactly one sphere geom")
     ball_joint = m.joint(robot.ball_joint).id
     base_body = m.body(robot.base_body).id
+    ball_body = m.body(robot.ball_body).id
+    if m.body_parentid[ball_body] != 0 or np.any(m.body_parentid[1:] == ball_body):
+        raise ValueError(f"{robot.name}: the ball must be a free body of the world with no children")
+    gain = m.actuator_gaintype
+    dcmotor = np.flatnonzero(gain == mujoco.mjtGain.mjGAIN_DCMOTOR)
+    servo = np.flatnonzero(
+        (gain == mujoco.mjtGain.mjGAIN_FIXED) & (m.actuator_biastype == mujoco.mjtBias.mjBIAS_AFFINE)
+    )
+    if dcmotor.size + servo.size != m.nu:
+        raise ValueError(f"{robot.name}: every actuator must be a dcmotor or a position servo")
     return ModelAddresses(
         qpos_adr=np.array([m.jnt_qposadr[m.joint(j).id] for j in joints]),
         dof_adr=np.array([m.jnt_dofadr[m.joint(j).id] for j in joints]),
@@ -65,4 +85,10 @@ def model_addresses(m: mujoco.MjModel, robot: RobotSpec) -> ModelAddresses:
         home_ctrl=m.key("home").ctrl.copy(),
         nominal_base_mass_kg=float(m.body_mass[base_body]),
         ball_radius_m=float(m.geom_size[ball_geoms[0], 0]),
+        ball_body=ball_body,
+        ball_geom=int(ball_geoms[0]),
+        robot_bodies=np.array([b for b in range(1, m.nbody) if b != ball_body]),
+        contact_geoms=np.array([g for g in range(m.ngeom) if g != ball_geoms[0]]),
+        dcmotor_actuators=dcmotor,
+        servo_actuators=servo,
     )

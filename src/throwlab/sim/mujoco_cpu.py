@@ -9,6 +9,7 @@ the batch's float64 arrays.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import warnings
 
@@ -20,7 +21,7 @@ import torch
 from throwlab.robots.loader import load_model
 from throwlab.robots.specs import RobotSpec, get_robot_spec
 from throwlab.sim.addresses import model_addresses
-from throwlab.sim.protocol import SimState
+from throwlab.sim.protocol import PhysicsVariation, SimState
 
 log = logging.getLogger(__name__)
 
@@ -36,6 +37,8 @@ _DIVERGENCE_WARNINGS = np.array(
 
 DERIVED_FIELDS = ("sensordata", "site_xpos", "xquat")
 """The derived MjData fields the simulator reads (bound, so every call copies them out)."""
+PHYSICS_FIELDS = tuple(f.name for f in dataclasses.fields(PhysicsVariation))
+"""The fields of a :class:`PhysicsVariation`, each written by :meth:`MujocoBatchSim.set_physics`."""
 STEP_STAGE = mujoco.mjtStage.mjSTAGE_VEL
 """The stages each step computes at the new state, so that positions, velocities and sensors
 describe the state after the step (MuJoCo's own describe the state before its last substep)."""
@@ -92,6 +95,8 @@ class MujocoBatchSim:
         derived = {name: b.bind(name) for name in DERIVED_FIELDS}
         self._sensordata, self._site_xpos, self._xquat = derived["sensordata"], derived["site_xpos"], derived["xquat"]
         self._mass = b.expand("body_mass")
+        self._varied: dict[str, np.ndarray] = {}
+        """Per-env model fields that :meth:`set_physics` writes, expanded on its first call."""
 
         self._adr = model_addresses(m, self.robot)
         self.nominal_base_mass_kg, self.ball_radius_m = self._adr.nominal_base_mass_kg, self._adr.ball_radius_m
@@ -188,6 +193,50 @@ class MujocoBatchSim:
             raise ValueError("set_base_mass needs one positive mass per env id")
         self._mass[ids, self._adr.base_body] = mass
         # Subtree masses and the other constants that follow from body_mass.
+        self.batch.set_const(ids)
+
+    def _field(self, name: str) -> np.ndarray:
+        if name not in self._varied:
+            self._varied[name] = self.batch.expand(name)
+        return self._varied[name]
+
+    def set_physics(self, env_ids: torch.Tensor, variation: PhysicsVariation) -> None:
+        ids = _ids(env_ids)
+        m, adr = self.model, self._adr
+        v = {f: np.asarray(getattr(variation, f).detach().cpu(), dtype=np.float64) for f in PHYSICS_FIELDS}
+        if any(a.shape[0] != ids.size or not np.isfinite(a).all() for a in v.values()):
+            raise ValueError("set_physics needs one finite value of every field per env id")
+        if any((v[f] <= 0).any() for f in PHYSICS_FIELDS if f != "base_com_offset_m"):
+            raise ValueError("set_physics: every scale must be > 0")
+        col = lambda a: a[:, None]  # noqa: E731
+        # Gains: a DC motor's controller holds kp, kd in gainprm[4], [6]; a position servo has
+        # kp in gainprm[0] and −kp, −kd in biasprm[1], [2].
+        gain, bias = self._field("actuator_gainprm"), self._field("actuator_biasprm")
+        dc, servo = adr.dcmotor_actuators, adr.servo_actuators
+        gain[np.ix_(ids, dc, [4])] = (m.actuator_gainprm[dc, 4] * col(v["kp_scale"]))[..., None]
+        gain[np.ix_(ids, dc, [6])] = (m.actuator_gainprm[dc, 6] * col(v["kd_scale"]))[..., None]
+        gain[np.ix_(ids, servo, [0])] = (m.actuator_gainprm[servo, 0] * col(v["kp_scale"]))[..., None]
+        bias[np.ix_(ids, servo, [1])] = (m.actuator_biasprm[servo, 1] * col(v["kp_scale"]))[..., None]
+        bias[np.ix_(ids, servo, [2])] = (m.actuator_biasprm[servo, 2] * col(v["kd_scale"]))[..., None]
+        self._field("actuator_forcerange")[ids] = m.actuator_forcerange[None] * v["torque_scale"][:, None, None]
+        friction = self._field("geom_friction")
+        friction[np.ix_(ids, adr.contact_geoms, [0])] = (
+            m.geom_friction[adr.contact_geoms, 0] * col(v["friction_scale"])
+        )[..., None]
+        robot = adr.robot_bodies
+        mass, inertia = self._mass, self._field("body_inertia")
+        mass[np.ix_(ids, robot)] = m.body_mass[robot] * col(v["link_mass_scale"])
+        inertia[np.ix_(ids, robot)] = m.body_inertia[robot] * v["link_mass_scale"][:, None, None]
+        ipos = self._field("body_ipos")
+        ipos[ids, adr.base_body] = m.body_ipos[adr.base_body] + v["base_com_offset_m"]
+        ball, ball_geom = adr.ball_body, adr.ball_geom
+        radius = v["ball_radius_scale"]
+        mass[ids, ball] = m.body_mass[ball] * v["ball_mass_scale"]
+        inertia[ids, ball] = m.body_inertia[ball] * col(v["ball_mass_scale"] * radius**2)
+        size, rbound = self._field("geom_size"), self._field("geom_rbound")
+        size[ids, ball_geom, 0] = m.geom_size[ball_geom, 0] * radius
+        rbound[ids, ball_geom] = m.geom_rbound[ball_geom] * radius
+        # Subtree masses, the mass matrix at the reference pose and the other derived constants.
         self.batch.set_const(ids)
 
     def reset(

@@ -216,6 +216,12 @@ class MujocoWarpSim:
             mjw.set_const(self.wp_model, self.wp_data)
         self._position_velocity_stage()
 
+    def set_physics(self, env_ids: torch.Tensor, variation) -> None:
+        """Per-env model variations are written by the CPU backend only (``mujoco_cpu``)."""
+        raise ValueError(
+            "robot variations (gains, friction, masses: --perturb, robot_variation) run on the mujoco_cpu backend only"
+        )
+
     def reset(
         self,
         env_ids: torch.Tensor,

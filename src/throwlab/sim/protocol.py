@@ -65,6 +65,49 @@ class SimState:
         return (self.robot_floor_contacts - self.foot_floor_contacts.sum(dim=1)) > 0.5
 
 
+@dataclass(frozen=True)
+class PhysicsVariation:
+    """Per-env departures of the simulated robot from its model (n envs), each relative to the
+    model's own value, so that writing one never compounds an earlier one. Each field says which
+    MuJoCo model field it changes (``docs/robustness.md``).
+    """
+
+    kp_scale: torch.Tensor
+    """(n,) factor on every drive's position gain kp (N·m/rad): ``actuator_gainprm`` (and the
+    servo's ``biasprm``)."""
+    kd_scale: torch.Tensor
+    """(n,) factor on every drive's velocity gain kd (N·m·s/rad)."""
+    torque_scale: torch.Tensor
+    """(n,) factor on every drive's torque limit τc (N·m): ``actuator_forcerange``. A DC motor's
+    torque-speed line (stall torque, no-load speed) is left as it is."""
+    friction_scale: torch.Tensor
+    """(n,) factor on the sliding friction of the floor and of every robot geom (``geom_friction``;
+    MuJoCo takes a contact's friction as the larger of its two geoms', so every contact's scales)."""
+    link_mass_scale: torch.Tensor
+    """(n,) factor on the mass and rotational inertia of every robot body (``body_mass``,
+    ``body_inertia``): the same density everywhere, a heavier build."""
+    base_com_offset_m: torch.Tensor
+    """(n, 3) offset (m) of the base's centre of mass in its frame (``body_ipos``)."""
+    ball_mass_scale: torch.Tensor
+    """(n,) factor on the ball's mass and inertia."""
+    ball_radius_scale: torch.Tensor
+    """(n,) factor on the ball's radius (its collision sphere; its inertia follows r²)."""
+
+    @classmethod
+    def nominal(cls, n: int) -> PhysicsVariation:
+        ones = torch.ones(n, dtype=torch.float64)
+        return cls(
+            kp_scale=ones,
+            kd_scale=ones,
+            torque_scale=ones,
+            friction_scale=ones,
+            link_mass_scale=ones,
+            base_com_offset_m=torch.zeros(n, 3, dtype=torch.float64),
+            ball_mass_scale=ones,
+            ball_radius_scale=ones,
+        )
+
+
 @runtime_checkable
 class Simulator(Protocol):
     """N simulations of one robot and ball, stepped together."""
@@ -123,6 +166,11 @@ class Simulator(Protocol):
 
     @property
     def nominal_base_mass_kg(self) -> float: ...
+
+    def set_physics(self, env_ids: torch.Tensor, variation: PhysicsVariation) -> None:
+        """Give the envs ``env_ids`` (n,) the model ``variation`` describes (relative to the model
+        as loaded; the base mass that :meth:`set_base_mass` sets afterwards overrides its scale)."""
+        ...
 
     def step(self, decimation: int) -> torch.Tensor:
         """Advance every env by ``decimation`` physics steps, the actuator model applied at each.

@@ -83,6 +83,86 @@ class DomainRandomizationCfg:
                 raise ValueError(f"domain randomisation {f.name} must be finite and >= 0, got {value}")
 
 
+Range = tuple[float, float]
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotVariationCfg:
+    """How the simulated robot differs from its model: each field a range (low, high) drawn
+    uniformly once per env when the env is built (as Isaac Lab's and legged_gym's start-up events
+    do, so that the batch spans it); (v, v) is the fixed value v. The defaults are the model itself.
+
+    Training draws them to make a policy robust (randomisation, beyond the paper's Table II);
+    ``throwlab eval --perturb`` fixes one to measure a policy's robustness (``docs/robustness.md``).
+    Unlike :class:`DomainRandomizationCfg` they stay on with ``enabled=False``: they are the robot.
+    Magnitudes (the latencies, the CoM offset, the IMU tilt, the encoder offsets) are drawn with a
+    random sign or direction.
+    """
+
+    obs_latency_s: Range = (0.0, 0.0)
+    """Sensor latency (s): the policy observes its measured terms (IMU, joint encoders and what is
+    computed from them; not the command, its own previous action or the release flags) as they
+    were this long ago. Rounded to the physics step (5 ms)."""
+    action_latency_s: Range = (0.0, 0.0)
+    """Actuation latency (s): each joint target reaches the drives this long after the policy sent it
+    (the release command is not delayed: the hand's opening delay models the gripper end to end).
+    Rounded to the physics step (5 ms)."""
+    kp_scale: Range = (1.0, 1.0)
+    """Factor on every drive's position gain kp."""
+    kd_scale: Range = (1.0, 1.0)
+    """Factor on every drive's velocity gain kd."""
+    torque_scale: Range = (1.0, 1.0)
+    """Factor on every drive's torque limit τc (a DC motor's torque-speed line unchanged)."""
+    friction_scale: Range = (1.0, 1.0)
+    """Factor on the sliding friction of the floor and the robot's geoms."""
+    link_mass_scale: Range = (1.0, 1.0)
+    """Factor on every robot body's mass and inertia (the base's mass randomisation adds to it)."""
+    base_com_offset_m: Range = (0.0, 0.0)
+    """Offset (m) of the base's centre of mass along each of its axes, a random sign per axis."""
+    imu_tilt_rad: Range = (0.0, 0.0)
+    """Misalignment (rad) of the IMU: its readings (base velocity, roll) rotated by this angle about a
+    horizontal axis of random direction."""
+    encoder_offset_rad: Range = (0.0, 0.0)
+    """Offset (rad) of each joint encoder's reading, a random sign per joint."""
+    ball_mass_scale: Range = (1.0, 1.0)
+    """Factor on the ball's mass."""
+    ball_radius_scale: Range = (1.0, 1.0)
+    """Factor on the ball's radius."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            lo, hi = (float(x) for x in getattr(self, f.name))
+            nonneg = f.name.endswith(("_s", "_m", "_rad"))
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi and (lo >= 0 if nonneg else lo > 0)):
+                need = ">= 0" if nonneg else "> 0"
+                raise ValueError(
+                    f"robot variation {f.name} must be a finite range (low, high) with {need} <= low <= high, "
+                    f"got {getattr(self, f.name)}"
+                )
+        for name in ("obs_latency_s", "action_latency_s"):
+            if getattr(self, name)[1] > 0.2:
+                raise ValueError(f"robot variation {name} must be at most 0.2 s, got {getattr(self, name)}")
+        for name in (
+            "kp_scale",
+            "kd_scale",
+            "torque_scale",
+            "friction_scale",
+            "link_mass_scale",
+            "ball_mass_scale",
+            "ball_radius_scale",
+        ):
+            if getattr(self, name)[1] > 10:
+                raise ValueError(f"robot variation {name} must be at most 10, got {getattr(self, name)}")
+        for name, limit in (("base_com_offset_m", 0.2), ("imu_tilt_rad", 0.5), ("encoder_offset_rad", 0.5)):
+            if getattr(self, name)[1] > limit:
+                raise ValueError(f"robot variation {name} must be at most {limit:g}, got {getattr(self, name)}")
+
+    @property
+    def is_nominal(self) -> bool:
+        """Every field at the model's own value."""
+        return self == RobotVariationCfg()
+
+
 @dataclass(frozen=True, kw_only=True)
 class ThrowEnvCfg:
     """Configuration of :class:`throwlab.tasks.throw.ThrowEnv`."""
@@ -203,6 +283,9 @@ class ThrowEnvCfg:
     """Initial share in [0, 1] of envs whose displacement observation is replaced by noise."""
     domain_randomization: DomainRandomizationCfg = field(default_factory=DomainRandomizationCfg)
     """The paper's Table II."""
+    robot_variation: RobotVariationCfg = field(default_factory=RobotVariationCfg)
+    """How the simulated robot differs from its model (latency, gains, friction, masses, sensors);
+    the model itself by default."""
 
     def __post_init__(self) -> None:
         if self.robot not in ROBOTS:
@@ -297,7 +380,11 @@ class ThrowEnvCfg:
         if "actuator_model" not in data:
             data["actuator_model"] = unrecorded_actuator_model(str(data.get("robot", "quadruped_arm")))
         data = coerce_fields(cls, data, "env.")
-        for key, sub in (("rewards", RewardWeights), ("domain_randomization", DomainRandomizationCfg)):
+        for key, sub in (
+            ("rewards", RewardWeights),
+            ("domain_randomization", DomainRandomizationCfg),
+            ("robot_variation", RobotVariationCfg),
+        ):
             if data.get(key) is not None:
                 part = section(data, key, "env.")
                 unknown = sorted(set(part) - {f.name for f in dataclasses.fields(sub)})

@@ -43,7 +43,7 @@ from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import Simulator, make_simulator
 from throwlab.targets import heading_rad, sample_distance_targets, sample_general_targets, target_position_w
 from throwlab.tasks.throw import observations as obs_terms
-from throwlab.tasks.throw import randomization
+from throwlab.tasks.throw import randomization, variation
 from throwlab.tasks.throw.cfg import ThrowEnvCfg
 from throwlab.tasks.throw.rewards import (
     REWARD_TERMS,
@@ -182,16 +182,22 @@ class ThrowEnv(VecEnv):
         critic = self.layouts["critic"]
         if [t.name for t in critic.terms[: len(pol.terms)]] != [t.name for t in pol.terms]:
             raise AssertionError("the critic group must start with the policy group's terms")
+        # The robot's departures from its model (none by default), drawn once per env from their
+        # own generator, so that every other draw is the same with and without them.
+        self.variation = variation.draw(cfg.robot_variation, self.num_envs, num_joints, self.sim.physics_dt_s, cfg.seed)
+        nominal_base_mass_kg = torch.full((self.num_envs,), self.sim.nominal_base_mass_kg, dtype=torch.float64)
+        if not variation.physics_is_nominal(cfg.robot_variation):
+            self.sim.set_physics(torch.arange(self.num_envs), self.variation.physics)
+            nominal_base_mass_kg = nominal_base_mass_kg * self.variation.physics.link_mass_scale
         if dr.enabled and dr.base_mass_kg > 0:
             # Drawn once per env, as legged_gym and Isaac Lab's startup events do: the batch then
             # spans the distribution, and resets stay cheap (a mass change needs set_const).
-            masses = randomization.base_masses(
-                self.num_envs, self.sim.nominal_base_mass_kg, dr.base_mass_kg, self.generator
-            )
+            masses = randomization.base_masses(self.num_envs, nominal_base_mass_kg, dr.base_mass_kg, self.generator)
             self.sim.set_base_mass(torch.arange(self.num_envs), masses)
             self.base_mass_kg = masses.to(torch.float64)
         else:
-            self.base_mass_kg = torch.full((self.num_envs,), self.sim.nominal_base_mass_kg, dtype=torch.float64)
+            self.base_mass_kg = nominal_base_mass_kg
+        self._setup_latency(pol)
         self._reset_envs(torch.arange(self.num_envs))
         self._obs = self._compute_observations()
 
@@ -244,8 +250,12 @@ class ThrowEnv(VecEnv):
             st.release_speed_mps[:] = torch.where(due, speed, st.release_speed_mps)
 
         # 3. Joint targets and physics.
-        sim.set_joint_targets(self._joint_targets(action, st.release_cmd_step >= 0))
-        diverged = sim.step(self.decimation).to(self.device)
+        targets = self._joint_targets(action, st.release_cmd_step >= 0)
+        if self._latency:
+            diverged = self._step_with_latency(targets).to(self.device)
+        else:
+            sim.set_joint_targets(targets)
+            diverged = sim.step(self.decimation).to(self.device)
         st.step += 1
 
         # 4.-5. Throw score, falls, stability, reward.
@@ -331,6 +341,7 @@ class ThrowEnv(VecEnv):
         st.command_obs[:] = obs_terms.command_obs(command)
         st.target_pos_w[:] = target_position_w(s.base_pos_w.to(torch.float32), s.base_quat_w.to(torch.float32), command)
         st.command_yaw_rad[:] = heading_rad(s.base_quat_w.to(torch.float32))
+        self._fresh[:] = True  # what the sensors read depends on the target (the displacement E)
         self._obs = self._compute_observations()
         return self._obs
 
@@ -470,6 +481,9 @@ class ThrowEnv(VecEnv):
                 n, self.throwing_arm_mask, dr.throwing_arm_init_rad, dr.other_joint_init_rad, g
             )
         self.sim.reset(env_ids, joint_pos_offset=offsets)
+        self._fresh[env_ids] = True
+        if self._action_latency:
+            self._target_hist[:, env_ids] = self.home_joint_pos.to(self._target_hist.dtype)
         st = self.state
         st.clear(env_ids)
         st.command[env_ids] = command.to(self.device)
@@ -486,12 +500,85 @@ class ThrowEnv(VecEnv):
             delay += randomization.release_delay_offsets(n, self.release_delay_jitter_steps, g)
         st.release_delay_steps[env_ids] = delay.to(self.device)
 
-    def _compute_observations(self) -> TensorDict:
-        """Both groups from one concatenation: the policy group is the critic's first terms plus noise."""
-        s, st, g = self.sim.state, self.state, self.generator
+    def _setup_latency(self, policy_layout) -> None:
+        """Buffers of the latencies (only where a latency is on): the measured policy terms after
+        each physics step, and the joint targets of the last control steps."""
+        v, n = self.variation, self.num_envs
+        self._obs_latency = int(v.obs_latency_steps.max()) > 0
+        self._action_latency = int(v.action_latency_steps.max()) > 0
+        self._latency = self._obs_latency or self._action_latency
+        self._measured_terms = [t for t in policy_layout.terms if TERMS[t.name].measured]
+        self._measured_cols = torch.cat([torch.arange(t.start, t.stop) for t in self._measured_terms])
+        self._fresh = torch.zeros(n, dtype=torch.bool)
+        """Envs whose observation history starts anew at the next observation (reset, new command)."""
+        if self._obs_latency:
+            depth = int(v.obs_latency_steps.max()) + 1
+            self._measured_hist = torch.zeros(depth, n, int(self._measured_cols.numel()))
+            """(depth, N, M): the measured terms after each of the last physics steps, newest first."""
+        if self._action_latency:
+            depth = -(-int(v.action_latency_steps.max()) // self.decimation) + 1
+            self._target_hist = self.home_joint_pos.expand(depth, n, -1).clone()
+            """(depth, N, J): the joint targets of the last control steps, newest first."""
+        cols = {t.name: slice(t.start, t.stop) for t in policy_layout.terms}
+        self._sensor_cols = {name: cols.get(name) for name in ("base_lin_vel_b", "joint_pos_rel", "base_roll")}
+
+    def _step_with_latency(self, targets: torch.Tensor) -> torch.Tensor:
+        """The physics of one control step one physics step at a time: each drive gets the target
+        sent its latency ago (ceil((l − j)/D) control steps back at physics step j of D), and the
+        measured terms are kept after every physics step. Returns the diverged envs (N,)."""
+        n, d, rows = self.num_envs, self.decimation, torch.arange(self.num_envs)
+        if self._action_latency:
+            hist = self._target_hist
+            hist[1:] = hist[:-1].clone()
+            hist[0] = targets
+        diverged = torch.zeros(n, dtype=torch.bool)
+        for j in range(d):
+            if self._action_latency:
+                back = torch.clamp(
+                    torch.div(self.variation.action_latency_steps - j + d - 1, d, rounding_mode="floor"), min=0
+                )
+                self.sim.set_joint_targets(self._target_hist[back, rows])
+            elif j == 0:
+                self.sim.set_joint_targets(targets)
+            diverged |= self.sim.step(1).cpu()
+            if self._obs_latency:
+                hist = self._measured_hist
+                hist[1:] = hist[:-1].clone()
+                hist[0] = self._measured_values()
+        return diverged
+
+    def _measured_values(self) -> torch.Tensor:
+        """(N, M) the policy group's measured terms at the simulator's current state, unscaled noise-free."""
+        values = self._term_values()
+        return torch.cat([values[t.name]() for t in self._measured_terms], dim=1).to(torch.float32)
+
+    def _sensed(self, policy: torch.Tensor) -> None:
+        """The policy's readings as the robot's sensors give them, in place: delayed by the sensor
+        latency (the history starts anew where an env was reset), then the IMU's misalignment and
+        the encoders' offsets."""
+        v, cols = self.variation, self._measured_cols
+        if self._obs_latency:
+            hist, fresh = self._measured_hist, self._fresh
+            if bool(fresh.any()):
+                hist[:, fresh] = policy[fresh][:, cols]
+            policy[:, cols] = hist[v.obs_latency_steps, torch.arange(self.num_envs)]
+        self._fresh[:] = False
+        sc = self._sensor_cols
+        if v.imu_rotation is not None:
+            if sc["base_lin_vel_b"] is not None:
+                lin = policy[:, sc["base_lin_vel_b"]]
+                policy[:, sc["base_lin_vel_b"]] = (v.imu_rotation.float() @ lin[:, :, None])[:, :, 0]
+            if sc["base_roll"] is not None:
+                policy[:, sc["base_roll"]] += v.imu_roll_error_rad.float()[:, None]
+        if v.encoder_offset_rad is not None and sc["joint_pos_rel"] is not None:
+            policy[:, sc["joint_pos_rel"]] += v.encoder_offset_rad.float() * TERMS["joint_pos_rel"].scale
+
+    def _term_values(self) -> dict:
+        """Every observation term's value function (name → callable returning (N, dim))."""
+        s, st = self.sim.state, self.state
         since_release = torch.where(st.released, (st.step - st.release_step) * self.control_dt_s, 0.0)
         knobs = torch.tensor([self.difficulty.body_action_scale, self.difficulty.stability_wait_s])
-        values = {
+        return {
             "base_lin_vel_b": lambda: s.base_lin_vel_b,
             "command": lambda: st.command_obs,
             "joint_pos_rel": lambda: obs_terms.joint_pos_rel(s.joint_pos, self.home_joint_pos),
@@ -520,10 +607,16 @@ class ThrowEnv(VecEnv):
             "body_action_scale": lambda: knobs[0:1].expand(self.num_envs, 1),
             "stability_wait": lambda: knobs[1:2].expand(self.num_envs, 1),
         }
+
+    def _compute_observations(self) -> TensorDict:
+        """Both groups from one concatenation: the policy group is the critic's first terms as the
+        robot's sensors give them, plus noise."""
+        g, values = self.generator, self._term_values()
         # One concatenation in the terms' promoted dtype (float64 where a term is), then one cast:
         # the same float32 values as casting each term first, in fewer operations.
         critic = torch.cat([values[t.name]() for t in self.layouts["critic"].terms], dim=1).to(torch.float32)
         policy = critic[:, : self.layouts["policy"].dim].clone()
+        self._sensed(policy)
         if self._noise_terms:
             width = sum(cols.stop - cols.start for cols, _ in self._noise_terms)
             noise, start = self._noise_rng.uniform_pm1((self.num_envs, width)), 0

@@ -1,0 +1,231 @@
+"""The robot's departures from its model: each injection changes what it names, on real MuJoCo."""
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from throwlab.sim import PhysicsVariation
+from throwlab.sim.mujoco_cpu import MujocoBatchSim
+from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
+from throwlab.tasks.throw.cfg import DomainRandomizationCfg, RobotVariationCfg
+from throwlab.tasks.throw.variation import axis_angle_matrix
+
+QUIET = DomainRandomizationCfg(enabled=False)
+
+
+def _scaled(n: int, **fields) -> PhysicsVariation:
+    v = PhysicsVariation.nominal(n)
+    return dataclasses.replace(v, **{k: torch.as_tensor(x, dtype=torch.float64) for k, x in fields.items()})
+
+
+def _actuator_force(model: mujoco.MjModel, joint: str, error_rad: float, qvel: float) -> float:
+    d = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, d, 0)
+    a = model.actuator(joint).id
+    j = model.joint(joint)
+    d.ctrl[a] = d.qpos[j.qposadr[0]] + error_rad
+    d.qvel[j.dofadr[0]] = qvel
+    mujoco.mj_forward(model, d)
+    return float(d.actuator_force[a])
+
+
+@pytest.mark.parametrize(
+    ("robot", "joint"), [("quadruped_arm", "LF_HFE"), ("quadruped_arm", "joint_2"), ("humanoid", "left_knee")]
+)
+def test_gains_and_torque_limits_scale_the_drives_force(robot, joint):
+    """kp × 0.8 → 0.8 kp e; kd × 1.2 → −1.2 kd q̇; torque × 0.8 → saturation at 0.8 τc (a DC motor
+    leg, the paper's torque-limited servo arm and the humanoid's motors)."""
+    sim = MujocoBatchSim(robot, 3, num_threads=1)
+    sim.set_physics(
+        torch.arange(3), _scaled(3, kp_scale=[1.0, 0.8, 1.0], kd_scale=[1.0, 1.0, 1.2], torque_scale=[1.0, 1.0, 0.8])
+    )
+    drive = sim.robot.drives[joint]
+    models = [sim.batch.get_model(i) for i in range(3)]
+    small = 0.01  # rad: far from any torque limit
+    assert _actuator_force(models[1], joint, small, 0.0) == pytest.approx(0.8 * drive.kp_nm_per_rad * small)
+    assert _actuator_force(models[2], joint, 0.0, 0.5) == pytest.approx(-1.2 * drive.kd_nms_per_rad * 0.5)
+    tau_c = drive.motor.continuous_torque_nm
+    assert _actuator_force(models[0], joint, 5.0, 0.0) == pytest.approx(tau_c, rel=1e-4)
+    assert _actuator_force(models[2], joint, 5.0, 0.0) == pytest.approx(0.8 * tau_c, rel=1e-4)
+    # The model as loaded is untouched: variations are per env and relative to it.
+    assert _actuator_force(models[0], joint, small, 0.0) == pytest.approx(drive.kp_nm_per_rad * small)
+
+
+def test_friction_masses_com_and_ball_are_written_per_env_and_do_not_compound():
+    sim = MujocoBatchSim("quadruped_arm", 2, num_threads=1)
+    m = sim.model
+    v = _scaled(
+        2,
+        friction_scale=[1.0, 0.5],
+        link_mass_scale=[1.0, 1.1],
+        base_com_offset_m=[[0, 0, 0], [0.03, -0.03, 0.0]],
+        ball_mass_scale=[1.0, 1.3],
+        ball_radius_scale=[1.0, 0.9],
+    )
+    for _ in range(2):  # twice: each write is relative to the model as loaded
+        sim.set_physics(torch.arange(2), v)
+    nominal, varied = sim.batch.get_model(0), sim.batch.get_model(1)
+    floor, foot = m.geom("floor").id, m.geom("LF_foot").id
+    assert varied.geom_friction[floor, 0] == pytest.approx(0.5 * m.geom_friction[floor, 0])
+    assert varied.geom_friction[foot, 0] == pytest.approx(0.5 * m.geom_friction[foot, 0])
+    assert nominal.geom_friction[floor, 0] == m.geom_friction[floor, 0]
+    ball = m.body("ball").id
+    robot_mass = m.body_subtreemass[1]
+    # set_const ran: the subtree masses follow the scaled bodies.
+    assert varied.body_subtreemass[1] == pytest.approx(1.1 * robot_mass)
+    assert varied.body_mass[ball] == pytest.approx(1.3 * m.body_mass[ball])
+    base = m.body(sim.robot.base_body).id
+    np.testing.assert_allclose(varied.body_ipos[base] - m.body_ipos[base], [0.03, -0.03, 0.0])
+    ball_geom = int(np.flatnonzero(m.geom_bodyid == ball)[0])
+    assert varied.geom_size[ball_geom, 0] == pytest.approx(0.9 * m.geom_size[ball_geom, 0])
+
+
+def test_half_the_friction_makes_a_contact_half_as_grippy():
+    """The friction MuJoCo gives the feet's contacts with the floor (the larger of the two geoms')."""
+    sim = MujocoBatchSim("quadruped_arm", 2, num_threads=1)
+    sim.set_physics(torch.arange(2), _scaled(2, friction_scale=[1.0, 0.5]))
+    sim.set_joint_targets(sim.home_joint_pos.expand(2, -1).clone())
+    sim.step(4)
+    mu = []
+    for i in range(2):
+        d = sim.batch.get_data(i)
+        mu.append(max(float(d.contact.friction[k, 0]) for k in range(d.ncon)))
+    assert mu[1] == pytest.approx(0.5 * mu[0])
+
+
+def _env(variation: RobotVariationCfg, **kw) -> ThrowEnv:
+    cfg = ThrowEnvCfg(num_envs=4, num_threads=1, domain_randomization=QUIET, robot_variation=variation, **kw)
+    return ThrowEnv(cfg)
+
+
+def _swing(env: ThrowEnv, steps: int) -> list[torch.Tensor]:
+    """The same arm swing in every env (no release): a motion the sensors can lag."""
+    actions = []
+    for k in range(steps):
+        a = torch.zeros(env.num_envs, env.num_actions)
+        a[:, :-1] = 0.8 * math.sin(0.4 * k)
+        a[:, -1] = -1.0
+        actions.append(a)
+    return actions
+
+
+def test_sensor_latency_of_one_control_step_shows_the_previous_steps_readings():
+    nominal, late = _env(RobotVariationCfg()), _env(RobotVariationCfg(obs_latency_s=(0.02, 0.02)))
+    assert bool((late.variation.obs_latency_steps == 4).all())
+    cols = late._measured_cols
+    other = torch.tensor([c for c in range(late.layouts["policy"].dim) if c not in set(cols.tolist())])
+    previous = nominal.get_observations()["policy"]
+    for a in _swing(nominal, 12):
+        now = nominal.step(a)[0]["policy"]
+        seen = late.step(a)[0]["policy"]
+        # The physics is the same; measured terms lag one step, the controller's own do not.
+        torch.testing.assert_close(seen[:, cols], previous[:, cols])
+        torch.testing.assert_close(seen[:, other], now[:, other])
+        previous = now
+    assert not torch.equal(previous[:, cols], seen[:, cols])
+
+
+def test_sensor_latency_below_a_control_step_reads_the_state_between_steps(monkeypatch):
+    """5 ms: the joint positions after the third of the four physics steps."""
+    env = _env(RobotVariationCfg(obs_latency_s=(0.005, 0.005)))
+    recorded = []
+    step = env.sim.step
+
+    def recording_step(n):
+        out = step(n)
+        recorded.append(env.sim.state.joint_pos.clone())
+        return out
+
+    monkeypatch.setattr(env.sim, "step", recording_step)
+    col = env.layouts["policy"].term("joint_pos_rel")
+    for a in _swing(env, 6):
+        obs = env.step(a)[0]["policy"]
+        expected = (recorded[-2] - env.home_joint_pos).float()
+        torch.testing.assert_close(obs[:, col.start : col.stop], expected)
+
+
+def test_action_latency_of_one_control_step_is_the_same_motion_one_step_later():
+    """Targets 20 ms late: the joints move as those of a robot sent home first, then the same actions."""
+    late, nominal = _env(RobotVariationCfg(action_latency_s=(0.02, 0.02))), _env(RobotVariationCfg())
+    home = torch.zeros(nominal.num_envs, nominal.num_actions)
+    home[:, -1] = -1.0
+    nominal.step(home)
+    moved = False
+    for a in _swing(nominal, 10):
+        late.step(a)
+        torch.testing.assert_close(late.sim.state.joint_pos, nominal.sim.state.joint_pos)
+        moved |= not torch.allclose(
+            late.sim.state.joint_pos, late.sim.rest_joint_pos.expand_as(late.sim.state.joint_pos), atol=1e-3
+        )
+        nominal.step(a)
+    assert moved
+
+
+def test_imu_tilt_rotates_the_velocity_reading_and_encoder_offsets_shift_joint_readings():
+    nominal = _env(RobotVariationCfg(), observe_body_roll=True)
+    tilt = _env(RobotVariationCfg(imu_tilt_rad=(0.035, 0.035), encoder_offset_rad=(0.02, 0.02)), observe_body_roll=True)
+    a = _swing(nominal, 3)
+    for x in a:
+        n_obs, t_obs = nominal.step(x)[0]["policy"], tilt.step(x)[0]["policy"]
+    lay = tilt.layouts["policy"]
+    v, q, roll = (lay.term(k) for k in ("base_lin_vel_b", "joint_pos_rel", "base_roll"))
+    seen, true = t_obs[:, v.start : v.stop], n_obs[:, v.start : v.stop]
+    torch.testing.assert_close(seen.norm(dim=1), true.norm(dim=1))  # a rotation
+    angle = torch.acos(torch.clamp((seen * true).sum(1) / (seen.norm(dim=1) * true.norm(dim=1)), -1, 1))
+    assert bool((angle <= 0.035 + 1e-4).all()) and bool((angle > 0).any())
+    offsets = t_obs[:, q.start : q.stop] - n_obs[:, q.start : q.stop]
+    torch.testing.assert_close(offsets.abs(), torch.full_like(offsets, 0.02), atol=1e-5, rtol=0)
+    err = (t_obs[:, roll.start] - n_obs[:, roll.start]).abs()
+    assert bool((err <= 0.035 + 1e-6).all())
+    # The critic sees the true state.
+    torch.testing.assert_close(tilt.get_observations()["critic"][:, v.start : v.stop], true)
+
+
+def test_axis_angle_matrix_is_rodrigues():
+    r = axis_angle_matrix(
+        torch.tensor([[0.0, 0.0, 1.0]], dtype=torch.float64), torch.tensor([math.pi / 2], dtype=torch.float64)
+    )
+    torch.testing.assert_close(
+        r[0] @ torch.tensor([1.0, 0.0, 0.0], dtype=torch.float64), torch.tensor([0.0, 1.0, 0.0], dtype=torch.float64)
+    )
+
+
+def test_a_variation_leaves_the_targets_and_randomisation_draws_as_they_were():
+    cfg = ThrowEnvCfg(num_envs=8, num_threads=1)
+    a, b = ThrowEnv(cfg), ThrowEnv(dataclasses.replace(cfg, robot_variation=RobotVariationCfg(kp_scale=(0.8, 1.2))))
+    torch.testing.assert_close(a.state.command, b.state.command)
+    torch.testing.assert_close(a.base_mass_kg, b.base_mass_kg)
+
+
+def test_link_mass_scale_scales_the_base_and_its_randomised_mass_adds():
+    cfg = ThrowEnvCfg(num_envs=4, num_threads=1, robot_variation=RobotVariationCfg(link_mass_scale=(1.1, 1.1)))
+    env = ThrowEnv(cfg)
+    drawn = ThrowEnv(dataclasses.replace(cfg, robot_variation=RobotVariationCfg())).base_mass_kg
+    nominal = env.sim.nominal_base_mass_kg
+    torch.testing.assert_close(env.base_mass_kg, drawn + 0.1 * nominal)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("kp_scale", (0.0, 1.0), "kp_scale"),
+        ("obs_latency_s", (0.05, 0.01), "low <= high"),
+        ("friction_scale", (1.0, float("nan")), "finite"),
+        ("obs_latency_s", (0.0, 1.0), "at most 0.2"),
+        ("imu_tilt_rad", (0.0, 2.0), "at most 0.5"),
+    ],
+)
+def test_bad_variations_fail_with_one_line(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        RobotVariationCfg(**{field: value})
+
+
+def test_variation_round_trips_through_the_config_json():
+    cfg = ThrowEnvCfg(robot_variation=RobotVariationCfg(obs_latency_s=(0.0, 0.04), kp_scale=(0.8, 1.2)))
+    assert ThrowEnvCfg.from_dict(cfg.to_dict()).robot_variation == cfg.robot_variation
+    with pytest.raises(ValueError, match="unknown env.robot_variation keys: latency"):
+        ThrowEnvCfg.from_dict({**cfg.to_dict(), "robot_variation": {"latency": [0, 1]}})
