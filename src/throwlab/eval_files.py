@@ -42,11 +42,26 @@ class EvalRunCfg(ActuatorOptions):
     randomization_sweep: bool = False
     """Instead: where the error comes from — mean-action evaluations with all randomisation terms,
     each term alone and none (a Markdown table; randomization_sweep.md with --out)."""
+    perturb: tuple[str, ...] = ()
+    """Run on a robot that is not the model: NAME=VALUE or NAME=LOW:HIGH items, e.g.
+    ``--perturb obs_latency_s=0.02 kp_scale=0.8`` (names: docs/robustness.md)."""
+    robustness: bool = False
+    """Instead: the robustness benchmark — mean-action evaluations on the nominal robot, under each
+    perturbation of the standard set alone and under all of them drawn at once (a Markdown table
+    and JSON; robustness.md and robustness.json with --out). Use --episodes 200 for the documented
+    figures."""
 
     def command(self) -> str:
         """The ``throwlab eval`` command line that reproduces this evaluation."""
         parts = [f"throwlab eval --policy {self.policy} --episodes {self.episodes} --seed {self.seed}"]
         parts += [f"--release-delay {self.release_delay:g}"] if self.release_delay is not None else []
+        parts += ["--perturb " + " ".join(self.perturb)] if self.perturb else []
+        if self.robustness:
+            parts += [f"--r-range {self.r_range[0]:g} {self.r_range[1]:g}"] if self.r_range else []
+            parts += (
+                [f"--actuator-model {self.actuator_model} --allow-actuator-mismatch"] if self.actuator_model else []
+            )
+            return " ".join([*parts, "--robustness"])
         if self.randomization_sweep:
             parts += [f"--r-range {self.r_range[0]:g} {self.r_range[1]:g}"] if self.r_range else []
             return " ".join([*parts, "--randomization-sweep"])
@@ -67,8 +82,22 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
         raise ValueError("episodes must be >= 1")
     if cfg.randomization_sweep and cfg.no_randomization:
         raise ValueError("--randomization-sweep switches the terms itself; drop --no-randomization")
-    if cfg.record_episodes and (cfg.randomization_sweep or not cfg.out):
-        raise ValueError("--record-episodes writes into --out DIR (and not with --randomization-sweep)")
+    if cfg.record_episodes and (cfg.randomization_sweep or cfg.robustness or not cfg.out):
+        raise ValueError("--record-episodes writes into --out DIR (and not with --randomization-sweep or --robustness)")
+    if cfg.robustness and (
+        cfg.randomization_sweep or cfg.perturb or cfg.release_delay is not None or cfg.no_randomization
+    ):
+        raise ValueError(
+            "--robustness runs its own perturbations; drop --randomization-sweep, --perturb, --release-delay and --no-randomization"
+        )
+    if cfg.randomization_sweep and cfg.perturb:
+        raise ValueError("--randomization-sweep runs on the nominal robot; drop --perturb")
+    from throwlab.robustness import parse_perturbations
+
+    perturbation = parse_perturbations(cfg.perturb)
+    if perturbation.release_delay_s is not None and cfg.release_delay is not None:
+        raise ValueError("give the hand's delay once: --release-delay or --perturb release_delay_s=…")
+    release_delay = cfg.release_delay if cfg.release_delay is not None else perturbation.release_delay_s
     if cfg.out:
         check_writable_dir(cfg.out)
     from throwlab import evaluate
@@ -76,6 +105,21 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
 
     policy = on_actuator_model(load_policy(cfg.policy), cfg.actuator_model, allow_mismatch=cfg.allow_actuator_mismatch)
     out = Path(cfg.out) if cfg.out else None
+    if cfg.robustness:
+        from throwlab.robustness import robustness_benchmark, robustness_markdown
+
+        rows = robustness_benchmark(
+            policy, num_episodes=cfg.episodes, seed=cfg.seed, target_r_range_m=cfg.r_range, log=log
+        )
+        text = robustness_markdown(cfg.policy, rows, cfg.command())
+        log(text.rstrip("\n"))
+        if out:
+            out.mkdir(parents=True, exist_ok=True)
+            doc = {"policy": cfg.policy, "command": cfg.command(), "rows": [r.to_dict() for r in rows]}
+            (out / "robustness.json").write_text(json.dumps(doc, indent=2))
+            (out / "robustness.md").write_text(text)
+            log(f"wrote {out / 'robustness.json'} and {out / 'robustness.md'}")
+        return
     if cfg.randomization_sweep:
         rows = []
         for label, result in evaluate.randomization_sweep(
@@ -106,7 +150,8 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
             target_r_range_m=cfg.r_range,
             sample_actions=mode == "sampled",
             record_motion=cfg.record_episodes,
-            release_delay_s=cfg.release_delay,
+            release_delay_s=release_delay,
+            robot_variation=perturbation.variation,
         )
         results[mode] = evaluate.summarize_episodes(
             rec,
@@ -130,7 +175,12 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
     for result in results.values():
         log(result.report())
     if out:
-        metrics = {"policy": cfg.policy, "command": command, **{m: r.to_dict() for m, r in results.items()}}
+        metrics = {
+            "policy": cfg.policy,
+            "command": command,
+            "perturb": list(cfg.perturb),
+            **{m: r.to_dict() for m, r in results.items()},
+        }
         out.mkdir(parents=True, exist_ok=True)
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
         (out / "summary.md").write_text(evaluate.summary_markdown(cfg.policy, results, command))

@@ -18,6 +18,7 @@ from throwlab import ballistics
 from throwlab.deploy import SafetyCfg
 from throwlab.policies import Policy
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
+from throwlab.tasks.throw.cfg import RobotVariationCfg
 
 _JOINT_MARGIN_RAD = SafetyCfg().joint_limit_margin_rad
 """The deploy runtime's joint-range margin, against which evaluation counts overshoots."""
@@ -291,6 +292,8 @@ def evaluate_episodes(
     payload_kg: float = 0.0,
     record_motion: bool = False,
     release_delay_s: float | None = None,
+    robot_variation: RobotVariationCfg | None = None,
+    release_delay_jitter_s: float | None = None,
 ) -> EpisodeRecords:
     """Run ``num_episodes`` envs for one episode each on targets the training never drew (own seed).
 
@@ -302,7 +305,9 @@ def evaluate_episodes(
     every episode's motion (:class:`EpisodeMotion`, ~100 bytes per episode and step) for replays.
     ``release_delay_s`` runs the hand with exactly this opening delay (a whole number of control
     steps; the randomisation's jitter of it off) instead of the policy's: how much the policy
-    relies on its gripper's timing.
+    relies on its gripper's timing. ``robot_variation`` runs the episodes on a robot that departs
+    from the model (:mod:`throwlab.robustness`); None: the model itself, whatever the policy was
+    trained on. ``release_delay_jitter_s`` replaces the randomisation's jitter of the hand's delay.
     """
     if commands is not None:
         num_episodes = int(commands.shape[0])
@@ -310,6 +315,8 @@ def evaluate_episodes(
         raise ValueError("num_episodes must be >= 1")
     base = policy.env_cfg
     dr = dataclasses.replace(base.domain_randomization, enabled=domain_randomization)
+    if release_delay_jitter_s is not None:
+        dr = dataclasses.replace(dr, release_delay_jitter_s=release_delay_jitter_s)
     if release_delay_s is not None:
         dr = dataclasses.replace(dr, release_delay_jitter_s=0.0)
     cfg: ThrowEnvCfg = dataclasses.replace(
@@ -318,6 +325,7 @@ def evaluate_episodes(
         seed=seed,
         domain_randomization=dr,
         release_delay_s=base.release_delay_s if release_delay_s is None else release_delay_s,
+        robot_variation=robot_variation or RobotVariationCfg(),
     )
     env = ThrowEnv(cfg)
     knobs = policy.difficulty
@@ -490,6 +498,8 @@ def evaluate_policy(
     commands: torch.Tensor | None = None,
     payload_kg: float = 0.0,
     release_delay_s: float | None = None,
+    robot_variation: RobotVariationCfg | None = None,
+    release_delay_jitter_s: float | None = None,
 ) -> EvalResult:
     """Summary of :func:`evaluate_episodes`: a throw that never happens counts as unstable and has no error."""
     rec = evaluate_episodes(
@@ -503,6 +513,8 @@ def evaluate_policy(
         commands=commands,
         payload_kg=payload_kg,
         release_delay_s=release_delay_s,
+        robot_variation=robot_variation,
+        release_delay_jitter_s=release_delay_jitter_s,
     )
     return summarize_episodes(
         rec,

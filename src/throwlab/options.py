@@ -60,6 +60,10 @@ class TrainOptions:
     """Count a body or arm joint swung this far (rad) beyond its range as a fall, as the deploy runtime
     holds the home pose past 0.1 rad (default: off; with --config, the config's own). MuJoCo's limits
     are soft; a real arm meets its end stop. docs/environment.md."""
+    robust: bool = False
+    """Train for a robot that is not the model: latency, gains, torque limits, friction, masses, CoM,
+    IMU, encoders and ball drawn per env over the robustness benchmark's ranges (docs/robustness.md;
+    default: off; with --config, the config's own)."""
     efficiency_changes: bool = True
     """CPU presets: the general task's ballistic guidance and no privileged observation, the humanoid's
     stability weight 0.5, the quadruped's γ 0.998 and 0.3 s before a release (both tasks; its distance

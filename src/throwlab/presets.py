@@ -18,7 +18,7 @@ from throwlab import curriculum as cur
 from throwlab import train as tr
 from throwlab.options import TrainOptions
 from throwlab.tasks.throw import ThrowEnvCfg
-from throwlab.tasks.throw.cfg import default_reward_weights
+from throwlab.tasks.throw.cfg import RobotVariationCfg, default_reward_weights
 from throwlab.train import PPOCfg, TrainCfg, load_config
 
 PAPER_DISTANCES_M = {"humanoid": (4.0, 8.0, 12.0, 16.0), "quadruped_arm": (3.0, 14.0, 25.0, 35.0)}
@@ -113,6 +113,15 @@ CPU_WINDUP_MIN_RELEASE_TIME_S = 0.3
 # trained with (4 m: 0.42 m off with mean actions, 0.29 m sampled); with the cap 0.23 m and 0.25 m
 # (seed 0, 500 held-out targets, results/humanoid-distance-windup).
 CPU_HUMANOID_DISTANCE_PPO = {"final_noise_std": 0.25}
+
+
+def robust_variation() -> RobotVariationCfg:
+    """``--robust``: the robot drawn per env over the robustness benchmark's combined ranges
+    (:func:`throwlab.robustness.combined_perturbation`), so that what the benchmark measures is
+    what training spans."""
+    from throwlab.robustness import combined_perturbation
+
+    return combined_perturbation().variation
 
 
 def make_preset(
@@ -311,6 +320,8 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
         cfg = replace(cfg, env=replace(cfg.env, observe_release_delay=True))
     if opts.max_joint_overshoot is not None:
         cfg = replace(cfg, env=replace(cfg.env, max_joint_overshoot_rad=opts.max_joint_overshoot))
+    if opts.robust:
+        cfg = replace(cfg, env=replace(cfg.env, robot_variation=robust_variation()))
     if opts.sim is not None or opts.device is not None:
         backend = cfg.env.sim_backend if opts.sim is None else SIM_BACKENDS[opts.sim]
         cfg = replace(cfg, env=replace(cfg.env, sim_backend=backend, sim_device=opts.device))
