@@ -229,3 +229,37 @@ def test_variation_round_trips_through_the_config_json():
     assert ThrowEnvCfg.from_dict(cfg.to_dict()).robot_variation == cfg.robot_variation
     with pytest.raises(ValueError, match="unknown env.robot_variation keys: latency"):
         ThrowEnvCfg.from_dict({**cfg.to_dict(), "robot_variation": {"latency": [0, 1]}})
+
+
+def test_a_perturbed_mujoco_robot_reads_late_and_drives_late():
+    """The deploy runtime's robot: readings stamped when measured, the latency ago; targets arriving
+    after the actuation latency; the tilted IMU and offset encoders in its readings."""
+    from throwlab.sim2sim import MujocoRobot
+
+    nominal = MujocoRobot("humanoid")
+    late = MujocoRobot("humanoid", variation=RobotVariationCfg(obs_latency_s=(0.02, 0.02)))
+    lagging = MujocoRobot("humanoid", variation=RobotVariationCfg(action_latency_s=(0.01, 0.01)))
+    swing = nominal.read_state().joint_pos_rad + 0.3
+    readings = [nominal.read_state()]
+    for robot in (nominal, late, lagging):
+        robot.write_joint_targets(swing)
+    for _ in range(3):
+        for robot in (nominal, late, lagging):
+            robot.advance(0.02)
+        readings.append(nominal.read_state())
+    # 20 ms late: the reading the nominal robot gave one control period before.
+    np.testing.assert_allclose(late.read_state().joint_pos_rad, readings[-2].joint_pos_rad)
+    assert late.read_state().stamp_s == pytest.approx(late.time_s - 0.02)
+    # Targets 10 ms late: the joints lag the nominal robot's.
+    moved = np.abs(readings[-1].joint_pos_rad - readings[0].joint_pos_rad).sum()
+    lag = np.abs(lagging.read_state().joint_pos_rad - readings[0].joint_pos_rad).sum()
+    assert 0 < lag < moved
+    sensors = MujocoRobot(
+        "humanoid", variation=RobotVariationCfg(imu_tilt_rad=(0.035, 0.035), encoder_offset_rad=(0.02, 0.02))
+    )
+    true = MujocoRobot("humanoid")
+    np.testing.assert_allclose(
+        np.abs(sensors.read_state().joint_pos_rad - true.read_state().joint_pos_rad), 0.02, atol=1e-9
+    )
+    g_seen, g_true = sensors.read_state().projected_gravity_b, true.read_state().projected_gravity_b
+    assert math.acos(float(np.clip(g_seen @ g_true, -1, 1))) == pytest.approx(0.035, abs=1e-4)

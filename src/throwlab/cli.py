@@ -380,6 +380,9 @@ class Sim2Sim(ActuatorOptions):
     release_delay: float | None = None
     """Both simulated hands open this long (s, whole 20 ms steps) after the release command instead
     of the policy's delay; the deploy runtime still assumes the policy's, as with a real gripper."""
+    perturb: tuple[str, ...] = ()
+    """Both robots depart from the model: NAME=VALUE items as ``throwlab eval --perturb`` takes them
+    (latency in the runtime's loop, gains, friction, masses, sensors; docs/robustness.md)."""
 
     def run(self) -> None:
         from throwlab.sim2sim.throws import sim_to_sim
@@ -394,6 +397,7 @@ class Sim2Sim(ActuatorOptions):
             actuator_model=self.actuator_model,
             allow_actuator_mismatch=self.allow_actuator_mismatch,
             release_delay_s=self.release_delay,
+            perturb=self.perturb,
         )
         print(result.report())
 

@@ -5,9 +5,17 @@ seen only through the robot interface, so an exported policy runs sim-to-sim exa
 would on hardware. The hand is modelled like training's: after :meth:`command_release` the
 ball leaves the hand ``release_delay_s`` later (the opening time of a real gripper). Beyond the
 interface it exposes the ball and base for scoring (:mod:`throwlab.sim2sim.throws`).
+
+A ``variation`` (:class:`~throwlab.tasks.throw.cfg.RobotVariationCfg`, drawn once: one robot) makes
+it a robot that is not the model, in the loop the runtime sees: its gains, friction and masses in the
+physics; its readings late by the sensor latency (each stamped with the time it was measured, so the
+runtime's staleness check sees their age), tilted by the IMU's misalignment and offset by the
+encoders'; its targets reaching the drives after the actuation latency.
 """
 
 from __future__ import annotations
+
+from collections import deque
 
 import numpy as np
 import torch
@@ -16,6 +24,8 @@ from throwlab.deploy.robot import RobotState
 from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import make_simulator
 from throwlab.targets import heading_rad
+from throwlab.tasks.throw import variation as robot_variation
+from throwlab.tasks.throw.cfg import RobotVariationCfg
 from throwlab.tasks.throw.observations import foot_pitch_w_rad, projected_gravity_b
 from throwlab.tasks.throw.rewards import fallen
 
@@ -30,6 +40,8 @@ class MujocoRobot:
         actuator_model: str | None = None,
         release_delay_s: float = 0.1,
         backend: str = "mujoco_cpu",
+        variation: RobotVariationCfg | None = None,
+        seed: int = 0,
     ) -> None:
         self.spec = get_robot_spec(robot, actuator_model)
         self.actuator_model = self.spec.actuator_model
@@ -40,6 +52,13 @@ class MujocoRobot:
         self.joint_names = self.spec.actuated_joints
         self.ball_radius_m = self.sim.ball_radius_m
         self.diverged = False
+        self.variation = variation or RobotVariationCfg()
+        """How this robot departs from the model (drawn once with ``seed``)."""
+        self._drawn = robot_variation.draw(self.variation, 1, len(self.joint_names), self.physics_dt_s, seed)
+        if not robot_variation.physics_is_nominal(self.variation):
+            self.sim.set_physics(torch.tensor([0]), self._drawn.physics)
+        self._obs_delay_steps = int(self._drawn.obs_latency_steps[0])
+        self._action_delay_steps = int(self._drawn.action_latency_steps[0])
         self.reset()
 
     @classmethod
@@ -50,10 +69,13 @@ class MujocoRobot:
         actuator_model: str | None = None,
         allow_actuator_mismatch: bool = False,
         release_delay_s: float | None = None,
+        variation: RobotVariationCfg | None = None,
+        seed: int = 0,
     ) -> MujocoRobot:
         """The contract's robot with its actuator model, or ``actuator_model`` (a mismatch needs the
         flag); its hand opens the contract's delay after the command, or ``release_delay_s`` (a
-        gripper slower or faster than the policy assumes)."""
+        gripper slower or faster than the policy assumes); ``variation``: a robot that is not the
+        model (drawn with ``seed``)."""
         simulated = actuator_model or contract.actuator_model
         check_actuator_model(
             contract.actuator_model, simulated, what="the exported policy", allow_mismatch=allow_actuator_mismatch
@@ -61,7 +83,7 @@ class MujocoRobot:
         delay = contract.release_delay_s if release_delay_s is None else release_delay_s
         if not delay >= 0:
             raise ValueError(f"the hand's release delay must be >= 0 s, got {delay}")
-        robot = cls(contract.robot, actuator_model=simulated, release_delay_s=delay)
+        robot = cls(contract.robot, actuator_model=simulated, release_delay_s=delay, variation=variation, seed=seed)
         if tuple(robot.joint_names) != tuple(contract.joint_names):
             raise ValueError("the policy's joint order does not match this robot's")
         return robot
@@ -79,16 +101,34 @@ class MujocoRobot:
         self.released = False
         self.release_speed_mps = float("nan")
         self.diverged = False
+        self._readings: deque[RobotState] = deque([self._measure()], maxlen=self._obs_delay_steps + 1)
+        """The readings after each of the last physics steps, oldest first (the sensor latency)."""
+        self._pending: deque[tuple[int, np.ndarray]] = deque()
+        """Joint targets on their way to the drives: (physics step they arrive at, targets)."""
+        self._physics_steps = 0
 
     # --- RobotInterface ---------------------------------------------------------------------
 
     def read_state(self) -> RobotState:
-        s = self.sim.state
+        """The latest reading the sensors have delivered: the state the sensor latency ago."""
+        return self._readings[0]
+
+    def _measure(self) -> RobotState:
+        """What the sensors read now: the true state, the IMU's tilt and the encoders' offsets applied."""
+        s, v = self.sim.state, self._drawn
+        joint_pos = s.joint_pos[0].numpy().copy()
+        lin_vel = s.base_lin_vel_b[0].numpy().copy()
+        gravity = projected_gravity_b(s.base_quat_w[:1])[0].numpy()
+        if v.imu_rotation is not None:
+            rot = v.imu_rotation[0].numpy()
+            lin_vel, gravity = rot @ lin_vel, rot @ gravity
+        if v.encoder_offset_rad is not None:
+            joint_pos = joint_pos + v.encoder_offset_rad[0].numpy()
         return RobotState(
-            joint_pos_rad=s.joint_pos[0].numpy().copy(),
+            joint_pos_rad=joint_pos,
             joint_vel_rad_s=s.joint_vel[0].numpy().copy(),
-            base_lin_vel_b_mps=s.base_lin_vel_b[0].numpy().copy(),
-            projected_gravity_b=projected_gravity_b(s.base_quat_w[:1])[0].numpy(),
+            base_lin_vel_b_mps=lin_vel,
+            projected_gravity_b=gravity,
             stamp_s=float(s.time_s[0]),
             foot_pitch_w_rad=foot_pitch_w_rad(s.foot_quat_w[:1])[0].numpy(),
             ball_pos_c_m=self._to_command_frame(self.ball_pos_w - self._frame_origin_w),
@@ -101,8 +141,11 @@ class MujocoRobot:
         return np.array([c * vec_w[0] + s * vec_w[1], -s * vec_w[0] + c * vec_w[1], vec_w[2]])
 
     def write_joint_targets(self, targets_rad: np.ndarray) -> None:
-        targets = np.asarray(targets_rad, dtype=np.float64).reshape(1, -1)
-        self.sim.set_joint_targets(torch.from_numpy(targets))
+        targets = np.asarray(targets_rad, dtype=np.float64).reshape(1, -1).copy()
+        if self._action_delay_steps:
+            self._pending.append((self._physics_steps + self._action_delay_steps, targets))
+        else:
+            self.sim.set_joint_targets(torch.from_numpy(targets))
 
     def command_release(self) -> None:
         if self._release_at_s is None:
@@ -117,7 +160,16 @@ class MujocoRobot:
             self.sim.release_ball(torch.tensor([0]))
             self.released = True
             self.release_speed_mps = float(torch.linalg.vector_norm(self.sim.state.ball_lin_vel_w[0]))
-        self.diverged = bool(self.sim.step(n)[0]) or self.diverged
+        if not (self._obs_delay_steps or self._action_delay_steps):
+            self.diverged = bool(self.sim.step(n)[0]) or self.diverged
+            self._readings.append(self._measure())
+            return
+        for _ in range(n):
+            while self._pending and self._pending[0][0] <= self._physics_steps:
+                self.sim.set_joint_targets(torch.from_numpy(self._pending.popleft()[1]))
+            self.diverged = bool(self.sim.step(1)[0]) or self.diverged
+            self._physics_steps += 1
+            self._readings.append(self._measure())
 
     # --- ground truth for scoring -----------------------------------------------------------
 

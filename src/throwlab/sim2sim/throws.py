@@ -218,6 +218,8 @@ class SimToSimResult:
     eval_mean_simulated_error_m: float
     deploy_mean_simulated_error_m: float
     max_tilt_rad: float
+    system: str = "nominal system"
+    """The robot both sides ran on: the nominal system or the perturbation's items."""
     fault_kinds: dict[str, int] = field(default_factory=dict)
     """Faults by kind: throws in which the runtime held the pose (one fault latches the hold until
     the next throw)."""
@@ -230,7 +232,7 @@ class SimToSimResult:
         gap = self.deploy_mean_error_m - self.eval_mean_error_m
         kinds = ", ".join(f"{kind} {n}" for kind, n in sorted(self.fault_kinds.items()))
         return (
-            f"sim-to-sim on {self.episodes} targets (nominal system): throwlab eval {self.eval_mean_error_m:.3f} m, "
+            f"sim-to-sim on {self.episodes} targets ({self.system}): throwlab eval {self.eval_mean_error_m:.3f} m, "
             f"ONNX runtime on MujocoRobot {self.deploy_mean_error_m:.3f} m (gap {gap:+.3f} m, "
             f"{100 * gap / self.eval_mean_error_m:+.1f} %; per-target median |Δ| {self.median_abs_diff_m:.3f} m); "
             f"stable {100 * self.eval_stability:.1f} % vs {100 * self.deploy_stability:.1f} %; E along the simulated "
@@ -249,6 +251,7 @@ def sim_to_sim(
     actuator_model: str | None = None,
     allow_actuator_mismatch: bool = False,
     release_delay_s: float | None = None,
+    perturb: tuple[str, ...] | list[str] = (),
 ) -> SimToSimResult:
     """``throwlab eval`` (domain randomisation off) vs the exported policy on MujocoRobot, same targets.
 
@@ -256,8 +259,17 @@ def sim_to_sim(
     ``release_delay_s``: both hands open this long after the command instead of the contract's
     delay (a whole number of control steps). A policy that observes its gripper's delay is told it
     on both sides (a gripper measured on the robot); for any other the runtime still assumes the
-    contract's, as it would with a real gripper of another timing.
+    contract's, as it would with a real gripper of another timing. ``perturb``: both robots depart
+    from the model as :func:`throwlab.robustness.parse_perturbations` reads the items (latency in
+    the runtime's loop, gains, friction, masses, sensors); one draw for the simulated robot.
     """
+    from throwlab.robustness import parse_perturbations
+
+    perturbation = parse_perturbations(perturb)
+    if perturbation.release_delay_s is not None:
+        if release_delay_s is not None:
+            raise ValueError("give the hand's delay once: --release-delay or --perturb release_delay_s=…")
+        release_delay_s = perturbation.release_delay_s
     from throwlab.evaluate import evaluate_episodes
     from throwlab.export import export_policy, policy_fingerprint
     from throwlab.policies import load_policy, on_actuator_model
@@ -277,10 +289,17 @@ def sim_to_sim(
         actuator_model=actuator_model,
         allow_actuator_mismatch=allow_actuator_mismatch,
         release_delay_s=release_delay_s,
+        variation=perturbation.variation,
+        seed=seed,
     )
     simulated = on_actuator_model(policy, actuator_model, allow_mismatch=allow_actuator_mismatch)
     rec = evaluate_episodes(
-        simulated, num_episodes=num_episodes, seed=seed, domain_randomization=False, release_delay_s=release_delay_s
+        simulated,
+        num_episodes=num_episodes,
+        seed=seed,
+        domain_randomization=False,
+        release_delay_s=release_delay_s,
+        robot_variation=perturbation.variation,
     )
     controller = load_exported(export_dir, safety=safety, seed=seed, release_delay_s=runtime_delay_s)
     throws = [
@@ -306,5 +325,6 @@ def sim_to_sim(
         eval_mean_simulated_error_m=float(np.nanmean(rec.simulated_error_m.double().numpy())),
         deploy_mean_simulated_error_m=float(np.nanmean([t.simulated_error_m for t in throws])),
         max_tilt_rad=float(max(t.max_tilt_rad for t in throws)),
+        system="perturbed: " + " ".join(perturb) if perturb else "nominal system",
         fault_kinds=dict(Counter(f.kind for t in throws for f in t.faults)),
     )
