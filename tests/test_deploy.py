@@ -966,3 +966,43 @@ def test_the_deploy_runtime_runs_an_export_without_torch_or_mujoco(quad_export, 
     run = subprocess.run([sys.executable, str(script), str(out)], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.strip() == "ok 10 ticks"
+
+
+def test_a_reading_older_than_the_policy_was_trained_for_holds_the_pose(quad_export, tmp_path):
+    """The contract records the sensor latency the policy was trained for; a robot whose readings
+    are older (their age reported) holds the home pose, one within it throws."""
+    import shutil
+
+    from throwlab.tasks.throw.cfg import RobotVariationCfg
+
+    assert load_contract(quad_export[0]).max_sensor_latency_s == 0.0  # trained on exact readings
+    late = RobotVariationCfg(obs_latency_s=(0.02, 0.02))
+    controller = load_exported(quad_export[0])
+    robot = MujocoRobot.from_contract(controller.contract, variation=late)
+    controller.reset((0.0, 0.0, 4.0))
+    run_loop(robot, controller, ticks=3)
+    assert [f.kind for f in controller.faults] == ["late_state"] and controller.holding
+    assert "20 ms old" in controller.faults[0].message
+
+    told = tmp_path / "told"
+    shutil.copytree(quad_export[0], told)
+    meta = json.loads((told / "metadata.json").read_text())
+    meta["max_sensor_latency_s"] = 0.02
+    (told / "metadata.json").write_text(json.dumps(meta))
+    controller = load_exported(told)
+    robot = MujocoRobot.from_contract(controller.contract, variation=late)
+    controller.reset((0.0, 0.0, 4.0))
+    run_loop(robot, controller, ticks=10)
+    assert controller.faults == [] and not controller.holding
+
+
+def test_a_robust_policys_export_records_its_latencies(tmp_path):
+    from throwlab.tasks.throw.cfg import RobotVariationCfg
+
+    policy = load_policy("humanoid-general-1to5m")
+    variation = RobotVariationCfg(obs_latency_s=(0.0, 0.04), action_latency_s=(0.0, 0.021))
+    robust = dataclasses.replace(policy, env_cfg=dataclasses.replace(policy.env_cfg, robot_variation=variation))
+    export_policy(robust, tmp_path / "export")
+    contract = load_contract(tmp_path / "export")
+    assert contract.max_sensor_latency_s == pytest.approx(0.04)
+    assert contract.max_actuation_latency_s == pytest.approx(0.02)  # as the env draws it: whole 5 ms steps

@@ -516,11 +516,23 @@ class Capacity:
     seed: int = 0
     out: str | None = None
     """Also write the result as JSON to this path."""
+    stance: bool = False
+    """Instead: can the model stand at all, holding its home pose with no policy for 3 s, on the robot
+    --perturb describes (e.g. friction_scale=0.5; docs/robustness.md)."""
+    perturb: tuple[str, ...] = ()
+    """With --stance: NAME=VALUE items as ``throwlab eval --perturb`` takes them."""
 
     def run(self) -> None:
         import json
         from pathlib import Path
 
+        if self.perturb and not self.stance:
+            raise ValueError("--perturb goes with --stance (the swing probe runs the nominal model)")
+        if self.stance:
+            from throwlab.robustness import stance_test
+
+            print(stance_test(self.robot, self.perturb, actuator_model=self.actuator_model, seed=self.seed).report())
+            return
         from throwlab.capacity import CapacityCfg, probe
 
         if self.out:

@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import torch
+
 from throwlab.evaluate import EvalResult, evaluate_policy
 from throwlab.policies import Policy
 from throwlab.tasks.throw.cfg import RobotVariationCfg
@@ -227,3 +229,68 @@ def robustness_markdown(policy_name: str, rows: list[RobustnessRow], command: st
     judged = [r for r in rows if r.survived is not None]
     lines += ["", f"Survived {sum(bool(r.survived) for r in judged)} of {len(judged)}."]
     return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class StanceResult:
+    """Whether the robot model stands at all on a perturbed robot, with no policy."""
+
+    robot: str
+    perturb: tuple[str, ...]
+    duration_s: float
+    start_base_height_m: float
+    end_base_height_m: float
+    """Mean over envs of the base height after ``duration_s`` (m)."""
+    fell_share: float
+    """Share of envs that met the fall test (a non-foot link on the floor, base height out of range)."""
+
+    def report(self) -> str:
+        what = " ".join(self.perturb) or "nominal"
+        return (
+            f"{self.robot} holding its home pose ({what}): base {self.start_base_height_m:.3f} m -> "
+            f"{self.end_base_height_m:.3f} m after {self.duration_s:g} s, fell in {100 * self.fell_share:.0f} % of envs"
+        )
+
+
+def stance_test(
+    robot: str,
+    perturb: tuple[str, ...] | list[str] = (),
+    *,
+    actuator_model: str | None = None,
+    num_envs: int = 16,
+    duration_s: float = 3.0,
+    seed: int = 0,
+) -> StanceResult:
+    """The robot holding its home targets (zero actions, the ball kept) for ``duration_s`` on the
+    robot ``perturb`` describes, the paper's randomisation off: a perturbation the model cannot
+    stand under with no policy is one no policy should be expected to survive easily."""
+    from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
+    from throwlab.tasks.throw.cfg import DomainRandomizationCfg
+
+    perturbation = parse_perturbations(perturb)
+    if not (math.isfinite(duration_s) and 0 < duration_s <= 60):
+        raise ValueError(f"the stance test's duration must be in (0, 60] s, got {duration_s}")
+    cfg = ThrowEnvCfg(
+        robot=robot,
+        actuator_model=actuator_model,
+        num_envs=num_envs,
+        seed=seed,
+        episode_length_s=duration_s + 1.0,
+        terminate_on_fall=False,
+        domain_randomization=DomainRandomizationCfg(enabled=False),
+        robot_variation=perturbation.variation,
+    )
+    env = ThrowEnv(cfg)
+    hold = torch.zeros(env.num_envs, env.num_actions)
+    hold[:, -1] = -1.0
+    start = float(env.sim.state.base_pos_w[:, 2].mean())
+    for _ in range(int(round(duration_s / env.control_dt_s))):
+        env.step(hold)
+    return StanceResult(
+        robot=robot,
+        perturb=tuple(perturb),
+        duration_s=duration_s,
+        start_base_height_m=start,
+        end_base_height_m=float(env.sim.state.base_pos_w[:, 2].mean()),
+        fell_share=float(env.state.fell.float().mean()),
+    )

@@ -104,6 +104,12 @@ class PolicyContract:
     """The policy was trained over opening delays ``release_delay_s`` ± this (whole control steps;
     0 in exports that predate it). A policy that observes ``release_delay`` can be told any delay in
     that range (:class:`throwlab.deploy.runtime.ThrowController`'s ``release_delay_s``)."""
+    max_sensor_latency_s: float = 0.0
+    """The longest sensor latency (s) the policy was trained with (its robot variation's; 0: exact
+    readings, and in exports that predate it). The runtime holds the pose on a reading older than
+    this by more than ``SafetyCfg.latency_tolerance_s`` (where the driver reports ``age_s``)."""
+    max_actuation_latency_s: float = 0.0
+    """The longest actuation latency (s) the policy was trained with (0: none, and in older exports)."""
 
     def __post_init__(self) -> None:
         if self.format != FORMAT:
@@ -175,6 +181,8 @@ class PolicyContract:
         _numbers("min_release_time_s", [self.min_release_time_s], low=0.0)
         _numbers("release_delay_jitter_s", [self.release_delay_jitter_s], low=0.0, high=self.release_delay_s)
         _numbers("zero_actions_after_s", [self.zero_actions_after_s], low=0.0)
+        _numbers("max_sensor_latency_s", [self.max_sensor_latency_s], low=0.0, high=1.0)
+        _numbers("max_actuation_latency_s", [self.max_actuation_latency_s], low=0.0, high=1.0)
         _numbers("privileged_noise_blend", [self.privileged_noise_blend], low=0.0, high=1.0)
         _numbers("displacement_samples_m", self.displacement_samples_m, low=0.0)
         b_lo, b_hi = _numbers("base_height_range_m", self.base_height_range_m, low=0.0)

@@ -34,6 +34,10 @@ class RobotState:
     ball_vel_c_mps: np.ndarray | None = None
     """(3,) the held ball's velocity (m/s) in the same frame (forward kinematics with the joint
     velocities, plus the base's velocity estimate); with ``ball_pos_c_m``."""
+    age_s: float | None = None
+    """How old the reading is (s) when ``read_state`` returns it: the sensors' and estimator's
+    latency, where the driver knows it (hardware timestamps); None: unknown. The runtime holds the
+    pose on a reading older than the policy was trained for (``PolicyContract.max_sensor_latency_s``)."""
 
 
 @runtime_checkable

@@ -27,6 +27,7 @@ FAULT_KINDS = (
     "runtime_error",
     "implausible_state",
     "overrun",
+    "late_state",
 )
 
 
@@ -51,6 +52,9 @@ class SafetyCfg:
     """A base velocity reading faster than this (m/s) is implausible for a robot throwing in place."""
     max_stamp_jump_s: float = 1.0
     """A reading stamped this much later than the previous one (s) is implausible mid-throw."""
+    latency_tolerance_s: float = 0.005
+    """A reading whose ``age_s`` exceeds the contract's ``max_sensor_latency_s`` by more than this (s)
+    is older than the policy was trained for: the pose is held (one 5 ms physics step of slack)."""
     max_late_periods: float = 3.0
     """Real-time loops: a tick that starts more than this many control periods after the previous
     one is an overrun (the "50 Hz" loop is not keeping its rate): the pose is held."""
@@ -59,6 +63,8 @@ class SafetyCfg:
         margins = (self.joint_limit_margin_rad, self.hand_joint_limit_margin_rad)
         if self.max_stale_ticks < 0 or not (0 < self.max_tilt_rad <= math.pi) or not all(m >= 0 for m in margins):
             raise ValueError("max_stale_ticks >= 0, 0 < max_tilt_rad <= pi and joint limit margins >= 0 (rad) required")
+        if not (math.isfinite(self.latency_tolerance_s) and 0 <= self.latency_tolerance_s <= 1):
+            raise ValueError(f"latency_tolerance_s must be in [0, 1] s, got {self.latency_tolerance_s}")
         limits = (self.max_joint_vel_rad_s, self.max_base_lin_vel_mps, self.max_stamp_jump_s)
         if not all(math.isfinite(v) and v > 0 for v in limits) or not self.max_late_periods >= 1:
             raise ValueError("the plausibility limits must be finite and > 0, and max_late_periods >= 1")
@@ -93,6 +99,8 @@ class SafetyMonitor:
         self.limit_margin_rad = np.where(
             hand, self.safety.hand_joint_limit_margin_rad, self.safety.joint_limit_margin_rad
         )
+        self.max_age_s = contract.max_sensor_latency_s + self.safety.latency_tolerance_s
+        """The oldest reading the policy was trained for, with the tolerance (s)."""
         self.faults: list[Fault] = []
         self.reset()
 
@@ -159,5 +167,15 @@ class SafetyMonitor:
         self.last_stamp = stamp
         if not math.isfinite(stamp) or (math.isfinite(jump) and jump > self.safety.max_stamp_jump_s):
             return self.hold(tick, "implausible_state", f"reading stamped {jump:.3g} s after the previous one")
+        age = state.age_s
+        if age is not None and not (math.isfinite(float(age)) and float(age) >= 0):
+            return self.hold(tick, "implausible_state", f"reading age {age!r} s is not a finite time >= 0")
+        if age is not None and float(age) > self.max_age_s:
+            return self.hold(
+                tick,
+                "late_state",
+                f"reading {float(age) * 1e3:.3g} ms old; the policy was trained for at most "
+                f"{self.max_age_s * 1e3:.3g} ms (contract max_sensor_latency_s and SafetyCfg.latency_tolerance_s)",
+            )
         problem = self.problem(state)
         return self.hold(tick, *problem) if problem else None

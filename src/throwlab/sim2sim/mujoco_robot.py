@@ -15,6 +15,7 @@ encoders'; its targets reaching the drives after the actuation latency.
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 
 import numpy as np
@@ -110,8 +111,10 @@ class MujocoRobot:
     # --- RobotInterface ---------------------------------------------------------------------
 
     def read_state(self) -> RobotState:
-        """The latest reading the sensors have delivered: the state the sensor latency ago."""
-        return self._readings[0]
+        """The latest reading the sensors have delivered: the state the sensor latency ago, with its
+        age (this simulated robot knows it, as hardware timestamps do)."""
+        reading = self._readings[0]
+        return dataclasses.replace(reading, age_s=max(0.0, self.time_s - reading.stamp_s))
 
     def _measure(self) -> RobotState:
         """What the sensors read now: the true state, the IMU's tilt and the encoders' offsets applied."""
