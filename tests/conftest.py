@@ -17,6 +17,7 @@ HEAVY = {
     "throwlab.train": ["train", "resume"],
     "throwlab.evaluate": ["evaluate_policy", "evaluate_episodes", "angle_heatmap", "randomization_sweep"],
     "throwlab.capacity": ["probe"],
+    "throwlab.robustness": ["robustness_benchmark", "stance_test"],
     "throwlab.export": ["export_policy"],
     "throwlab.reproduce": ["reproduce", "write_status"],
     "throwlab.reproduce.cluster": ["reproduce_on_ray"],
