@@ -231,6 +231,12 @@ class SimToSimResult:
     def report(self) -> str:
         gap = self.deploy_mean_error_m - self.eval_mean_error_m
         kinds = ", ".join(f"{kind} {n}" for kind, n in sorted(self.fault_kinds.items()))
+        if not math.isfinite(self.deploy_mean_error_m):
+            return (
+                f"sim-to-sim on {self.episodes} targets ({self.system}): throwlab eval {self.eval_mean_error_m:.3f} m "
+                f"({100 * self.eval_stability:.1f} % stable); the ONNX runtime on MujocoRobot threw no ball: "
+                f"{self.faults} faults ({kinds or 'none'}; the pose held from then on)"
+            )
         return (
             f"sim-to-sim on {self.episodes} targets ({self.system}): throwlab eval {self.eval_mean_error_m:.3f} m, "
             f"ONNX runtime on MujocoRobot {self.deploy_mean_error_m:.3f} m (gap {gap:+.3f} m, "
@@ -318,13 +324,19 @@ def sim_to_sim(
     return SimToSimResult(
         episodes=num_episodes,
         eval_mean_error_m=float(np.nanmean(eval_e)),
-        deploy_mean_error_m=float(np.nanmean(deploy_e)),
+        deploy_mean_error_m=_nanmean(deploy_e),
         eval_stability=float(rec.stable.float().mean()),
         deploy_stability=float(np.mean([t.stable for t in throws])),
         median_abs_diff_m=float(np.median(np.abs(deploy_e[both] - eval_e[both]))) if both.any() else math.nan,
         eval_mean_simulated_error_m=float(np.nanmean(rec.simulated_error_m.double().numpy())),
-        deploy_mean_simulated_error_m=float(np.nanmean([t.simulated_error_m for t in throws])),
+        deploy_mean_simulated_error_m=_nanmean(np.array([t.simulated_error_m for t in throws])),
         max_tilt_rad=float(max(t.max_tilt_rad for t in throws)),
         system="perturbed: " + " ".join(perturb) if perturb else "nominal system",
         fault_kinds=dict(Counter(f.kind for t in throws for f in t.faults)),
     )
+
+
+def _nanmean(values: np.ndarray) -> float:
+    """The mean of the finite entries; NaN (without NumPy's warning) where there are none."""
+    finite = values[~np.isnan(values)]
+    return float(finite.mean()) if finite.size else math.nan
