@@ -548,7 +548,7 @@ class ThrowEnv(VecEnv):
         return diverged
 
     def _measured_values(self) -> torch.Tensor:
-        """(N, M) the policy group's measured terms at the simulator's current state, unscaled noise-free."""
+        """(N, M) the policy group's measured terms at the simulator's current state, scaled as observed, without noise."""
         values = self._term_values()
         return torch.cat([values[t.name]() for t in self._measured_terms], dim=1).to(torch.float32)
 
