@@ -95,9 +95,7 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
     from throwlab.robustness import parse_perturbations
 
     perturbation = parse_perturbations(cfg.perturb)
-    if perturbation.release_delay_s is not None and cfg.release_delay is not None:
-        raise ValueError("give the hand's delay once: --release-delay or --perturb release_delay_s=…")
-    release_delay = cfg.release_delay if cfg.release_delay is not None else perturbation.release_delay_s
+    release_delay = perturbation.hand_delay_s(cfg.release_delay)
     if cfg.out:
         check_writable_dir(cfg.out)
     from throwlab import evaluate

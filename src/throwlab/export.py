@@ -31,6 +31,7 @@ from throwlab.deploy.contract import FORMAT, ObservationTerm, PolicyContract
 from throwlab.evaluate import displacement_distribution
 from throwlab.policies import Policy, load_policy
 from throwlab.tasks.throw import ThrowEnv
+from throwlab.tasks.throw.variation import longest_latency_s
 
 ONNX_FILE = "policy.onnx"
 TORCHSCRIPT_FILE = "policy.jit.pt"
@@ -138,8 +139,8 @@ def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dic
         release_delay_s=cfg.release_delay_s,
         min_release_time_s=cfg.min_release_time_s,
         release_delay_jitter_s=env.release_delay_jitter_steps * cfg.control_dt_s,
-        max_sensor_latency_s=_whole_physics_steps(cfg.robot_variation.obs_latency_s[1], env.sim.physics_dt_s),
-        max_actuation_latency_s=_whole_physics_steps(cfg.robot_variation.action_latency_s[1], env.sim.physics_dt_s),
+        max_sensor_latency_s=longest_latency_s(cfg.robot_variation.obs_latency_s, env.sim.physics_dt_s),
+        max_actuation_latency_s=longest_latency_s(cfg.robot_variation.action_latency_s, env.sim.physics_dt_s),
         zero_actions_after_s=cfg.zero_actions_after_s,
         foot_names=tuple(spec.foot_geoms),
         observation_dim=int(layout["dim"]),
@@ -280,8 +281,3 @@ def export_policy(
             f"(tolerance {tolerance:.0e})"
         )
     return ExportResult(out, contract, diff_onnx, diff_jit, int(observations.shape[0] * observations.shape[1]))
-
-
-def _whole_physics_steps(duration_s: float, physics_dt_s: float) -> float:
-    """A latency as the env draws it: rounded to whole physics steps (s)."""
-    return round(duration_s / physics_dt_s) * physics_dt_s

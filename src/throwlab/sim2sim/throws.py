@@ -272,10 +272,7 @@ def sim_to_sim(
     from throwlab.robustness import parse_perturbations
 
     perturbation = parse_perturbations(perturb)
-    if perturbation.release_delay_s is not None:
-        if release_delay_s is not None:
-            raise ValueError("give the hand's delay once: --release-delay or --perturb release_delay_s=…")
-        release_delay_s = perturbation.release_delay_s
+    release_delay_s = perturbation.hand_delay_s(release_delay_s)
     from throwlab.evaluate import evaluate_episodes
     from throwlab.export import export_policy, policy_fingerprint
     from throwlab.policies import load_policy, on_actuator_model

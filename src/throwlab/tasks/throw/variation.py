@@ -52,6 +52,12 @@ def _steps(n: int, lo_hi: tuple[float, float], physics_dt_s: float, g: torch.Gen
     return torch.round(_uniform(n, lo_hi, g) / physics_dt_s).to(torch.long)
 
 
+def longest_latency_s(latency_range_s: tuple[float, float], physics_dt_s: float) -> float:
+    """The longest latency (s) a range draws: its high end in whole physics steps, rounded as
+    the draws are."""
+    return float(torch.round(torch.tensor(float(latency_range_s[1]) / physics_dt_s))) * physics_dt_s
+
+
 def axis_angle_matrix(axis: torch.Tensor, angle_rad: torch.Tensor) -> torch.Tensor:
     """(N, 3, 3) rotations by ``angle_rad`` (N,) about unit ``axis`` (N, 3) (Rodrigues:
     R = I + sin α K + (1 − cos α) K², K the cross-product matrix of the axis)."""
