@@ -1006,3 +1006,46 @@ def test_a_robust_policys_export_records_its_latencies(tmp_path):
     contract = load_contract(tmp_path / "export")
     assert contract.max_sensor_latency_s == pytest.approx(0.04)
     assert contract.max_actuation_latency_s == pytest.approx(0.02)  # as the env draws it: whole 5 ms steps
+
+
+def test_a_policy_that_observes_its_latencies_is_told_the_robots(tmp_path, quad_export):
+    """A policy trained over 0-20 ms of sensor and actuation latency that observes them: the
+    runtime observes each reading's age (10 ms on this robot) and the actuation latency it is given
+    (15 ms), the sensor latency it is given where a driver reports no age; a latency beyond the
+    trained ones or not a number is refused in one line, and a policy that does not observe them
+    takes any."""
+    from throwlab.tasks.throw.cfg import RobotVariationCfg
+
+    trained = RobotVariationCfg(obs_latency_s=(0.0, 0.02), action_latency_s=(0.0, 0.02))
+    cfg = ThrowEnvCfg(num_envs=2, seed=8, robot_variation=trained, observe_latency=True)
+    _, contract = _export_untrained(cfg, tmp_path / "observes", torch_seed=3)
+    assert contract.observes_latency and contract.max_actuation_latency_s == pytest.approx(0.02)
+    term = contract.term("latency")
+    robot = MujocoRobot.from_contract(
+        contract, variation=RobotVariationCfg(obs_latency_s=(0.01, 0.01), action_latency_s=(0.015, 0.015))
+    )
+    assert robot.actuation_latency_s == pytest.approx(0.015)
+    actions = np.zeros((6, contract.num_actions))
+    actions[:, -1] = -1.0
+    controller = ThrowController(contract, _Scripted(actions), actuation_latency_s=robot.actuation_latency_s)
+    controller.reset((0.5, 0.0, 4.0))
+    for _ in range(6):
+        controller.tick(robot.read_state())
+        robot.advance(contract.control_dt_s)
+    assert controller.faults == []
+    np.testing.assert_allclose(controller.last_obs[term.start : term.stop], [0.01, 0.015], atol=1e-6)
+    told = ThrowController(contract, _Scripted(actions), sensor_latency_s=0.005)
+    told.reset((0.5, 0.0, 4.0))
+    told.tick(dataclasses.replace(robot.read_state(), age_s=None))
+    np.testing.assert_allclose(told.last_obs[term.start : term.stop], [0.005, 0.0], atol=1e-6)
+    for kw, match in (
+        ({"actuation_latency_s": 0.03}, "trained for actuation latencies of 0-0.02 s"),
+        ({"sensor_latency_s": 0.025}, "trained for sensor latencies of 0-0.02 s"),
+        ({"actuation_latency_s": float("nan")}, "finite latency"),
+        ({"sensor_latency_s": "soon"}, "finite latency"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            ThrowController(contract, _Scripted(actions), **kw)
+    other = load_contract(quad_export[0])
+    assert not other.observes_latency
+    assert ThrowController(other, _Scripted(actions), actuation_latency_s=0.03).actuation_latency_s == 0.03

@@ -441,3 +441,65 @@ def test_the_progress_line_says_no_throw_instead_of_a_nan_error():
     every = SimpleNamespace(**{**vars(some), "throws": 256})
     assert _eval_error_text(every) == "err 1.250 ± 0.500 m"
     assert _eval_error_text(some, std=False) == "err 1.250 m over 200 throws"
+
+
+def test_fine_tuning_starts_from_the_policy_and_holds_the_curriculum_at_its_end(tmp_path):
+    """--init-policy: the new run's actor computes what the policy computes (a term the policy does
+    not observe, here the robust run's latency, enters at zero weight, its normaliser at the batch's
+    statistics), the curriculum starts at its end and stays there; a policy of another robot or
+    one that observes a term the run lacks is refused in one line."""
+    from tensordict import TensorDict
+
+    from throwlab import curriculum as cur
+    from throwlab.policies import load_policy, transfer_actor
+
+    tr.train(tiny(2), tmp_path / "source", quiet=True)
+    source = load_policy(tmp_path / "source" / "policy.pt")
+    base = tiny(2)
+    env = dataclasses.replace(base.env, robot_variation=presets.robust_variation(), observe_latency=True)
+    cfg = dataclasses.replace(
+        base, env=env, init_policy=str(tmp_path / "source" / "policy.pt"), critic_warmup_iterations=1
+    )
+    weights = []
+
+    def snapshot(rec):
+        alg = trainer.runner.alg
+        weights.append([m.state_dict()["mlp.0.weight"].clone() for m in (alg.get_policy(), alg.critic)])
+
+    trainer = tr.Trainer(cfg, tmp_path / "tuned", quiet=True, on_iteration=snapshot)
+    try:
+        assert trainer.cur_state == cur.final_state(cfg.curriculum)
+        assert trainer.env.difficulty.body_action_scale == 1.0 and trainer.env.difficulty.stability_wait_s == 2.0
+        obs = trainer.env.get_observations()
+        lat = trainer.env.layouts["policy"].term("latency")
+        policy = obs["policy"]
+        latency = policy[:, lat.start : lat.stop]
+        assert float(latency.std()) > 0  # the draws differ per env
+        without = torch.cat([policy[:, : lat.start], policy[:, lat.stop :]], dim=1)
+        before = source.actor(TensorDict({"policy": without}, batch_size=[policy.shape[0]]))
+        actor = trainer.runner.alg.get_policy()
+        torch.testing.assert_close(actor(obs), before)
+        norm = actor.state_dict()
+        torch.testing.assert_close(norm["obs_normalizer._mean"][0, lat.start : lat.stop], latency.mean(0))
+        start = [m.state_dict()["mlp.0.weight"].clone() for m in (actor, trainer.runner.alg.critic)]
+        trainer.run()
+        assert trainer.cur_state == cur.final_state(cfg.curriculum)
+        # The warm-up iteration trains the critic alone; the next one the actor too.
+        assert torch.equal(weights[0][0], start[0]) and not torch.equal(weights[0][1], start[1])
+        assert not torch.equal(weights[1][0], start[0])
+    finally:
+        trainer.close()
+    other = presets.make_preset("humanoid-distance-full", num_envs=8)
+    humanoid = tr.Trainer(dataclasses.replace(other, max_iterations=1), tmp_path / "h", quiet=True)
+    try:
+        with pytest.raises(ValueError, match="cannot fine-tune a quadruped_arm .* as a humanoid"):
+            transfer_actor(source, humanoid.runner.alg.get_policy(), humanoid.env)
+    finally:
+        humanoid.close()
+    lacking = dataclasses.replace(base.env, observe_ball_released=False)
+    plain = tr.Trainer(dataclasses.replace(base, env=lacking), tmp_path / "p", quiet=True)
+    try:
+        with pytest.raises(ValueError, match="observes ball_released, which this run does not"):
+            transfer_actor(source, plain.runner.alg.get_policy(), plain.env)
+    finally:
+        plain.close()

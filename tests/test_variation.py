@@ -263,3 +263,18 @@ def test_a_perturbed_mujoco_robot_reads_late_and_drives_late():
     )
     g_seen, g_true = sensors.read_state().projected_gravity_b, true.read_state().projected_gravity_b
     assert math.acos(float(np.clip(g_seen @ g_true, -1, 1))) == pytest.approx(0.035, abs=1e-4)
+
+
+def test_the_latency_term_observes_each_envs_drawn_latencies():
+    """observe_latency: the policy (and the critic) see (sensor, actuation) latency in s, each env's
+    draw in whole 5 ms physics steps; the switch off leaves the layouts without it."""
+    variation = RobotVariationCfg(obs_latency_s=(0.0, 0.04), action_latency_s=(0.0, 0.02))
+    env = _env(variation, observe_latency=True)
+    term = env.layouts["policy"].term("latency")
+    expected = torch.stack((env.variation.obs_latency_steps, env.variation.action_latency_steps), 1) * 0.005
+    for obs in (env.get_observations(), env.step(torch.zeros(env.num_envs, env.num_actions))[0]):
+        torch.testing.assert_close(obs["policy"][:, term.start : term.stop], expected.float())
+        torch.testing.assert_close(obs["critic"][:, term.start : term.stop], expected.float())
+    assert float(expected.std()) > 0
+    plain = _env(variation)
+    assert "latency" not in [t.name for t in plain.layouts["critic"].terms]

@@ -88,6 +88,9 @@ OBSERVATION_TERMS: tuple[ObservationTermSpec, ...] = (
     # The gripper's opening delay, measured once on the robot (the critic sees it only where the
     # policy does, so that layouts without it stay as they were).
     ObservationTermSpec("release_delay", 1, "s", "switchable", switch="observe_release_delay", critic_when_off=False),
+    # The robot's sensor and actuation latency (s), measured on it: the reading's age and the time
+    # from a command to the drives (the critic sees them only where the policy does).
+    ObservationTermSpec("latency", 2, "s", "switchable", switch="observe_latency", critic_when_off=False),
     # Only a simulator knows these.
     ObservationTermSpec("base_height", 1, "m", "critic"),
     ObservationTermSpec("projected_gravity_b", 3, "1", "critic"),

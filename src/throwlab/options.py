@@ -62,8 +62,15 @@ class TrainOptions:
     are soft; a real arm meets its end stop. docs/environment.md."""
     robust: bool = False
     """Train for a robot that is not the model: latency, gains, torque limits, friction, masses, CoM,
-    IMU, encoders and ball drawn per env over the robustness benchmark's ranges (docs/robustness.md;
+    IMU, encoders and ball drawn per env over the robustness benchmark's ranges, the policy told its
+    robot's sensor and actuation latency, as the runtime tells it a real robot's (docs/robustness.md;
     default: off; with --config, the config's own)."""
+    init_policy: str | None = None
+    """Fine-tune this policy (a shipped name or a policy.pt path) instead of training from scratch:
+    its actor starts the run (terms it does not observe, such as --robust's latency, start at zero
+    weight), the curriculum held at its end (docs/training.md, "Fine-tuning")."""
+    critic_warmup: int = 50
+    """--init-policy: iterations that train the fresh critic alone before the actor moves."""
     efficiency_changes: bool = True
     """CPU presets: the general task's ballistic guidance and no privileged observation, the humanoid's
     stability weight 0.5, the quadruped's γ 0.998 and 0.3 s before a release (both tasks; its distance

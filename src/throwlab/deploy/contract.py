@@ -213,6 +213,11 @@ class PolicyContract:
         raise KeyError(name)
 
     @property
+    def observes_latency(self) -> bool:
+        """The policy observes its robot's sensor and actuation latency (the ``latency`` term)."""
+        return any(t.name == "latency" for t in self.observation_terms)
+
+    @property
     def observes_release_delay(self) -> bool:
         """The policy observes its gripper's opening delay (the ``release_delay`` term)."""
         return any(t.name == "release_delay" for t in self.observation_terms)

@@ -126,6 +126,9 @@ OBSERVATION_BUILDERS: dict[str, Callable[[ThrowController, RobotState], object]]
     ),
     # The gripper's opening delay the controller was given (measured on the robot).
     "release_delay": lambda c, s: (c.release_delay_s,),
+    # The robot's latencies: the reading's own age where the driver reports it, else the sensor
+    # latency the controller was given; the actuation latency it was given (both measured).
+    "latency": lambda c, s: (c.sensor_latency_s if s.age_s is None else float(s.age_s), c.actuation_latency_s),
 }
 
 
@@ -202,6 +205,27 @@ def check_release_delay(contract: PolicyContract, release_delay_s: float | None)
     return delay
 
 
+def check_latency(contract: PolicyContract, what: str, latency_s: float | None) -> float:
+    """A robot's measured latency (s) ``what`` (``sensor`` or ``actuation``) to tell ``contract``'s
+    policy (None: 0), or a one-line error: finite, >= 0 and, for a policy that observes its
+    latencies, within the longest it was trained for."""
+    if latency_s is None:
+        return 0.0
+    try:
+        value = float(latency_s)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"{what}_latency_s must be a finite latency >= 0 s, got {latency_s!r}"[:200])
+    longest = contract.max_sensor_latency_s if what == "sensor" else contract.max_actuation_latency_s
+    if contract.observes_latency and value > longest + 1e-9:
+        raise ValueError(
+            f"this policy was trained for {what} latencies of 0-{longest:g} s and observes its robot's; "
+            f"{value:g} s lies outside them"
+        )
+    return value
+
+
 class ThrowController:
     """Observation building, policy, action mapping and safety for one throw at a time."""
 
@@ -213,15 +237,25 @@ class ThrowController:
         safety: SafetyCfg | None = None,
         seed: int = 0,
         release_delay_s: float | None = None,
+        sensor_latency_s: float | None = None,
+        actuation_latency_s: float | None = None,
     ) -> None:
         """``release_delay_s``: the robot's gripper opening time (s) from the release command to the
         ball leaving the hand, measured on the robot; default the contract's (the policy's training
         delay). The runtime counts the ball as released that long after the command, and a policy
         that observes ``release_delay`` is told it: such a policy takes any delay in the range it was
         trained over (:attr:`PolicyContract.release_delay_range_s`), others any delay (they throw
-        for the contract's)."""
+        for the contract's).
+
+        ``sensor_latency_s``, ``actuation_latency_s``: the robot's latencies (s, default 0), measured
+        on it: from a measurement to the reading the controller gets, and from a command to the
+        drives. A policy that observes ``latency`` is told them (the sensor latency as each
+        reading's ``age_s`` where the driver reports it) and takes any up to the longest it was
+        trained for (:attr:`PolicyContract.max_sensor_latency_s`, ``max_actuation_latency_s``)."""
         self.contract = c = contract
         self.release_delay_s = check_release_delay(c, release_delay_s)
+        self.sensor_latency_s = check_latency(c, "sensor", sensor_latency_s)
+        self.actuation_latency_s = check_latency(c, "actuation", actuation_latency_s)
         self.period_s = c.control_dt_s
         self.policy = policy
         self.monitor = SafetyMonitor(c, safety)
@@ -481,14 +515,27 @@ def run_loop(
 
 
 def load_exported(
-    directory: str | Path, *, safety: SafetyCfg | None = None, seed: int = 0, release_delay_s: float | None = None
+    directory: str | Path,
+    *,
+    safety: SafetyCfg | None = None,
+    seed: int = 0,
+    release_delay_s: float | None = None,
+    sensor_latency_s: float | None = None,
+    actuation_latency_s: float | None = None,
 ) -> ThrowController:
     """A controller for an export directory (``throwlab export``): metadata + ONNX policy;
-    ``release_delay_s``: the robot's gripper opening time (see :class:`ThrowController`)."""
+    ``release_delay_s``, ``sensor_latency_s``, ``actuation_latency_s``: the robot's gripper opening
+    time and latencies (see :class:`ThrowController`)."""
     contract = load_contract(directory)
     onnx_path = Path(directory) / contract.onnx_file
     if not onnx_path.exists():
         raise FileNotFoundError(f"no {contract.onnx_file} in {directory}")
     return ThrowController(
-        contract, OnnxPolicy(onnx_path, contract), safety=safety, seed=seed, release_delay_s=release_delay_s
+        contract,
+        OnnxPolicy(onnx_path, contract),
+        safety=safety,
+        seed=seed,
+        release_delay_s=release_delay_s,
+        sensor_latency_s=sensor_latency_s,
+        actuation_latency_s=actuation_latency_s,
     )

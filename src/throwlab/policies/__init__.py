@@ -118,10 +118,7 @@ def load_policy(name_or_path: str | Path) -> Policy:
     path = shipped_path(str(name_or_path)) if str(name_or_path) in SHIPPED else Path(name_or_path)
     if not path.exists():
         raise FileNotFoundError(f"no policy file at {path}")
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as err:  # a damaged or foreign file
-        raise ValueError(f"cannot read policy file {path}: {err}") from None
+    data = safe_torch_load(path, "policy file")
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ValueError(f"{path} is not a throwlab policy file (format {FORMAT})")
     # Evaluation, play and export run on the CPU backend whatever the policy was trained on (a
@@ -157,6 +154,71 @@ _POLICY_KEYS = (
 """What :func:`save_policy` writes (besides ``format``)."""
 
 
+def safe_torch_load(path: str | Path, what: str) -> Any:
+    """A file written by ``torch.save`` (a policy or checkpoint), read with torch's safe loader
+    (``weights_only=True``): tensors and plain data only, so that a file that would run code when
+    unpickled is refused before anything in it runs. A one-line error for a damaged or foreign file."""
+    import pickle
+
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as err:
+        if "Weights only load failed" not in str(err):  # not a pickle at all
+            raise ValueError(f"cannot read {what} {path}: {str(err)[:200]}") from None
+        # torch's message names the refused object on the line that says "GLOBAL".
+        named = [line.strip() for line in str(err).splitlines() if "GLOBAL" in line]
+        raise ValueError(
+            f"refused {what} {path}: it holds objects other than tensors and plain data, which could run "
+            f"code when loaded; nothing in it was run" + (f" ({named[0][:160]})" if named else "")
+        ) from None
+    except Exception as err:  # a damaged or foreign file (torch raises many kinds)
+        raise ValueError(f"cannot read {what} {path}: {str(err)[:200]}") from None
+
+
+ACTOR_CLASSES = ("MLPModel", "RNNModel")
+"""The rsl_rl network classes a policy file may name (a fixed registry, never an import path)."""
+DISTRIBUTIONS = ("GaussianDistribution",)
+"""The rsl_rl action distributions a policy file may name."""
+_ACTOR_OPTIONS: dict[str, tuple[type, ...]] = {
+    "hidden_dims": (list, tuple),
+    "activation": (str,),
+    "obs_normalization": (bool,),
+    "distribution_cfg": (dict,),
+    "rnn_type": (str,),
+    "rnn_hidden_dim": (int,),
+    "rnn_num_layers": (int,),
+}
+
+
+def checked_actor_cfg(actor_cfg: Any) -> tuple[type, dict[str, Any]]:
+    """(rsl_rl class, its keyword arguments) for a policy file's actor config, checked against what
+    throwlab writes: a class and distribution from :data:`ACTOR_CLASSES` and :data:`DISTRIBUTIONS`,
+    known options of the right types; a ValueError naming what is wrong otherwise."""
+    from rsl_rl import models
+
+    if not isinstance(actor_cfg, dict):
+        raise ValueError(f"actor_cfg must be a mapping, got {type(actor_cfg).__name__}")
+    cfg = dict(actor_cfg)
+    name = cfg.pop("class_name", None)
+    if name not in ACTOR_CLASSES:
+        raise ValueError(f"actor class {str(name)[:60]!r} is not one of {', '.join(ACTOR_CLASSES)}")
+    for key, value in cfg.items():
+        if key not in _ACTOR_OPTIONS:
+            raise ValueError(f"unknown actor option {str(key)[:60]!r}")
+        if not isinstance(value, _ACTOR_OPTIONS[key]) or (isinstance(value, bool) and bool not in _ACTOR_OPTIONS[key]):
+            raise ValueError(f"actor option {key} has the wrong type ({type(value).__name__})")
+    dims = cfg.get("hidden_dims", [])
+    if not all(isinstance(d, int) and not isinstance(d, bool) and 1 <= d <= 65536 for d in dims) or len(dims) > 16:
+        raise ValueError("actor option hidden_dims must be at most 16 sizes in [1, 65536]")
+    dist = cfg.get("distribution_cfg")
+    if dist is not None:
+        if dist.get("class_name") not in DISTRIBUTIONS:
+            raise ValueError(f"action distribution {str(dist.get('class_name'))[:60]!r} is not one of {', '.join(DISTRIBUTIONS)}")
+        if set(dist) - {"class_name", "init_std", "std_type"}:
+            raise ValueError(f"unknown action distribution options: {', '.join(sorted(map(str, set(dist) - {'class_name', 'init_std', 'std_type'})))[:120]}")
+    return getattr(models, name), cfg
+
+
 def build_actor(
     actor_cfg: dict[str, Any],
     obs_groups: dict[str, list[str]],
@@ -165,18 +227,62 @@ def build_actor(
     state_dict: dict[str, torch.Tensor] | None,
 ) -> torch.nn.Module:
     """A fresh rsl_rl actor (eval mode) from its config and weights (None: its initial weights)."""
-    from rsl_rl.utils import resolve_callable
-
     dummy = TensorDict(
         {group: torch.zeros(1, layout["dim"]) for group, layout in layouts.items()}, batch_size=[1], device="cpu"
     )
-    cfg = dict(actor_cfg)
-    cls = resolve_callable(cfg.pop("class_name"))
+    cls, cfg = checked_actor_cfg(actor_cfg)
     actor = cls(dummy, obs_groups, "actor", num_actions, **cfg)
     if state_dict is not None:
         actor.load_state_dict(state_dict)
     actor.eval()
     return actor
+
+
+def transfer_actor(source: Policy, actor: torch.nn.Module, env) -> None:
+    """Start ``actor`` (a fresh rsl_rl MLP actor of ``env``'s policy group) from ``source``'s weights,
+    in place: each observation term ``source`` observes is matched by name, a term it lacks gets
+    zero weights (the actor computes what ``source`` computes) and its normaliser the statistics of
+    ``env``'s current observations; the action distribution's std is kept. A one-line error for a
+    policy of another robot, action set, network shape, or one that observes a term ``env`` lacks."""
+    cfg = source.env_cfg
+    if cfg.robot != env.cfg.robot or cfg.body_mode != env.cfg.body_mode:
+        raise ValueError(
+            f"cannot fine-tune a {cfg.robot} ({cfg.body_mode} body) policy as a {env.cfg.robot} "
+            f"({env.cfg.body_mode} body) one"
+        )
+    target = actor.state_dict()
+    weights = dict(source.actor.state_dict())
+    if set(weights) != set(target):
+        raise ValueError("the policy's network is not this run's (another class or recurrent settings): fine-tune needs the same")
+    for key, value in weights.items():
+        if key != "mlp.0.weight" and not key.startswith("obs_normalizer.") and value.shape != target[key].shape:
+            raise ValueError(f"the policy's network is not this run's ({key} {tuple(value.shape)} vs {tuple(target[key].shape)})")
+    old_layout = source.observation_layouts["policy"]
+    old_terms = {t["name"]: t for t in old_layout["terms"]}
+    new_layout = env.layouts["policy"]
+    lacking = sorted(set(old_terms) - {t.name for t in new_layout.terms})
+    if lacking:
+        raise ValueError(f"the policy observes {', '.join(lacking)}, which this run does not: fine-tune needs them")
+    obs = env.get_observations()["policy"].to(torch.float32)
+    w_old, w_new = weights["mlp.0.weight"], torch.zeros_like(target["mlp.0.weight"])
+    norm = {k: target[f"obs_normalizer.{k}"].clone() for k in ("_mean", "_var", "_std")}
+    for t in new_layout.terms:
+        new = slice(t.start, t.stop)
+        if t.name in old_terms:
+            o = old_terms[t.name]
+            if o["stop"] - o["start"] != t.stop - t.start:
+                raise ValueError(f"the policy's term {t.name} has {o['stop'] - o['start']} entries, this run's {t.stop - t.start}")
+            old = slice(o["start"], o["stop"])
+            w_new[:, new] = w_old[:, old]
+            for k in norm:
+                norm[k][:, new] = weights[f"obs_normalizer.{k}"][:, old]
+        else:
+            norm["_mean"][:, new] = obs[:, new].mean(0)
+            norm["_var"][:, new] = obs[:, new].var(0, unbiased=False)
+            norm["_std"][:, new] = norm["_var"][:, new].sqrt()
+    weights["mlp.0.weight"] = w_new
+    weights.update({f"obs_normalizer.{k}": v for k, v in norm.items()})
+    actor.load_state_dict(weights)
 
 
 def shipped_metrics(name: str) -> dict[str, Any]:

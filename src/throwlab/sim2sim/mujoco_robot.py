@@ -62,6 +62,11 @@ class MujocoRobot:
         self._action_delay_steps = int(self._drawn.action_latency_steps[0])
         self.reset()
 
+    @property
+    def actuation_latency_s(self) -> float:
+        """The time (s) from a joint target to the drives (this robot's draw; 0 for the model)."""
+        return self._action_delay_steps * self.physics_dt_s
+
     @classmethod
     def from_contract(
         cls,

@@ -304,7 +304,13 @@ def sim_to_sim(
         release_delay_s=release_delay_s,
         robot_variation=perturbation.variation,
     )
-    controller = load_exported(export_dir, safety=safety, seed=seed, release_delay_s=runtime_delay_s)
+    controller = load_exported(
+        export_dir,
+        safety=safety,
+        seed=seed,
+        release_delay_s=runtime_delay_s,
+        actuation_latency_s=robot.actuation_latency_s if contract.observes_latency else None,
+    )
     throws = [
         run_throw(
             robot,

@@ -167,6 +167,14 @@ class TrainCfg:
     eval_deployed: bool = False
     """Evaluate with the privileged displacement observation replaced by noise in every env, as a
     deployed policy sees it, even while the training's fade is still in progress."""
+    init_policy: str | None = None
+    """Fine-tune: start the actor from this policy (a shipped name or a ``policy.pt`` path) instead
+    of random weights, its observation terms matched by name (terms it lacks start with zero
+    weights), and hold the curriculum at its end (the policy was trained through it). The critic
+    starts afresh. None: train from scratch."""
+    critic_warmup_iterations: int = 0
+    """With ``init_policy``: the first N iterations train the critic alone (the actor frozen), so that
+    the fine-tune's first actor updates follow a value function of the policy, not a random one."""
     notes: str = ""
     """Where this preset departs from the paper, and why."""
 
@@ -177,6 +185,8 @@ class TrainCfg:
             raise ValueError(f"save_every must be >= 1, got {self.save_every}")
         if self.rollout_torch_threads < 1 or self.update_torch_threads < 0:
             raise ValueError("rollout_torch_threads must be >= 1 and update_torch_threads >= 0")
+        if self.critic_warmup_iterations < 0 or (self.critic_warmup_iterations and not self.init_policy):
+            raise ValueError("critic_warmup_iterations must be >= 0, and > 0 only with init_policy (a fine-tune)")
         if self.eval_every < 0 or self.eval_episodes < 1:
             raise ValueError("eval_every must be >= 0 and eval_episodes >= 1")
         if self.eval_r_range_m is not None:

@@ -167,7 +167,7 @@ class Trainer:
         # rsl_rl draws network initialisation and action noise from torch's global generator.
         torch.manual_seed(cfg.env.seed)
         self.env = ThrowEnv(cfg.env)
-        self.cur_state = cur.initial_state(cfg.curriculum)
+        self.cur_state = cur.final_state(cfg.curriculum) if cfg.init_policy else cur.initial_state(cfg.curriculum)
         self._apply_curriculum()
         self.wrapped = _IterationEnv(self.env, cfg.ppo.num_steps_per_env, self._iteration_start, self._rollout_end)
         # rsl_rl's save_interval is never reached by it: throwlab saves (atomically, with infos).
@@ -176,7 +176,13 @@ class Trainer:
             self.runner = OnPolicyRunner(
                 self.wrapped, train_cfg, log_dir=str(self.run_dir / "tensorboard"), device=str(self.env.device)
             )
+        if cfg.init_policy:
+            from throwlab.policies import load_policy, transfer_actor
+
+            policy = load_policy(cfg.init_policy)
+            transfer_actor(policy, self.runner.alg.get_policy(), self.env)
         self.iteration = 0  # the next iteration to run
+        self._freeze_actor_in_warmup()
         self.env_steps = 0
         self.elapsed_before_s = 0.0
         self.history: list[IterationRecord] = []
@@ -188,6 +194,12 @@ class Trainer:
         self._t_run_start = time.perf_counter()
         self._csv_path = self.run_dir / "progress.csv"
         self._stop_signal: int | None = None
+
+    def _freeze_actor_in_warmup(self) -> None:
+        """The actor's weights take no gradient during a fine-tune's critic warm-up, and do after."""
+        frozen = self.iteration < self.cfg.critic_warmup_iterations
+        for param in self.runner.alg.get_policy().parameters():
+            param.requires_grad_(not frozen)
 
     # --- curriculum and threads ---
 
@@ -265,8 +277,8 @@ class Trainer:
             writer.add_scalar("Perf/ppo_update_share", rec.ppo_share, rec.iteration)
             writer.add_scalar("Curriculum/accuracy", rec.accuracy, rec.iteration)
             writer.add_scalar("Curriculum/stability", rec.stability, rec.iteration)
-        # Curriculum for the next iteration.
-        self.cur_state = cur.update(
+        # Curriculum for the next iteration (a fine-tuned run stays at its end).
+        self.cur_state = self.cur_state if cfg.init_policy else cur.update(
             self.cur_state,
             cfg.curriculum,
             accuracy=stats.accuracy,
@@ -276,6 +288,7 @@ class Trainer:
         )
         self._apply_curriculum()
         self.iteration += 1
+        self._freeze_actor_in_warmup()
         self._cap_action_std()
         self._progress(rec)
         last = self.iteration >= cfg.max_iterations
@@ -440,14 +453,22 @@ class Trainer:
 
     def load(self, path: str | Path) -> None:
         """Continue from a checkpoint: weights, optimiser, normaliser, iteration, curriculum, RNGs."""
-        try:
-            infos = self.runner.load(str(path), map_location="cpu")
-        except Exception as err:  # torch raises many kinds for a damaged file
-            raise ValueError(f"cannot load checkpoint {path}: {err}") from None
+        from throwlab.policies import safe_torch_load
+
+        # Read once with torch's safe loader (rsl_rl's own load unpickles anything), then handed
+        # to rsl_rl's algorithm as its runner's load would.
+        data = safe_torch_load(path, "checkpoint")
+        infos = data.get("infos") if isinstance(data, dict) else None
         if not isinstance(infos, dict) or "throwlab_iteration" not in infos:
             raise ValueError(f"{path} is not a throwlab checkpoint (no training state in it)")
+        try:
+            if self.runner.alg.load(data, None, True):
+                self.runner.current_learning_iteration = data["iter"]
+        except Exception as err:  # weights of another network, a damaged state
+            raise ValueError(f"cannot load checkpoint {path}: {str(err)[:200]}") from None
         self.iteration = int(infos["throwlab_iteration"])
         self.runner.current_learning_iteration = self.iteration
+        self._freeze_actor_in_warmup()
         self.cur_state = cur.CurriculumState.from_dict(infos["curriculum"])
         self._apply_curriculum()
         self.env_steps = int(infos["env_steps"])

@@ -273,6 +273,12 @@ class ThrowEnvCfg:
     randomisation's jitter of it (beyond the paper). A gripper's delay is measured once on the real
     robot, so a policy trained over a range of delays can be told its gripper's and throw for it;
     docs/evaluation.md, "The hand's opening time"."""
+    observe_latency: bool = False
+    """Policy observes its robot's latencies (s): the sensor latency (the age of the readings it is
+    given) and the actuation latency (command to drives), each its env's draw of
+    ``robot_variation`` in whole physics steps (beyond the paper). Both are measured once on a real
+    robot (the runtime reads the first from each reading's age), so a policy trained over a range
+    of latencies throws for the one it is told instead of for their average; docs/robustness.md."""
 
     body_action_scale: float = 1.0
     """Initial factor in [0, 1] on body actions (the quadruped curriculum ramps it 0 → 1); arm-only

@@ -198,6 +198,11 @@ class ThrowEnv(VecEnv):
         else:
             self.base_mass_kg = nominal_base_mass_kg
         self._setup_latency(pol)
+        self._latency_s = (
+            torch.stack((self.variation.obs_latency_steps, self.variation.action_latency_steps), dim=1)
+            * self.sim.physics_dt_s
+        ).to(self.device, torch.float32)
+        """(N, 2) each env's sensor and actuation latency (s), as the ``latency`` term observes them."""
         self._reset_envs(torch.arange(self.num_envs))
         self._obs = self._compute_observations()
 
@@ -597,6 +602,7 @@ class ThrowEnv(VecEnv):
                 s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w, st.command_yaw_rad, st.command[:, 1], st.released
             ),
             "release_delay": lambda: st.release_delay_steps[:, None] * self.control_dt_s,
+            "latency": lambda: self._latency_s,
             "base_height": lambda: s.base_pos_w[:, 2:3],
             "projected_gravity_b": lambda: obs_terms.projected_gravity_b(s.base_quat_w),
             "base_ang_vel_b": lambda: s.base_ang_vel_b,
