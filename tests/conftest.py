@@ -52,3 +52,13 @@ def sentinels(monkeypatch):
         for name in names:
             if hasattr(mod, name):
                 monkeypatch.setattr(mod, name, reached)
+
+
+@pytest.fixture(scope="session")
+def quad_export(tmp_path_factory):
+    """The shipped 4 m quadruped policy exported once per test session: (directory, ExportResult)."""
+    from throwlab.export import export_policy
+
+    out = tmp_path_factory.mktemp("export")
+    result = export_policy("quadruped_arm-distance-4m", out)
+    return out, result

@@ -25,13 +25,6 @@ from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg
 from throwlab.train import PPOCfg
 
 
-@pytest.fixture(scope="module")
-def quad_export(tmp_path_factory):
-    out = tmp_path_factory.mktemp("export")
-    result = export_policy("quadruped_arm-distance-4m", out)
-    return out, result
-
-
 # --- export -----------------------------------------------------------------------------------
 
 
@@ -532,7 +525,7 @@ def test_the_open_finger_may_pass_its_limit_by_the_hand_margin_not_an_arm_joint(
     low, high = contract.joint_pos_limits_rad[names.index(arm)]
     assert kind == "joint_limit"
     assert message == f"joint_2 at {lower[arm] - 0.15:.3f} rad, range [{low:.3f}, {high:.3f}] rad"
-    with pytest.raises(ValueError, match="margins"):
+    with pytest.raises(ValueError, match="hand_joint_limit_margin_rad must be a finite number in \\[0, 1\\]"):
         SafetyCfg(hand_joint_limit_margin_rad=-0.1)
 
 

@@ -503,3 +503,83 @@ def test_fine_tuning_starts_from_the_policy_and_holds_the_curriculum_at_its_end(
             transfer_actor(source, plain.runner.alg.get_policy(), plain.env)
     finally:
         plain.close()
+
+
+def test_a_run_directory_has_one_writer(tmp_path, capsys):
+    """While a training holds its run directory, a second training, a --resume and an --overwrite
+    into it are refused in one line naming the holder; once it is closed, --resume continues it."""
+    run = tmp_path / "run"
+    first = tr.Trainer(tiny(2), run, quiet=True)
+    try:
+        first.run()
+        for args in (
+            ["train", "--num-envs", "8", "--max-iterations", "1", "--run-dir", str(run)],
+            ["train", "--num-envs", "8", "--max-iterations", "1", "--run-dir", str(run), "--overwrite"],
+            ["train", "--resume", str(run), "--max-iterations", "3"],
+        ):
+            assert main(args) == 2
+            err = capsys.readouterr().err
+            assert "is in use by another training (pid " in err and err.count("\n") == 1, err
+        assert (run / "policy.pt").exists()  # the --overwrite deleted nothing
+    finally:
+        first.close()
+    assert main(["train", "--resume", str(run), "--max-iterations", "3"]) == 0
+    rows = list(csv.DictReader(open(run / "progress.csv")))
+    assert [int(r["iteration"]) for r in rows] == [0, 1, 2]
+
+
+def test_a_failed_write_loses_no_run(tmp_path, monkeypatch, capsys):
+    """The disk full at the policy's write: the run is not marked finished and --resume writes the
+    policy and metrics; full at the metrics' write: the policy is there and --resume writes metrics
+    from the iterations done (not NaN); a run stopped before its first checkpoint does not block a
+    rerun; the first iteration leaves a checkpoint."""
+    import errno
+
+    from throwlab.train import trainer as trainer_module
+
+    real_save, real_write = torch.save, trainer_module._atomic_write_text
+
+    def full_at(suffix):
+        def save(obj, path, *a, **kw):
+            if str(path).endswith(suffix):
+                raise OSError(errno.ENOSPC, "No space left on device", str(path))
+            return real_save(obj, path, *a, **kw)
+
+        return save
+
+    args = ["train", "--num-envs", "8", "--max-iterations", "2", "--run-dir"]
+    run = tmp_path / "policy-full"
+    monkeypatch.setattr(torch, "save", full_at("policy.pt.tmp"))
+    assert main([*args, str(run)]) == 2
+    assert "No space left on device" in capsys.readouterr().err
+    assert not (run / "metrics.json").exists() and not (run / "policy.pt").exists()
+    monkeypatch.setattr(torch, "save", real_save)
+    assert main(["train", "--resume", str(run)]) == 0
+    assert (run / "policy.pt").exists() and json.loads((run / "metrics.json").read_text())["iterations"] == 2
+
+    run = tmp_path / "metrics-full"
+
+    def write(path, text):
+        if path.name == "metrics.json":
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        real_write(path, text)
+
+    monkeypatch.setattr(trainer_module, "_atomic_write_text", write)
+    assert main([*args, str(run)]) == 2
+    assert (run / "policy.pt").exists() and not (run / "metrics.json").exists()
+    monkeypatch.setattr(trainer_module, "_atomic_write_text", real_write)
+    capsys.readouterr()
+    assert main(["train", "--resume", str(run)]) == 0
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["iterations"] == 2 and math.isfinite(metrics["last5_mean_stability"])
+
+    run = tmp_path / "failed-start"
+    monkeypatch.setattr(torch, "save", full_at(".pt.tmp"))  # no checkpoint can be written
+    assert main([*args, str(run)]) == 2
+    assert (run / "config.json").exists() and not list((run / "checkpoints").glob("*.pt"))
+    capsys.readouterr()
+    assert main(["train", "--resume", str(run)]) == 2
+    assert "nothing to resume; start it again" in capsys.readouterr().err
+    monkeypatch.setattr(torch, "save", real_save)
+    assert main([*args, str(run)]) == 0  # the same command again
+    assert [p.name for p in sorted((run / "checkpoints").glob("*.pt"))] == ["model_00000.pt", "model_00001.pt"]

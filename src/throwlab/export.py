@@ -17,6 +17,7 @@ and refuses to finish if an action differs by more than ``tolerance``.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import inspect
 import warnings
 from dataclasses import dataclass
@@ -156,6 +157,7 @@ def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dic
         trained_difficulty=policy.difficulty,
         base_height_range_m=tuple(cfg.base_height_range_m or spec.base_height_range_m),
         policy_sha256=policy_fingerprint(policy),
+        onnx_sha256="0" * 64,  # the file's, once written
     )
 
 
@@ -267,6 +269,7 @@ def export_policy(
     env = ThrowEnv(dataclasses.replace(policy.env_cfg, num_envs=1))
     contract = _contract(policy, env, samples, actor_cfg)
     _write_onnx(policy.actor, out / ONNX_FILE, recurrent)
+    contract = dataclasses.replace(contract, onnx_sha256=hashlib.sha256((out / ONNX_FILE).read_bytes()).hexdigest())
     jit = torch.jit.script(policy.actor.as_jit())
     jit.save(str(out / TORCHSCRIPT_FILE))
     contract.save(out)

@@ -97,6 +97,8 @@ class PolicyContract:
     base_height_range_m: tuple[float, float]
     policy_sha256: str
     """Fingerprint of the exported weights (:func:`throwlab.export.policy_fingerprint`)."""
+    onnx_sha256: str
+    """SHA-256 of ``onnx_file``'s bytes: the runtime loads no other file under this contract."""
     min_release_time_s: float = 0.0
     """A release command counts only from this long after the throw's start (earlier ones are
     ignored, as in training; 0 in exports that predate it)."""
@@ -114,7 +116,9 @@ class PolicyContract:
     def __post_init__(self) -> None:
         if self.format != FORMAT:
             raise ValueError(f"metadata format {self.format!r} is not {FORMAT!r}")
+        self._check_names()
         self._check_numbers()
+        self._check_meaning()
         if not (isinstance(self.actuator_model, str) and self.actuator_model):
             raise ValueError(f"metadata actuator_model must be a non-empty string, got {self.actuator_model!r}")
         n = len(self.joint_names)
@@ -201,6 +205,65 @@ class PolicyContract:
             if speed is not None:
                 _numbers(f"dc_motors[{joint!r}] no_load_speed_rad_s", [speed], low=0.0, strict=True)
 
+    def _check_names(self) -> None:
+        """The names must be this robot's, or the contract is refused: each name once, the robot's
+        own joints in its order, the action joints its driven body and arm joints (never the hand's)."""
+        from throwlab.robots.specs import ROBOTS, get_robot_spec
+
+        for name in ("joint_names", "action_joints", "hand_joints", "foot_names"):
+            names = list(getattr(self, name))
+            if not all(isinstance(n, str) for n in names):
+                raise ValueError(f"metadata {name} must be strings")
+            twice = sorted({n for n in names if names.count(n) > 1})
+            if twice:
+                raise ValueError(f"metadata {name} lists {', '.join(twice)[:120]} more than once")
+        if self.robot not in ROBOTS:
+            raise ValueError(f"metadata robot {str(self.robot)[:60]!r} is not one of {', '.join(ROBOTS)}")
+        spec = get_robot_spec(self.robot)
+        if tuple(self.joint_names) != spec.actuated_joints:
+            raise ValueError(f"metadata joint_names are not the {self.robot}'s actuated joints in their order")
+        if tuple(self.hand_joints) != spec.hand_joints:
+            raise ValueError(f"metadata hand_joints are not the {self.robot}'s hand joints")
+        drivable = set(spec.body_joints) | set(spec.arm_joints)
+        stray = [j for j in self.action_joints if j not in drivable]
+        if stray:
+            raise ValueError(f"metadata action_joints must be body or arm joints, not {', '.join(stray)[:120]}")
+        driven = (spec.body_joints if self.body_mode == "full" else ()) + spec.arm_joints
+        if tuple(self.action_joints) != driven:
+            raise ValueError(
+                f"metadata action_joints are not the {self.robot}'s driven joints in the policy's order "
+                f"({'body then arm' if self.body_mode == 'full' else 'arm'} joints, as throwlab export writes them)"
+            )
+
+    def _check_meaning(self) -> None:
+        """What the numbers say must be so for this robot, or the contract is refused: positive
+        action scales and gains, joint limits inside the robot's own, a control period of 2-100 ms
+        that is a whole number of physics steps, file names that stay in the export directory, a
+        SHA-256 for the ONNX file."""
+        _numbers("action_scale_rad", self.action_scale_rad, low=0.0, high=math.pi, strict=True)
+        _numbers("kp_nm_per_rad", self.kp_nm_per_rad, low=0.0, strict=True)
+        _numbers("kd_nms_per_rad", self.kd_nms_per_rad, low=0.0, strict=True)
+        _numbers("control_dt_s", [self.control_dt_s], low=0.002, high=0.1)
+        ratio = self.control_dt_s / self.physics_dt_s
+        if not (self.physics_dt_s <= self.control_dt_s and abs(ratio - round(ratio)) < 1e-6):
+            raise ValueError("metadata control_dt_s must be a whole number of physics_dt_s")
+        from throwlab.robots.loader import joint_ranges
+
+        ranges = joint_ranges(self.robot)
+        for joint, (lo, hi) in zip(self.joint_names, self.joint_pos_limits_rad, strict=True):
+            r_lo, r_hi = ranges[joint]
+            if lo < r_lo - 1e-6 or hi > r_hi + 1e-6:
+                raise ValueError(
+                    f"metadata joint_pos_limits_rad of {joint} ({lo:g}, {hi:g}) exceed the robot's ({r_lo:g}, {r_hi:g})"
+                )
+        for name in ("onnx_file", "torchscript_file"):
+            file = getattr(self, name)
+            if not (isinstance(file, str) and file and Path(file).name == file and file not in (".", "..")):
+                raise ValueError(f"metadata {name} must be a file name in the export directory, got {str(file)[:60]!r}")
+        sha = self.onnx_sha256
+        if not (isinstance(sha, str) and len(sha) == 64 and all(c in "0123456789abcdef" for c in sha)):
+            raise ValueError("metadata onnx_sha256 must be the ONNX file's SHA-256 (64 hex digits): export again")
+
     @property
     def num_actions(self) -> int:
         """Driven joints + the release column."""
@@ -240,7 +303,7 @@ class PolicyContract:
             raise ValueError("metadata must be a JSON object")
         if data.get("format") != FORMAT:
             raise ValueError(
-                f"not a throwlab deploy metadata file (format {data.get('format')!r}, expected {FORMAT!r})"
+                f"not a throwlab deploy metadata file (format {_short(data.get('format'))}, expected {FORMAT!r})"
             )
         known = {f.name for f in fields(cls)}
         # Fields with a default were added later: an export that predates them has the default.
@@ -251,6 +314,9 @@ class PolicyContract:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"metadata has unknown keys: {', '.join(unknown)}")
+        for f in fields(cls):
+            if f.name in data and not _JSON_TYPES[f.type](data[f.name]):
+                raise ValueError(f"metadata {f.name} must be {_JSON_TYPE_WORDS[f.type]}, got {_short(data[f.name])}")
         d = dict(data)
         try:
             d["trained_difficulty"] = Difficulty.from_dict(d["trained_difficulty"])
@@ -289,13 +355,56 @@ class PolicyContract:
         return path
 
 
+def _short(value: Any, limit: int = 60) -> str:
+    """A value as an error message shows it: its repr, cut to ``limit`` characters."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "…"
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def _list_of(check) -> Any:
+    return lambda v: isinstance(v, list) and all(check(x) for x in v)
+
+
+# What each field's annotation means in JSON (checked before anything is built from it).
+_JSON_TYPES: dict[str, Any] = {
+    "str": lambda v: isinstance(v, str),
+    "float": _is_number,
+    "int": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "tuple[str, ...]": _list_of(lambda x: isinstance(x, str)),
+    "tuple[float, ...]": _list_of(_is_number),
+    "tuple[float, float]": lambda v: _list_of(_is_number)(v) and len(v) == 2,
+    "tuple[tuple[float, float], ...]": _list_of(lambda x: _list_of(_is_number)(x) and len(x) == 2),
+    "tuple[ObservationTerm, ...]": _list_of(lambda x: isinstance(x, dict)),
+    "dict[str, Any] | None": lambda v: v is None or isinstance(v, dict),
+    "dict[str, dict[str, float | None]]": lambda v: isinstance(v, dict) and all(isinstance(x, dict) for x in v.values()),
+    "Difficulty": lambda v: isinstance(v, dict),
+}
+_JSON_TYPE_WORDS: dict[str, str] = {
+    "str": "a string",
+    "float": "a number",
+    "int": "an integer",
+    "tuple[str, ...]": "a list of strings",
+    "tuple[float, ...]": "a list of numbers",
+    "tuple[float, float]": "a (low, high) pair of numbers",
+    "tuple[tuple[float, float], ...]": "a list of (low, high) pairs of numbers",
+    "tuple[ObservationTerm, ...]": "a list of term objects",
+    "dict[str, Any] | None": "an object or null",
+    "dict[str, dict[str, float | None]]": "an object of objects",
+    "Difficulty": "an object",
+}
+
+
 def _numbers(
     name: str, values, *, low: float | None = None, high: float | None = None, strict: bool = False
 ) -> list[float]:
     """``values`` as floats, each finite and within [low, high] (``strict``: > low), or a one-line error."""
     values = list(values)
     if any(isinstance(v, bool) or not isinstance(v, numbers.Real) for v in values):
-        raise ValueError(f"metadata {name} must be numbers, got {values!r}")
+        raise ValueError(f"metadata {name} must be numbers, got {_short(values)}")
     out = [float(v) for v in values]
     for v in out:
         if not math.isfinite(v):

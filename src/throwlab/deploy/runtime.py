@@ -31,6 +31,7 @@ graph's sizes the contract's), so a hold always writes finite targets inside the
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
 import time
@@ -141,8 +142,18 @@ class OnnxPolicy:
         options = ort.SessionOptions()
         options.intra_op_num_threads = threads
         options.inter_op_num_threads = 1
+        # The bytes checked are the bytes loaded: no other file runs under this contract.
         try:
-            self.session = ort.InferenceSession(str(onnx_path), options, providers=["CPUExecutionProvider"])
+            model = Path(onnx_path).read_bytes()
+        except OSError as err:
+            raise ValueError(f"cannot read ONNX policy {onnx_path}: {err}") from None
+        if hashlib.sha256(model).hexdigest() != contract.onnx_sha256:
+            raise ValueError(
+                f"{onnx_path} is not the ONNX file its metadata describes (its SHA-256 differs from "
+                "onnx_sha256): export the policy again"
+            )
+        try:
+            self.session = ort.InferenceSession(model, options, providers=["CPUExecutionProvider"])
         except Exception as err:  # onnxruntime raises its own types for damaged files
             raise ValueError(f"cannot load ONNX policy {onnx_path}: {err}") from None
         inputs = [i.name for i in self.session.get_inputs()]

@@ -60,14 +60,30 @@ class SafetyCfg:
     one is an overrun (the "50 Hz" loop is not keeping its rate): the pose is held."""
 
     def __post_init__(self) -> None:
-        margins = (self.joint_limit_margin_rad, self.hand_joint_limit_margin_rad)
-        if self.max_stale_ticks < 0 or not (0 < self.max_tilt_rad <= math.pi) or not all(m >= 0 for m in margins):
-            raise ValueError("max_stale_ticks >= 0, 0 < max_tilt_rad <= pi and joint limit margins >= 0 (rad) required")
-        if not (math.isfinite(self.latency_tolerance_s) and 0 <= self.latency_tolerance_s <= 1):
-            raise ValueError(f"latency_tolerance_s must be in [0, 1] s, got {self.latency_tolerance_s}")
-        limits = (self.max_joint_vel_rad_s, self.max_base_lin_vel_mps, self.max_stamp_jump_s)
-        if not all(math.isfinite(v) and v > 0 for v in limits) or not self.max_late_periods >= 1:
-            raise ValueError("the plausibility limits must be finite and > 0, and max_late_periods >= 1")
+        for name, (low, high, strict) in SAFETY_BOUNDS.items():
+            value = getattr(self, name)
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            if name == "max_stale_ticks":
+                ok = ok and float(value).is_integer()
+            if not (ok and (value > low if strict else value >= low) and value <= high):
+                raise ValueError(
+                    f"SafetyCfg {name} must be a finite number in {'(' if strict else '['}{low:g}, {high:g}], got {value!r}"[:200]
+                )
+
+
+SAFETY_BOUNDS: dict[str, tuple[float, float, bool]] = {
+    "max_stale_ticks": (0, 50, False),
+    "max_tilt_rad": (0.0, math.pi, True),
+    "joint_limit_margin_rad": (0.0, 1.0, False),
+    "hand_joint_limit_margin_rad": (0.0, 1.0, False),
+    "max_joint_vel_rad_s": (0.0, 1000.0, True),
+    "max_base_lin_vel_mps": (0.0, 100.0, True),
+    "max_stamp_jump_s": (0.0, 10.0, True),
+    "latency_tolerance_s": (0.0, 1.0, False),
+    "max_late_periods": (1.0, 100.0, False),
+}
+"""Each :class:`SafetyCfg` limit's (low, high, low excluded): a NaN, an infinity or a value past
+these would switch its check off (a margin of 1e30 rad never trips)."""
 
 
 @dataclass(frozen=True)

@@ -126,18 +126,25 @@ def load_policy(name_or_path: str | Path) -> Policy:
     missing = [k for k in _POLICY_KEYS if k not in data]
     if missing:
         raise ValueError(f"{path} is a damaged policy file: it lacks {', '.join(missing)}")
-    env_cfg = dataclasses.replace(ThrowEnvCfg.from_dict(data["env_cfg"]), sim_backend="mujoco_cpu", sim_device=None)
+    problem = _policy_data_problem(data)
+    if problem:
+        raise ValueError(f"{path} is a damaged policy file: {problem}")
+    try:
+        env_cfg = ThrowEnvCfg.from_dict(data["env_cfg"])
+    except (KeyError, TypeError, ValueError, AttributeError) as err:
+        raise ValueError(f"{path} is a damaged policy file: its env config: {str(err)[:200]}") from None
+    env_cfg = dataclasses.replace(env_cfg, sim_backend="mujoco_cpu", sim_device=None)
     layouts = data["observation_layouts"]
     try:
         actor = build_actor(
             data["actor_cfg"], data["obs_groups"], layouts, data["num_actions"], data["actor_state_dict"]
         )
-    except (KeyError, TypeError, RuntimeError, ValueError) as err:  # weights and config that do not fit
-        raise ValueError(f"{path} is a damaged policy file: its actor cannot be rebuilt ({err})") from None
+    except (KeyError, TypeError, RuntimeError, ValueError, AttributeError) as err:  # weights and config that do not fit
+        raise ValueError(f"{path} is a damaged policy file: its actor cannot be rebuilt ({str(err)[:200]})") from None
     try:
         difficulty = Difficulty.from_dict(data["difficulty"])
-    except ValueError as err:
-        raise ValueError(f"{path} is a damaged policy file: {err}") from None
+    except (ValueError, TypeError, KeyError) as err:
+        raise ValueError(f"{path} is a damaged policy file: its difficulty: {str(err)[:200]}") from None
     return Policy(actor, env_cfg, difficulty, layouts, data["meta"], dict(data["actor_cfg"]))
 
 
@@ -152,6 +159,38 @@ _POLICY_KEYS = (
     "meta",
 )
 """What :func:`save_policy` writes (besides ``format``)."""
+
+
+def _policy_data_problem(data: dict[str, Any]) -> str | None:
+    """What is wrong with a policy file's contents (None: its parts have the shapes
+    :func:`save_policy` writes): mappings where it writes mappings, a small positive action count,
+    tensors for weights, each observation layout a group of contiguous named terms."""
+    from throwlab.obs_layout import ObsLayout
+
+    for key in ("actor_cfg", "obs_groups", "actor_state_dict", "env_cfg", "difficulty", "observation_layouts", "meta"):
+        if not isinstance(data[key], dict):
+            return f"its {key} is not a mapping"
+    n = data["num_actions"]
+    if not (isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 1024):
+        return f"num_actions must be a count in [1, 1024], got {str(n)[:40]!r}"
+    if not all(isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in data["actor_state_dict"].items()):
+        return "its actor_state_dict holds something other than named tensors"
+    layouts = data["observation_layouts"]
+    for group, layout in layouts.items():
+        try:
+            parsed = ObsLayout.from_dict(layout)
+            stops = [t.start for t in parsed.terms[1:]] == [t.stop for t in parsed.terms[:-1]]
+            ok = parsed.terms and parsed.terms[0].start == 0 and stops and layout["dim"] == parsed.dim
+        except (KeyError, TypeError, AttributeError, ValueError):
+            ok = False
+        if not ok or not 1 <= parsed.dim <= 100_000:
+            return f"its observation layout {str(group)[:40]!r} is not a list of contiguous terms of its dim"
+    for role, groups in data["obs_groups"].items():
+        if not (isinstance(groups, list) and groups and all(isinstance(g, str) and g in layouts for g in groups)):
+            return f"its obs_groups[{str(role)[:40]!r}] must list observation groups the file has"
+    if "actor" not in data["obs_groups"]:
+        return "its obs_groups lack the actor's"
+    return None
 
 
 def safe_torch_load(path: str | Path, what: str) -> Any:

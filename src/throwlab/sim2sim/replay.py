@@ -40,6 +40,29 @@ class Trajectory:
     recorded_throw_error_m: float
     export_dir: str
 
+    def __post_init__(self) -> None:
+        """What a good trajectory is: the robot's own joints, a finite (T, J) target array of at
+        least one period, a control period of 2-100 ms, a release tick inside it (or -1: none),
+        a command with 0 <= θ̃ <= 1 and r > 0."""
+        from throwlab.robots.specs import ROBOTS, get_robot_spec
+
+        if self.robot not in ROBOTS:
+            raise ValueError(f"robot {str(self.robot)[:60]!r} is not one of {', '.join(ROBOTS)}")
+        if tuple(self.joint_names) != get_robot_spec(self.robot).actuated_joints:
+            raise ValueError(f"joint_names are not the {self.robot}'s actuated joints in their order")
+        if not (isinstance(self.control_dt_s, float) and 0.002 <= self.control_dt_s <= 0.1):
+            raise ValueError(f"control_dt_s must be 0.002-0.1 s, got {self.control_dt_s!r}"[:120])
+        q = self.joint_targets_rad
+        if not (q.ndim == 2 and 1 <= q.shape[0] <= 1_000_000 and q.shape[1] == len(self.joint_names)):
+            raise ValueError(f"joint_targets_rad must be (T, {len(self.joint_names)}) with T >= 1, got {q.shape}")
+        if not np.isfinite(q).all():
+            raise ValueError("joint_targets_rad must be finite")
+        if not (isinstance(self.release_tick, int) and -1 <= self.release_tick < q.shape[0]):
+            raise ValueError(f"release_tick must be a whole tick in [-1, {q.shape[0]}), got {self.release_tick!r}"[:120])
+        theta, phi, r = self.target
+        if not (0.0 <= theta <= 1.0 and math.isfinite(phi) and 0.0 < r < 1e3):
+            raise ValueError(f"target must be (0 <= theta_tilde <= 1, finite phi, 0 < r < 1000 m), got {self.target}")
+
     def save(self, path: str | Path) -> Path:
         path = Path(path)
         data = {
@@ -68,22 +91,31 @@ class Trajectory:
             raise FileNotFoundError(f"no trajectory file at {path}")
         try:
             data = json.loads(path.read_text())
+            if not isinstance(data, dict):
+                raise ValueError("it is not a JSON object")
             if data.get("format") != TRAJECTORY_FORMAT:
-                raise ValueError(f"format {data.get('format')!r} is not {TRAJECTORY_FORMAT!r}")
+                raise ValueError(f"format {str(data.get('format'))[:40]!r} is not {TRAJECTORY_FORMAT!r}")
             landing = data["recorded_landing_point_w"]
             return cls(
                 robot=data["robot"],
                 joint_names=tuple(data["joint_names"]),
                 control_dt_s=float(data["control_dt_s"]),
                 joint_targets_rad=np.asarray(data["joint_targets_rad"], dtype=np.float64),
-                release_tick=int(data["release_tick"]),
+                release_tick=_whole(data["release_tick"]),
                 target=tuple(float(v) for v in data["target"]),
                 recorded_landing_point_w=None if landing is None else tuple(float(v) for v in landing),
                 recorded_throw_error_m=float(data["recorded_throw_error_m"]),
                 export_dir=str(data["export_dir"]),
             )
         except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
-            raise ValueError(f"cannot read trajectory {path}: {err}") from None
+            raise ValueError(f"cannot read trajectory {path}: {str(err)[:200]}") from None
+
+
+def _whole(value) -> int:
+    """A JSON tick: a whole number (4.7 and True are not ticks)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not float(value).is_integer():
+        raise ValueError(f"release_tick must be a whole number, got {value!r}"[:80])
+    return int(value)
 
 
 def record_trajectory(
@@ -99,9 +131,9 @@ def record_trajectory(
     traj = Trajectory(
         robot=controller.contract.robot,
         joint_names=controller.contract.joint_names,
-        control_dt_s=controller.contract.control_dt_s,
+        control_dt_s=float(controller.contract.control_dt_s),
         joint_targets_rad=rec.joint_targets_rad,
-        release_tick=rec.release_tick,
+        release_tick=int(rec.release_tick),
         target=rec.target,
         recorded_landing_point_w=landing,
         recorded_throw_error_m=rec.throw_error_m,

@@ -199,11 +199,13 @@ class TrainCfg:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainCfg:
+        if not isinstance(data, dict):
+            raise ValueError(f"a training config must be a JSON object, got {type(data).__name__}")
         data = copy.deepcopy(data)
         known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
+        unknown = sorted(map(str, set(data) - known))
         if unknown:
-            raise ValueError(f"unknown TrainCfg keys: {', '.join(unknown)}")
+            raise ValueError(f"unknown TrainCfg keys: {', '.join(unknown)[:200]}")
         data = coerce_fields(cls, data)
         data["env"] = ThrowEnvCfg.from_dict(section(data, "env", ""))
         for key, sub in (("ppo", PPOCfg), ("curriculum", cur.CurriculumCfg), ("stop", StopCfg)):

@@ -9,17 +9,23 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
-from throwlab.train.cfg import TrainCfg
+from throwlab.train.cfg import CHECKPOINT_GLOB, TrainCfg
+from throwlab.train.lock import check_not_in_use
 from throwlab.train.trainer import Trainer, latest_checkpoint
 
 
 def prepare_run_dir(run_dir: str | Path, *, overwrite: bool = False) -> Path:
-    """A directory for a new run: refused (one line) if it already holds a run, unless
-    ``overwrite``, which deletes that run first; a later ``--resume`` would otherwise continue the
-    old run's checkpoints under the new config."""
+    """A directory for a new run: refused (one line) if a training is writing into it, or if it
+    already holds a run, unless ``overwrite``, which deletes that run first; a later ``--resume``
+    would otherwise continue the old run's checkpoints under the new config. A run that stopped
+    before its first checkpoint (a failed start: nothing to resume) is cleared, not refused."""
     import shutil
 
     path = Path(run_dir)
+    check_not_in_use(path)
+    started = (path / "policy.pt").exists() or list((path / "checkpoints").glob(CHECKPOINT_GLOB))
+    if not started and path.is_dir() and (path / "config.json").exists():
+        shutil.rmtree(path)
     held = [name for name in ("config.json", "checkpoints", "progress.csv", "policy.pt") if (path / name).exists()]
     if held:
         if not overwrite:
@@ -72,7 +78,7 @@ def resume(run_dir: str | Path, *, max_iterations: int | None = None, out: TextI
         raise ValueError(f"{config} is not a valid training config: {err}") from None
     if max_iterations is not None:
         cfg = dataclasses.replace(cfg, max_iterations=max_iterations)
-    finished = _finished_metrics(run_dir)
+    finished = _finished_metrics(run_dir) if (run_dir / "policy.pt").exists() else None
     if finished is not None and finished.get("iterations", 0) >= cfg.max_iterations:
         # Nothing left to run: the finished run (its config, metrics and policy) stays as it is.
         print(

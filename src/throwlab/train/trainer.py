@@ -21,6 +21,7 @@ from rsl_rl.env import VecEnv
 from throwlab import curriculum as cur
 from throwlab.tasks.throw import ThrowEnv
 from throwlab.train.cfg import CHECKPOINT_GLOB, TrainCfg, distributed_rank_cfg
+from throwlab.train.lock import RunLock
 
 
 class Interrupted(KeyboardInterrupt):
@@ -157,6 +158,15 @@ class Trainer:
         self.cfg = cfg
         self.on_iteration = on_iteration
         self.run_dir = Path(run_dir)
+        # One writer per run directory, from before its first file is written until close().
+        self.lock = RunLock(self.run_dir).acquire()
+        try:
+            self._build(cfg, out=out, quiet=quiet, OnPolicyRunner=OnPolicyRunner)
+        except BaseException:
+            self.lock.release()
+            raise
+
+    def _build(self, cfg: TrainCfg, *, out, quiet: bool, OnPolicyRunner) -> None:  # noqa: N803 (a class)
         self.ckpt_dir = self.run_dir / "checkpoints"
         self.ckpt_dir.mkdir(parents=True, exist_ok=True)
         self.out = out or sys.stdout
@@ -292,8 +302,8 @@ class Trainer:
         self._cap_action_std()
         self._progress(rec)
         last = self.iteration >= cfg.max_iterations
-        if last or self.iteration % cfg.save_every == 0:
-            self.save()
+        if last or self.iteration == 1 or self.iteration % cfg.save_every == 0:
+            self.save()  # after the first iteration too: a stopped run always has one to resume
         if self.on_iteration is not None and self.on_iteration(rec):
             self.save()
             raise StopTraining
@@ -481,6 +491,8 @@ class Trainer:
         # Rows written after this checkpoint (a run killed between checkpoints) are redone: drop them.
         for path in (self._csv_path, self.run_dir / "eval.csv"):
             _truncate_csv(path, self.iteration)
+        # The iterations done so far, for the metrics (a finished run resumed to write them again).
+        self.history = _read_records(self._csv_path, IterationRecord)
 
     # --- the loop ---
 
@@ -535,9 +547,10 @@ class Trainer:
                     file=self.out,
                 )
                 raise
-        metrics = self._write_metrics(stopped_early)
+        # The policy first, then the finished marker (each written atomically): a run whose policy
+        # could not be written is not marked finished, and --resume writes both.
         self.save_policy()
-        return metrics
+        return self._write_metrics(stopped_early)
 
     def save_policy(self) -> Path:
         """The actor as a policy file (``policy.pt``) with the difficulty it ended at."""
@@ -578,6 +591,7 @@ class Trainer:
             with contextlib.suppress(Exception):
                 self.runner.logger.stop_logging_writer()
         self._rsl_log.close()
+        self.lock.release()
 
 
 def _nanmean(values: list[float]) -> float:
@@ -588,8 +602,21 @@ def _nanmean(values: list[float]) -> float:
 def latest_checkpoint(run_dir: str | Path) -> Path:
     files = sorted((Path(run_dir) / "checkpoints").glob(CHECKPOINT_GLOB))
     if not files:
-        raise FileNotFoundError(f"no checkpoints in {Path(run_dir) / 'checkpoints'}")
+        raise FileNotFoundError(
+            f"no checkpoints in {Path(run_dir) / 'checkpoints'}: the run stopped before its first iteration "
+            "finished, so there is nothing to resume; start it again with the same command"
+        )
     return files[-1]
+
+
+def _read_records(path: Path, kind: type) -> list:
+    """The rows of a CSV written by ``Trainer._write_csv`` as ``kind`` records ([] if none)."""
+    if not path.exists():
+        return []
+    types = {f.name: f.type for f in dataclasses.fields(kind)}
+    convert = {"int": int, "float": float, "bool": lambda v: v == "True"}
+    with open(path, newline="") as f:
+        return [kind(**{k: convert[str(types[k])](v) for k, v in row.items() if k in types}) for row in csv.DictReader(f)]
 
 
 def _truncate_csv(path: Path, next_iteration: int) -> None:

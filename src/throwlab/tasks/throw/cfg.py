@@ -378,11 +378,13 @@ class ThrowEnvCfg:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ThrowEnvCfg:
         """Inverse of :meth:`to_dict`; unknown keys are an error (a typo must not pass silently)."""
+        if not isinstance(data, dict):
+            raise ValueError(f"an env config must be a JSON object, got {type(data).__name__}")
         data = dict(data)
         known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
+        unknown = sorted(map(str, set(data) - known))
         if unknown:
-            raise ValueError(f"unknown ThrowEnvCfg keys: {', '.join(unknown)}")
+            raise ValueError(f"unknown ThrowEnvCfg keys: {', '.join(unknown)[:200]}")
         if "actuator_model" not in data:
             data["actuator_model"] = unrecorded_actuator_model(str(data.get("robot", "quadruped_arm")))
         data = coerce_fields(cls, data, "env.")
