@@ -129,7 +129,12 @@ def test_difficulty_is_one_validated_type_with_a_json_form():
 
 def test_final_state_is_the_end_of_each_schedule():
     quad = cur.final_state(cur.CurriculumCfg(kind="quadruped_distance", final_wait_s=2.0))
-    assert (quad.level, quad.body_action_scale, quad.stability_wait_s, quad.privileged_noise_blend) == (1.0, 1.0, 2.0, 1.0)
+    assert (quad.level, quad.body_action_scale, quad.stability_wait_s, quad.privileged_noise_blend) == (
+        1.0,
+        1.0,
+        2.0,
+        1.0,
+    )
     general = cur.CurriculumCfg(kind="general", start_range_m=(1.0, 2.0), final_range_m=(1.0, 5.0), fixed_wait_s=1.0)
     end = cur.final_state(general)
     assert (end.level, end.body_action_scale, end.stability_wait_s, end.privileged_noise_blend) == (1.0, 1.0, 1.0, 1.0)

@@ -24,7 +24,6 @@ from throwlab.sim2sim.replay import Trajectory, record_trajectory, replay_in_sim
 from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg
 from throwlab.train import PPOCfg
 
-
 # --- export -----------------------------------------------------------------------------------
 
 

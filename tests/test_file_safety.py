@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import os
-import shutil
-
 import pytest
 import torch
 
@@ -56,7 +52,17 @@ def test_a_crafted_payload_never_runs_through_any_command(crafted, tmp_path, cap
         ["replay", "--policy", str(evil), "--export-dir", str(tmp_path / "rexp"), "--out", str(tmp_path / "t.json")],
         ["bench", "deploy", "--policy", str(evil)],
         ["view", "--policy", str(evil)],
-        ["train", "--init-policy", str(evil), "--num-envs", "8", "--max-iterations", "1", "--run-dir", str(tmp_path / "ft")],
+        [
+            "train",
+            "--init-policy",
+            str(evil),
+            "--num-envs",
+            "8",
+            "--max-iterations",
+            "1",
+            "--run-dir",
+            str(tmp_path / "ft"),
+        ],
         ["train", "--resume", str(run), "--max-iterations", "2"],
     ]
     for args in commands:

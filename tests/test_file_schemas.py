@@ -137,7 +137,10 @@ def test_named_safety_cases_are_refused():
 
 
 @SETTINGS
-@given(data=JSON, key=st.sampled_from(["robot", "joint_names", "control_dt_s", "joint_targets_rad", "release_tick", "target"]))
+@given(
+    data=JSON,
+    key=st.sampled_from(["robot", "joint_names", "control_dt_s", "joint_targets_rad", "release_tick", "target"]),
+)
 def test_any_trajectory_file_loads_or_is_one_line(tmp_path, data, key):
     from throwlab.robots.specs import get_robot_spec
 
@@ -174,7 +177,10 @@ ARRAYS = st.one_of(
 
 
 @SETTINGS
-@given(arrays=st.dictionaries(st.sampled_from(["meta", "throw_error_m", "joint_pos", "command", "x"]), ARRAYS, max_size=4), meta=JSON)
+@given(
+    arrays=st.dictionaries(st.sampled_from(["meta", "throw_error_m", "joint_pos", "command", "x"]), ARRAYS, max_size=4),
+    meta=JSON,
+)
 def test_any_episode_file_loads_or_is_one_line(tmp_path, arrays, meta):
     path = tmp_path / "e.npz"
     np.savez(path, **{k: v for k, v in arrays.items() if k != "meta"}, meta=np.array(json.dumps(meta)))
@@ -185,7 +191,12 @@ def test_any_episode_file_loads_or_is_one_line(tmp_path, arrays, meta):
 
 
 @SETTINGS
-@given(value=JSON, key=st.sampled_from(["actor_cfg", "obs_groups", "num_actions", "env_cfg", "difficulty", "observation_layouts", "meta"]))
+@given(
+    value=JSON,
+    key=st.sampled_from(
+        ["actor_cfg", "obs_groups", "num_actions", "env_cfg", "difficulty", "observation_layouts", "meta"]
+    ),
+)
 def test_any_policy_file_loads_or_is_one_line(tmp_path, value, key):
     data = torch.load(shipped_path("humanoid-distance-4m"), weights_only=True)
     data[key] = value
@@ -197,7 +208,10 @@ def test_any_policy_file_loads_or_is_one_line(tmp_path, value, key):
 
 
 @SETTINGS
-@given(value=JSON, key=st.sampled_from(["env", "ppo", "curriculum", "max_iterations", "stop", "eval_r_range_m", "init_policy"]))
+@given(
+    value=JSON,
+    key=st.sampled_from(["env", "ppo", "curriculum", "max_iterations", "stop", "eval_r_range_m", "init_policy"]),
+)
 def test_any_run_config_loads_or_is_one_line(value, key):
     good = TrainCfg().to_dict()
     for doc in (value, {**good, key: value}):

@@ -159,7 +159,9 @@ def final_state(cfg: CurriculumCfg) -> CurriculumState:
     """Where the curriculum ends: the full distance range and body actions, the final stability
     wait, the privileged observation fully faded (where a fine-tuned run starts and stays)."""
     if cfg.kind == "quadruped_distance":
-        return CurriculumState(level=1.0, body_action_scale=1.0, stability_wait_s=cfg.final_wait_s, privileged_noise_blend=1.0)
+        return CurriculumState(
+            level=1.0, body_action_scale=1.0, stability_wait_s=cfg.final_wait_s, privileged_noise_blend=1.0
+        )
     return dataclasses.replace(initial_state(cfg), level=1.0, privileged_noise_blend=1.0)
 
 

@@ -380,7 +380,9 @@ _JSON_TYPES: dict[str, Any] = {
     "tuple[tuple[float, float], ...]": _list_of(lambda x: _list_of(_is_number)(x) and len(x) == 2),
     "tuple[ObservationTerm, ...]": _list_of(lambda x: isinstance(x, dict)),
     "dict[str, Any] | None": lambda v: v is None or isinstance(v, dict),
-    "dict[str, dict[str, float | None]]": lambda v: isinstance(v, dict) and all(isinstance(x, dict) for x in v.values()),
+    "dict[str, dict[str, float | None]]": lambda v: (
+        isinstance(v, dict) and all(isinstance(x, dict) for x in v.values())
+    ),
     "Difficulty": lambda v: isinstance(v, dict),
 }
 _JSON_TYPE_WORDS: dict[str, str] = {

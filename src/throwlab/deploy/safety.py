@@ -67,7 +67,9 @@ class SafetyCfg:
                 ok = ok and float(value).is_integer()
             if not (ok and (value > low if strict else value >= low) and value <= high):
                 raise ValueError(
-                    f"SafetyCfg {name} must be a finite number in {'(' if strict else '['}{low:g}, {high:g}], got {value!r}"[:200]
+                    f"SafetyCfg {name} must be a finite number in {'(' if strict else '['}{low:g}, {high:g}], got {value!r}"[
+                        :200
+                    ]
                 )
 
 

@@ -252,9 +252,13 @@ def checked_actor_cfg(actor_cfg: Any) -> tuple[type, dict[str, Any]]:
     dist = cfg.get("distribution_cfg")
     if dist is not None:
         if dist.get("class_name") not in DISTRIBUTIONS:
-            raise ValueError(f"action distribution {str(dist.get('class_name'))[:60]!r} is not one of {', '.join(DISTRIBUTIONS)}")
+            raise ValueError(
+                f"action distribution {str(dist.get('class_name'))[:60]!r} is not one of {', '.join(DISTRIBUTIONS)}"
+            )
         if set(dist) - {"class_name", "init_std", "std_type"}:
-            raise ValueError(f"unknown action distribution options: {', '.join(sorted(map(str, set(dist) - {'class_name', 'init_std', 'std_type'})))[:120]}")
+            raise ValueError(
+                f"unknown action distribution options: {', '.join(sorted(map(str, set(dist) - {'class_name', 'init_std', 'std_type'})))[:120]}"
+            )
     return getattr(models, name), cfg
 
 
@@ -292,10 +296,14 @@ def transfer_actor(source: Policy, actor: torch.nn.Module, env) -> None:
     target = actor.state_dict()
     weights = dict(source.actor.state_dict())
     if set(weights) != set(target):
-        raise ValueError("the policy's network is not this run's (another class or recurrent settings): fine-tune needs the same")
+        raise ValueError(
+            "the policy's network is not this run's (another class or recurrent settings): fine-tune needs the same"
+        )
     for key, value in weights.items():
         if key != "mlp.0.weight" and not key.startswith("obs_normalizer.") and value.shape != target[key].shape:
-            raise ValueError(f"the policy's network is not this run's ({key} {tuple(value.shape)} vs {tuple(target[key].shape)})")
+            raise ValueError(
+                f"the policy's network is not this run's ({key} {tuple(value.shape)} vs {tuple(target[key].shape)})"
+            )
     old_layout = source.observation_layouts["policy"]
     old_terms = {t["name"]: t for t in old_layout["terms"]}
     new_layout = env.layouts["policy"]
@@ -310,7 +318,9 @@ def transfer_actor(source: Policy, actor: torch.nn.Module, env) -> None:
         if t.name in old_terms:
             o = old_terms[t.name]
             if o["stop"] - o["start"] != t.stop - t.start:
-                raise ValueError(f"the policy's term {t.name} has {o['stop'] - o['start']} entries, this run's {t.stop - t.start}")
+                raise ValueError(
+                    f"the policy's term {t.name} has {o['stop'] - o['start']} entries, this run's {t.stop - t.start}"
+                )
             old = slice(o["start"], o["stop"])
             w_new[:, new] = w_old[:, old]
             for k in norm:

@@ -58,7 +58,9 @@ class Trajectory:
         if not np.isfinite(q).all():
             raise ValueError("joint_targets_rad must be finite")
         if not (isinstance(self.release_tick, int) and -1 <= self.release_tick < q.shape[0]):
-            raise ValueError(f"release_tick must be a whole tick in [-1, {q.shape[0]}), got {self.release_tick!r}"[:120])
+            raise ValueError(
+                f"release_tick must be a whole tick in [-1, {q.shape[0]}), got {self.release_tick!r}"[:120]
+            )
         theta, phi, r = self.target
         if not (0.0 <= theta <= 1.0 and math.isfinite(phi) and 0.0 < r < 1e3):
             raise ValueError(f"target must be (0 <= theta_tilde <= 1, finite phi, 0 < r < 1000 m), got {self.target}")

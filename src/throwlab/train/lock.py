@@ -16,12 +16,12 @@ from pathlib import Path
 LOCK_FILE = ".lock"
 
 
-class RunDirInUse(ValueError):
+class RunDirInUseError(ValueError):
     """Another process is training into the run directory."""
 
 
 class RunLock:
-    """``RunLock(run_dir).acquire()`` or a :class:`RunDirInUse` naming the holder; ``release()``."""
+    """``RunLock(run_dir).acquire()`` or a :class:`RunDirInUseError` naming the holder; ``release()``."""
 
     def __init__(self, run_dir: str | Path) -> None:
         self.run_dir = Path(run_dir)
@@ -36,7 +36,7 @@ class RunLock:
         except BlockingIOError:
             holder = os.read(fd, 200).decode(errors="replace").strip() or "another process"
             os.close(fd)
-            raise RunDirInUse(
+            raise RunDirInUseError(
                 f"{self.run_dir} is in use by another training ({holder}); wait for it to finish, "
                 "stop it, or choose another --run-dir"
             ) from None
@@ -56,6 +56,6 @@ class RunLock:
 
 
 def check_not_in_use(run_dir: str | Path) -> None:
-    """A :class:`RunDirInUse` if a training holds ``run_dir``'s lock now (the lock is not kept)."""
+    """A :class:`RunDirInUseError` if a training holds ``run_dir``'s lock now (the lock is not kept)."""
     if (Path(run_dir) / LOCK_FILE).exists():
         RunLock(run_dir).acquire().release()

@@ -288,13 +288,17 @@ class Trainer:
             writer.add_scalar("Curriculum/accuracy", rec.accuracy, rec.iteration)
             writer.add_scalar("Curriculum/stability", rec.stability, rec.iteration)
         # Curriculum for the next iteration (a fine-tuned run stays at its end).
-        self.cur_state = self.cur_state if cfg.init_policy else cur.update(
-            self.cur_state,
-            cfg.curriculum,
-            accuracy=stats.accuracy,
-            stability=stats.stability,
-            iteration=self.iteration,
-            max_iterations=cfg.max_iterations,
+        self.cur_state = (
+            self.cur_state
+            if cfg.init_policy
+            else cur.update(
+                self.cur_state,
+                cfg.curriculum,
+                accuracy=stats.accuracy,
+                stability=stats.stability,
+                iteration=self.iteration,
+                max_iterations=cfg.max_iterations,
+            )
         )
         self._apply_curriculum()
         self.iteration += 1
@@ -616,7 +620,9 @@ def _read_records(path: Path, kind: type) -> list:
     types = {f.name: f.type for f in dataclasses.fields(kind)}
     convert = {"int": int, "float": float, "bool": lambda v: v == "True"}
     with open(path, newline="") as f:
-        return [kind(**{k: convert[str(types[k])](v) for k, v in row.items() if k in types}) for row in csv.DictReader(f)]
+        return [
+            kind(**{k: convert[str(types[k])](v) for k, v in row.items() if k in types}) for row in csv.DictReader(f)
+        ]
 
 
 def _truncate_csv(path: Path, next_iteration: int) -> None:

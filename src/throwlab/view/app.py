@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import math
 import queue
+import secrets
+import socket
 import threading
 import time
 from dataclasses import dataclass
@@ -160,7 +162,19 @@ class ThrowViewer:
         self.r_range_m = (float(r_range[0]), float(r_range[1]))
         self.model = model
         self._data = mujoco.MjData(model)
-        self.server = viser.ViserServer(host=cfg.host, port=cfg.port, label="throwlab", verbose=False)
+        # viser listens on loopback only; the guard, on the served address, checks every request's
+        # Host and Origin (and a token off loopback) before forwarding it (throwlab.view.guard).
+        from throwlab.view.guard import RequestGuard, is_loopback
+
+        self.server = viser.ViserServer(host="127.0.0.1", port=0, label="throwlab", verbose=False)
+        self.token = None if is_loopback(cfg.host) else secrets.token_urlsafe(16)
+        try:
+            self.guard = RequestGuard(cfg.host, cfg.port, self.server.get_port(), token=self.token)
+        except BaseException:
+            self.server.stop()
+            raise
+        if cfg.host in ("0.0.0.0", "::"):
+            self.guard.allow_host(socket.gethostname())
         self.server.scene.set_up_direction("+z")
         # From the robot's right, looking at the middle of the first throw.
         reach = start[2]
@@ -177,7 +191,9 @@ class ThrowViewer:
 
     @property
     def url(self) -> str:
-        return f"http://{self.cfg.host}:{self.server.get_port()}/"
+        host = socket.gethostname() if self.cfg.host in ("0.0.0.0", "::") else self.cfg.host
+        host = f"[{host}]" if ":" in host else host
+        return f"http://{host}:{self.guard.port}/" + (f"?token={self.token}" if self.token else "")
 
     # --- controls -----------------------------------------------------------------------------
 
@@ -454,17 +470,25 @@ class ThrowViewer:
     def close(self) -> None:
         self._closed.set()
         self._requests.put(None)
+        self.guard.close()
         self.server.stop()
 
 
 def serve(cfg: ViewCfg, *, log=print) -> None:
     """``throwlab view``: start the viewer and serve the page until Ctrl-C."""
     viewer = ThrowViewer(cfg)
-    log(
-        f"throwlab view: open {viewer.url} in a browser "
-        f"(on a remote machine: ssh -L {viewer.server.get_port()}:localhost:{viewer.server.get_port()} HOST). "
-        "Ctrl-C stops."
-    )
+    port = viewer.guard.port
+    if viewer.token:
+        log(
+            f"throwlab view: serving to the network on {cfg.host}:{port} (--expose): anyone who can reach "
+            "this port and has the URL below can drive the viewer; the traffic is not encrypted"
+        )
+        log(f"throwlab view: open {viewer.url} in a browser. Ctrl-C stops.")
+    else:
+        log(
+            f"throwlab view: open {viewer.url} in a browser "
+            f"(on a remote machine: ssh -L {port}:localhost:{port} HOST). Ctrl-C stops."
+        )
     try:
         viewer.serve()
     except KeyboardInterrupt:

@@ -19,7 +19,11 @@ class ViewCfg:
     episode: int = 0
     """With --episodes: the episode shown first (its index in the file)."""
     host: str = "127.0.0.1"
-    """Interface to serve on (loopback by default: reach it through ``ssh -L PORT:localhost:PORT``)."""
+    """Interface to serve on (loopback by default: reach it through ``ssh -L PORT:localhost:PORT``);
+    any other needs --expose."""
+    expose: bool = False
+    """Serve on a non-loopback --host (e.g. 0.0.0.0): anyone on the network who has the printed URL,
+    which carries a fresh token, can drive the viewer (docs/viewer.md, "Serving to a network")."""
     port: int = 8080
     """Port to serve on (a busy port: the next free one; 0: any free port)."""
     speed: float = 1.0
@@ -27,6 +31,16 @@ class ViewCfg:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        from throwlab.view.guard import is_loopback
+
+        if not (isinstance(self.host, str) and self.host and len(self.host) <= 255):
+            raise ValueError(f"host must be a host name or address, got {str(self.host)[:60]!r}")
+        if not is_loopback(self.host) and not self.expose:
+            raise ValueError(
+                f"--host {self.host} serves the viewer beyond this machine: pass --expose to accept that "
+                "(each session then needs the token in the printed URL), or reach a loopback viewer "
+                "through ssh -L PORT:localhost:PORT"
+            )
         if self.trajectory and self.episodes:
             raise ValueError("--trajectory and --episodes are two kinds of replay: give one")
         if not (isinstance(self.episode, int) and self.episode >= 0):
