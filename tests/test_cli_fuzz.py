@@ -35,9 +35,16 @@ def _values(tmp):
         "json": str(tmp / "bad.json"),
         "dir": str(tmp),
         "under_file": str(tmp / "garbage.pt" / "x"),
+        "payload": str(tmp / "payload.pt"),
+        "empty": str(tmp / "empty.json"),
+        "strings": str(tmp / "strings.json"),
+        "deep": str(tmp / "deep.json"),
+        "npz": str(tmp / "episodes.npz"),
+        "export": str(tmp / "export"),
     }
     return st.one_of(
         st.sampled_from(["0", "-1", "1", "2", "1e9", "nan", "inf", "-inf", "0.5", "", "x", "[]", "null"]),
+        st.sampled_from(["99999999999", "1e11", "1e30", "-1e30", "1e300", "1e-300", "0x10", "١", " 1", "1_000"]),
         st.sampled_from(list(files.values())),
         st.sampled_from(["humanoid", "quadruped_arm", "humanoid-distance-4m", "paper", "gen3-rated", "general"]),
         st.text(alphabet="abc/.-_01", max_size=6),
@@ -50,6 +57,7 @@ def test_no_command_ends_in_a_traceback(tmp_path, sentinels, data, capsys, monke
     monkeypatch.chdir(tmp_path)  # relative output paths (e.g. "x", "0") land here, not in the checkout
     (tmp_path / "garbage.pt").write_bytes(b"\x00not a policy")
     (tmp_path / "bad.json").write_text(json.dumps({"env": {"num_envs": "many"}, "ppo": None}))
+    _probe_files(tmp_path)
     capsys.readouterr()  # this example's output only
     words, cls = data.draw(st.sampled_from(COMMANDS))
     flags = [f"--{f.name.replace('_', '-')}" for f in dataclasses.fields(cls)]
@@ -69,6 +77,32 @@ def test_no_command_ends_in_a_traceback(tmp_path, sentinels, data, capsys, monke
         assert exit_.code in (0, 2), args
         return
     assert code in (0, 2, 130), args
+    assert not (tmp_path / "payload-ran").exists(), args
     if code == 2:
         err = capsys.readouterr().err.strip().splitlines()
-        assert err and err[0].startswith("throwlab"), (args, err)
+        assert err and err[-1].startswith("throwlab") and len(err[-1]) < 600, (args, err)
+
+
+class _Payload:
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def _probe_files(tmp):
+    """The file kinds of issue 42's probe: a pickle that runs code, an empty file, a JSON array of
+    strings, deep nesting, an episode archive of strings, an export whose metadata is nonsense."""
+    import numpy as np
+    import torch
+
+    if (tmp / "payload.pt").exists():
+        return
+    torch.save({"format": "throwlab-policy-1", "meta": _Payload(str(tmp / "payload-ran"))}, tmp / "payload.pt")
+    (tmp / "empty.json").write_text("")
+    (tmp / "strings.json").write_text(json.dumps(["a", "b"]))
+    (tmp / "deep.json").write_text("[" * 5000 + "]" * 5000)
+    np.savez(tmp / "episodes.npz", meta=np.array("x"), throw_error_m=np.array(["a", "b"]))
+    (tmp / "export").mkdir()
+    (tmp / "export" / "metadata.json").write_text(json.dumps({"format": "throwlab-deploy-1", "robot": [1]}))

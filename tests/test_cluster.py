@@ -70,3 +70,39 @@ def test_reproduce_on_a_local_ray_cluster_finishes_when_a_worker_node_dies(tmp_p
         assert json.loads((out / "evals" / f"{job}.json").read_text())["mean"]["episodes"] == 8
         assert (out / "runs" / job / "policy.pt").exists()
     assert len(list((out / "evals").glob("capacity-*.json"))) == 4
+
+
+def test_an_address_where_something_else_listens_is_a_one_line_error_in_bounded_time(tmp_path, capsys):
+    """Not Ray (an HTTP/1 server): refused at once, where ray.init would retry it forever."""
+    pytest.importorskip("ray")
+    import socketserver
+
+    from throwlab.cli import main
+
+    class NotRay(socketserver.BaseRequestHandler):
+        def handle(self):
+            self.request.recv(1024)
+            self.request.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
+
+    with socketserver.TCPServer(("127.0.0.1", 0), NotRay) as server:
+        threading.Thread(target=server.serve_forever, daemon=True).start()
+        port = server.server_address[1]
+        args = ["reproduce", "--scale", "smoke", "--out", str(tmp_path), "--ray", f"127.0.0.1:{port}"]
+        assert main(args) == 2
+        server.shutdown()
+    err = capsys.readouterr().err.strip()
+    assert "something listens there, but not a Ray head" in err and "\n" not in err
+
+
+def test_a_real_ray_head_passes_the_reachability_probe():
+    ray = pytest.importorskip("ray")
+    from ray.cluster_utils import Cluster
+
+    from throwlab.reproduce.cluster import _check_reachable
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 0})
+    try:
+        _check_reachable(cluster.address)
+    finally:
+        ray.shutdown()
+        cluster.shutdown()

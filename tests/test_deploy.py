@@ -101,7 +101,7 @@ def test_malformed_metadata_is_a_clear_error(quad_export, tmp_path):
         ({"home_joint_pos_rad": [0.0]}, "home_joint_pos_rad has 1 entries"),
         ({"observation_dim": data["observation_dim"] - 1}, f"cover {data['observation_dim']} entries"),
         ({"extra": 1}, "unknown keys: extra"),
-        ({"foot_names": None}, "foot_names must be a list, got NoneType"),
+        ({"foot_names": None}, "foot_names must be a list of strings, got None"),
     ):
         (tmp_path / "metadata.json").write_text(json.dumps({**data, **change}))
         with pytest.raises(ValueError, match=match):
@@ -346,6 +346,7 @@ def test_a_policy_that_observes_its_grippers_delay_is_told_the_one_measured(tmp_
         (0.14, "trained for opening delays of 0.08-0.12 s"),
         (0.09, "whole number of control periods"),
         (float("nan"), "finite delay"),
+        (True, "finite delay"),
     ):
         with pytest.raises(ValueError, match=match):
             ThrowController(contract, _Scripted(actions), release_delay_s=delay_s)
@@ -1041,3 +1042,32 @@ def test_a_policy_that_observes_its_latencies_is_told_the_robots(tmp_path, quad_
     other = load_contract(quad_export[0])
     assert not other.observes_latency
     assert ThrowController(other, _Scripted(actions), actuation_latency_s=0.03).actuation_latency_s == 0.03
+
+
+@pytest.mark.parametrize("stop", [RuntimeError("recorder died"), KeyboardInterrupt()])
+def test_a_loop_left_early_leaves_the_robot_holding_home(quad_export, stop):
+    """on_tick raising, or Ctrl-C mid-throw: the last target written is the home pose (not the
+    policy's last), the fault is recorded, and the exception still reaches the caller."""
+    out = quad_export[0]
+    controller = load_exported(out)
+    robot = MujocoRobot.from_contract(controller.contract)
+    written = []
+    real_write = robot.write_joint_targets
+
+    def write(targets):
+        written.append(np.array(targets))
+        real_write(targets)
+
+    robot.write_joint_targets = write
+    controller.reset((0.0, 0.0, 4.0))
+
+    def on_tick(tick, output):
+        if tick == 12:
+            raise stop
+
+    with pytest.raises(type(stop)):
+        run_loop(robot, controller, ticks=40, on_tick=on_tick)
+    assert not np.allclose(written[-2], controller.home)  # the policy was moving the robot
+    np.testing.assert_array_equal(written[-1], controller.home)
+    assert controller.holding
+    assert controller.faults[-1].kind == ("interrupted" if isinstance(stop, KeyboardInterrupt) else "runtime_error")

@@ -107,3 +107,14 @@ def test_a_modified_spec_is_compiled_with_its_own_numbers():
     default = load_model(spec)
     kp = lambda m: m.actuator_gainprm[0, 4]  # noqa: E731  dcmotor controller kp
     assert kp(default) == pytest.approx(40.0) and kp(stiff) == pytest.approx(80.0)
+
+
+@pytest.mark.parametrize("robot", ["humanoid", "quadruped_arm"])
+def test_the_stdlib_joint_ranges_are_mujocos(robot):
+    """The deploy contract's limit check reads the MJCF without MuJoCo: the same ranges as compiled."""
+    from throwlab.robots import loader, mjcf_ranges
+
+    ours, mujocos = mjcf_ranges.joint_ranges(robot), loader.joint_ranges(robot)
+    assert ours.keys() == mujocos.keys()
+    for joint, (lo, hi) in mujocos.items():
+        assert ours[joint] == pytest.approx((lo, hi), abs=1e-9), joint

@@ -523,6 +523,9 @@ def test_a_run_directory_has_one_writer(tmp_path, capsys):
         assert (run / "policy.pt").exists()  # the --overwrite deleted nothing
     finally:
         first.close()
+    for extra in (["--run-dir", str(tmp_path / "other")], ["--overwrite"]):
+        assert main(["train", "--resume", str(run), *extra]) == 2
+        assert "continues" in capsys.readouterr().err
     assert main(["train", "--resume", str(run), "--max-iterations", "3"]) == 0
     rows = list(csv.DictReader(open(run / "progress.csv")))
     assert [int(r["iteration"]) for r in rows] == [0, 1, 2]

@@ -249,6 +249,16 @@ def test_bad_storage_missing_study_and_mismatched_workers_are_one_line_errors(tm
         ValueError, match="runs with preset 'quadruped_arm-distance-full' .not 'quadruped_arm-general-full'."
     ):
         _study(dataclasses.replace(cfg, preset="quadruped_arm-general-full"), create=True)
+    # A study another tool made (no budget recorded): neither reported nor joined.
+    import optuna
+
+    url = f"sqlite:///{tmp_path}/foreign.db"
+    optuna.create_study(study_name="foreign", storage=url).optimize(lambda t: t.suggest_float("x", 0, 1), n_trials=2)
+    assert main(["tune", "report", "--study", "foreign", "--storage", url]) == 2
+    err = capsys.readouterr().err
+    assert "was not created by throwlab tune" in err and err.count("\n") == 1
+    with pytest.raises(ValueError, match="was not created by throwlab tune"):
+        _study(dataclasses.replace(cfg, study="foreign", storage=url), create=True)
 
 
 def _worker_cmd(tmp_path, storage: str, trials: int) -> list[str]:

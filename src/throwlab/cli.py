@@ -614,7 +614,9 @@ def main(argv: list[str] | None = None) -> int:
         command = tyro.cli(entry, args=rest, prog=prog)
         command.run()
     except (ValueError, OSError, RuntimeError) as err:
-        print(f"throwlab: error: {err}", file=sys.stderr)
+        # One line, of a readable length, whatever the error carries.
+        message = " ".join(str(err).split())
+        print(f"throwlab: error: {message if len(message) <= 600 else message[:600] + '…'}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as err:  # training stops at an iteration boundary: Interrupted has its code
         print(f"throwlab: interrupted{f' ({err.signal_name})' if hasattr(err, 'signal_name') else ''}", file=sys.stderr)

@@ -16,6 +16,19 @@ from pathlib import Path
 from typing import Any, Literal, Union
 
 
+def short_repr(value: Any, limit: int = 60) -> str:
+    """``value`` as an error message echoes it: its repr, cut to ``limit`` characters (a bad value
+    of megabytes must not become a line of megabytes)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "…"
+
+
+def name_list(names, limit: int = 200) -> str:
+    """Key names for an error line: as they are where printable, else as their repr; cut to ``limit``."""
+    text = ", ".join(n if isinstance(n, str) and n.isprintable() and n else repr(n) for n in names)
+    return text if len(text) <= limit else text[:limit] + "…"
+
+
 def section(data: dict[str, Any], key: str, where: str) -> dict[str, Any]:
     """``data[key]`` as a dict (missing: empty), or a one-line error naming it."""
     value = data.get(key, {})
@@ -52,7 +65,7 @@ def _is_union(kind: Any) -> bool:
 
 def _coerce(value: Any, kind: Any, name: str) -> Any:
     def fail() -> typing.NoReturn:
-        raise ValueError(f"config field {name} must be {_describe(kind)}, got {value!r}")
+        raise ValueError(f"config field {name} must be {_describe(kind)}, got {short_repr(value)}")
 
     origin = typing.get_origin(kind)
     if kind is Any:

@@ -110,6 +110,10 @@ def record_throw(
     from throwlab.render import check_image_size
 
     check_image_size(width, height)
+    if width % 2 or height % 2:
+        raise ValueError(f"an H.264 video needs an even width and height, got {width} × {height}")
+    if Path(out).suffix.lower() != ".mp4":
+        raise ValueError(f"the video is written as MP4: give --out a path ending in .mp4, got {str(out)[:80]!r}")
     policy = load_policy(policy_name_or_path)
     env = make_play_env(policy, seed=seed, distance_m=distance_m, target=target)
     sim = env.sim

@@ -343,6 +343,10 @@ def launch(
     or ``resume`` of an existing run as it was configured (only ``max_iterations`` may change; any
     other option set is refused). Returns the run's metrics."""
     out = out or sys.stdout
+    if resume is not None and (run_dir is not None or overwrite):
+        raise ValueError(
+            f"--resume continues {resume} in place: drop {'--run-dir' if run_dir is not None else '--overwrite'}"
+        )
     if resume is not None:
         ignored = [
             f"--{f.name.replace('_', '-')}"

@@ -16,8 +16,8 @@ _VIEWS = {"quadruped_arm": (2.4, 0.45, 135.0, -15.0), "humanoid": (1.5, 0.35, 15
 
 def check_image_size(width: int, height: int) -> None:
     """A one-line error for an image size MuJoCo's offscreen renderer cannot make (before any work)."""
-    if not (isinstance(width, int) and isinstance(height, int) and width > 0 and height > 0):
-        raise ValueError(f"image width and height must be positive integers (pixels), got {width} × {height}")
+    if not (isinstance(width, int) and isinstance(height, int) and 16 <= width <= 8192 and 16 <= height <= 8192):
+        raise ValueError(f"image width and height must be 16-8192 pixels, got {width} × {height}")
 
 
 def render_home(robot: str, *, width: int = 640, height: int = 480) -> np.ndarray:

@@ -17,6 +17,7 @@ from typing import Any
 
 import torch
 
+from throwlab.config_check import short_repr
 from throwlab.evaluate import EvalResult, evaluate_policy
 from throwlab.policies import Policy
 from throwlab.tasks.throw.cfg import RobotVariationCfg
@@ -103,7 +104,7 @@ def parse_perturbations(specs: tuple[str, ...] | list[str]) -> Perturbation:
         name = name.strip()
         if not sep or name not in PERTURBATION_NAMES:
             raise ValueError(
-                f"perturbation {_short(spec)!r}: give NAME=VALUE or NAME=LOW:HIGH with NAME one of: "
+                f"perturbation {short_repr(str(spec))}: give NAME=VALUE or NAME=LOW:HIGH with NAME one of: "
                 f"{', '.join(PERTURBATION_NAMES)}"
             )
         if name in fields or (name == RELEASE_DELAY and delay is not None):
@@ -113,7 +114,7 @@ def parse_perturbations(specs: tuple[str, ...] | list[str]) -> Perturbation:
         except ValueError:
             parts = []
         if len(parts) not in (1, 2) or not all(math.isfinite(p) for p in parts):
-            raise ValueError(f"perturbation {name}: {_short(value)!r} is not a finite number or LOW:HIGH range")
+            raise ValueError(f"perturbation {name}: {short_repr(str(value))} is not a finite number or LOW:HIGH range")
         lo, hi = parts[0], parts[-1]
         if name == RELEASE_DELAY:
             if lo != hi:
@@ -122,11 +123,6 @@ def parse_perturbations(specs: tuple[str, ...] | list[str]) -> Perturbation:
         else:
             fields[name] = (lo, hi)
     return Perturbation(variation=RobotVariationCfg(**fields), release_delay_s=delay)
-
-
-def _short(text: str, limit: int = 60) -> str:
-    text = str(text)
-    return text if len(text) <= limit else text[:limit] + "…"
 
 
 def combined_perturbation() -> Perturbation:

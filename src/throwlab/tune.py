@@ -254,7 +254,11 @@ def study_cfg(tcfg: TuneCfg) -> TuneCfg:
         study = optuna.load_study(study_name=tcfg.study, storage=_storage(tcfg))
     except KeyError:
         raise ValueError(f"no study {tcfg.study!r} in {tcfg.storage_url}; run `throwlab tune` first") from None
-    recorded = study.user_attrs.get("budget") or {}
+    recorded = study.user_attrs.get("budget")
+    if not isinstance(recorded, dict):
+        raise ValueError(
+            f"study {tcfg.study!r} in {tcfg.storage_url} was not created by throwlab tune (it records no budget)"
+        )
     return dataclasses.replace(tcfg, **{k: v for k, v in recorded.items() if k in tcfg.budget})
 
 
@@ -279,7 +283,13 @@ def _study(tcfg: TuneCfg, *, create: bool):
         except KeyError:
             raise ValueError(f"no study {tcfg.study!r} in {tcfg.storage_url}; run `throwlab tune` first") from None
     recorded = study.user_attrs.get("budget")
-    if recorded is None and create:
+    if recorded is None and (not create or study.get_trials(deepcopy=False)):
+        # throwlab records its budget when it creates a study: without one, another tool made it.
+        raise ValueError(
+            f"study {tcfg.study!r} in {tcfg.storage_url} was not created by throwlab tune (it records no "
+            "budget): name a new --study"
+        )
+    if recorded is None:
         study.set_user_attr("budget", tcfg.budget)
     elif recorded is not None and recorded != tcfg.budget:
         diff = ", ".join(f"{k} {recorded.get(k)!r} (not {v!r})" for k, v in tcfg.budget.items() if recorded.get(k) != v)

@@ -15,6 +15,7 @@ from dataclasses import MISSING, asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from throwlab.config_check import short_repr
 from throwlab.curriculum import Difficulty
 from throwlab.obs_layout import ObsTerm
 from throwlab.obs_terms import DEPLOYABLE_TERMS, TERMS
@@ -247,7 +248,7 @@ class PolicyContract:
         ratio = self.control_dt_s / self.physics_dt_s
         if not (self.physics_dt_s <= self.control_dt_s and abs(ratio - round(ratio)) < 1e-6):
             raise ValueError("metadata control_dt_s must be a whole number of physics_dt_s")
-        from throwlab.robots.loader import joint_ranges
+        from throwlab.robots.mjcf_ranges import joint_ranges
 
         ranges = joint_ranges(self.robot)
         for joint, (lo, hi) in zip(self.joint_names, self.joint_pos_limits_rad, strict=True):
@@ -260,6 +261,23 @@ class PolicyContract:
             file = getattr(self, name)
             if not (isinstance(file, str) and file and Path(file).name == file and file not in (".", "..")):
                 raise ValueError(f"metadata {name} must be a file name in the export directory, got {str(file)[:60]!r}")
+        rec = self.recurrent
+        if rec is not None:
+            sizes = [rec.get("num_layers"), rec.get("hidden_size")] if isinstance(rec, dict) else []
+            if not (
+                isinstance(rec, dict)
+                and set(rec) == {"type", "num_layers", "hidden_size"}
+                and rec["type"] == "gru"
+                and all(isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 4096 for v in sizes)
+            ):
+                raise ValueError(
+                    f"metadata recurrent must be null or {{type: gru, num_layers, hidden_size}} (counts), got {short_repr(rec)}"
+                )
+        io = (("obs", "h_in"), ("actions", "h_out")) if rec is not None else (("obs",), ("actions",))
+        if (tuple(self.onnx_inputs), tuple(self.onnx_outputs)) != io:
+            raise ValueError(
+                f"metadata onnx_inputs/onnx_outputs must be {list(io[0])} / {list(io[1])} for this network"
+            )
         sha = self.onnx_sha256
         if not (isinstance(sha, str) and len(sha) == 64 and all(c in "0123456789abcdef" for c in sha)):
             raise ValueError("metadata onnx_sha256 must be the ONNX file's SHA-256 (64 hex digits): export again")
@@ -303,7 +321,7 @@ class PolicyContract:
             raise ValueError("metadata must be a JSON object")
         if data.get("format") != FORMAT:
             raise ValueError(
-                f"not a throwlab deploy metadata file (format {_short(data.get('format'))}, expected {FORMAT!r})"
+                f"not a throwlab deploy metadata file (format {short_repr(data.get('format'))}, expected {FORMAT!r})"
             )
         known = {f.name for f in fields(cls)}
         # Fields with a default were added later: an export that predates them has the default.
@@ -316,7 +334,9 @@ class PolicyContract:
             raise ValueError(f"metadata has unknown keys: {', '.join(unknown)}")
         for f in fields(cls):
             if f.name in data and not _JSON_TYPES[f.type](data[f.name]):
-                raise ValueError(f"metadata {f.name} must be {_JSON_TYPE_WORDS[f.type]}, got {_short(data[f.name])}")
+                raise ValueError(
+                    f"metadata {f.name} must be {_JSON_TYPE_WORDS[f.type]}, got {short_repr(data[f.name])}"
+                )
         d = dict(data)
         try:
             d["trained_difficulty"] = Difficulty.from_dict(d["trained_difficulty"])
@@ -353,12 +373,6 @@ class PolicyContract:
         tmp.write_text(json.dumps(self.to_dict(), indent=1, ensure_ascii=False))
         tmp.replace(path)
         return path
-
-
-def _short(value: Any, limit: int = 60) -> str:
-    """A value as an error message shows it: its repr, cut to ``limit`` characters."""
-    text = repr(value)
-    return text if len(text) <= limit else text[:limit] + "…"
 
 
 def _is_number(v: Any) -> bool:
@@ -406,7 +420,7 @@ def _numbers(
     """``values`` as floats, each finite and within [low, high] (``strict``: > low), or a one-line error."""
     values = list(values)
     if any(isinstance(v, bool) or not isinstance(v, numbers.Real) for v in values):
-        raise ValueError(f"metadata {name} must be numbers, got {_short(values)}")
+        raise ValueError(f"metadata {name} must be numbers, got {short_repr(values)}")
     out = [float(v) for v in values]
     for v in out:
         if not math.isfinite(v):

@@ -31,6 +31,7 @@ graph's sizes the contract's), so a hold always writes finite targets inside the
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import logging
 import math
@@ -199,9 +200,12 @@ def check_release_delay(contract: PolicyContract, release_delay_s: float | None)
     """The gripper's opening delay (s) to run ``contract``'s policy with, or a one-line error."""
     if release_delay_s is None:
         return contract.release_delay_s
-    delay = float(release_delay_s)
+    try:
+        delay = math.nan if isinstance(release_delay_s, bool) else float(release_delay_s)
+    except (TypeError, ValueError):
+        delay = math.nan
     if not (math.isfinite(delay) and delay >= 0):
-        raise ValueError(f"release_delay_s must be a finite delay >= 0 s, got {release_delay_s}")
+        raise ValueError(f"release_delay_s must be a finite delay >= 0 s, got {release_delay_s!r}"[:200])
     steps = delay / contract.control_dt_s
     if abs(steps - round(steps)) > 1e-6:
         raise ValueError(
@@ -223,7 +227,7 @@ def check_latency(contract: PolicyContract, what: str, latency_s: float | None) 
     if latency_s is None:
         return 0.0
     try:
-        value = float(latency_s)
+        value = math.nan if isinstance(latency_s, bool) else float(latency_s)
     except (TypeError, ValueError):
         value = math.nan
     if not (math.isfinite(value) and value >= 0):
@@ -485,43 +489,53 @@ def run_loop(
     stats = LoopStats()
     next_deadline = time.perf_counter()
     last_start = None
-    for _ in range(ticks):
-        start = time.perf_counter()
-        if realtime and last_start is not None:
-            stats.periods_s.append(start - last_start)
-            late = start - last_start
-            if late > controller.monitor.safety.max_late_periods * period:
-                controller.hold(
-                    "overrun", f"tick started {1e3 * late:.0f} ms after the previous one ({1e3 * period:.0f} ms period)"
-                )
-        last_start = start
-        try:
-            state = robot.read_state()
-        except Exception as err:  # a driver error reads as a missing state
-            log.warning("throwlab deploy: read_state raised %s: %s", type(err).__name__, err)
-            stats.io_errors += 1
-            state = None
-        out = controller.tick(state)
-        try:
+    try:
+        for _ in range(ticks):
+            start = time.perf_counter()
+            if realtime and last_start is not None:
+                stats.periods_s.append(start - last_start)
+                late = start - last_start
+                if late > controller.monitor.safety.max_late_periods * period:
+                    controller.hold(
+                        "overrun",
+                        f"tick started {1e3 * late:.0f} ms after the previous one ({1e3 * period:.0f} ms period)",
+                    )
+            last_start = start
+            try:
+                state = robot.read_state()
+            except Exception as err:  # a driver error reads as a missing state
+                log.warning("throwlab deploy: read_state raised %s: %s", type(err).__name__, err)
+                stats.io_errors += 1
+                state = None
+            out = controller.tick(state)
+            try:
+                robot.write_joint_targets(out.joint_targets_rad)
+                if out.release:
+                    robot.command_release()
+            except Exception as err:
+                stats.io_errors += 1
+                controller.hold("write_error", f"{type(err).__name__}: {err}")
+            stats.compute_s.append(time.perf_counter() - start)
+            if on_tick is not None:
+                on_tick(controller.tick_count - 1, out)
+            stats.ticks += 1
+            if stepped:
+                robot.advance(period)
+            if realtime:
+                next_deadline += period
+                delay = next_deadline - time.perf_counter()
+                if delay > 0:
+                    time.sleep(delay)
+                else:
+                    next_deadline = time.perf_counter()
+    except BaseException as err:
+        # Leaving the loop early (on_tick raised, Ctrl-C, a stepped robot's advance failed): the
+        # robot is left holding the home pose, never the last policy target.
+        kind = "interrupted" if isinstance(err, KeyboardInterrupt) else "runtime_error"
+        out = controller.hold(kind, f"the loop stopped: {type(err).__name__}: {err}"[:300])
+        with contextlib.suppress(Exception):
             robot.write_joint_targets(out.joint_targets_rad)
-            if out.release:
-                robot.command_release()
-        except Exception as err:
-            stats.io_errors += 1
-            controller.hold("write_error", f"{type(err).__name__}: {err}")
-        stats.compute_s.append(time.perf_counter() - start)
-        if on_tick is not None:
-            on_tick(controller.tick_count - 1, out)
-        stats.ticks += 1
-        if stepped:
-            robot.advance(period)
-        if realtime:
-            next_deadline += period
-            delay = next_deadline - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
-            else:
-                next_deadline = time.perf_counter()
+        raise
     return stats
 
 

@@ -28,6 +28,7 @@ FAULT_KINDS = (
     "implausible_state",
     "overrun",
     "late_state",
+    "interrupted",
 )
 
 

@@ -117,10 +117,27 @@ def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
         return
     host, _, port = host_port.rpartition(":")
     try:
-        with socket.create_connection((host, int(port)), timeout=timeout_s):
-            pass
+        with socket.create_connection((host, int(port)), timeout=timeout_s) as conn:
+            # Ray's head (and its client server) speak gRPC, i.e. HTTP/2: a server that does not
+            # answer the HTTP/2 preface with a SETTINGS frame is not one, and ray.init would
+            # retry it forever.
+            conn.settimeout(timeout_s)
+            conn.sendall(HTTP2_PREFACE + HTTP2_EMPTY_SETTINGS)
+            reply = conn.recv(9)
     except (OSError, ValueError) as err:
         raise RuntimeError(f"cannot connect to the Ray cluster at {address!r}: {err}") from None
+    if len(reply) < 4 or reply[3] != HTTP2_SETTINGS_TYPE:
+        raise RuntimeError(
+            f"cannot connect to the Ray cluster at {address!r}: something listens there, but not a Ray "
+            "head (it does not speak gRPC); give the head's address (ray status prints it)"
+        )
+
+
+HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n"
+"""The client connection preface of HTTP/2 (RFC 9113 §3.4), which gRPC runs on."""
+HTTP2_EMPTY_SETTINGS = b"\x00\x00\x00\x04\x00\x00\x00\x00\x00"
+"""An empty SETTINGS frame: length 0, type 4, no flags, stream 0."""
+HTTP2_SETTINGS_TYPE = 0x04
 
 
 def _cluster_size(ray) -> str:

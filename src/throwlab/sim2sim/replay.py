@@ -247,6 +247,10 @@ def record_or_load(
     first if it holds none; a ``policy`` that is not the export's is refused) at ``target``
     (θ̃, φ rad, r m; default straight ahead at the policy's final distance), save it to ``out`` and
     replay it open loop. The recording's line goes to ``log``; returns the replay's report."""
+    if trajectory is not None and not str(trajectory).strip():
+        raise ValueError("--trajectory needs a file path (leave it out to record a new trajectory)")
+    if not str(out).strip():
+        raise ValueError("--out needs a file path")
     if trajectory:
         traj = Trajectory.load(trajectory)
     else:

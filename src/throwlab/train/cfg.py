@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from throwlab import curriculum as cur
-from throwlab.config_check import check_r_range, coerce_fields, section
+from throwlab.config_check import check_r_range, coerce_fields, name_list, section
 from throwlab.tasks.throw import ThrowEnvCfg
 
 CHECKPOINT_GLOB = "model_*.pt"
@@ -203,16 +203,16 @@ class TrainCfg:
             raise ValueError(f"a training config must be a JSON object, got {type(data).__name__}")
         data = copy.deepcopy(data)
         known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(map(str, set(data) - known))
+        unknown = sorted(set(data) - known, key=str)
         if unknown:
-            raise ValueError(f"unknown TrainCfg keys: {', '.join(unknown)[:200]}")
+            raise ValueError(f"unknown TrainCfg keys: {name_list(unknown)}")
         data = coerce_fields(cls, data)
         data["env"] = ThrowEnvCfg.from_dict(section(data, "env", ""))
         for key, sub in (("ppo", PPOCfg), ("curriculum", cur.CurriculumCfg), ("stop", StopCfg)):
             part = section(data, key, "")
-            unknown = sorted(set(part) - {f.name for f in dataclasses.fields(sub)})
+            unknown = sorted(set(part) - {f.name for f in dataclasses.fields(sub)}, key=str)
             if unknown:
-                raise ValueError(f"unknown {key} keys: {', '.join(unknown)}")
+                raise ValueError(f"unknown {key} keys: {name_list(unknown)}")
             data[key] = sub(**coerce_fields(sub, part, f"{key}."))
         return cls(**data)
 

@@ -12,13 +12,19 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from throwlab.config_check import check_r_range, check_unit_interval, check_wait, coerce_fields, section
+from throwlab.config_check import check_r_range, check_unit_interval, check_wait, coerce_fields, name_list, section
 from throwlab.robots.specs import ROBOTS, UNRECORDED_ACTUATOR_MODEL, get_robot_spec
 from throwlab.sim import BACKENDS
 
 Task = Literal["distance", "general"]
 BodyMode = Literal["full", "arm"]
 ThrowEval = Literal["predicted", "simulated"]
+
+
+MAX_NUM_ENVS = 1 << 20
+"""The most envs one ThrowEnv simulates (about a million: more than a GPU's memory holds)."""
+MAX_DURATION_S = 60.0
+"""The longest of the env's durations (s): an episode is seconds long, a hand's delay a fraction of one."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -305,8 +311,8 @@ class ThrowEnvCfg:
             raise ValueError(f"unknown throw_eval {self.throw_eval!r}; choose 'predicted' or 'simulated'")
         if self.sim_backend not in BACKENDS:
             raise ValueError(f"unknown sim_backend {self.sim_backend!r}; choose one of: {', '.join(BACKENDS)}")
-        if self.num_envs < 1:
-            raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
+        if not 1 <= self.num_envs <= MAX_NUM_ENVS:
+            raise ValueError(f"num_envs must be 1-{MAX_NUM_ENVS:,}, got {self.num_envs:,}")
         check_r_range(self.target_r_range_m)
         lo, hi = self.theta_tilde_range
         if not (0.0 <= lo <= hi <= 1.0):
@@ -327,6 +333,15 @@ class ThrowEnvCfg:
         ):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in (
+            "control_dt_s",
+            "episode_length_s",
+            "release_delay_s",
+            "min_release_time_s",
+            "zero_actions_after_s",
+        ):
+            if not getattr(self, name) <= MAX_DURATION_S:
+                raise ValueError(f"{name} must be at most {MAX_DURATION_S:g} s, got {getattr(self, name):g}")
         jitter = self.domain_randomization.release_delay_jitter_s
         if jitter > self.release_delay_s + 1e-9:
             raise ValueError(
@@ -382,9 +397,9 @@ class ThrowEnvCfg:
             raise ValueError(f"an env config must be a JSON object, got {type(data).__name__}")
         data = dict(data)
         known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(map(str, set(data) - known))
+        unknown = sorted(set(data) - known, key=str)
         if unknown:
-            raise ValueError(f"unknown ThrowEnvCfg keys: {', '.join(unknown)[:200]}")
+            raise ValueError(f"unknown ThrowEnvCfg keys: {name_list(unknown)}")
         if "actuator_model" not in data:
             data["actuator_model"] = unrecorded_actuator_model(str(data.get("robot", "quadruped_arm")))
         data = coerce_fields(cls, data, "env.")
@@ -395,9 +410,9 @@ class ThrowEnvCfg:
         ):
             if data.get(key) is not None:
                 part = section(data, key, "env.")
-                unknown = sorted(set(part) - {f.name for f in dataclasses.fields(sub)})
+                unknown = sorted(set(part) - {f.name for f in dataclasses.fields(sub)}, key=str)
                 if unknown:
-                    raise ValueError(f"unknown env.{key} keys: {', '.join(unknown)}")
+                    raise ValueError(f"unknown env.{key} keys: {name_list(unknown)}")
                 data[key] = sub(**coerce_fields(sub, part, f"env.{key}."))
         return cls(**data)
 
