@@ -156,13 +156,13 @@ def test_training_budget_stops_a_run(tmp_path):
 
 def test_explicit_zeros_and_bad_sizes_are_one_line_errors_before_any_work(tmp_path, capsys):
     assert main(["train", "--num-envs", "0", "--run-dir", str(tmp_path / "a")]) == 2
-    assert "num_envs must be >= 1" in capsys.readouterr().err
+    assert "num_envs must be 1-1,048,576, got 0" in capsys.readouterr().err
     assert main(["train", "--max-iterations", "0", "--run-dir", str(tmp_path / "b")]) == 2
     assert "max_iterations must be >= 1" in capsys.readouterr().err
     assert main(["render", "--width", "0", "--out", str(tmp_path / "r.png")]) == 2
-    assert "must be positive integers" in capsys.readouterr().err and not (tmp_path / "r.png").exists()
+    assert "must be 16-8192 pixels" in capsys.readouterr().err and not (tmp_path / "r.png").exists()
     assert main(["play", "--width", "0", "--out", str(tmp_path / "p.mp4")]) == 2
-    assert "must be positive integers" in capsys.readouterr().err and not (tmp_path / "p.mp4").exists()
+    assert "must be 16-8192 pixels" in capsys.readouterr().err and not (tmp_path / "p.mp4").exists()
     blocker = tmp_path / "a-file"
     blocker.write_text("")
     assert main(["eval", "--episodes", "2", "--out", str(blocker / "out")]) == 2

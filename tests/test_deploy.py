@@ -757,7 +757,7 @@ def test_onnx_wrapper_calls_either_rsl_rl_signature():
         ("home_joint_pos_rad", "nan0", "home_joint_pos_rad must be finite"),
         ("home_joint_pos_rad", "far0", "home_joint_pos_rad of LF_HAA .* outside its range"),
         ("release_threshold", float("nan"), "release_threshold must be finite"),
-        ("release_threshold", "high", "release_threshold must be numbers"),
+        ("release_threshold", "high", "release_threshold must be a number"),
         ("control_dt_s", 0.0, "control_dt_s must be > 0"),
         ("kp_nm_per_rad", "neg0", "kp_nm_per_rad must be >= 0"),
         ("privileged_noise_blend", 1.5, "privileged_noise_blend must be <= 1"),
@@ -792,6 +792,12 @@ def test_an_onnx_file_of_another_robot_is_refused(quad_export, tmp_path):
     mixed = tmp_path / "mixed"
     shutil.copytree(quad_export[0], mixed)
     shutil.copyfile(tmp_path / "humanoid" / "policy.onnx", mixed / "policy.onnx")
+    with pytest.raises(ValueError, match="is not the ONNX file its metadata describes"):
+        load_exported(mixed)
+    # With its hash written in as well (a hand-edited export), the graph's own sizes still refuse it.
+    meta = json.loads((mixed / "metadata.json").read_text())
+    meta["onnx_sha256"] = json.loads((tmp_path / "humanoid" / "metadata.json").read_text())["onnx_sha256"]
+    (mixed / "metadata.json").write_text(json.dumps(meta))
     with pytest.raises(ValueError, match="belongs to another policy"):
         load_exported(mixed)
 

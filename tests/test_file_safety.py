@@ -101,7 +101,7 @@ def test_the_network_class_comes_from_a_fixed_registry(tmp_path):
             checked_actor_cfg(cfg)
         bad = dict(data, actor_cfg=cfg)
         torch.save(bad, tmp_path / "bad.pt")
-        with pytest.raises(ValueError, match="damaged policy file: its actor cannot be rebuilt"):
+        with pytest.raises(ValueError, match="is a damaged policy file: its actor"):
             load_policy(tmp_path / "bad.pt")
     with pytest.raises(ValueError, match="not one of"):
         build_actor({**good, "class_name": "builtins:exec"}, data["obs_groups"], data["observation_layouts"], 13, None)
