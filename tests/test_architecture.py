@@ -117,3 +117,19 @@ def test_an_upward_import_is_caught(tmp_path, module, line, offender):
         if t.startswith("throwlab.") and layer_of(t[9:], table) > layer_of(module, table)
     ]
     assert any(t.startswith(f"throwlab.{offender}") for t in upward), upward
+
+
+def test_the_source_tree_in_the_docs_names_every_module_and_only_real_ones():
+    """docs/robots-and-physics.md's source tree: every module file and package of src/throwlab is
+    named there (a package's modules by file name), and every ``*.py`` it names exists."""
+    text = (ROOT / "docs" / "robots-and-physics.md").read_text()
+    tree = text.split("## The source tree", 1)[1].split("```")[1]
+    real = {p.relative_to(SRC) for p in SRC.rglob("*.py") if p.name != "__init__.py" and "shipped" not in p.parts}
+    missing = sorted(str(p) for p in real if p.name not in tree)
+    missing += sorted(
+        f"{d.name}/" for d in SRC.iterdir() if d.is_dir() and "__" not in d.name and f"{d.name}/" not in tree
+    )
+    assert not missing, f"modules the docs' source tree does not name: {missing}"
+    names = {p.name for p in real}
+    invented = sorted(set(re.findall(r"[\w]+\.py", tree)) - names)
+    assert not invented, f"the docs' source tree names files that do not exist: {invented}"

@@ -27,7 +27,12 @@ def test_run_directory_has_config_logs_checkpoints_metrics_and_policy(tmp_path):
     metrics = tr.train(tiny(3), run, quiet=True)
     assert metrics["iterations"] == 3 and metrics["env_steps"] == 3 * 16 * 8
     assert json.loads((run / "config.json").read_text())["env"]["robot"] == "quadruped_arm"
-    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["model_00001.pt", "model_00002.pt"]
+    # After the first iteration (a stopped run always has one to resume), every save_every and the last.
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == [
+        "model_00000.pt",
+        "model_00001.pt",
+        "model_00002.pt",
+    ]
     rows = list(csv.DictReader(open(run / "progress.csv")))
     assert [int(r["iteration"]) for r in rows] == [0, 1, 2]
     assert 0.0 < float(rows[-1]["ppo_share"]) < 1.0
@@ -151,7 +156,7 @@ def test_cli_train_resume_eval_play_and_errors(tmp_path, capsys):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
     assert main(["eval", "--policy", str(bad)]) == 2
-    assert "cannot read policy file" in capsys.readouterr().err
+    assert "cannot read policy file" in capsys.readouterr().err  # garbage is damaged, not refused as code
 
 
 def test_action_std_schedule_caps_the_learned_std(tmp_path):
@@ -503,6 +508,33 @@ def test_fine_tuning_starts_from_the_policy_and_holds_the_curriculum_at_its_end(
             transfer_actor(source, plain.runner.alg.get_policy(), plain.env)
     finally:
         plain.close()
+
+
+def test_the_variation_ramp_grows_the_robots_spread_after_the_warm_up_and_resumes_where_it_was(tmp_path):
+    """variation_ramp_iterations N: the spread at iteration k is (k − warm-up) / N in [0, 1], in the
+    env while iteration k runs, and again after a resume; it needs a robot variation."""
+    base = tiny(4)
+    env = dataclasses.replace(base.env, robot_variation=presets.robust_variation(), observe_latency=True)
+    cfg = dataclasses.replace(base, env=env, variation_ramp_iterations=2, save_every=1)
+    seen = []  # (iteration just run, the env's spread then set for the next one)
+    trainer = tr.Trainer(
+        cfg, tmp_path / "run", quiet=True, on_iteration=lambda rec: seen.append(trainer.env.variation_spread)
+    )
+    try:
+        assert trainer.env.variation_spread == 0.0 and bool((trainer.env.variation.obs_latency_steps == 0).all())
+        trainer.run()
+    finally:
+        trainer.close()
+    assert seen == [0.5, 1.0, 1.0, 1.0]
+    assert [trainer.variation_spread(k) for k in range(4)] == [0.0, 0.5, 1.0, 1.0]
+    resumed = tr.Trainer(cfg, tmp_path / "run2", quiet=True)
+    try:
+        resumed.load(tmp_path / "run" / "checkpoints" / "model_00000.pt")  # after iteration 0
+        assert resumed.iteration == 1 and resumed.env.variation_spread == 0.5
+    finally:
+        resumed.close()
+    with pytest.raises(ValueError, match="ramps a robot variation: use it with one"):
+        dataclasses.replace(base, variation_ramp_iterations=2)
 
 
 def test_a_run_directory_has_one_writer(tmp_path, capsys):

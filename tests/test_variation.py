@@ -278,3 +278,47 @@ def test_the_latency_term_observes_each_envs_drawn_latencies():
     assert float(expected.std()) > 0
     plain = _env(variation)
     assert "latency" not in [t.name for t in plain.layouts["critic"].terms]
+
+
+def test_the_spread_moves_each_robot_from_its_model_to_its_draw():
+    """spread s: scale 1 + s (drawn − 1), offsets s × drawn, latency round(s × drawn / 5 ms); the
+    simulator's model and the latency observation follow; the randomised base mass stays on top."""
+    variation = RobotVariationCfg(
+        kp_scale=(0.8, 1.2), link_mass_scale=(0.9, 1.1), obs_latency_s=(0.02, 0.04), encoder_offset_rad=(0.02, 0.02)
+    )
+    env = ThrowEnv(ThrowEnvCfg(num_envs=4, num_threads=1, robot_variation=variation, observe_latency=True))
+    full = env.variation
+    randomised_kg = env.base_mass_kg - env.sim.nominal_base_mass_kg * full.physics.link_mass_scale
+    assert float(randomised_kg.abs().min()) > 0  # the base mass randomisation is on
+    m, act = env.sim.model, env.sim.model.actuator("LF_KFE").id
+    kp_model = float(m.actuator_gainprm[act, 4] if m.actuator_gainprm[act, 4] else m.actuator_gainprm[act, 0])
+
+    def kp(i: int) -> float:
+        g = env.sim.batch.get_model(i).actuator_gainprm[act]
+        return float(g[4] if m.actuator_gainprm[act, 4] else g[0])
+
+    env.set_variation_spread(0.5)
+    half = env.variation
+    torch.testing.assert_close(half.physics.kp_scale, 1 + 0.5 * (full.physics.kp_scale - 1))
+    torch.testing.assert_close(half.encoder_offset_rad, 0.5 * full.encoder_offset_rad)
+    torch.testing.assert_close(
+        half.obs_latency_steps, torch.round(full.obs_latency_steps.double() / 2).long(), atol=1, rtol=0
+    )
+    assert all(kp(i) == pytest.approx(kp_model * float(half.physics.kp_scale[i])) for i in range(4))
+    torch.testing.assert_close(
+        env.base_mass_kg, env.sim.nominal_base_mass_kg * half.physics.link_mass_scale + randomised_kg
+    )
+    term = env.layouts["policy"].term("latency")
+    obs = env.step(torch.zeros(env.num_envs, env.num_actions))[0]["policy"]
+    torch.testing.assert_close(obs[:, term.start], half.obs_latency_steps.float() * 0.005)
+
+    env.set_variation_spread(0.0)
+    assert all(kp(i) == pytest.approx(kp_model) for i in range(4))
+    assert (
+        bool((env.variation.obs_latency_steps == 0).all()) and float(env.variation.encoder_offset_rad.abs().max()) == 0
+    )
+    env.set_variation_spread(1.0)
+    torch.testing.assert_close(env.variation.physics.kp_scale, full.physics.kp_scale)
+    torch.testing.assert_close(env.variation.obs_latency_steps, full.obs_latency_steps)
+    with pytest.raises(ValueError, match=r"spread must be in \[0, 1\]"):
+        env.set_variation_spread(1.5)

@@ -71,6 +71,10 @@ class TrainOptions:
     weight), the curriculum held at its end (docs/training.md, "Fine-tuning")."""
     critic_warmup: int = 50
     """--init-policy: iterations that train the fresh critic alone before the actor moves."""
+    variation_ramp: int = 0
+    """With --robust: every env's robot starts at the model and reaches its full draw linearly over this
+    many iterations (after --critic-warmup), a curriculum over the perturbations' ranges (0: the full
+    draw from the start; docs/robustness.md)."""
     efficiency_changes: bool = True
     """CPU presets: the general task's ballistic guidance and no privileged observation, the humanoid's
     stability weight 0.5, the quadruped's γ 0.998 and 0.3 s before a release (both tasks; its distance

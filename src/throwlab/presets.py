@@ -324,6 +324,8 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
         cfg = replace(cfg, env=replace(cfg.env, robot_variation=robust_variation(), observe_latency=True))
     if opts.init_policy is not None:
         cfg = replace(cfg, init_policy=opts.init_policy, critic_warmup_iterations=opts.critic_warmup)
+    if opts.variation_ramp:
+        cfg = replace(cfg, variation_ramp_iterations=opts.variation_ramp)
     if opts.sim is not None or opts.device is not None:
         backend = cfg.env.sim_backend if opts.sim is None else SIM_BACKENDS[opts.sim]
         cfg = replace(cfg, env=replace(cfg.env, sim_backend=backend, sim_device=opts.device))

@@ -204,6 +204,10 @@ def safe_torch_load(path: str | Path, what: str) -> Any:
     except pickle.UnpicklingError as err:
         if "Weights only load failed" not in str(err):  # not a pickle at all
             raise ValueError(f"cannot read {what} {path}: {str(err)[:200]}") from None
+        if "Unsupported operand" in str(err):  # bytes that are no pickle torch.save writes
+            raise ValueError(
+                f"cannot read {what} {path}: it is not a file torch.save wrote, or a damaged one"
+            ) from None
         # torch's message names the refused object on the line that says "GLOBAL".
         named = [line.strip() for line in str(err).splitlines() if "GLOBAL" in line]
         raise ValueError(

@@ -175,6 +175,12 @@ class TrainCfg:
     critic_warmup_iterations: int = 0
     """With ``init_policy``: the first N iterations train the critic alone (the actor frozen), so that
     the fine-tune's first actor updates follow a value function of the policy, not a random one."""
+    variation_ramp_iterations: int = 0
+    """A range curriculum for the robot variation (``env.robot_variation``, e.g. ``--robust``): every
+    env's robot starts at its model and moves linearly to its full draw over this many iterations
+    after the critic warm-up (spread = (iteration − warm-up) / N, clipped to [0, 1]; each env keeps
+    its own direction). A fine-tune then starts where its policy is accurate and meets the far
+    robots gradually. 0: the full draw from the first iteration."""
     notes: str = ""
     """Where this preset departs from the paper, and why."""
 
@@ -187,6 +193,10 @@ class TrainCfg:
             raise ValueError("rollout_torch_threads must be >= 1 and update_torch_threads >= 0")
         if self.critic_warmup_iterations < 0 or (self.critic_warmup_iterations and not self.init_policy):
             raise ValueError("critic_warmup_iterations must be >= 0, and > 0 only with init_policy (a fine-tune)")
+        if self.variation_ramp_iterations < 0:
+            raise ValueError(f"variation_ramp_iterations must be >= 0, got {self.variation_ramp_iterations}")
+        if self.variation_ramp_iterations and self.env.robot_variation.is_nominal:
+            raise ValueError("variation_ramp_iterations ramps a robot variation: use it with one (e.g. --robust)")
         if self.eval_every < 0 or self.eval_episodes < 1:
             raise ValueError("eval_every must be >= 0 and eval_episodes >= 1")
         if self.eval_r_range_m is not None:

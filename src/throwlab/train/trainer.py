@@ -193,6 +193,7 @@ class Trainer:
             transfer_actor(policy, self.runner.alg.get_policy(), self.env)
         self.iteration = 0  # the next iteration to run
         self._freeze_actor_in_warmup()
+        self._apply_variation_spread()
         self.env_steps = 0
         self.elapsed_before_s = 0.0
         self.history: list[IterationRecord] = []
@@ -210,6 +211,16 @@ class Trainer:
         frozen = self.iteration < self.cfg.critic_warmup_iterations
         for param in self.runner.alg.get_policy().parameters():
             param.requires_grad_(not frozen)
+
+    def variation_spread(self, iteration: int) -> float:
+        """The robot variation's spread for ``iteration`` (TrainCfg.variation_ramp_iterations)."""
+        ramp = self.cfg.variation_ramp_iterations
+        if ramp == 0:
+            return 1.0
+        return min(1.0, max(0.0, (iteration - self.cfg.critic_warmup_iterations) / ramp))
+
+    def _apply_variation_spread(self) -> None:
+        self.env.set_variation_spread(self.variation_spread(self.iteration))
 
     # --- curriculum and threads ---
 
@@ -287,6 +298,7 @@ class Trainer:
             writer.add_scalar("Perf/ppo_update_share", rec.ppo_share, rec.iteration)
             writer.add_scalar("Curriculum/accuracy", rec.accuracy, rec.iteration)
             writer.add_scalar("Curriculum/stability", rec.stability, rec.iteration)
+            writer.add_scalar("Curriculum/variation_spread", env.variation_spread, rec.iteration)
         # Curriculum for the next iteration (a fine-tuned run stays at its end).
         self.cur_state = (
             self.cur_state
@@ -303,6 +315,7 @@ class Trainer:
         self._apply_curriculum()
         self.iteration += 1
         self._freeze_actor_in_warmup()
+        self._apply_variation_spread()
         self._cap_action_std()
         self._progress(rec)
         last = self.iteration >= cfg.max_iterations
@@ -440,6 +453,8 @@ class Trainer:
             f"wait {rec.stability_wait_s:.2f} s | ppo {100 * rec.ppo_share:3.0f}% | "
             f"{_fmt_time(rec.elapsed_s)} elapsed, ETA {_fmt_time(eta)}"
         )
+        if self.cfg.variation_ramp_iterations:
+            line += f" | robot spread {self.variation_spread(rec.iteration):.2f}"
         print(line, file=self.out, flush=True)
 
     # --- checkpoints ---
@@ -483,6 +498,7 @@ class Trainer:
         self.iteration = int(infos["throwlab_iteration"])
         self.runner.current_learning_iteration = self.iteration
         self._freeze_actor_in_warmup()
+        self._apply_variation_spread()
         self.cur_state = cur.CurriculumState.from_dict(infos["curriculum"])
         self._apply_curriculum()
         self.env_steps = int(infos["env_steps"])

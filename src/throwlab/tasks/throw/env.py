@@ -184,27 +184,54 @@ class ThrowEnv(VecEnv):
             raise AssertionError("the critic group must start with the policy group's terms")
         # The robot's departures from its model (none by default), drawn once per env from their
         # own generator, so that every other draw is the same with and without them.
+        self._num_joints = num_joints
         self.variation = variation.draw(cfg.robot_variation, self.num_envs, num_joints, self.sim.physics_dt_s, cfg.seed)
-        nominal_base_mass_kg = torch.full((self.num_envs,), self.sim.nominal_base_mass_kg, dtype=torch.float64)
-        if not variation.physics_is_nominal(cfg.robot_variation):
-            self.sim.set_physics(torch.arange(self.num_envs), self.variation.physics)
-            nominal_base_mass_kg = nominal_base_mass_kg * self.variation.physics.link_mass_scale
+        self.variation_spread = 1.0
+        """Where each env's robot lies between its model (0) and its draw (1): :meth:`set_variation_spread`."""
+        self._base_mass_offset_kg = torch.zeros(self.num_envs, dtype=torch.float64)
+        """(N,) the base mass randomisation's draw (kg), on top of the base's (varied) mass."""
         if dr.enabled and dr.base_mass_kg > 0:
             # Drawn once per env, as legged_gym and Isaac Lab's startup events do: the batch then
             # spans the distribution, and resets stay cheap (a mass change needs set_const).
-            masses = randomization.base_masses(self.num_envs, nominal_base_mass_kg, dr.base_mass_kg, self.generator)
-            self.sim.set_base_mass(torch.arange(self.num_envs), masses)
-            self.base_mass_kg = masses.to(torch.float64)
-        else:
-            self.base_mass_kg = nominal_base_mass_kg
-        self._setup_latency(pol)
+            self._base_mass_offset_kg = randomization.base_masses(self.num_envs, 0.0, dr.base_mass_kg, self.generator)
+        self._setup_latency(pol)  # sized for the full draw, whatever the spread later is
+        self._apply_variation()
+        self._reset_envs(torch.arange(self.num_envs))
+        self._obs = self._compute_observations()
+
+    def set_variation_spread(self, spread: float) -> None:
+        """Put every env's robot ``spread`` ∈ [0, 1] of the way from its model to its draw
+        (:func:`throwlab.tasks.throw.variation.draw`): 0 is the model, 1 the full draw of
+        ``cfg.robot_variation``. Physics, latencies and sensor errors change at once, mid-episode (a
+        step of a slowly growing spread is a small disturbance); the base keeps its randomised mass."""
+        if spread == self.variation_spread:
+            return
+        self.variation = variation.draw(
+            self.cfg.robot_variation,
+            self.num_envs,
+            self._num_joints,
+            self.sim.physics_dt_s,
+            self.cfg.seed,
+            spread=spread,
+        )
+        self.variation_spread = float(spread)
+        self._apply_variation()
+
+    def _apply_variation(self) -> None:
+        """Write ``self.variation`` into the simulator (physics, the base's mass) and the latency observation."""
+        all_envs = torch.arange(self.num_envs)
+        nominal_base_mass_kg = torch.full((self.num_envs,), self.sim.nominal_base_mass_kg, dtype=torch.float64)
+        if not variation.physics_is_nominal(self.cfg.robot_variation):
+            self.sim.set_physics(all_envs, self.variation.physics)
+            nominal_base_mass_kg = nominal_base_mass_kg * self.variation.physics.link_mass_scale
+        self.base_mass_kg = nominal_base_mass_kg + self._base_mass_offset_kg
+        if bool((self._base_mass_offset_kg != 0).any()):
+            self.sim.set_base_mass(all_envs, self.base_mass_kg)
         self._latency_s = (
             torch.stack((self.variation.obs_latency_steps, self.variation.action_latency_steps), dim=1)
             * self.sim.physics_dt_s
         ).to(self.device, torch.float32)
         """(N, 2) each env's sensor and actuation latency (s), as the ``latency`` term observes them."""
-        self._reset_envs(torch.arange(self.num_envs))
-        self._obs = self._compute_observations()
 
     # --- rsl_rl VecEnv ----------------------------------------------------------------------
 

@@ -48,10 +48,6 @@ def _signs(n: int, g: torch.Generator, *shape: int) -> torch.Tensor:
     return torch.where(torch.rand((n, *shape), generator=g) < 0.5, -1.0, 1.0).to(torch.float64)
 
 
-def _steps(n: int, lo_hi: tuple[float, float], physics_dt_s: float, g: torch.Generator) -> torch.Tensor:
-    return torch.round(_uniform(n, lo_hi, g) / physics_dt_s).to(torch.long)
-
-
 def longest_latency_s(latency_range_s: tuple[float, float], physics_dt_s: float) -> float:
     """The longest latency (s) a range draws: its high end in whole physics steps, rounded as
     the draws are."""
@@ -69,27 +65,46 @@ def axis_angle_matrix(axis: torch.Tensor, angle_rad: torch.Tensor) -> torch.Tens
     return eye + s * k + (1 - c) * (k @ k)
 
 
-def draw(cfg: RobotVariationCfg, num_envs: int, num_joints: int, physics_dt_s: float, seed: int) -> EnvVariation:
+def draw(
+    cfg: RobotVariationCfg, num_envs: int, num_joints: int, physics_dt_s: float, seed: int, spread: float = 1.0
+) -> EnvVariation:
     """One draw per env of every field of ``cfg`` (the fields in declaration order, so that a
-    field's draw does not depend on the others' values)."""
+    field's draw does not depend on the others' values).
+
+    ``spread`` ∈ [0, 1] moves every env's robot along the line from its model to its draw:
+    value = nominal + spread · (drawn − nominal) for each field (a latency then rounded to whole
+    physics steps; the IMU turned about the same axis by spread × its tilt). The draws themselves
+    do not depend on it, so spread 0 is the model, 1 the full draw, and each env keeps its
+    direction in between (a range curriculum, :attr:`throwlab.train.TrainCfg.variation_ramp_iterations`).
+    """
+    if not (math.isfinite(spread) and 0.0 <= spread <= 1.0):
+        raise ValueError(f"the variation's spread must be in [0, 1], got {spread}")
     g = torch.Generator().manual_seed(seed + VARIATION_SEED_OFFSET)
     n = num_envs
-    obs_latency = _steps(n, cfg.obs_latency_s, physics_dt_s, g)
-    action_latency = _steps(n, cfg.action_latency_s, physics_dt_s, g)
+
+    def factor(lo_hi: tuple[float, float]) -> torch.Tensor:
+        drawn = _uniform(n, lo_hi, g)
+        return drawn if spread == 1.0 else 1.0 + spread * (drawn - 1.0)
+
+    def steps(lo_hi: tuple[float, float]) -> torch.Tensor:
+        return torch.round(spread * _uniform(n, lo_hi, g) / physics_dt_s).to(torch.long)
+
+    obs_latency = steps(cfg.obs_latency_s)
+    action_latency = steps(cfg.action_latency_s)
     physics = PhysicsVariation(
-        kp_scale=_uniform(n, cfg.kp_scale, g),
-        kd_scale=_uniform(n, cfg.kd_scale, g),
-        torque_scale=_uniform(n, cfg.torque_scale, g),
-        friction_scale=_uniform(n, cfg.friction_scale, g),
-        link_mass_scale=_uniform(n, cfg.link_mass_scale, g),
-        base_com_offset_m=_uniform(n, cfg.base_com_offset_m, g, 3) * _signs(n, g, 3),
-        ball_mass_scale=_uniform(n, cfg.ball_mass_scale, g),
-        ball_radius_scale=_uniform(n, cfg.ball_radius_scale, g),
+        kp_scale=factor(cfg.kp_scale),
+        kd_scale=factor(cfg.kd_scale),
+        torque_scale=factor(cfg.torque_scale),
+        friction_scale=factor(cfg.friction_scale),
+        link_mass_scale=factor(cfg.link_mass_scale),
+        base_com_offset_m=spread * _uniform(n, cfg.base_com_offset_m, g, 3) * _signs(n, g, 3),
+        ball_mass_scale=factor(cfg.ball_mass_scale),
+        ball_radius_scale=factor(cfg.ball_radius_scale),
     )
-    tilt = _uniform(n, cfg.imu_tilt_rad, g)
+    tilt = spread * _uniform(n, cfg.imu_tilt_rad, g)
     heading = 2 * math.pi * torch.rand(n, generator=g, dtype=torch.float64)
     axis = torch.stack((torch.cos(heading), torch.sin(heading), torch.zeros_like(heading)), dim=-1)
-    encoder = _uniform(n, cfg.encoder_offset_rad, g, num_joints) * _signs(n, g, num_joints)
+    encoder = spread * _uniform(n, cfg.encoder_offset_rad, g, num_joints) * _signs(n, g, num_joints)
     tilted = cfg.imu_tilt_rad != (0.0, 0.0)
     return EnvVariation(
         physics=physics,
