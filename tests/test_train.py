@@ -467,9 +467,12 @@ def test_fine_tuning_starts_from_the_policy_and_holds_the_curriculum_at_its_end(
     )
     weights = []
 
+    rates = []  # the learning rate set for the next iteration
+
     def snapshot(rec):
         alg = trainer.runner.alg
         weights.append([m.state_dict()["mlp.0.weight"].clone() for m in (alg.get_policy(), alg.critic)])
+        rates.append(alg.optimizer.param_groups[0]["lr"])
 
     trainer = tr.Trainer(cfg, tmp_path / "tuned", quiet=True, on_iteration=snapshot)
     try:
@@ -492,6 +495,11 @@ def test_fine_tuning_starts_from_the_policy_and_holds_the_curriculum_at_its_end(
         # The warm-up iteration trains the critic alone; the next one the actor too.
         assert torch.equal(weights[0][0], start[0]) and not torch.equal(weights[0][1], start[1])
         assert not torch.equal(weights[1][0], start[0])
+        # The critic warms up at the run's rate; the actor's first update starts at the schedule's
+        # floor, from where each mini-batch raises it by at most 1.5.
+        assert trainer.cfg.ppo.learning_rate == 1e-3 and rates[0] == tr.FINE_TUNE_START_LEARNING_RATE
+        steps = cfg.ppo.num_mini_batches * cfg.ppo.num_learning_epochs
+        assert rates[1] <= tr.FINE_TUNE_START_LEARNING_RATE * 1.5**steps < 1e-3
     finally:
         trainer.close()
     other = presets.make_preset("humanoid-distance-full", num_envs=8)

@@ -196,16 +196,22 @@ def command_obs(theta_tilde: float, phi_rad: float, r_m: float) -> np.ndarray:
     return np.array([theta_tilde, math.cos(phi_rad), math.sin(phi_rad), r_m])
 
 
+def _duration_s(value: object, name: str, kind: str) -> float:
+    """``value`` as a finite duration >= 0 (s), or a one-line error naming ``name`` (a bool is not one)."""
+    try:
+        seconds = math.nan if isinstance(value, bool) else float(value)
+    except (TypeError, ValueError):
+        seconds = math.nan
+    if not (math.isfinite(seconds) and seconds >= 0):
+        raise ValueError(f"{name} must be a finite {kind} >= 0 s, got {value!r}"[:200])
+    return seconds
+
+
 def check_release_delay(contract: PolicyContract, release_delay_s: float | None) -> float:
     """The gripper's opening delay (s) to run ``contract``'s policy with, or a one-line error."""
     if release_delay_s is None:
         return contract.release_delay_s
-    try:
-        delay = math.nan if isinstance(release_delay_s, bool) else float(release_delay_s)
-    except (TypeError, ValueError):
-        delay = math.nan
-    if not (math.isfinite(delay) and delay >= 0):
-        raise ValueError(f"release_delay_s must be a finite delay >= 0 s, got {release_delay_s!r}"[:200])
+    delay = _duration_s(release_delay_s, "release_delay_s", "delay")
     steps = delay / contract.control_dt_s
     if abs(steps - round(steps)) > 1e-6:
         raise ValueError(
@@ -226,12 +232,7 @@ def check_latency(contract: PolicyContract, what: str, latency_s: float | None) 
     latencies, within the longest it was trained for."""
     if latency_s is None:
         return 0.0
-    try:
-        value = math.nan if isinstance(latency_s, bool) else float(latency_s)
-    except (TypeError, ValueError):
-        value = math.nan
-    if not (math.isfinite(value) and value >= 0):
-        raise ValueError(f"{what}_latency_s must be a finite latency >= 0 s, got {latency_s!r}"[:200])
+    value = _duration_s(latency_s, f"{what}_latency_s", "latency")
     longest = contract.max_sensor_latency_s if what == "sensor" else contract.max_actuation_latency_s
     if contract.observes_latency and value > longest + 1e-9:
         raise ValueError(

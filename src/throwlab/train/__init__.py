@@ -16,6 +16,7 @@ resume).
 from throwlab.train.cfg import CHECKPOINT_GLOB, PPOCfg, StopCfg, TrainCfg, distributed_rank_cfg, load_config
 from throwlab.train.run import new_run_dir, prepare_run_dir, resume, summary, train
 from throwlab.train.trainer import (
+    FINE_TUNE_START_LEARNING_RATE,
     EvalRecord,
     Interrupted,
     IterationRecord,
@@ -27,6 +28,7 @@ from throwlab.train.trainer import (
 
 __all__ = [
     "CHECKPOINT_GLOB",
+    "FINE_TUNE_START_LEARNING_RATE",
     "EvalRecord",
     "Interrupted",
     "IterationRecord",

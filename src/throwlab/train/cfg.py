@@ -174,7 +174,9 @@ class TrainCfg:
     starts afresh. None: train from scratch."""
     critic_warmup_iterations: int = 0
     """With ``init_policy``: the first N iterations train the critic alone (the actor frozen), so that
-    the fine-tune's first actor updates follow a value function of the policy, not a random one."""
+    the fine-tune's first actor updates follow a value function of the policy, not a random one.
+    With the adaptive schedule, the first actor update starts at its lowest learning rate (1e-5)
+    and the schedule raises it as the KL allows (a trained actor's first update at 1e-3 overshoots)."""
     variation_ramp_iterations: int = 0
     """A range curriculum for the robot variation (``env.robot_variation``, e.g. ``--robust``): every
     env's robot starts at its model and moves linearly to its full draw over this many iterations

@@ -37,6 +37,10 @@ class StopTraining(Exception):  # noqa: N818 (a signal, not an error)
     """Raised at an iteration boundary to end a run early (target met)."""
 
 
+FINE_TUNE_START_LEARNING_RATE = 1e-5
+"""The learning rate of a fine-tune's first actor update (rsl_rl's adaptive schedule's floor)."""
+
+
 def _atomic_write_text(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
@@ -207,10 +211,20 @@ class Trainer:
         self._stop_signal: int | None = None
 
     def _freeze_actor_in_warmup(self) -> None:
-        """The actor's weights take no gradient during a fine-tune's critic warm-up, and do after."""
+        """The actor's weights take no gradient during a fine-tune's critic warm-up, and do after;
+        the fine-tune's first actor update starts at the adaptive schedule's lowest learning rate."""
         frozen = self.iteration < self.cfg.critic_warmup_iterations
         for param in self.runner.alg.get_policy().parameters():
             param.requires_grad_(not frozen)
+        alg = self.runner.alg
+        if self.cfg.init_policy and self.iteration == self.cfg.critic_warmup_iterations and alg.schedule == "adaptive":
+            # Adam's first steps move every weight by about the learning rate, whatever its
+            # gradient: at the run's 1e-3 a trained actor's first update overshot the desired KL
+            # at once (its nominal error doubled). From the floor the schedule raises the rate by
+            # 1.5 a mini-batch while the KL stays under half the desired one.
+            alg.learning_rate = FINE_TUNE_START_LEARNING_RATE
+            for group in alg.optimizer.param_groups:
+                group["lr"] = FINE_TUNE_START_LEARNING_RATE
 
     def variation_spread(self, iteration: int) -> float:
         """The robot variation's spread for ``iteration`` (TrainCfg.variation_ramp_iterations)."""
