@@ -42,8 +42,7 @@ from throwlab.obs_terms import SWITCHES, TERMS, critic_terms, policy_terms
 from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import Simulator, make_simulator
 from throwlab.targets import heading_rad, sample_distance_targets, sample_general_targets, target_position_w
-from throwlab.tasks.throw import observations as obs_terms
-from throwlab.tasks.throw import randomization, variation
+from throwlab.tasks.throw import observations, randomization, variation
 from throwlab.tasks.throw.cfg import ThrowEnvCfg
 from throwlab.tasks.throw.rewards import (
     REWARD_TERMS,
@@ -170,8 +169,8 @@ class ThrowEnv(VecEnv):
         policy_spec = rows(policy_terms(switches), noisy=True)
         critic_spec = rows(critic_terms(switches), noisy=False)
         self.layouts = {
-            "policy": obs_terms.build_layout("policy", policy_spec),
-            "critic": obs_terms.build_layout("critic", critic_spec),
+            "policy": observations.build_layout("policy", policy_spec),
+            "critic": observations.build_layout("critic", critic_spec),
         }
         pol = self.layouts["policy"]
         # Observation noise: (column slice, half-width · scale) per noisy term, one draw per step.
@@ -370,7 +369,7 @@ class ThrowEnv(VecEnv):
             raise ValueError("set_commands applies at the start of episodes (call reset() first)")
         st, s = self.state, self.sim.state
         st.command[:] = command
-        st.command_obs[:] = obs_terms.command_obs(command)
+        st.command_obs[:] = observations.command_obs(command)
         st.target_pos_w[:] = target_position_w(s.base_pos_w.to(torch.float32), s.base_quat_w.to(torch.float32), command)
         st.command_yaw_rad[:] = heading_rad(s.base_quat_w.to(torch.float32))
         self._fresh[:] = True  # what the sensors read depends on the target (the displacement E)
@@ -519,7 +518,7 @@ class ThrowEnv(VecEnv):
         st = self.state
         st.clear(env_ids)
         st.command[env_ids] = command.to(self.device)
-        st.command_obs[env_ids] = obs_terms.command_obs(st.command[env_ids])
+        st.command_obs[env_ids] = observations.command_obs(st.command[env_ids])
         s = self.sim.state
         target = target_position_w(
             s.base_pos_w[env_ids].to(torch.float32), s.base_quat_w[env_ids].to(torch.float32), command.to(self.device)
@@ -613,25 +612,25 @@ class ThrowEnv(VecEnv):
         return {
             "base_lin_vel_b": lambda: s.base_lin_vel_b,
             "command": lambda: st.command_obs,
-            "joint_pos_rel": lambda: obs_terms.joint_pos_rel(s.joint_pos, self.home_joint_pos),
+            "joint_pos_rel": lambda: observations.joint_pos_rel(s.joint_pos, self.home_joint_pos),
             "joint_vel": lambda: s.joint_vel * TERMS["joint_vel"].scale,
             "prev_action": lambda: st.action,
             "ball_released": lambda: st.released[:, None],
-            "displacement_if_released": lambda: obs_terms.displacement_if_released_m(
+            "displacement_if_released": lambda: observations.displacement_if_released_m(
                 s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w
             )[:, None],
             "base_roll": lambda: base_roll_rad(s.base_quat_w)[:, None],
-            "foot_pitch_w": lambda: obs_terms.foot_pitch_w_rad(s.foot_quat_w),
-            "release_velocity_error": lambda: obs_terms.release_velocity_error_c(
+            "foot_pitch_w": lambda: observations.foot_pitch_w_rad(s.foot_quat_w),
+            "release_velocity_error": lambda: observations.release_velocity_error_c(
                 s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w, st.command_yaw_rad, st.released
             ),
-            "release_velocity_error_t": lambda: obs_terms.release_velocity_error_t(
+            "release_velocity_error_t": lambda: observations.release_velocity_error_t(
                 s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w, st.command_yaw_rad, st.command[:, 1], st.released
             ),
             "release_delay": lambda: st.release_delay_steps[:, None] * self.control_dt_s,
             "latency": lambda: self._latency_s,
             "base_height": lambda: s.base_pos_w[:, 2:3],
-            "projected_gravity_b": lambda: obs_terms.projected_gravity_b(s.base_quat_w),
+            "projected_gravity_b": lambda: observations.projected_gravity_b(s.base_quat_w),
             "base_ang_vel_b": lambda: s.base_ang_vel_b,
             "ball_pos_rel_hand_w": lambda: s.ball_pos_w - s.hand_pos_w,
             "ball_lin_vel_w": lambda: s.ball_lin_vel_w,
@@ -661,9 +660,11 @@ class ThrowEnv(VecEnv):
         if blend > 0 and self._displacement_column is not None:
             d = self._displacement_column
             if self.displacement_pool is None:
-                policy[:, d : d + 1] = obs_terms.blend_with_noise(policy[:, d : d + 1], blend, g)
+                policy[:, d : d + 1] = observations.blend_with_noise(policy[:, d : d + 1], blend, g)
             else:
-                policy[:, d : d + 1] = obs_terms.blend_with_pool(policy[:, d : d + 1], blend, self.displacement_pool, g)
+                policy[:, d : d + 1] = observations.blend_with_pool(
+                    policy[:, d : d + 1], blend, self.displacement_pool, g
+                )
         return TensorDict({"policy": policy, "critic": critic}, batch_size=[self.num_envs], device=self.device)
 
     def _log(
