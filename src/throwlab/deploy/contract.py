@@ -333,10 +333,9 @@ class PolicyContract:
         if unknown:
             raise ValueError(f"metadata has unknown keys: {', '.join(unknown)}")
         for f in fields(cls):
-            if f.name in data and not _JSON_TYPES[f.type](data[f.name]):
-                raise ValueError(
-                    f"metadata {f.name} must be {_JSON_TYPE_WORDS[f.type]}, got {short_repr(data[f.name])}"
-                )
+            words, check = _JSON_TYPES[f.type]
+            if f.name in data and not check(data[f.name]):
+                raise ValueError(f"metadata {f.name} must be {words}, got {short_repr(data[f.name])}")
         d = dict(data)
         try:
             d["trained_difficulty"] = Difficulty.from_dict(d["trained_difficulty"])
@@ -383,34 +382,26 @@ def _list_of(check) -> Any:
     return lambda v: isinstance(v, list) and all(check(x) for x in v)
 
 
-# What each field's annotation means in JSON (checked before anything is built from it).
-_JSON_TYPES: dict[str, Any] = {
-    "str": lambda v: isinstance(v, str),
-    "float": _is_number,
-    "int": lambda v: isinstance(v, int) and not isinstance(v, bool),
-    "tuple[str, ...]": _list_of(lambda x: isinstance(x, str)),
-    "tuple[float, ...]": _list_of(_is_number),
-    "tuple[float, float]": lambda v: _list_of(_is_number)(v) and len(v) == 2,
-    "tuple[tuple[float, float], ...]": _list_of(lambda x: _list_of(_is_number)(x) and len(x) == 2),
-    "tuple[ObservationTerm, ...]": _list_of(lambda x: isinstance(x, dict)),
-    "dict[str, Any] | None": lambda v: v is None or isinstance(v, dict),
-    "dict[str, dict[str, float | None]]": lambda v: (
-        isinstance(v, dict) and all(isinstance(x, dict) for x in v.values())
+# What each field's annotation means in JSON (checked before anything is built from it): its
+# description in an error line, and the check.
+_JSON_TYPES: dict[str, tuple[str, Any]] = {
+    "str": ("a string", lambda v: isinstance(v, str)),
+    "float": ("a number", _is_number),
+    "int": ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool)),
+    "tuple[str, ...]": ("a list of strings", _list_of(lambda x: isinstance(x, str))),
+    "tuple[float, ...]": ("a list of numbers", _list_of(_is_number)),
+    "tuple[float, float]": ("a (low, high) pair of numbers", lambda v: _list_of(_is_number)(v) and len(v) == 2),
+    "tuple[tuple[float, float], ...]": (
+        "a list of (low, high) pairs of numbers",
+        _list_of(lambda x: _list_of(_is_number)(x) and len(x) == 2),
     ),
-    "Difficulty": lambda v: isinstance(v, dict),
-}
-_JSON_TYPE_WORDS: dict[str, str] = {
-    "str": "a string",
-    "float": "a number",
-    "int": "an integer",
-    "tuple[str, ...]": "a list of strings",
-    "tuple[float, ...]": "a list of numbers",
-    "tuple[float, float]": "a (low, high) pair of numbers",
-    "tuple[tuple[float, float], ...]": "a list of (low, high) pairs of numbers",
-    "tuple[ObservationTerm, ...]": "a list of term objects",
-    "dict[str, Any] | None": "an object or null",
-    "dict[str, dict[str, float | None]]": "an object of objects",
-    "Difficulty": "an object",
+    "tuple[ObservationTerm, ...]": ("a list of term objects", _list_of(lambda x: isinstance(x, dict))),
+    "dict[str, Any] | None": ("an object or null", lambda v: v is None or isinstance(v, dict)),
+    "dict[str, dict[str, float | None]]": (
+        "an object of objects",
+        lambda v: isinstance(v, dict) and all(isinstance(x, dict) for x in v.values()),
+    ),
+    "Difficulty": ("an object", lambda v: isinstance(v, dict)),
 }
 
 
