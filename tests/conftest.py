@@ -62,3 +62,27 @@ def quad_export(tmp_path_factory):
     out = tmp_path_factory.mktemp("export")
     result = export_policy("quadruped_arm-distance-4m", out)
     return out, result
+
+
+@pytest.fixture(scope="session")
+def smoke_reproduction(tmp_path_factory):
+    """``throwlab reproduce --scale smoke`` run once per test session: (its output directory, what
+    it printed). Tests copy the directory (:func:`copy_of`) before they change it."""
+    import contextlib
+    import io
+
+    from throwlab.cli import main
+
+    out = tmp_path_factory.mktemp("smoke") / "smoke"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = main(["reproduce", "--scale", "smoke", "--out", str(out)])
+    assert code == 0, printed.getvalue()[-2000:]
+    return out, printed.getvalue()
+
+
+def copy_of(directory, tmp_path):
+    """A copy of ``directory`` in ``tmp_path`` (file times kept), to change without touching the original."""
+    import shutil
+
+    return shutil.copytree(directory, tmp_path / directory.name)

@@ -4,10 +4,12 @@ nodes on this machine), one of which is killed while jobs run."""
 from __future__ import annotations
 
 import json
+import shutil
 import threading
 
 import pytest
 
+from conftest import copy_of
 from throwlab.reproduce.cluster import progress_line
 
 
@@ -26,14 +28,31 @@ def test_an_unreachable_cluster_is_a_one_line_error(tmp_path, capsys):
     assert err.startswith("throwlab: error: cannot connect to the Ray cluster at '127.0.0.1:1'") and "\n" not in err
 
 
+# The sweep's jobs left to the cluster (the rest done before, as a resumed sweep finds them):
+# one with a heat map and one with the payload evaluation among them, and two capacity probes.
+CLUSTER_JOBS = (
+    "quadruped_arm-distance3-full-s0",
+    "quadruped_arm-general-full-s0",
+    "humanoid-distance4-full-s0",
+    "humanoid-general-arm-s0",
+)
+CLUSTER_PROBES = ("capacity-humanoid-full", "capacity-quadruped_arm-arm")
+
+
 @pytest.mark.slow
-def test_reproduce_on_a_local_ray_cluster_finishes_when_a_worker_node_dies(tmp_path):
+def test_reproduce_on_a_local_ray_cluster_finishes_when_a_worker_node_dies(smoke_reproduction, tmp_path):
     pytest.importorskip("ray")
     from ray.cluster_utils import Cluster
 
     from throwlab.reproduce.cluster import reproduce_on_ray
 
-    out = tmp_path / "smoke"
+    out = copy_of(smoke_reproduction[0], tmp_path)
+    for job in CLUSTER_JOBS:
+        shutil.rmtree(out / "runs" / job)
+        for evals in out.glob(f"evals/*{job}.json"):
+            evals.unlink()
+    for probe in CLUSTER_PROBES:
+        (out / "evals" / f"{probe}.json").unlink()
     # A head that runs no task and two one-CPU worker nodes, all on this machine.
     cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 0})
     workers = [cluster.add_node(num_cpus=1) for _ in range(2)]
@@ -60,15 +79,19 @@ def test_reproduce_on_a_local_ray_cluster_finishes_when_a_worker_node_dies(tmp_p
     # the capacity probes, the report, and a driver pass that trained nothing.
     progress = [line for line in lines if line.startswith("jobs: ")]
     assert any(line.startswith("jobs: 1 done") or line.startswith("jobs: 2 done") for line in progress)
-    assert progress[-1].startswith("jobs: 14 done, 0 running, 0 left of 14")
-    assert lines[0].startswith("reproduce --scale smoke --ray ") and "10 training jobs to run" in lines[0]
+    assert progress[-1].startswith("jobs: 6 done, 0 running, 0 left of 6")
+    assert (
+        lines[0].startswith("reproduce --scale smoke --ray ") and "4 training jobs to run (6 done before)" in lines[0]
+    )
     assert not any(line.startswith("[") and "not retrained" not in line for line in lines)
     assert sum("not retrained" in line for line in lines) == 10
     assert report.exists() and "Partial report" not in report.read_text()
     assert "10 of 10 training runs finished" in (out / "STATUS.md").read_text()
-    for job in ("quadruped_arm-distance3-full-s0", "humanoid-general-arm-s0"):
+    for job in CLUSTER_JOBS:
         assert json.loads((out / "evals" / f"{job}.json").read_text())["mean"]["episodes"] == 8
         assert (out / "runs" / job / "policy.pt").exists()
+    assert (out / "evals" / "heatmap-quadruped_arm-general-full-s0.json").exists()
+    assert (out / "evals" / "payload-humanoid-distance4-full-s0.json").exists()
     assert len(list((out / "evals").glob("capacity-*.json"))) == 4
 
 

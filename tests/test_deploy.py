@@ -371,8 +371,11 @@ def test_each_terms_readings_are_declared_once_and_checked_until_release():
     from throwlab.obs_terms import OBSERVATION_TERMS
 
     fields = {f.name for f in dataclasses.fields(RobotState)}
-    # The runtime builds exactly the terms a policy may observe in the task's table.
-    assert tuple(OBSERVATION_BUILDERS) == KNOWN_TERMS == tuple(t.name for t in OBSERVATION_TERMS if t.role != "critic")
+    # The runtime builds exactly the terms a deployed policy may observe in the task's table: not
+    # the simulator-only ones, nor the privileged ones a teacher observes.
+    deployable = tuple(t.name for t in OBSERVATION_TERMS if t.role != "critic" and not t.privileged)
+    assert tuple(OBSERVATION_BUILDERS) == KNOWN_TERMS == deployable
+    assert "robot_physics" not in KNOWN_TERMS and "robot_physics" in [t.name for t in OBSERVATION_TERMS]
     assert set(TERM_READINGS) <= set(KNOWN_TERMS)
     assert all(r.term == term and r.field in fields for term, rs in TERM_READINGS.items() for r in rs)
     pos, vel = TERM_READINGS["release_velocity_error"]

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from conftest import copy_of
 from throwlab.cli import main, parse_target
 from throwlab.evaluate import (
     angle_grid_commands,
@@ -452,16 +453,15 @@ def test_cli_heatmap_draws_full_minus_arm_and_refuses_mismatched_policies(tmp_pa
 
 
 @pytest.mark.slow
-def test_reproduce_smoke_completes_and_resumes(tmp_path, capsys):
-    out = tmp_path / "smoke"
-    assert main(["reproduce", "--scale", "smoke", "--out", str(out)]) == 0
+def test_reproduce_smoke_completes_and_resumes(smoke_reproduction, tmp_path, capsys):
+    out, first = smoke_reproduction
+    out = copy_of(out, tmp_path)
     report = (out / "REPORT.md").read_text()
     for section in ("## Distance task", "## General task", "## Ablations", "## Payload", "figures/distance_error.png"):
         assert section in report
     assert "- humanoid, r = 5 m: the full body is more accurate at **" in report
     for fig in ("distance_error.png", "polar_diff_humanoid.png", "polar_diff_quadruped_arm.png"):
         assert (out / "figures" / fig).stat().st_size > 1000
-    first = capsys.readouterr().out
     assert first.count("  training ") == 10
     # A run's heat map and payload evaluation are written right after it, before the next run trains.
     evals = out / "evals"

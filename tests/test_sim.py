@@ -143,3 +143,21 @@ def test_bad_arguments_are_clear_errors():
     sim = MujocoBatchSim("humanoid", 2)
     with pytest.raises(ValueError, match="targets must be"):
         sim.set_joint_targets(torch.zeros(2, 3))
+
+
+def test_all_cpus_means_the_cpus_this_process_may_use(monkeypatch):
+    """"0: all CPUs" resolves to OMP_NUM_THREADS where set (Ray sets it to a task's CPU share), else
+    the affinity mask: a 1-CPU Ray task's physics and PPO threads are one, not the machine's."""
+    import os
+
+    from throwlab.cpus import usable_cpus
+    from throwlab.sim.mujoco_cpu import MujocoBatchSim
+
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    assert usable_cpus() == len(os.sched_getaffinity(0))
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    assert usable_cpus() == 1
+    assert MujocoBatchSim("humanoid", 4).batch.nthread == 1
+    assert MujocoBatchSim("humanoid", 4, num_threads=3).batch.nthread == 3
+    monkeypatch.setenv("OMP_NUM_THREADS", "two")
+    assert usable_cpus() == len(os.sched_getaffinity(0))

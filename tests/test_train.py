@@ -626,3 +626,26 @@ def test_a_failed_write_loses_no_run(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(torch, "save", real_save)
     assert main([*args, str(run)]) == 0  # the same command again
     assert [p.name for p in sorted((run / "checkpoints").glob("*.pt"))] == ["model_00000.pt", "model_00001.pt"]
+
+
+def test_a_teacher_needs_a_variation_trains_and_is_never_exported(tmp_path, capsys):
+    """--teacher: the policy observes its robot's drawn physics (privileged), so a real run of one
+    trains and evaluates, and export refuses it in one line, writing nothing."""
+    from throwlab.options import TrainOptions
+
+    with pytest.raises(ValueError, match=r"a teacher \(observe_robot_physics\) observes a robot variation"):
+        presets.resolve_train_cfg(TrainOptions(preset="humanoid-general-full", teacher=True))
+    assert presets.resolve_train_cfg(TrainOptions(teacher=True, robust=True)).env.observe_robot_physics
+    cfg = tiny(1)
+    cfg = dataclasses.replace(
+        cfg, env=dataclasses.replace(cfg.env, robot_variation=presets.robust_variation(), observe_robot_physics=True)
+    )
+    tr.train(cfg, tmp_path / "run", quiet=True)
+    policy = tmp_path / "run" / "policy.pt"
+    assert "robot_physics" in [t["name"] for t in load_policy(str(policy)).observation_layouts["policy"]["terms"]]
+    assert main(["eval", "--policy", str(policy), "--episodes", "2"]) == 0
+    capsys.readouterr()
+    assert main(["export", "--policy", str(policy), "--out", str(tmp_path / "export")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "observes robot_physics, which only a simulator knows" in err and "\n" not in err
+    assert not (tmp_path / "export").exists()

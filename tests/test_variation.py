@@ -322,3 +322,31 @@ def test_the_spread_moves_each_robot_from_its_model_to_its_draw():
     torch.testing.assert_close(env.variation.obs_latency_steps, full.obs_latency_steps)
     with pytest.raises(ValueError, match=r"spread must be in \[0, 1\]"):
         env.set_variation_spread(1.5)
+
+
+def test_the_teachers_physics_term_observes_each_envs_draw_and_follows_the_spread():
+    """observe_robot_physics: (kp, kd, τ, μ, m factors − 1, CoM offset m, ball mass factor − 1) of
+    each env's draw in the policy and critic groups; zero on the model; scaled with the spread."""
+    variation = RobotVariationCfg(
+        kp_scale=(0.8, 1.2), friction_scale=(0.4, 1.5), base_com_offset_m=(0.0, 0.03), ball_mass_scale=(0.7, 1.3)
+    )
+    env = _env(variation, observe_robot_physics=True)
+    term = env.layouts["policy"].term("robot_physics")
+    p = env.variation.physics
+    # Hand-computed columns of the draw (kd, τ and the link masses are not varied here: 0).
+    expected = torch.zeros(env.num_envs, 9)
+    expected[:, 0] = (p.kp_scale - 1).float()
+    expected[:, 3] = (p.friction_scale - 1).float()
+    expected[:, 5:8] = p.base_com_offset_m.float()
+    expected[:, 8] = (p.ball_mass_scale - 1).float()
+    obs = env.step(torch.zeros(env.num_envs, env.num_actions))[0]
+    for group in ("policy", "critic"):
+        torch.testing.assert_close(obs[group][:, term.start : term.stop], expected)
+    assert float(expected[:, 3].abs().min()) > 0 and float(expected[:, 5:8].abs().max()) <= 0.03
+    env.set_variation_spread(0.25)
+    obs = env.step(torch.zeros(env.num_envs, env.num_actions))[0]
+    torch.testing.assert_close(obs["policy"][:, term.start : term.stop], 0.25 * expected, rtol=1e-5, atol=1e-6)
+    env.set_variation_spread(0.0)
+    obs = env.step(torch.zeros(env.num_envs, env.num_actions))[0]
+    assert float(obs["policy"][:, term.start : term.stop].abs().max()) == 0.0
+    assert "robot_physics" not in [t.name for t in _env(variation).layouts["critic"].terms]

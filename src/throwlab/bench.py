@@ -72,7 +72,7 @@ def bench_sim(
     """
     sim = MujocoBatchSim(robot, num_envs, num_threads=num_threads)
     model = load_model(robot)
-    raw = mujoco.batch.Batch(model, num_envs, nthread=num_threads)
+    raw = mujoco.batch.Batch(model, num_envs, nthread=sim.batch.nthread)
     raw.reset(keyframe=0)
     raw_ctrl = raw.bind("ctrl")
     # The same targets for both: home plus a fixed small perturbation, so both move alike.

@@ -30,6 +30,7 @@ from tensordict import TensorDict
 
 from throwlab.deploy.contract import FORMAT, ObservationTerm, PolicyContract
 from throwlab.evaluate import displacement_distribution
+from throwlab.obs_terms import PRIVILEGED_TERMS
 from throwlab.policies import Policy, load_policy
 from throwlab.tasks.throw import ThrowEnv
 from throwlab.tasks.throw.variation import longest_latency_s
@@ -252,6 +253,12 @@ def export_policy(
 ) -> ExportResult:
     """Write ``policy.onnx``, ``policy.jit.pt``, ``metadata.json`` and ``reference.npz`` to ``out_dir``."""
     policy = policy_name_or_path if isinstance(policy_name_or_path, Policy) else load_policy(policy_name_or_path)
+    privileged = [t["name"] for t in policy.observation_layouts["policy"]["terms"] if t["name"] in PRIVILEGED_TERMS]
+    if privileged:
+        raise ValueError(
+            f"the policy observes {', '.join(privileged)}, which only a simulator knows (a teacher): "
+            "it cannot run on a robot, so it is not exported"
+        )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     samples = displacement_distribution(policy).numpy()

@@ -45,6 +45,9 @@ class ObservationTermSpec:
     """Read from the robot's sensors (IMU, joint encoders, and what is computed from them): what a
     sensor latency delays. The command, the previous action and the release flags are the
     controller's own and current."""
+    privileged: bool = False
+    """Only a simulator knows it: a policy that observes it is a teacher (a study of what knowing
+    it is worth, or a source to distil), never exported to a robot."""
 
 
 OBSERVATION_TERMS: tuple[ObservationTermSpec, ...] = (
@@ -91,6 +94,16 @@ OBSERVATION_TERMS: tuple[ObservationTermSpec, ...] = (
     # The robot's sensor and actuation latency (s), measured on it: the reading's age and the time
     # from a command to the drives (the critic sees them only where the policy does).
     ObservationTermSpec("latency", 2, "s", "switchable", switch="observe_latency", critic_when_off=False),
+    # The robot's physics departures from its model, as drawn (privileged: a teacher's input).
+    ObservationTermSpec(
+        "robot_physics",
+        9,
+        "1, m (kp, kd, τ limit, friction, link mass factors − 1; base CoM offset x, y, z m; ball mass factor − 1)",
+        "switchable",
+        switch="observe_robot_physics",
+        critic_when_off=False,
+        privileged=True,
+    ),
     # Only a simulator knows these.
     ObservationTermSpec("base_height", 1, "m", "critic"),
     ObservationTermSpec("projected_gravity_b", 3, "1", "critic"),
@@ -106,8 +119,11 @@ OBSERVATION_TERMS: tuple[ObservationTermSpec, ...] = (
 TERMS: dict[str, ObservationTermSpec] = {t.name: t for t in OBSERVATION_TERMS}
 """The table by name."""
 
-DEPLOYABLE_TERMS: tuple[str, ...] = tuple(t.name for t in OBSERVATION_TERMS if t.role != "critic")
-"""Terms a policy may observe, so the deploy runtime must be able to build."""
+DEPLOYABLE_TERMS: tuple[str, ...] = tuple(t.name for t in OBSERVATION_TERMS if t.role != "critic" and not t.privileged)
+"""Terms a deployed policy may observe, so the deploy runtime must be able to build."""
+
+PRIVILEGED_TERMS: tuple[str, ...] = tuple(t.name for t in OBSERVATION_TERMS if t.privileged)
+"""Policy terms only a simulator knows: a policy observing one is a teacher, not deployable."""
 
 GUIDANCE_TERMS: tuple[str, ...] = ("release_velocity_error", "release_velocity_error_t")
 """The ballistic guidance in its two frames (command, target): both built from the held ball's

@@ -65,6 +65,10 @@ class TrainOptions:
     IMU, encoders and ball drawn per env over the robustness benchmark's ranges, the policy told its
     robot's sensor and actuation latency, as the runtime tells it a real robot's (docs/robustness.md;
     default: off; with --config, the config's own)."""
+    teacher: bool = False
+    """With --robust: the policy also observes its robot's physics as drawn (gain, torque-limit,
+    friction and mass factors, the base's CoM offset), which only a simulator knows: a teacher that
+    measures what knowing the robot is worth; it cannot be exported (docs/robustness.md)."""
     init_policy: str | None = None
     """Fine-tune this policy (a shipped name or a policy.pt path) instead of training from scratch:
     its actor starts the run (terms it does not observe, such as --robust's latency, start at zero

@@ -322,6 +322,8 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
         cfg = replace(cfg, env=replace(cfg.env, max_joint_overshoot_rad=opts.max_joint_overshoot))
     if opts.robust:
         cfg = replace(cfg, env=replace(cfg.env, robot_variation=robust_variation(), observe_latency=True))
+    if opts.teacher:
+        cfg = replace(cfg, env=replace(cfg.env, observe_robot_physics=True))
     if opts.init_policy is not None:
         cfg = replace(cfg, init_policy=opts.init_policy, critic_warmup_iterations=opts.critic_warmup)
     if opts.variation_ramp:

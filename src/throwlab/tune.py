@@ -113,6 +113,7 @@ def objective_value(accuracy: float, stability: float) -> float:
 def trial_cfg(params: dict[str, Any], tcfg: TuneCfg, *, seed: int):
     """The preset with a trial's parameters applied (also how the best parameters become a preset)."""
     from throwlab import presets
+    from throwlab.cpus import usable_cpus
     from throwlab.tasks.throw.cfg import RewardWeights
 
     cfg = presets.make_preset(tcfg.preset, num_envs=tcfg.num_envs, max_iterations=tcfg.iterations, seed=seed)
@@ -125,7 +126,7 @@ def trial_cfg(params: dict[str, Any], tcfg: TuneCfg, *, seed: int):
     if tcfg.tiny_network:
         ppo = dataclasses.replace(ppo, hidden_dims=(32, 32), gru_hidden_dim=32, num_steps_per_env=8, num_mini_batches=2)
     scale, stab, roll = params["reward_scale"], params["stability_reward_share"], params["roll_reward_share"]
-    threads = max(1, (os.cpu_count() or 1) // tcfg.workers)
+    threads = max(1, usable_cpus() // tcfg.workers)
     env = dataclasses.replace(
         cfg.env,
         num_threads=threads,

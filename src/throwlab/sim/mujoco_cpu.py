@@ -18,6 +18,7 @@ import mujoco.batch
 import numpy as np
 import torch
 
+from throwlab.cpus import usable_cpus
 from throwlab.robots.loader import load_model
 from throwlab.robots.specs import RobotSpec, get_robot_spec
 from throwlab.sim.addresses import model_addresses
@@ -83,7 +84,8 @@ class MujocoBatchSim:
         # persistent: one MjData per env, so that the VEL stage computed after each step (which
         # makes sensors current at the new state) is reused by the next step. Measured, that saves
         # about what the per-env MjData's memory traffic costs (docs/benchmarks.md).
-        self.batch = mujoco.batch.Batch(m, num_envs, nthread=num_threads, persistent=True)
+        threads = num_threads if num_threads > 0 else usable_cpus()
+        self.batch = mujoco.batch.Batch(m, num_envs, nthread=threads, persistent=True)
         b = self.batch
 
         self._qpos = b.bind("qpos")

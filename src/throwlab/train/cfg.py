@@ -199,6 +199,10 @@ class TrainCfg:
             raise ValueError(f"variation_ramp_iterations must be >= 0, got {self.variation_ramp_iterations}")
         if self.variation_ramp_iterations and self.env.robot_variation.is_nominal:
             raise ValueError("variation_ramp_iterations ramps a robot variation: use it with one (e.g. --robust)")
+        if self.env.observe_robot_physics and self.env.robot_variation.is_nominal:
+            raise ValueError(
+                "a teacher (observe_robot_physics) observes a robot variation: train it with one (--robust)"
+            )
         if self.eval_every < 0 or self.eval_episodes < 1:
             raise ValueError("eval_every must be >= 0 and eval_episodes >= 1")
         if self.eval_r_range_m is not None:

@@ -19,6 +19,7 @@ import torch
 from rsl_rl.env import VecEnv
 
 from throwlab import curriculum as cur
+from throwlab.cpus import usable_cpus
 from throwlab.tasks.throw import ThrowEnv
 from throwlab.train.cfg import CHECKPOINT_GLOB, TrainCfg, distributed_rank_cfg
 from throwlab.train.lock import RunLock
@@ -260,7 +261,7 @@ class Trainer:
                 dist.std_param.clamp_(max=cap)
 
     def _threads(self, n: int) -> None:
-        torch.set_num_threads(n if n > 0 else (os.cpu_count() or 1))
+        torch.set_num_threads(n if n > 0 else usable_cpus())
 
     # --- iteration boundaries (called from inside runner.learn) ---
 

@@ -285,6 +285,12 @@ class ThrowEnvCfg:
     ``robot_variation`` in whole physics steps (beyond the paper). Both are measured once on a real
     robot (the runtime reads the first from each reading's age), so a policy trained over a range
     of latencies throws for the one it is told instead of for their average; docs/robustness.md."""
+    observe_robot_physics: bool = False
+    """Policy (and critic) observe the robot's physics departures from its model as drawn by
+    ``robot_variation``: the gain, torque-limit, friction, link-mass and ball-mass factors − 1 and
+    the base's CoM offset (m). Privileged, only a simulator knows them: a policy trained with it is
+    a teacher, a measure of what knowing the robot is worth, and cannot be exported
+    (docs/robustness.md)."""
 
     body_action_scale: float = 1.0
     """Initial factor in [0, 1] on body actions (the quadruped curriculum ramps it 0 → 1); arm-only

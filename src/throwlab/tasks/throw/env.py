@@ -231,6 +231,8 @@ class ThrowEnv(VecEnv):
             * self.sim.physics_dt_s
         ).to(self.device, torch.float32)
         """(N, 2) each env's sensor and actuation latency (s), as the ``latency`` term observes them."""
+        self._robot_physics = observations.robot_physics(self.variation.physics).to(self.device)
+        """(N, 9) each env's physics departures from its model, as the ``robot_physics`` term observes them."""
 
     # --- rsl_rl VecEnv ----------------------------------------------------------------------
 
@@ -629,6 +631,7 @@ class ThrowEnv(VecEnv):
             ),
             "release_delay": lambda: st.release_delay_steps[:, None] * self.control_dt_s,
             "latency": lambda: self._latency_s,
+            "robot_physics": lambda: self._robot_physics,
             "base_height": lambda: s.base_pos_w[:, 2:3],
             "projected_gravity_b": lambda: observations.projected_gravity_b(s.base_quat_w),
             "base_ang_vel_b": lambda: s.base_ang_vel_b,

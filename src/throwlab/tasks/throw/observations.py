@@ -26,6 +26,7 @@ import torch
 
 from throwlab.ballistics import hitting_velocity, min_distance
 from throwlab.obs_layout import ObsLayout, ObsTerm, build_layout
+from throwlab.sim import PhysicsVariation
 
 __all__ = ["ObsLayout", "ObsTerm", "build_layout"]  # re-exported: the layout lives in a torch-free module
 
@@ -109,6 +110,27 @@ def release_velocity_error_t(
     policy to read its sideways error).
     """
     return release_velocity_error_c(ball_pos_w, ball_vel_w, target_w, command_yaw_rad + phi_rad, released)
+
+
+def robot_physics(physics: PhysicsVariation) -> torch.Tensor:
+    """(N, 9) the robot's physics departures from its model (privileged): (k_p − 1, k_d − 1,
+    τ_c − 1, μ − 1, m − 1, Δc_x, Δc_y, Δc_z, m_ball − 1), each factor relative to the model's
+    value and the base's CoM offset Δc in m; all zero on the model itself."""
+    factors = (
+        physics.kp_scale,
+        physics.kd_scale,
+        physics.torque_scale,
+        physics.friction_scale,
+        physics.link_mass_scale,
+    )
+    return torch.cat(
+        (
+            torch.stack(factors, dim=-1) - 1.0,
+            physics.base_com_offset_m,
+            physics.ball_mass_scale[:, None] - 1.0,
+        ),
+        dim=-1,
+    ).to(torch.float32)
 
 
 def blend_with_noise(value: torch.Tensor, blend: float, generator: torch.Generator) -> torch.Tensor:
