@@ -225,9 +225,10 @@ def _export_untrained(cfg: ThrowEnvCfg, out, *, torch_seed: int):
 
 
 def test_runtime_builds_switched_observations_like_the_env(tmp_path):
-    """A policy trained without ball-released/displacement and with body roll and feet pitch: the
-    runtime's vector equals the env's entry for entry (roll from the IMU's gravity vector, feet
-    pitch from the reading); a reading without the feet pitch holds the pose."""
+    """A policy trained without ball-released/displacement and with body roll, feet pitch and its
+    earlier actions: the runtime's vector equals the env's entry for entry (roll from the IMU's
+    gravity vector, feet pitch from the reading, the actions it sent 2-4 ticks ago from its own
+    memory); a reading without the feet pitch holds the pose."""
     cfg = ThrowEnvCfg(
         num_envs=1,
         seed=4,
@@ -236,9 +237,10 @@ def test_runtime_builds_switched_observations_like_the_env(tmp_path):
         observe_ball_released=False,
         observe_body_roll=True,
         observe_foot_pitch=True,
+        observe_action_history=True,
     )
     env, contract = _export_untrained(cfg, tmp_path, torch_seed=1)
-    assert [t.name for t in contract.observation_terms][-2:] == ["base_roll", "foot_pitch_w"]
+    assert [t.name for t in contract.observation_terms][-3:] == ["base_roll", "foot_pitch_w", "action_history"]
     assert contract.foot_names == ("LF_foot", "RF_foot", "LH_foot", "RH_foot")
     with pytest.raises(ValueError, match="'foot_pitch_w' has 4 entries, expected 3"):
         dataclasses.replace(contract, foot_names=contract.foot_names[:3])
@@ -257,6 +259,8 @@ def test_runtime_builds_switched_observations_like_the_env(tmp_path):
         obs = env.step(torch.as_tensor(actions[k], dtype=torch.float32)[None])[0]
     pitch = controller.last_obs[contract.term("foot_pitch_w").start : contract.term("foot_pitch_w").stop]
     assert np.abs(pitch).max() > 1e-3  # the legs moved: a term that is not constant
+    history = controller.last_obs[contract.term("action_history").start : contract.term("action_history").stop]
+    np.testing.assert_allclose(history, actions[12:9:-1].reshape(-1), atol=1e-6)  # tick 14 sees a_12, a_11, a_10
     controller.reset((0.5, 0.0, 4.0))
     out = controller.tick(dataclasses.replace(robot.read_state(), foot_pitch_w_rad=None))
     assert out.holding and controller.faults[-1].kind == "missing_reading"

@@ -455,7 +455,12 @@ def test_every_term_of_the_table_is_built_by_the_env_as_declared():
     policy, critic = env.layouts["policy"], env.layouts["critic"]
     assert [t.name for t in policy.terms] == [t.name for t in OBSERVATION_TERMS if t.role != "critic"]
     assert [t.name for t in critic.terms] == [t.name for t in OBSERVATION_TERMS]
-    sizes = {"joints": len(env.robot.actuated_joints), "actions": env.num_actions, "feet": len(env.robot.foot_geoms)}
+    sizes = {
+        "joints": len(env.robot.actuated_joints),
+        "actions": env.num_actions,
+        "feet": len(env.robot.foot_geoms),
+        "action_history": 3 * env.num_actions,
+    }
     for spec in OBSERVATION_TERMS:
         term = critic.term(spec.name)
         assert (term.stop - term.start, term.unit, term.scale) == (sizes.get(spec.dim, spec.dim), spec.unit, spec.scale)
@@ -721,3 +726,22 @@ def test_foot_pitch_observation_is_each_foots_world_pitch():
     c1, s1, c2, s2 = math.cos(0.5), math.sin(0.5), math.cos(0.15), math.sin(0.15)
     q = torch.tensor([[c1 * c2, -s1 * s2, c1 * s2, s1 * c2]], dtype=torch.float64)
     assert float(foot_pitch_w_rad(q)) == pytest.approx(0.3, abs=1e-12)
+
+
+def test_the_action_history_holds_the_actions_before_the_last_and_starts_at_zero():
+    """observe_action_history: after actions a_0..a_4 the policy sees prev_action a_4 and the
+    history (a_3, a_2, a_1), newest first; an episode starts with zeros; off, the layout lacks it."""
+    env = ThrowEnv(ThrowEnvCfg(robot="humanoid", num_envs=2, num_threads=1, observe_action_history=True))
+    a, hist = env.num_actions, env.layouts["policy"].term("action_history")
+    prev = env.layouts["policy"].term("prev_action")
+    assert hist.stop - hist.start == 3 * a
+    actions = [torch.full((2, a), 0.01 * (k + 1)) for k in range(5)]
+    for k, act in enumerate(actions):
+        obs = env.step(act)[0]["policy"]
+        if k == 0:
+            assert float(obs[:, hist.start : hist.stop].abs().max()) == 0.0
+    torch.testing.assert_close(obs[:, prev.start : prev.stop], actions[4])
+    torch.testing.assert_close(obs[:, hist.start : hist.stop], torch.cat(actions[3:0:-1], dim=1))
+    env.state.clear(torch.tensor([1]))
+    assert float(env.state.action_history[1].abs().max()) == 0.0 and float(env.state.action_history[0].abs().min()) > 0
+    assert "action_history" not in [t.name for t in ThrowEnv(ThrowEnvCfg(num_envs=1)).layouts["critic"].terms]

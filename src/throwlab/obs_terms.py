@@ -20,6 +20,17 @@ from dataclasses import dataclass
 from typing import Literal
 
 Role = Literal["policy", "switchable", "critic"]
+SizeName = Literal["joints", "actions", "feet", "action_history"]
+
+ACTION_HISTORY_STEPS = 3
+"""Control steps of the ``action_history`` term: the actions sent 2 to 4 steps ago, which with
+``prev_action`` cover the 80 ms that ``--robust``'s longest sensor plus actuation latency hold in
+flight (4 steps of 20 ms)."""
+
+
+def term_sizes(*, joints: int, actions: int, feet: int) -> dict[str, int]:
+    """The entries of each named size (:attr:`ObservationTermSpec.dim`) on a robot with these counts."""
+    return {"joints": joints, "actions": actions, "feet": feet, "action_history": ACTION_HISTORY_STEPS * actions}
 
 
 @dataclass(frozen=True)
@@ -27,8 +38,8 @@ class ObservationTermSpec:
     """One observation term: observed = scale · value (+ uniform noise of half-width ``noise`` in the policy group)."""
 
     name: str
-    dim: int | Literal["joints", "actions", "feet"]
-    """Entries: a number, or the robot's joint, action or foot count."""
+    dim: int | SizeName
+    """Entries: a number, or a size of the robot's (:func:`term_sizes`)."""
     unit: str
     role: Role
     """policy: always in the policy group; switchable: in it when the env flag ``switch`` is on;
@@ -94,6 +105,11 @@ OBSERVATION_TERMS: tuple[ObservationTermSpec, ...] = (
     # The robot's sensor and actuation latency (s), measured on it: the reading's age and the time
     # from a command to the drives (the critic sees them only where the policy does).
     ObservationTermSpec("latency", 2, "s", "switchable", switch="observe_latency", critic_when_off=False),
+    # The policy's own earlier actions (a_{t-2}, …, newest first): with prev_action, what a
+    # latency still holds in flight, so that a delayed reading and the actions since make a state.
+    ObservationTermSpec(
+        "action_history", "action_history", "1", "switchable", switch="observe_action_history", critic_when_off=False
+    ),
     # The robot's physics departures from its model, as drawn (privileged: a teacher's input).
     ObservationTermSpec(
         "robot_physics",

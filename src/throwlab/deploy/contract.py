@@ -18,7 +18,7 @@ from typing import Any
 from throwlab.config_check import short_repr
 from throwlab.curriculum import Difficulty
 from throwlab.obs_layout import ObsTerm
-from throwlab.obs_terms import DEPLOYABLE_TERMS, TERMS
+from throwlab.obs_terms import DEPLOYABLE_TERMS, TERMS, term_sizes
 
 FORMAT = "throwlab-deploy-1"
 METADATA_FILE = "metadata.json"
@@ -136,7 +136,7 @@ class PolicyContract:
         if not (self.control_dt_s > 0 and math.isfinite(self.control_dt_s)):
             raise ValueError(f"metadata control_dt_s must be > 0, got {self.control_dt_s}")
         # Each term's size from the task's table (throwlab.obs_terms), robot-sized ones from the contract.
-        sizes = {"joints": n, "actions": self.num_actions, "feet": len(self.foot_names)}
+        sizes = term_sizes(joints=n, actions=self.num_actions, feet=len(self.foot_names))
         stop = 0
         for t in self.observation_terms:
             if t.name not in KNOWN_TERMS:

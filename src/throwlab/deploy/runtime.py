@@ -46,7 +46,7 @@ from throwlab import guidance
 from throwlab.deploy.contract import PolicyContract, load_contract
 from throwlab.deploy.robot import RobotInterface, RobotState, SteppedRobot, TickOutput
 from throwlab.deploy.safety import Fault, SafetyCfg, SafetyMonitor
-from throwlab.obs_terms import GUIDANCE_TERMS
+from throwlab.obs_terms import ACTION_HISTORY_STEPS, GUIDANCE_TERMS
 from throwlab.robots.specs import check_actuator_model
 
 log = logging.getLogger(__name__)
@@ -131,6 +131,8 @@ OBSERVATION_BUILDERS: dict[str, Callable[[ThrowController, RobotState], object]]
     # The robot's latencies: the reading's own age where the driver reports it, else the sensor
     # latency the controller was given; the actuation latency it was given (both measured).
     "latency": lambda c, s: (c.sensor_latency_s if s.age_s is None else float(s.age_s), c.actuation_latency_s),
+    # The actions it sent before the last, newest first (its own memory).
+    "action_history": lambda c, s: c.action_history,
 }
 
 
@@ -312,6 +314,8 @@ class ThrowController:
         self.target_c = guidance.target_point_c(theta, phi, r)
         self.tick_count = 0
         self.prev_action = np.zeros(self.contract.num_actions, dtype=np.float64)
+        self.action_history = np.zeros(ACTION_HISTORY_STEPS * self.contract.num_actions, dtype=np.float64)
+        """The actions before ``prev_action``, newest first (the ``action_history`` term)."""
         self.release_cmd_tick = -1
         self.release_tick = -1
         self.monitor.reset()
@@ -390,6 +394,7 @@ class ThrowController:
             self.release_cmd_tick = k
         if self.release_cmd_tick >= 0 and not self.released and k - self.release_cmd_tick >= self.delay_ticks:
             self.release_tick = k
+        self.action_history = np.concatenate((self.prev_action, self.action_history[: -len(action)]))
         self.prev_action = action
         targets, clipped = self.joint_targets(action)
         self.clipped_ticks += int(clipped)

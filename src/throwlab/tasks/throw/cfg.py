@@ -285,6 +285,12 @@ class ThrowEnvCfg:
     ``robot_variation`` in whole physics steps (beyond the paper). Both are measured once on a real
     robot (the runtime reads the first from each reading's age), so a policy trained over a range
     of latencies throws for the one it is told instead of for their average; docs/robustness.md."""
+    observe_action_history: bool = False
+    """Policy observes the actions it sent 2 to 4 control steps ago
+    (:data:`~throwlab.obs_terms.ACTION_HISTORY_STEPS`, newest first, zero at an episode's start;
+    beyond the paper). Under a latency the readings are old and the actions sent since have not
+    yet shown in them: with ``prev_action`` these are the rest of what a delayed robot's state is
+    made of. The controller's own, so the deploy runtime keeps them as the env does."""
     observe_robot_physics: bool = False
     """Policy (and critic) observe the robot's physics departures from its model as drawn by
     ``robot_variation``: the gain, torque-limit, friction, link-mass and ball-mass factors − 1 and

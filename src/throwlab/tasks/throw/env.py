@@ -38,7 +38,7 @@ from tensordict import TensorDict
 
 from throwlab import ballistics
 from throwlab.curriculum import Difficulty
-from throwlab.obs_terms import SWITCHES, TERMS, critic_terms, policy_terms
+from throwlab.obs_terms import SWITCHES, TERMS, critic_terms, policy_terms, term_sizes
 from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import Simulator, make_simulator
 from throwlab.targets import heading_rad, sample_distance_targets, sample_general_targets, target_position_w
@@ -157,7 +157,7 @@ class ThrowEnv(VecEnv):
         num_joints = len(joints)
         # Both groups' layouts from the term table (throwlab.obs_terms): sizes from this robot,
         # the policy group's noise from the randomisation config.
-        sizes = {"joints": num_joints, "actions": self.num_actions, "feet": len(spec.foot_geoms)}
+        sizes = term_sizes(joints=num_joints, actions=self.num_actions, feet=len(spec.foot_geoms))
         switches = {flag: getattr(cfg, flag) for flag in SWITCHES}
 
         def rows(terms, noisy: bool) -> list[tuple[str, int, float, float, str]]:
@@ -265,6 +265,8 @@ class ThrowEnv(VecEnv):
         # 1. Actions, zeroed 250 ms after the ball left the hand; the release command.
         zeroed = st.released & (st.step - st.release_step >= self.zero_actions_after_steps)
         action = torch.where(zeroed[:, None], 0.0, action)
+        if self.cfg.observe_action_history:
+            st.action_history[:] = torch.cat((st.action, st.action_history[:, : -self.num_actions]), dim=1)
         st.action[:] = action
         commanded = (
             (action[:, -1] > self.cfg.release_threshold)
@@ -617,6 +619,7 @@ class ThrowEnv(VecEnv):
             "joint_pos_rel": lambda: observations.joint_pos_rel(s.joint_pos, self.home_joint_pos),
             "joint_vel": lambda: s.joint_vel * TERMS["joint_vel"].scale,
             "prev_action": lambda: st.action,
+            "action_history": lambda: st.action_history,
             "ball_released": lambda: st.released[:, None],
             "displacement_if_released": lambda: observations.displacement_if_released_m(
                 s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w

@@ -14,6 +14,8 @@ from dataclasses import dataclass, fields
 
 import torch
 
+from throwlab.obs_terms import ACTION_HISTORY_STEPS
+
 
 @dataclass(kw_only=True)
 class ThrowState:
@@ -31,6 +33,9 @@ class ThrowState:
     """(N,) long: control steps since reset (rsl_rl's ``episode_length_buf``)."""
     action: torch.Tensor
     """(N, num_actions) the policy's last action, as received (unclipped)."""
+    action_history: torch.Tensor
+    """(N, ACTION_HISTORY_STEPS · num_actions) the actions before it, newest first (kept only
+    where the env observes them; zero otherwise)."""
     release_cmd_step: torch.Tensor
     """(N,) long: step at which the release was commanded, −1 before."""
     released: torch.Tensor
@@ -80,6 +85,7 @@ class ThrowState:
             command_yaw_rad=f(),
             step=i(),
             action=f(num_actions),
+            action_history=f(ACTION_HISTORY_STEPS * num_actions),
             release_cmd_step=i() - 1,
             released=b(),
             release_step=i() - 1,
