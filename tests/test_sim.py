@@ -146,7 +146,7 @@ def test_bad_arguments_are_clear_errors():
 
 
 def test_all_cpus_means_the_cpus_this_process_may_use(monkeypatch):
-    """"0: all CPUs" resolves to OMP_NUM_THREADS where set (Ray sets it to a task's CPU share), else
+    """ "0: all CPUs" resolves to OMP_NUM_THREADS where set (Ray sets it to a task's CPU share), else
     the affinity mask: a 1-CPU Ray task's physics and PPO threads are one, not the machine's."""
     import os
 

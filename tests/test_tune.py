@@ -301,7 +301,8 @@ def _workers_join_and_one_dies(tmp_path, storage: str) -> None:
     import signal
 
     trials = 4
-    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    # Three workers on this machine's cores: one thread each, as a 1-CPU machine of a cluster runs.
+    env = {**os.environ, "PYTHONWARNINGS": "ignore", "OMP_NUM_THREADS": "1"}
     running = (optuna.trial.TrialState.RUNNING,)
     log = open(tmp_path / "workers.log", "w")
     a = subprocess.Popen(_worker_cmd(tmp_path, storage, trials), stdout=log, stderr=log, env=env)

@@ -350,3 +350,29 @@ def test_the_teachers_physics_term_observes_each_envs_draw_and_follows_the_sprea
     obs = env.step(torch.zeros(env.num_envs, env.num_actions))[0]
     assert float(obs["policy"][:, term.start : term.stop].abs().max()) == 0.0
     assert "robot_physics" not in [t.name for t in _env(variation).layouts["critic"].terms]
+
+
+def test_a_nominal_share_keeps_that_share_of_robots_at_the_model_and_the_rest_as_drawn():
+    """nominal_share p: about p of the envs get the model itself (every factor 1, every offset and
+    latency 0, an aligned IMU); every other env's draw is bit for bit the one without it."""
+    from throwlab.presets import robust_variation
+    from throwlab.tasks.throw import variation
+
+    cfg = robust_variation()
+    drawn = variation.draw(cfg, 2000, 12, 0.005, seed=3)
+    mixed = variation.draw(dataclasses.replace(cfg, nominal_share=0.25), 2000, 12, 0.005, seed=3)
+    model = mixed.physics.kp_scale == 1.0
+    assert 0.22 < float(model.double().mean()) < 0.28
+    rest = ~model
+    for name in ("kp_scale", "friction_scale", "base_com_offset_m", "ball_mass_scale"):
+        assert torch.equal(getattr(mixed.physics, name)[rest], getattr(drawn.physics, name)[rest])
+        nominal = getattr(variation.PhysicsVariation.nominal(2000), name)[model]
+        assert torch.equal(getattr(mixed.physics, name)[model], nominal)
+    assert torch.equal(mixed.obs_latency_steps[rest], drawn.obs_latency_steps[rest])
+    assert int(mixed.obs_latency_steps[model].abs().max()) == 0 == int(mixed.action_latency_steps[model].max())
+    assert float(mixed.encoder_offset_rad[model].abs().max()) == 0.0
+    torch.testing.assert_close(
+        mixed.imu_rotation[model], torch.eye(3, dtype=torch.float64).expand(int(model.sum()), 3, 3)
+    )
+    with pytest.raises(ValueError, match=r"nominal_share must be in \[0, 1\)"):
+        RobotVariationCfg(nominal_share=1.0)

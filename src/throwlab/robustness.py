@@ -62,7 +62,7 @@ SINGLE_LIMITS = (1.5, 0.95)
 COMBINED_LIMITS = (2.0, 0.95)
 """The combined draw is survived when E ≤ 2 × nominal and ≥ 95 % are stable."""
 
-VARIATION_FIELDS = tuple(f.name for f in dataclasses.fields(RobotVariationCfg))
+VARIATION_FIELDS = tuple(f.name for f in dataclasses.fields(RobotVariationCfg) if f.name != "nominal_share")
 PERTURBATION_NAMES = (*VARIATION_FIELDS, RELEASE_DELAY)
 
 

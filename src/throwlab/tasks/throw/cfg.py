@@ -134,9 +134,17 @@ class RobotVariationCfg:
     """Factor on the ball's mass."""
     ball_radius_scale: Range = (1.0, 1.0)
     """Factor on the ball's radius."""
+    nominal_share: float = 0.0
+    """Share in [0, 1) of the envs whose robot is the model itself, every field at its nominal
+    value (drawn per env after the ranges, so the other envs' draws stay as they are): a
+    training batch that keeps the model, and the robots close to it, in view."""
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.nominal_share) and 0.0 <= self.nominal_share < 1.0):
+            raise ValueError(f"robot variation nominal_share must be in [0, 1), got {self.nominal_share}")
         for f in dataclasses.fields(self):
+            if f.name == "nominal_share":
+                continue
             lo, hi = (float(x) for x in getattr(self, f.name))
             nonneg = f.name.endswith(("_s", "_m", "_rad"))
             if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi and (lo >= 0 if nonneg else lo > 0)):

@@ -106,6 +106,22 @@ def draw(
     axis = torch.stack((torch.cos(heading), torch.sin(heading), torch.zeros_like(heading)), dim=-1)
     encoder = spread * _uniform(n, cfg.encoder_offset_rad, g, num_joints) * _signs(n, g, num_joints)
     tilted = cfg.imu_tilt_rad != (0.0, 0.0)
+    if cfg.nominal_share > 0:
+        # Drawn last, so that every range's draws are the same with and without it.
+        model = torch.rand(n, generator=g) < cfg.nominal_share
+        nominal = PhysicsVariation.nominal(n)
+        physics = PhysicsVariation(
+            **{
+                f.name: torch.where(
+                    model.reshape(-1, *[1] * (getattr(physics, f.name).dim() - 1)),
+                    getattr(nominal, f.name),
+                    getattr(physics, f.name),
+                )
+                for f in dataclasses.fields(PhysicsVariation)
+            }
+        )
+        obs_latency, action_latency = obs_latency.masked_fill(model, 0), action_latency.masked_fill(model, 0)
+        tilt, encoder = tilt.masked_fill(model, 0.0), encoder.masked_fill(model[:, None], 0.0)
     return EnvVariation(
         physics=physics,
         obs_latency_steps=obs_latency,
