@@ -172,14 +172,14 @@ class PolicyContract:
         for j, q in enumerate(home):
             if not lo[j] <= q <= hi[j]:
                 raise ValueError(f"metadata home_joint_pos_rad of {self.joint_names[j]} ({q}) lies outside its range")
-        _numbers("kp_nm_per_rad", self.kp_nm_per_rad, low=0.0)
-        _numbers("kd_nms_per_rad", self.kd_nms_per_rad, low=0.0)
-        _numbers("action_scale_rad", self.action_scale_rad)
+        _numbers("kp_nm_per_rad", self.kp_nm_per_rad, low=0.0, strict=True)
+        _numbers("kd_nms_per_rad", self.kd_nms_per_rad, low=0.0, strict=True)
+        _numbers("action_scale_rad", self.action_scale_rad, low=0.0, high=math.pi, strict=True)
         for j, q in zip(self.hand_joints, _numbers("hand_open_pos_rad", self.hand_open_pos_rad), strict=False):
             k = self.joint_names.index(j) if j in self.joint_names else -1
             if k >= 0 and not lo[k] <= q <= hi[k]:
                 raise ValueError(f"metadata hand_open_pos_rad of {j} ({q}) lies outside its range")
-        _numbers("control_dt_s", [self.control_dt_s], low=0.0, strict=True)
+        _numbers("control_dt_s", [self.control_dt_s], low=0.002, high=0.1)
         _numbers("physics_dt_s", [self.physics_dt_s], low=0.0, strict=True)
         _numbers("release_threshold", [self.release_threshold])
         _numbers("release_delay_s", [self.release_delay_s], low=0.0)
@@ -237,14 +237,10 @@ class PolicyContract:
             )
 
     def _check_meaning(self) -> None:
-        """What the numbers say must be so for this robot, or the contract is refused: positive
-        action scales and gains, joint limits inside the robot's own, a control period of 2-100 ms
-        that is a whole number of physics steps, file names that stay in the export directory, a
-        SHA-256 for the ONNX file."""
-        _numbers("action_scale_rad", self.action_scale_rad, low=0.0, high=math.pi, strict=True)
-        _numbers("kp_nm_per_rad", self.kp_nm_per_rad, low=0.0, strict=True)
-        _numbers("kd_nms_per_rad", self.kd_nms_per_rad, low=0.0, strict=True)
-        _numbers("control_dt_s", [self.control_dt_s], low=0.002, high=0.1)
+        """What the numbers say must be so for this robot, or the contract is refused (their bounds:
+        :meth:`_check_numbers`): joint limits inside the robot's own, a control period that is a
+        whole number of physics steps, file names that stay in the export directory, a SHA-256 for
+        the ONNX file."""
         ratio = self.control_dt_s / self.physics_dt_s
         if not (self.physics_dt_s <= self.control_dt_s and abs(ratio - round(ratio)) < 1e-6):
             raise ValueError("metadata control_dt_s must be a whole number of physics_dt_s")
