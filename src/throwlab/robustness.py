@@ -20,7 +20,7 @@ import torch
 from throwlab.config_check import short_repr
 from throwlab.evaluate import EvalResult, evaluate_policy
 from throwlab.policies import Policy
-from throwlab.tasks.throw.cfg import RobotVariationCfg
+from throwlab.tasks.throw.cfg import VARIATION_RANGE_FIELDS, RobotVariationCfg
 
 RELEASE_DELAY = "release_delay_s"
 """The perturbation of the hand's opening delay (s), a whole number of control steps; not a robot
@@ -62,8 +62,7 @@ SINGLE_LIMITS = (1.5, 0.95)
 COMBINED_LIMITS = (2.0, 0.95)
 """The combined draw is survived when E ≤ 2 × nominal and ≥ 95 % are stable."""
 
-VARIATION_FIELDS = tuple(f.name for f in dataclasses.fields(RobotVariationCfg) if f.name != "nominal_share")
-PERTURBATION_NAMES = (*VARIATION_FIELDS, RELEASE_DELAY)
+PERTURBATION_NAMES = (*VARIATION_RANGE_FIELDS, RELEASE_DELAY)
 
 
 @dataclass(frozen=True)

@@ -142,16 +142,14 @@ class RobotVariationCfg:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.nominal_share) and 0.0 <= self.nominal_share < 1.0):
             raise ValueError(f"robot variation nominal_share must be in [0, 1), got {self.nominal_share}")
-        for f in dataclasses.fields(self):
-            if f.name == "nominal_share":
-                continue
-            lo, hi = (float(x) for x in getattr(self, f.name))
-            nonneg = f.name.endswith(("_s", "_m", "_rad"))
+        for name in VARIATION_RANGE_FIELDS:
+            lo, hi = (float(x) for x in getattr(self, name))
+            nonneg = name.endswith(("_s", "_m", "_rad"))
             if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi and (lo >= 0 if nonneg else lo > 0)):
                 need = ">= 0" if nonneg else "> 0"
                 raise ValueError(
-                    f"robot variation {f.name} must be a finite range (low, high) with {need} <= low <= high, "
-                    f"got {getattr(self, f.name)}"
+                    f"robot variation {name} must be a finite range (low, high) with {need} <= low <= high, "
+                    f"got {getattr(self, name)}"
                 )
         for name in ("obs_latency_s", "action_latency_s"):
             if getattr(self, name)[1] > 0.2:
@@ -173,8 +171,15 @@ class RobotVariationCfg:
 
     @property
     def is_nominal(self) -> bool:
-        """Every field at the model's own value."""
-        return self == RobotVariationCfg()
+        """Every range at the model's own value (whatever the nominal share: every env is the model)."""
+        nominal = RobotVariationCfg()
+        return all(getattr(self, name) == getattr(nominal, name) for name in VARIATION_RANGE_FIELDS)
+
+
+VARIATION_RANGE_FIELDS: tuple[str, ...] = tuple(
+    f.name for f in dataclasses.fields(RobotVariationCfg) if f.name != "nominal_share"
+)
+"""The :class:`RobotVariationCfg` fields that are ranges (what a perturbation fixes), all but the nominal share."""
 
 
 @dataclass(frozen=True, kw_only=True)
