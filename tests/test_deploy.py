@@ -1084,3 +1084,71 @@ def test_a_loop_left_early_leaves_the_robot_holding_home(quad_export, stop):
     np.testing.assert_array_equal(written[-1], controller.home)
     assert controller.holding
     assert controller.faults[-1].kind == ("interrupted" if isinstance(stop, KeyboardInterrupt) else "runtime_error")
+
+
+def test_latency_compensation_extrapolates_the_readings_and_holds_the_release_alike_in_env_and_runtime(tmp_path):
+    """A policy trained with latency compensation, on a robot with 10 ms of sensor and 20 ms of
+    actuation latency: the env's measured terms are x + (a / Δ)(x − x₋) of the uncompensated env's,
+    a / Δ = (10 + 20) / 20 ms, or / 10 ms from the reset's reading (measured at the reset, the next
+    10 ms before the step's end), the rest unchanged; the ball leaves one tick later (⌈20 / 20⌉);
+    and the deploy runtime on the same robot observes the same vectors tick by tick, sends the
+    release command that tick late and counts the ball released when the env does."""
+    from throwlab.obs_terms import TERMS
+    from throwlab.tasks.throw.cfg import RobotVariationCfg
+
+    late = RobotVariationCfg(obs_latency_s=(0.01, 0.01), action_latency_s=(0.02, 0.02))
+    cfg = ThrowEnvCfg(
+        num_envs=1,
+        seed=6,
+        task="general",
+        target_r_range_m=(3.0, 8.0),
+        domain_randomization=DomainRandomizationCfg(enabled=False),
+        observe_displacement=False,
+        observe_release_guidance=True,
+        robot_variation=late,
+        compensate_latency=True,
+    )
+    env, contract = _export_untrained(cfg, tmp_path, torch_seed=2)
+    plain = ThrowEnv(dataclasses.replace(cfg, compensate_latency=False))
+    assert contract.compensates_latency
+    measured = np.array([TERMS[t.name].measured for t in contract.observation_terms for _ in range(t.start, t.stop)])
+    assert measured.sum() == 3 + 2 * len(contract.joint_names) + 3  # IMU velocity, joints, the guidance
+    gen = np.random.default_rng(3)
+    actions = gen.normal(0.0, 0.8, (20, contract.num_actions)).astype(np.float32).astype(np.float64)
+    actions[:, -1] = -1.0
+    actions[15, -1] = 2.0  # release commanded at tick 15: the ball leaves at 15 + 5 + 1
+    robot = MujocoRobot.from_contract(contract, variation=late)
+    controller = ThrowController(contract, _Scripted(actions), actuation_latency_s=robot.actuation_latency_s)
+    assert controller.release_hold_ticks == 1
+    obs, plain_obs = env.reset(), plain.reset()
+    controller.reset(tuple(env.state.command[0].tolist()))
+    previous = None
+    sent = []
+    for k in range(20):
+        out_k = controller.tick(robot.read_state())
+        np.testing.assert_allclose(controller.last_obs, obs["policy"][0].numpy(), atol=1e-4)
+        x = plain_obs["policy"][0].numpy()
+        lead = 3.0 if k == 1 else 1.5
+        expected = x if previous is None else np.where(measured, x + lead * (x - previous), x)
+        np.testing.assert_allclose(obs["policy"][0].numpy(), expected, atol=1e-4)
+        previous = x
+        sent.append(out_k.release)
+        robot.write_joint_targets(out_k.joint_targets_rad)
+        if out_k.release:
+            robot.command_release()
+        robot.advance(contract.control_dt_s)
+        action = torch.as_tensor(actions[k], dtype=torch.float32)[None]
+        obs, plain_obs = env.step(action)[0], plain.step(action)[0]
+    assert np.abs(obs["policy"][0].numpy() - plain_obs["policy"][0].numpy()).max() > 0.1  # not a no-op
+    assert sent.index(True) == 16 and sum(sent) == 1  # the gripper's command, one tick after the policy's
+    assert not bool(env.state.released[0]) and not bool(plain.state.released[0])
+    for _ in range(2):
+        env.step(torch.as_tensor(actions[-1], dtype=torch.float32)[None])
+        plain.step(torch.as_tensor(actions[-1], dtype=torch.float32)[None])
+    # The plain env's ball left at step 20 (15 + 5), the compensating one's at 21, as the runtime's.
+    assert int(plain.state.release_step[0]) == 20 and int(env.state.release_step[0]) == 21
+    assert controller.release_cmd_tick == 15
+    for _ in range(2):
+        controller.tick(robot.read_state())
+        robot.advance(contract.control_dt_s)
+    assert controller.release_tick == 21 and robot.released

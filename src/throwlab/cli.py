@@ -350,12 +350,18 @@ class Export:
     """A shipped policy name or a policy.pt path."""
     out: str = "export"
     """Output directory."""
+    compensate_latency: bool = False
+    """Export with the latency compensation on (the runtime extrapolates the readings by the
+    robot's latencies and holds the release by its actuation latency; docs/robustness.md), for a
+    policy trained without it; a policy trained with it always has it."""
 
     def run(self) -> None:
         from throwlab.export import export_policy
+        from throwlab.policies import load_policy, with_latency_compensation
 
         check_writable_dir(self.out)
-        result = export_policy(self.policy, self.out)
+        policy = load_policy(self.policy)
+        result = export_policy(with_latency_compensation(policy) if self.compensate_latency else policy, self.out)
         c = result.contract
         print(
             f"wrote {result.directory}/: policy.onnx, policy.jit.pt, metadata.json, reference.npz\n"
@@ -383,6 +389,8 @@ class Sim2Sim(ActuatorOptions):
     perturb: tuple[str, ...] = ()
     """Both robots depart from the model: NAME=VALUE items as ``throwlab eval --perturb`` takes them
     (latency in the runtime's loop, gains, friction, masses, sensors; docs/robustness.md)."""
+    compensate_latency: bool = False
+    """Both sides with the latency compensation on (docs/robustness.md), for a policy trained without it."""
 
     def run(self) -> None:
         from throwlab.sim2sim.throws import sim_to_sim
@@ -398,6 +406,7 @@ class Sim2Sim(ActuatorOptions):
             allow_actuator_mismatch=self.allow_actuator_mismatch,
             release_delay_s=self.release_delay,
             perturb=self.perturb,
+            compensate_latency=self.compensate_latency,
         )
         print(result.report())
 

@@ -50,12 +50,17 @@ class EvalRunCfg(ActuatorOptions):
     perturbation of the standard set alone and under all of them drawn at once (a Markdown table
     and JSON; robustness.md and robustness.json with --out). Use --episodes 200 for the documented
     figures."""
+    compensate_latency: bool = False
+    """Evaluate with the latency compensation on (extrapolated readings, the release held by the
+    actuation latency; docs/robustness.md), for a policy trained without it; a policy trained with
+    it always has it."""
 
     def command(self) -> str:
         """The ``throwlab eval`` command line that reproduces this evaluation."""
         parts = [f"throwlab eval --policy {self.policy} --episodes {self.episodes} --seed {self.seed}"]
         parts += [f"--release-delay {self.release_delay:g}"] if self.release_delay is not None else []
         parts += ["--perturb " + " ".join(self.perturb)] if self.perturb else []
+        parts += ["--compensate-latency"] if self.compensate_latency else []
         if self.robustness:
             parts += [f"--r-range {self.r_range[0]:g} {self.r_range[1]:g}"] if self.r_range else []
             parts += (
@@ -99,9 +104,11 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
     if cfg.out:
         check_writable_dir(cfg.out)
     from throwlab import evaluate
-    from throwlab.policies import load_policy, on_actuator_model
+    from throwlab.policies import load_policy, on_actuator_model, with_latency_compensation
 
     policy = on_actuator_model(load_policy(cfg.policy), cfg.actuator_model, allow_mismatch=cfg.allow_actuator_mismatch)
+    if cfg.compensate_latency:
+        policy = with_latency_compensation(policy)
     out = Path(cfg.out) if cfg.out else None
     if cfg.robustness:
         from throwlab.robustness import robustness_benchmark, robustness_markdown

@@ -143,6 +143,7 @@ def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dic
         release_delay_jitter_s=env.release_delay_jitter_steps * cfg.control_dt_s,
         max_sensor_latency_s=longest_latency_s(cfg.robot_variation.obs_latency_s, env.sim.physics_dt_s),
         max_actuation_latency_s=longest_latency_s(cfg.robot_variation.action_latency_s, env.sim.physics_dt_s),
+        compensates_latency=cfg.compensate_latency,
         zero_actions_after_s=cfg.zero_actions_after_s,
         foot_names=tuple(spec.foot_geoms),
         observation_dim=int(layout["dim"]),

@@ -113,6 +113,10 @@ class PolicyContract:
     this by more than ``SafetyCfg.latency_tolerance_s`` (where the driver reports ``age_s``)."""
     max_actuation_latency_s: float = 0.0
     """The longest actuation latency (s) the policy was trained with (0: none, and in older exports)."""
+    compensates_latency: bool = False
+    """The policy was trained with latency compensation (``ThrowEnvCfg.compensate_latency``): the
+    runtime extrapolates its measured terms by the reading's age plus the actuation latency and
+    holds the release command by the actuation latency (false in older exports)."""
 
     def __post_init__(self) -> None:
         if self.format != FORMAT:
@@ -384,6 +388,7 @@ _JSON_TYPES: dict[str, tuple[str, Any]] = {
     "str": ("a string", lambda v: isinstance(v, str)),
     "float": ("a number", _is_number),
     "int": ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool)),
+    "bool": ("true or false", lambda v: isinstance(v, bool)),
     "tuple[str, ...]": ("a list of strings", _list_of(lambda x: isinstance(x, str))),
     "tuple[float, ...]": ("a list of numbers", _list_of(_is_number)),
     "tuple[float, float]": ("a (low, high) pair of numbers", lambda v: _list_of(_is_number)(v) and len(v) == 2),

@@ -46,7 +46,7 @@ from throwlab import guidance
 from throwlab.deploy.contract import PolicyContract, load_contract
 from throwlab.deploy.robot import RobotInterface, RobotState, SteppedRobot, TickOutput
 from throwlab.deploy.safety import Fault, SafetyCfg, SafetyMonitor
-from throwlab.obs_terms import ACTION_HISTORY_STEPS, GUIDANCE_TERMS
+from throwlab.obs_terms import ACTION_HISTORY_STEPS, GUIDANCE_TERMS, TERMS
 from throwlab.robots.specs import check_actuator_model
 
 log = logging.getLogger(__name__)
@@ -290,6 +290,13 @@ class ThrowController:
         self.zero_ticks = c.steps(c.zero_actions_after_s)
         self.samples = np.asarray(c.displacement_samples_m, dtype=np.float32)
         self.terms = [(t.name, slice(t.start, t.stop), t.scale) for t in c.observation_terms]
+        self.measured_cols = np.array(
+            [k for t in c.observation_terms if TERMS[t.name].measured for k in range(t.start, t.stop)], dtype=np.int64
+        )
+        """The observation's columns the latency compensation extrapolates (the measured terms)."""
+        self.release_hold_ticks = c.steps(self.actuation_latency_s) if c.compensates_latency else 0
+        """Ticks the ball's leaving waits beyond the gripper's delay (latency compensation: until the
+        arm's targets of the command's tick have reached the drives), else 0."""
         self.readings = [r for t in c.observation_terms for r in TERM_READINGS.get(t.name, ())]
         self.clipped_ticks = 0
         self.reset((0.0, 0.0, 1.0))
@@ -322,6 +329,8 @@ class ThrowController:
         self.last_targets = self.home.copy()
         self.last_obs: np.ndarray | None = None
         self.last_action: np.ndarray | None = None
+        self.prev_reading: tuple[np.ndarray, float] | None = None
+        """(measured columns before extrapolation, stamp) of the last observation (compensation)."""
         if hasattr(self.policy, "reset"):
             self.policy.reset()
 
@@ -340,7 +349,23 @@ class ThrowController:
         obs = np.empty(self.contract.observation_dim, dtype=np.float32)
         for name, cols, scale in self.terms:
             obs[cols] = scale * np.asarray(OBSERVATION_BUILDERS[name](self, state), dtype=np.float64)
+        if self.contract.compensates_latency:
+            self._compensate(obs, state)
         return obs
+
+    def _compensate(self, obs: np.ndarray, state: RobotState) -> None:
+        """Latency compensation, in place, as the env's: x̂ = x + (a / Δ)(x − x₋) on the measured
+        columns, x₋ the previous observation's reading, Δ the time between their stamps, a this
+        reading's age plus the actuation latency (x itself where there is no earlier reading)."""
+        m = self.measured_cols
+        x = obs[m].copy()
+        age_s = self.sensor_latency_s if state.age_s is None else float(state.age_s)
+        stamp_s = float(state.stamp_s)
+        if self.prev_reading is not None and stamp_s > self.prev_reading[1]:
+            prev, prev_stamp_s = self.prev_reading
+            lead = (age_s + self.actuation_latency_s) / (stamp_s - prev_stamp_s)
+            obs[m] = x + np.float32(lead) * (x - prev)
+        self.prev_reading = (x, stamp_s)
 
     def joint_targets(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
         """(J,) targets (rad) from a (zeroed) action and whether any was clipped."""
@@ -392,14 +417,17 @@ class ThrowController:
         )
         if release:
             self.release_cmd_tick = k
-        if self.release_cmd_tick >= 0 and not self.released and k - self.release_cmd_tick >= self.delay_ticks:
+        # The gripper's command: at the policy's release, or held by the latency compensation.
+        send_release = self.release_cmd_tick >= 0 and k == self.release_cmd_tick + self.release_hold_ticks
+        wait = self.delay_ticks + self.release_hold_ticks
+        if self.release_cmd_tick >= 0 and not self.released and k - self.release_cmd_tick >= wait:
             self.release_tick = k
         self.action_history = np.concatenate((self.prev_action, self.action_history[: -len(action)]))
         self.prev_action = action
         targets, clipped = self.joint_targets(action)
         self.clipped_ticks += int(clipped)
         self.last_targets = targets
-        return TickOutput(targets.copy(), release, False)
+        return TickOutput(targets.copy(), send_release, False)
 
 
 class TrajectoryPlayer:

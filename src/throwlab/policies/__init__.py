@@ -107,6 +107,20 @@ def on_actuator_model(policy: Policy, actuator_model: str | None, *, allow_misma
     )
 
 
+def with_latency_compensation(policy: Policy) -> Policy:
+    """The policy run with the latency compensation on (``ThrowEnvCfg.compensate_latency``): its
+    readings extrapolated to when its actions reach the drives and its release held by the
+    actuation latency. For a policy trained without it (one trained with it is returned as it is);
+    ``meta`` records that it was switched on afterwards."""
+    if policy.env_cfg.compensate_latency:
+        return policy
+    return dataclasses.replace(
+        policy,
+        env_cfg=dataclasses.replace(policy.env_cfg, compensate_latency=True),
+        meta={**policy.meta, "latency_compensation_added": True},
+    )
+
+
 def shipped_path(name: str) -> Path:
     if name not in SHIPPED:
         raise ValueError(f"unknown shipped policy {name!r}; choose one of: {', '.join(SHIPPED)}")

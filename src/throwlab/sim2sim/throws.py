@@ -258,6 +258,7 @@ def sim_to_sim(
     allow_actuator_mismatch: bool = False,
     release_delay_s: float | None = None,
     perturb: tuple[str, ...] | list[str] = (),
+    compensate_latency: bool = False,
 ) -> SimToSimResult:
     """``throwlab eval`` (domain randomisation off) vs the exported policy on MujocoRobot, same targets.
 
@@ -268,6 +269,8 @@ def sim_to_sim(
     contract's, as it would with a real gripper of another timing. ``perturb``: both robots depart
     from the model as :func:`throwlab.robustness.parse_perturbations` reads the items (latency in
     the runtime's loop, gains, friction, masses, sensors); one draw for the simulated robot.
+    ``compensate_latency``: both sides with the latency compensation on, for a policy trained
+    without it (:func:`throwlab.policies.with_latency_compensation`).
     """
     from throwlab.robustness import parse_perturbations
 
@@ -275,13 +278,21 @@ def sim_to_sim(
     release_delay_s = perturbation.hand_delay_s(release_delay_s)
     from throwlab.evaluate import evaluate_episodes
     from throwlab.export import export_policy, policy_fingerprint
-    from throwlab.policies import load_policy, on_actuator_model
+    from throwlab.policies import load_policy, on_actuator_model, with_latency_compensation
 
     policy = load_policy(policy_name_or_path)
+    if compensate_latency:
+        policy = with_latency_compensation(policy)
     if export_dir is None:
         export_dir = Path(tempfile.mkdtemp(prefix="throwlab-export-"))
         export_policy(policy, export_dir)
     contract = load_contract(export_dir)
+    if contract.compensates_latency != policy.env_cfg.compensate_latency:
+        raise ValueError(
+            f"{export_dir} holds an export {'with' if contract.compensates_latency else 'without'} the latency "
+            "compensation and this evaluation runs the other way: export it again, or pass --compensate-latency as "
+            "the export did"
+        )
     if contract.policy_sha256 != policy_fingerprint(policy):
         raise ValueError(
             f"{export_dir} holds an export of another policy (preset {contract.preset!r}); export this one"
@@ -309,7 +320,9 @@ def sim_to_sim(
         safety=safety,
         seed=seed,
         release_delay_s=runtime_delay_s,
-        actuation_latency_s=robot.actuation_latency_s if contract.observes_latency else None,
+        actuation_latency_s=robot.actuation_latency_s
+        if contract.observes_latency or contract.compensates_latency
+        else None,
     )
     throws = [
         run_throw(

@@ -233,6 +233,25 @@ class ThrowEnv(VecEnv):
         """(N, 2) each env's sensor and actuation latency (s), as the ``latency`` term observes them."""
         self._robot_physics = observations.robot_physics(self.variation.physics).to(self.device)
         """(N, 9) each env's physics departures from its model, as the ``robot_physics`` term observes them."""
+        v, d = self.variation, self.decimation
+        compensate = self.cfg.compensate_latency
+        lead = (v.obs_latency_steps + v.action_latency_steps).to(self.device, torch.float32)
+        self._lead = lead / d if compensate else torch.zeros(self.num_envs, device=self.device)
+        """(N,) a / Δ of the latency compensation: how far ahead each env's readings are extrapolated,
+        in control periods (its sensor plus actuation latency); zero without compensation."""
+        first = torch.clamp(d - v.obs_latency_steps, min=1).to(self.device, torch.float32)
+        self._lead_after_reset = lead / first if compensate else self._lead
+        """(N,) a / Δ where x₋ is an episode's first reading: it was measured at the reset, so the
+        next one, measured its latency before the step's end, is less than a period later."""
+        self._release_hold_steps = (
+            torch.div(v.action_latency_steps + d - 1, d, rounding_mode="floor").to(self.device)
+            if compensate
+            else torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
+        )
+        """(N,) control steps the ball's leaving is held beyond the hand's delay: ⌈actuation latency /
+        period⌉ with compensation (the hand's targets open at the command and reach the drives that
+        late, as every target does; the ball's leaving is the gripper's end-to-end delay, not
+        delayed by the actuation latency, so it is held to match), else 0."""
 
     # --- rsl_rl VecEnv ----------------------------------------------------------------------
 
@@ -261,6 +280,10 @@ class ThrowEnv(VecEnv):
         if not bool(torch.isfinite(action).all()):
             raise ValueError("the policy produced non-finite actions (NaN/Inf); the policy or its inputs are broken")
         st, sim = self.state, self.sim
+        if self.cfg.compensate_latency:
+            self._prev_reading = self._last_reading
+            self._prev_reading_first = self._reading_fresh.clone()
+            self._reading_fresh[:] = False
 
         # 1. Actions, zeroed 250 ms after the ball left the hand; the release command.
         zeroed = st.released & (st.step - st.release_step >= self.zero_actions_after_steps)
@@ -275,8 +298,10 @@ class ThrowEnv(VecEnv):
         )
         st.release_cmd_step[:] = torch.where(commanded, st.step, st.release_cmd_step)
 
-        # 2. The ball leaves the hand this episode's opening delay after the command.
-        due = (st.release_cmd_step >= 0) & ~st.released & (st.step - st.release_cmd_step >= st.release_delay_steps)
+        # 2. The ball leaves the hand this episode's opening delay after the command (with latency
+        # compensation, held until the arm's targets of the command's step have reached the drives).
+        wait = st.release_delay_steps + self._release_hold_steps
+        due = (st.release_cmd_step >= 0) & ~st.released & (st.step - st.release_cmd_step >= wait)
         if bool(due.any()):
             sim.release_ball(due.nonzero().squeeze(1))
             st.released |= due
@@ -517,6 +542,8 @@ class ThrowEnv(VecEnv):
             )
         self.sim.reset(env_ids, joint_pos_offset=offsets)
         self._fresh[env_ids] = True
+        if self.cfg.compensate_latency:
+            self._reading_fresh[env_ids.to(self.device)] = True
         if self._action_latency:
             self._target_hist[:, env_ids] = self.home_joint_pos.to(self._target_hist.dtype)
         st = self.state
@@ -546,6 +573,16 @@ class ThrowEnv(VecEnv):
         self._measured_cols = torch.cat([torch.arange(t.start, t.stop) for t in self._measured_terms])
         self._fresh = torch.zeros(n, dtype=torch.bool)
         """Envs whose observation history starts anew at the next observation (reset, new command)."""
+        if self.cfg.compensate_latency:
+            m = int(self._measured_cols.numel())
+            self._last_reading = torch.zeros(n, m, device=self.device)
+            """(N, M) the measured terms of the latest observation, as sensed, before extrapolation."""
+            self._prev_reading = torch.zeros(n, m, device=self.device)
+            """(N, M) those of the observation the current step's action was chosen from (x₋)."""
+            self._reading_fresh = torch.ones(n, dtype=torch.bool, device=self.device)
+            """Envs with no earlier reading this episode: extrapolated from none (x₋ = x)."""
+            self._prev_reading_first = torch.zeros(n, dtype=torch.bool, device=self.device)
+            """Envs whose x₋ is their episode's first reading (measured at the reset)."""
         if self._obs_latency:
             depth = int(v.obs_latency_steps.max()) + 1
             self._measured_hist = torch.zeros(depth, n, int(self._measured_cols.numel()))
@@ -608,6 +645,18 @@ class ThrowEnv(VecEnv):
         if v.encoder_offset_rad is not None and sc["joint_pos_rel"] is not None:
             policy[:, sc["joint_pos_rel"]] += v.encoder_offset_rad.float() * TERMS["joint_pos_rel"].scale
 
+    def _compensate(self, policy: torch.Tensor) -> None:
+        """Latency compensation of the measured terms, in place (``ThrowEnvCfg.compensate_latency``):
+        x̂ = x + (a / Δ)(x − x₋), x the readings as sensed (late, misaligned, noisy), x₋ those one
+        control period earlier (x itself at an episode's first), a / Δ each env's ``_lead`` (with the
+        shorter Δ after the reset reading, as the runtime's stamps give it)."""
+        cols = self._measured_cols
+        x = policy[:, cols]
+        prev = torch.where(self._reading_fresh[:, None], x, self._prev_reading)
+        lead = torch.where(self._prev_reading_first, self._lead_after_reset, self._lead)
+        policy[:, cols] = x + lead[:, None] * (x - prev)
+        self._last_reading = x
+
     def _term_values(self) -> dict:
         """Every observation term's value function (name → callable returning (N, dim))."""
         s, st = self.sim.state, self.state
@@ -662,6 +711,8 @@ class ThrowEnv(VecEnv):
                 stop = start + cols.stop - cols.start
                 policy[:, cols] += half_width * noise[:, start:stop]
                 start = stop
+        if self.cfg.compensate_latency:
+            self._compensate(policy)
         blend = self.difficulty.privileged_noise_blend
         if blend > 0 and self._displacement_column is not None:
             d = self._displacement_column
