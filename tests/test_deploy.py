@@ -1088,12 +1088,12 @@ def test_a_loop_left_early_leaves_the_robot_holding_home(quad_export, stop):
 
 def test_latency_compensation_extrapolates_the_readings_and_holds_the_release_alike_in_env_and_runtime(tmp_path):
     """A policy trained with latency compensation, on a robot with 10 ms of sensor and 20 ms of
-    actuation latency: the env's measured terms are x + (a / Δ)(x − x₋) of the uncompensated env's,
-    a / Δ = (10 + 20) / 20 ms, or / 10 ms from the reset's reading (measured at the reset, the next
-    10 ms before the step's end), the rest unchanged; the ball leaves one tick later (⌈20 / 20⌉);
-    and the deploy runtime on the same robot observes the same vectors tick by tick, sends the
-    release command that tick late and counts the ball released when the env does."""
-    from throwlab.obs_terms import TERMS
+    actuation latency: the env's measured terms are x + 1.5 (x − x₋) of the uncompensated env's
+    (a / Δ = (10 + 20) / 20 ms), the rest (the privileged displacement E among them) unchanged;
+    the ball leaves one tick later (⌈20 / 20⌉); and the deploy runtime on the same robot observes
+    the same vectors tick by tick (but E, a sample there), sends the release command that tick late
+    and counts the ball released when the env does."""
+    from throwlab.obs_terms import EXTRAPOLATED_TERMS
     from throwlab.tasks.throw.cfg import RobotVariationCfg
 
     late = RobotVariationCfg(obs_latency_s=(0.01, 0.01), action_latency_s=(0.02, 0.02))
@@ -1103,7 +1103,7 @@ def test_latency_compensation_extrapolates_the_readings_and_holds_the_release_al
         task="general",
         target_r_range_m=(3.0, 8.0),
         domain_randomization=DomainRandomizationCfg(enabled=False),
-        observe_displacement=False,
+        observe_displacement=True,
         observe_release_guidance=True,
         robot_variation=late,
         compensate_latency=True,
@@ -1111,8 +1111,12 @@ def test_latency_compensation_extrapolates_the_readings_and_holds_the_release_al
     env, contract = _export_untrained(cfg, tmp_path, torch_seed=2)
     plain = ThrowEnv(dataclasses.replace(cfg, compensate_latency=False))
     assert contract.compensates_latency
-    measured = np.array([TERMS[t.name].measured for t in contract.observation_terms for _ in range(t.start, t.stop)])
+    measured = np.array(
+        [t.name in EXTRAPOLATED_TERMS for t in contract.observation_terms for _ in range(t.start, t.stop)]
+    )
     assert measured.sum() == 3 + 2 * len(contract.joint_names) + 3  # IMU velocity, joints, the guidance
+    keep = np.ones(contract.observation_dim, dtype=bool)
+    keep[contract.term("displacement_if_released").start] = False
     gen = np.random.default_rng(3)
     actions = gen.normal(0.0, 0.8, (20, contract.num_actions)).astype(np.float32).astype(np.float64)
     actions[:, -1] = -1.0
@@ -1126,10 +1130,9 @@ def test_latency_compensation_extrapolates_the_readings_and_holds_the_release_al
     sent = []
     for k in range(20):
         out_k = controller.tick(robot.read_state())
-        np.testing.assert_allclose(controller.last_obs, obs["policy"][0].numpy(), atol=1e-4)
+        np.testing.assert_allclose(controller.last_obs[keep], obs["policy"][0].numpy()[keep], atol=1e-4)
         x = plain_obs["policy"][0].numpy()
-        lead = 3.0 if k == 1 else 1.5
-        expected = x if previous is None else np.where(measured, x + lead * (x - previous), x)
+        expected = x if previous is None else np.where(measured, x + 1.5 * (x - previous), x)
         np.testing.assert_allclose(obs["policy"][0].numpy(), expected, atol=1e-4)
         previous = x
         sent.append(out_k.release)

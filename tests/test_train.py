@@ -649,3 +649,27 @@ def test_a_teacher_needs_a_variation_trains_and_is_never_exported(tmp_path, caps
     err = capsys.readouterr().err.strip()
     assert "observes robot_physics, which only a simulator knows" in err and "\n" not in err
     assert not (tmp_path / "export").exists()
+
+
+def test_robust_is_the_measured_recipe_and_a_robust_run_exports_its_compensation(tmp_path):
+    """--robust: every range of the benchmark's combined draw with a quarter of the envs at the
+    model, the latencies and the actions in flight observed, the latencies compensated; a run of it
+    trains, and its export tells the runtime to compensate."""
+    from throwlab.deploy import load_contract
+    from throwlab.export import export_policy
+    from throwlab.options import TrainOptions
+    from throwlab.robustness import combined_perturbation
+
+    env = presets.resolve_train_cfg(TrainOptions(preset="humanoid-general-full", robust=True)).env
+    assert env.observe_latency and env.observe_action_history and env.compensate_latency
+    assert env.robot_variation == dataclasses.replace(combined_perturbation().variation, nominal_share=0.25)
+    assert not presets.resolve_train_cfg(TrainOptions(preset="humanoid-general-full")).env.compensate_latency
+    cfg = tiny(1)
+    robust = {"observe_latency": True, "observe_action_history": True, "compensate_latency": True}
+    cfg = dataclasses.replace(
+        cfg, env=dataclasses.replace(cfg.env, robot_variation=presets.robust_variation(), **robust)
+    )
+    tr.train(cfg, tmp_path / "run", quiet=True)
+    export_policy(str(tmp_path / "run" / "policy.pt"), tmp_path / "export")
+    contract = load_contract(tmp_path / "export")
+    assert contract.compensates_latency and contract.max_actuation_latency_s == pytest.approx(0.04)

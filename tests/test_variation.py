@@ -358,7 +358,7 @@ def test_a_nominal_share_keeps_that_share_of_robots_at_the_model_and_the_rest_as
     from throwlab.presets import robust_variation
     from throwlab.tasks.throw import variation
 
-    cfg = robust_variation()
+    cfg = dataclasses.replace(robust_variation(), nominal_share=0.0)
     drawn = variation.draw(cfg, 2000, 12, 0.005, seed=3)
     mixed = variation.draw(dataclasses.replace(cfg, nominal_share=0.25), 2000, 12, 0.005, seed=3)
     model = mixed.physics.kp_scale == 1.0

@@ -141,6 +141,13 @@ DEPLOYABLE_TERMS: tuple[str, ...] = tuple(t.name for t in OBSERVATION_TERMS if t
 PRIVILEGED_TERMS: tuple[str, ...] = tuple(t.name for t in OBSERVATION_TERMS if t.privileged)
 """Policy terms only a simulator knows: a policy observing one is a teacher, not deployable."""
 
+EXTRAPOLATED_TERMS: tuple[str, ...] = tuple(
+    t.name for t in OBSERVATION_TERMS if t.measured and t.name != "displacement_if_released"
+)
+"""The terms the latency compensation extrapolates (``ThrowEnvCfg.compensate_latency``), in env
+and runtime alike: the measured ones but the privileged displacement E, which the runtime draws
+from its recorded distribution each tick, a sample and not a reading."""
+
 GUIDANCE_TERMS: tuple[str, ...] = ("release_velocity_error", "release_velocity_error_t")
 """The ballistic guidance in its two frames (command, target): both built from the held ball's
 state, so the deploy runtime needs the same two readings for either."""

@@ -62,9 +62,11 @@ class TrainOptions:
     are soft; a real arm meets its end stop. docs/environment.md."""
     robust: bool = False
     """Train for a robot that is not the model: latency, gains, torque limits, friction, masses, CoM,
-    IMU, encoders and ball drawn per env over the robustness benchmark's ranges, the policy told its
-    robot's sensor and actuation latency, as the runtime tells it a real robot's (docs/robustness.md;
-    default: off; with --config, the config's own)."""
+    IMU, encoders and ball drawn per env over the robustness benchmark's ranges (a quarter of the
+    envs kept at the model), the policy told its robot's sensor and actuation latency, as the
+    runtime tells it a real robot's, and the actions it sent that are still in flight, its readings
+    extrapolated over the latencies (latency compensation; docs/robustness.md; default: off; with
+    --config, the config's own)."""
     teacher: bool = False
     """With --robust: the policy also observes its robot's physics as drawn (gain, torque-limit,
     friction and mass factors, the base's CoM offset), which only a simulator knows: a teacher that

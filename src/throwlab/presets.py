@@ -115,13 +115,21 @@ CPU_WINDUP_MIN_RELEASE_TIME_S = 0.3
 CPU_HUMANOID_DISTANCE_PPO = {"final_noise_std": 0.25}
 
 
+# --robust keeps a quarter of the envs at the model (nominal_share), observes the actions still in
+# flight (observe_action_history) and compensates the latencies (compensate_latency): fine-tuning
+# the humanoid's general -delay policy over every range, its nominal error at the full ranges was
+# 1.26 m with the latencies only observed, 0.62-0.76 m with the first two, and 0.33 m with all
+# three (one seed each, results/robustness/humanoid-general-ramp-factors/, docs/robustness.md).
+ROBUST_NOMINAL_SHARE = 0.25
+
+
 def robust_variation() -> RobotVariationCfg:
     """``--robust``: the robot drawn per env over the robustness benchmark's combined ranges
     (:func:`throwlab.robustness.combined_perturbation`), so that what the benchmark measures is
-    what training spans."""
+    what training spans, with :data:`ROBUST_NOMINAL_SHARE` of the envs at the model."""
     from throwlab.robustness import combined_perturbation
 
-    return combined_perturbation().variation
+    return dataclasses.replace(combined_perturbation().variation, nominal_share=ROBUST_NOMINAL_SHARE)
 
 
 def make_preset(
@@ -321,7 +329,8 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
     if opts.max_joint_overshoot is not None:
         cfg = replace(cfg, env=replace(cfg.env, max_joint_overshoot_rad=opts.max_joint_overshoot))
     if opts.robust:
-        cfg = replace(cfg, env=replace(cfg.env, robot_variation=robust_variation(), observe_latency=True))
+        robust = {"observe_latency": True, "observe_action_history": True, "compensate_latency": True}
+        cfg = replace(cfg, env=replace(cfg.env, robot_variation=robust_variation(), **robust))
     if opts.teacher:
         cfg = replace(cfg, env=replace(cfg.env, observe_robot_physics=True))
     if opts.init_policy is not None:

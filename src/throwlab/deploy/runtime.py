@@ -46,7 +46,7 @@ from throwlab import guidance
 from throwlab.deploy.contract import PolicyContract, load_contract
 from throwlab.deploy.robot import RobotInterface, RobotState, SteppedRobot, TickOutput
 from throwlab.deploy.safety import Fault, SafetyCfg, SafetyMonitor
-from throwlab.obs_terms import ACTION_HISTORY_STEPS, GUIDANCE_TERMS, TERMS
+from throwlab.obs_terms import ACTION_HISTORY_STEPS, EXTRAPOLATED_TERMS, GUIDANCE_TERMS
 from throwlab.robots.specs import check_actuator_model
 
 log = logging.getLogger(__name__)
@@ -291,9 +291,10 @@ class ThrowController:
         self.samples = np.asarray(c.displacement_samples_m, dtype=np.float32)
         self.terms = [(t.name, slice(t.start, t.stop), t.scale) for t in c.observation_terms]
         self.measured_cols = np.array(
-            [k for t in c.observation_terms if TERMS[t.name].measured for k in range(t.start, t.stop)], dtype=np.int64
+            [k for t in c.observation_terms if t.name in EXTRAPOLATED_TERMS for k in range(t.start, t.stop)],
+            dtype=np.int64,
         )
-        """The observation's columns the latency compensation extrapolates (the measured terms)."""
+        """The observation's columns the latency compensation extrapolates."""
         self.release_hold_ticks = c.steps(self.actuation_latency_s) if c.compensates_latency else 0
         """Ticks the ball's leaving waits beyond the gripper's delay (latency compensation: until the
         arm's targets of the command's tick have reached the drives), else 0."""

@@ -107,7 +107,13 @@ class MujocoRobot:
         self.released = False
         self.release_speed_mps = float("nan")
         self.diverged = False
-        self._readings: deque[RobotState] = deque([self._measure()], maxlen=self._obs_delay_steps + 1)
+        # The robot stood at this state before the throw: the readings of the last latency's physics
+        # steps are all of it, each stamped when it was taken (as the env's history starts).
+        now, dt = self._measure(), self.sim.physics_dt_s
+        self._readings: deque[RobotState] = deque(
+            (dataclasses.replace(now, stamp_s=now.stamp_s - k * dt) for k in range(self._obs_delay_steps, -1, -1)),
+            maxlen=self._obs_delay_steps + 1,
+        )
         """The readings after each of the last physics steps, oldest first (the sensor latency)."""
         self._pending: deque[tuple[int, np.ndarray]] = deque()
         """Joint targets on their way to the drives: (physics step they arrive at, targets)."""

@@ -305,15 +305,15 @@ class ThrowEnvCfg:
     yet shown in them: with ``prev_action`` these are the rest of what a delayed robot's state is
     made of. The controller's own, so the deploy runtime keeps them as the env does."""
     compensate_latency: bool = False
-    """Latency compensation (beyond the paper): the policy is given its measured terms (the IMU,
-    the joints and what is computed from them) extrapolated to when its action will reach the
-    drives, x̂ = x + (a / Δ)(x − x₋), where x₋ is the previous control step's reading, Δ the time
-    between the two (one control period) and a the reading's age plus the actuation latency; and a
-    release command is sent ⌈actuation latency / control period⌉ control steps late, so the ball
-    leaves the hand in step with an arm whose targets arrive that late. Each env's own latencies
-    (``robot_variation``'s draw); the deploy runtime does the same with its robot's (the readings'
-    ``age_s`` and the actuation latency it is given). On an exact robot it changes nothing;
-    docs/robustness.md."""
+    """Latency compensation (beyond the paper): the policy is given its readings (the IMU, the
+    joints and what is computed from them: :data:`~throwlab.obs_terms.EXTRAPOLATED_TERMS`)
+    extrapolated to when its action will reach the drives, x̂ = x + (a / Δ)(x − x₋), where x₋ is
+    the previous control step's reading, Δ the time between the two (a control period) and a the
+    reading's age plus the actuation latency; and the ball's leaving is held ⌈actuation latency /
+    control period⌉ control steps beyond the hand's delay, in step with an arm whose targets
+    arrive that late. Each env's own latencies (``robot_variation``'s draw); the deploy runtime
+    does the same with its robot's (the readings' ``age_s`` and stamps, the actuation latency it is
+    given). On an exact robot it changes nothing; docs/robustness.md."""
     observe_robot_physics: bool = False
     """Policy (and critic) observe the robot's physics departures from its model as drawn by
     ``robot_variation``: the gain, torque-limit, friction, link-mass and ball-mass factors − 1 and
@@ -396,11 +396,6 @@ class ThrowEnvCfg:
                     f"{name} ({duration_s:g} s) must be a multiple of the control step ({self.control_dt_s:g} s): "
                     "the hand opens, and a release is commanded, at the start of a control step"
                 )
-        if self.compensate_latency and self.observe_displacement:
-            raise ValueError(
-                "compensate_latency extrapolates readings; the privileged displacement (observe_displacement) "
-                "is not one: switch one of them off"
-            )
         check_unit_interval("body_action_scale", self.body_action_scale)
         check_unit_interval("privileged_noise_blend", self.privileged_noise_blend)
         check_wait(self.stability_wait_s)

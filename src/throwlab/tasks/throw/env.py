@@ -38,7 +38,7 @@ from tensordict import TensorDict
 
 from throwlab import ballistics
 from throwlab.curriculum import Difficulty
-from throwlab.obs_terms import SWITCHES, TERMS, critic_terms, policy_terms, term_sizes
+from throwlab.obs_terms import EXTRAPOLATED_TERMS, SWITCHES, TERMS, critic_terms, policy_terms, term_sizes
 from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import Simulator, make_simulator
 from throwlab.targets import heading_rad, sample_distance_targets, sample_general_targets, target_position_w
@@ -239,10 +239,6 @@ class ThrowEnv(VecEnv):
         self._lead = lead / d if compensate else torch.zeros(self.num_envs, device=self.device)
         """(N,) a / Δ of the latency compensation: how far ahead each env's readings are extrapolated,
         in control periods (its sensor plus actuation latency); zero without compensation."""
-        first = torch.clamp(d - v.obs_latency_steps, min=1).to(self.device, torch.float32)
-        self._lead_after_reset = lead / first if compensate else self._lead
-        """(N,) a / Δ where x₋ is an episode's first reading: it was measured at the reset, so the
-        next one, measured its latency before the step's end, is less than a period later."""
         self._release_hold_steps = (
             torch.div(v.action_latency_steps + d - 1, d, rounding_mode="floor").to(self.device)
             if compensate
@@ -282,7 +278,6 @@ class ThrowEnv(VecEnv):
         st, sim = self.state, self.sim
         if self.cfg.compensate_latency:
             self._prev_reading = self._last_reading
-            self._prev_reading_first = self._reading_fresh.clone()
             self._reading_fresh[:] = False
 
         # 1. Actions, zeroed 250 ms after the ball left the hand; the release command.
@@ -574,15 +569,17 @@ class ThrowEnv(VecEnv):
         self._fresh = torch.zeros(n, dtype=torch.bool)
         """Envs whose observation history starts anew at the next observation (reset, new command)."""
         if self.cfg.compensate_latency:
-            m = int(self._measured_cols.numel())
+            self._extrapolated_cols = torch.cat(
+                [torch.arange(t.start, t.stop) for t in policy_layout.terms if t.name in EXTRAPOLATED_TERMS]
+            )
+            m = int(self._extrapolated_cols.numel())
             self._last_reading = torch.zeros(n, m, device=self.device)
             """(N, M) the measured terms of the latest observation, as sensed, before extrapolation."""
             self._prev_reading = torch.zeros(n, m, device=self.device)
             """(N, M) those of the observation the current step's action was chosen from (x₋)."""
             self._reading_fresh = torch.ones(n, dtype=torch.bool, device=self.device)
             """Envs with no earlier reading this episode: extrapolated from none (x₋ = x)."""
-            self._prev_reading_first = torch.zeros(n, dtype=torch.bool, device=self.device)
-            """Envs whose x₋ is their episode's first reading (measured at the reset)."""
+
         if self._obs_latency:
             depth = int(v.obs_latency_steps.max()) + 1
             self._measured_hist = torch.zeros(depth, n, int(self._measured_cols.numel()))
@@ -648,13 +645,11 @@ class ThrowEnv(VecEnv):
     def _compensate(self, policy: torch.Tensor) -> None:
         """Latency compensation of the measured terms, in place (``ThrowEnvCfg.compensate_latency``):
         x̂ = x + (a / Δ)(x − x₋), x the readings as sensed (late, misaligned, noisy), x₋ those one
-        control period earlier (x itself at an episode's first), a / Δ each env's ``_lead`` (with the
-        shorter Δ after the reset reading, as the runtime's stamps give it)."""
-        cols = self._measured_cols
+        control period earlier (x itself at an episode's first), a / Δ each env's ``_lead``."""
+        cols = self._extrapolated_cols
         x = policy[:, cols]
         prev = torch.where(self._reading_fresh[:, None], x, self._prev_reading)
-        lead = torch.where(self._prev_reading_first, self._lead_after_reset, self._lead)
-        policy[:, cols] = x + lead[:, None] * (x - prev)
+        policy[:, cols] = x + self._lead[:, None] * (x - prev)
         self._last_reading = x
 
     def _term_values(self) -> dict:
