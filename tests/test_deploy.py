@@ -1155,3 +1155,30 @@ def test_latency_compensation_extrapolates_the_readings_and_holds_the_release_al
         controller.tick(robot.read_state())
         robot.advance(contract.control_dt_s)
     assert controller.release_tick == 21 and robot.released
+
+
+def test_the_runtime_compensation_bounds_close_stamps_and_sends_a_held_release_after_a_stale_tick(quad_export):
+    """Compensating with 20 ms of actuation latency: a reading stamped 1 ms after the previous is
+    extrapolated over half a period (a / Δ = 20 / 10 ms), not 1 ms (20×); and the release held one
+    tick, when that tick's reading is stale, goes to the robot at the next tick, once."""
+    contract = dataclasses.replace(load_contract(quad_export[0]), compensates_latency=True)
+    actions = np.zeros((30, contract.num_actions))
+    actions[:, -1] = -1.0
+    actions[16, -1] = 2.0  # after the 0.3 s before which a release is ignored
+    controller = ThrowController(contract, _Scripted(actions), actuation_latency_s=0.02)
+    base = MujocoRobot.from_contract(contract).read_state()
+    q = np.asarray(base.joint_pos_rad)
+    cols = slice(contract.term("joint_pos_rel").start, contract.term("joint_pos_rel").stop)
+    controller.reset((0.5, 0.0, 4.0))
+    controller.tick(dataclasses.replace(base, stamp_s=0.0, age_s=0.0))
+    first = controller.last_obs[cols].copy()
+    controller.tick(dataclasses.replace(base, joint_pos_rad=q + 0.01, stamp_s=0.001, age_s=0.0))
+    np.testing.assert_allclose(controller.last_obs[cols] - first, 0.01 + 2.0 * 0.01, atol=1e-6)
+    sent = []
+    for k in range(2, 22):
+        stale = k == 17  # the tick the held release is due
+        stamp = 0.02 * (k - 1) if stale else 0.02 * k
+        out = controller.tick(dataclasses.replace(base, joint_pos_rad=q + 0.01, stamp_s=stamp, age_s=0.0))
+        sent.append(out.release)
+    assert controller.release_cmd_tick == 16 and controller.faults == []
+    assert [k for k, s in zip(range(2, 22), sent, strict=True) if s] == [18]

@@ -332,6 +332,8 @@ class ThrowController:
         self.last_action: np.ndarray | None = None
         self.prev_reading: tuple[np.ndarray, float] | None = None
         """(measured columns before extrapolation, stamp) of the last observation (compensation)."""
+        self.release_sent = False
+        """The release command has gone to the robot (``TickOutput.release``)."""
         if hasattr(self.policy, "reset"):
             self.policy.reset()
 
@@ -356,15 +358,17 @@ class ThrowController:
 
     def _compensate(self, obs: np.ndarray, state: RobotState) -> None:
         """Latency compensation, in place, as the env's: x̂ = x + (a / Δ)(x − x₋) on the measured
-        columns, x₋ the previous observation's reading, Δ the time between their stamps, a this
-        reading's age plus the actuation latency (x itself where there is no earlier reading)."""
+        columns, x₋ the previous observation's reading, Δ the time between their stamps (at least
+        half a control period, so that a driver's stamps close together cannot blow the readings
+        up), a this reading's age plus the actuation latency (x itself where there is no earlier
+        reading)."""
         m = self.measured_cols
         x = obs[m].copy()
         age_s = self.sensor_latency_s if state.age_s is None else float(state.age_s)
         stamp_s = float(state.stamp_s)
         if self.prev_reading is not None and stamp_s > self.prev_reading[1]:
             prev, prev_stamp_s = self.prev_reading
-            lead = (age_s + self.actuation_latency_s) / (stamp_s - prev_stamp_s)
+            lead = (age_s + self.actuation_latency_s) / max(stamp_s - prev_stamp_s, 0.5 * self.period_s)
             obs[m] = x + np.float32(lead) * (x - prev)
         self.prev_reading = (x, stamp_s)
 
@@ -418,8 +422,14 @@ class ThrowController:
         )
         if release:
             self.release_cmd_tick = k
-        # The gripper's command: at the policy's release, or held by the latency compensation.
-        send_release = self.release_cmd_tick >= 0 and k == self.release_cmd_tick + self.release_hold_ticks
+        # The gripper's command: at the policy's release, or held by the latency compensation (sent
+        # at the first tick that runs once the hold is over).
+        send_release = (
+            self.release_cmd_tick >= 0
+            and not self.release_sent
+            and k >= self.release_cmd_tick + self.release_hold_ticks
+        )
+        self.release_sent |= send_release
         wait = self.delay_ticks + self.release_hold_ticks
         if self.release_cmd_tick >= 0 and not self.released and k - self.release_cmd_tick >= wait:
             self.release_tick = k
