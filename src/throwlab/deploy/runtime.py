@@ -46,6 +46,7 @@ from throwlab import guidance
 from throwlab.deploy.contract import PolicyContract, load_contract
 from throwlab.deploy.robot import RobotInterface, RobotState, SteppedRobot, TickOutput
 from throwlab.deploy.safety import Fault, SafetyCfg, SafetyMonitor
+from throwlab.latency import extrapolated
 from throwlab.obs_terms import ACTION_HISTORY_STEPS, EXTRAPOLATED_TERMS, GUIDANCE_TERMS
 from throwlab.robots.specs import check_actuator_model
 
@@ -369,7 +370,7 @@ class ThrowController:
         if self.prev_reading is not None and stamp_s > self.prev_reading[1]:
             prev, prev_stamp_s = self.prev_reading
             lead = (age_s + self.actuation_latency_s) / max(stamp_s - prev_stamp_s, 0.5 * self.period_s)
-            obs[m] = x + np.float32(lead) * (x - prev)
+            obs[m] = extrapolated(x, prev, np.float32(lead))
         self.prev_reading = (x, stamp_s)
 
     def joint_targets(self, action: np.ndarray) -> tuple[np.ndarray, bool]:

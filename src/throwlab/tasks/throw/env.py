@@ -38,6 +38,7 @@ from tensordict import TensorDict
 
 from throwlab import ballistics
 from throwlab.curriculum import Difficulty
+from throwlab.latency import extrapolated
 from throwlab.obs_terms import EXTRAPOLATED_TERMS, SWITCHES, TERMS, critic_terms, policy_terms, term_sizes
 from throwlab.robots.specs import check_actuator_model, get_robot_spec
 from throwlab.sim import Simulator, make_simulator
@@ -649,7 +650,7 @@ class ThrowEnv(VecEnv):
         cols = self._extrapolated_cols
         x = policy[:, cols]
         prev = torch.where(self._reading_fresh[:, None], x, self._prev_reading)
-        policy[:, cols] = x + self._lead[:, None] * (x - prev)
+        policy[:, cols] = extrapolated(x, prev, self._lead[:, None])
         self._last_reading = x
 
     def _term_values(self) -> dict:
