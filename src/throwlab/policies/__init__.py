@@ -29,6 +29,7 @@ SHIPPED = (
     "humanoid-distance-4m",
     "humanoid-general-1to5m",
     "humanoid-general-1to5m-delay",
+    "humanoid-general-1to5m-robust",
 )
 DEFAULT_SHIPPED = "quadruped_arm-distance-4m"
 
