@@ -213,6 +213,16 @@ def test_simulated_robot_hand_opens_after_the_contracts_delay_or_the_one_given(q
         MujocoRobot.from_contract(load_contract(out), release_delay_s=-0.02)
 
 
+# One general-task env on 3-8 m targets, no randomisation: the runtime/env tick-by-tick tests.
+GENERAL_ONE_ENV = {
+    "num_envs": 1,
+    "seed": 6,
+    "task": "general",
+    "target_r_range_m": (3.0, 8.0),
+    "domain_randomization": DomainRandomizationCfg(enabled=False),
+}
+
+
 def _export_untrained(cfg: ThrowEnvCfg, out, *, torch_seed: int):
     """An untrained small actor for ``cfg``'s observations, exported to ``out``: (env, contract)."""
     env = ThrowEnv(cfg)
@@ -280,14 +290,7 @@ def test_runtime_builds_the_ballistic_guidance_like_the_env(tmp_path, switch, na
     frame): the runtime computes it from the reading's ball state in the command frame and its own
     target, entry for entry the env's, through a release (zero from the tick the ball has left); a
     reading without it holds the pose."""
-    cfg = ThrowEnvCfg(
-        num_envs=1,
-        seed=6,
-        task="general",
-        target_r_range_m=(3.0, 8.0),
-        domain_randomization=DomainRandomizationCfg(enabled=False),
-        **{switch: True},
-    )
+    cfg = ThrowEnvCfg(**GENERAL_ONE_ENV, **{switch: True})
     env, contract = _export_untrained(cfg, tmp_path, torch_seed=2)
     term = contract.term(name)
     assert term.stop - term.start == 3 and term.unit == "m/s"
@@ -1098,11 +1101,7 @@ def test_latency_compensation_extrapolates_the_readings_and_holds_the_release_al
 
     late = RobotVariationCfg(obs_latency_s=(0.01, 0.01), action_latency_s=(0.02, 0.02))
     cfg = ThrowEnvCfg(
-        num_envs=1,
-        seed=6,
-        task="general",
-        target_r_range_m=(3.0, 8.0),
-        domain_randomization=DomainRandomizationCfg(enabled=False),
+        **GENERAL_ONE_ENV,
         observe_displacement=True,
         observe_release_guidance=True,
         robot_variation=late,
