@@ -131,7 +131,7 @@ OBSERVATION_BUILDERS: dict[str, Callable[[ThrowController, RobotState], object]]
     "release_delay": lambda c, s: (c.release_delay_s,),
     # The robot's latencies: the reading's own age where the driver reports it, else the sensor
     # latency the controller was given; the actuation latency it was given (both measured).
-    "latency": lambda c, s: (c.sensor_latency_s if s.age_s is None else float(s.age_s), c.actuation_latency_s),
+    "latency": lambda c, s: (c.reading_age_s(s), c.actuation_latency_s),
     # The actions it sent before the last, newest first (its own memory).
     "action_history": lambda c, s: c.action_history,
 }
@@ -291,7 +291,7 @@ class ThrowController:
         self.zero_ticks = c.steps(c.zero_actions_after_s)
         self.samples = np.asarray(c.displacement_samples_m, dtype=np.float32)
         self.terms = [(t.name, slice(t.start, t.stop), t.scale) for t in c.observation_terms]
-        self.measured_cols = np.array(
+        self.extrapolated_cols = np.array(
             [k for t in c.observation_terms if t.name in EXTRAPOLATED_TERMS for k in range(t.start, t.stop)],
             dtype=np.int64,
         )
@@ -357,19 +357,25 @@ class ThrowController:
             self._compensate(obs, state)
         return obs
 
+    def reading_age_s(self, state: RobotState) -> float:
+        """How old ``state`` is (s): its own ``age_s`` where the driver reports it, else the sensor
+        latency the controller was given."""
+        return self.sensor_latency_s if state.age_s is None else float(state.age_s)
+
     def _compensate(self, obs: np.ndarray, state: RobotState) -> None:
-        """Latency compensation, in place, as the env's: x̂ = x + (a / Δ)(x − x₋) on the measured
+        """Latency compensation, in place, as the env's: x̂ = x + (a / Δ)(x − x₋) on the extrapolated
         columns, x₋ the previous observation's reading, Δ the time between their stamps (at least
         half a control period, so that a driver's stamps close together cannot blow the readings
         up), a this reading's age plus the actuation latency (x itself where there is no earlier
         reading)."""
-        m = self.measured_cols
+        m = self.extrapolated_cols
         x = obs[m].copy()
-        age_s = self.sensor_latency_s if state.age_s is None else float(state.age_s)
         stamp_s = float(state.stamp_s)
         if self.prev_reading is not None and stamp_s > self.prev_reading[1]:
             prev, prev_stamp_s = self.prev_reading
-            lead = (age_s + self.actuation_latency_s) / max(stamp_s - prev_stamp_s, 0.5 * self.period_s)
+            lead = (self.reading_age_s(state) + self.actuation_latency_s) / max(
+                stamp_s - prev_stamp_s, 0.5 * self.period_s
+            )
             obs[m] = extrapolated(x, prev, np.float32(lead))
         self.prev_reading = (x, stamp_s)
 

@@ -279,7 +279,6 @@ class ThrowEnv(VecEnv):
         st, sim = self.state, self.sim
         if self.cfg.compensate_latency:
             self._prev_reading = self._last_reading
-            self._reading_fresh[:] = False
 
         # 1. Actions, zeroed 250 ms after the ball left the hand; the release command.
         zeroed = st.released & (st.step - st.release_step >= self.zero_actions_after_steps)
@@ -538,8 +537,6 @@ class ThrowEnv(VecEnv):
             )
         self.sim.reset(env_ids, joint_pos_offset=offsets)
         self._fresh[env_ids] = True
-        if self.cfg.compensate_latency:
-            self._reading_fresh[env_ids.to(self.device)] = True
         if self._action_latency:
             self._target_hist[:, env_ids] = self.home_joint_pos.to(self._target_hist.dtype)
         st = self.state
@@ -578,8 +575,6 @@ class ThrowEnv(VecEnv):
             """(N, M) the measured terms of the latest observation, as sensed, before extrapolation."""
             self._prev_reading = torch.zeros(n, m, device=self.device)
             """(N, M) those of the observation the current step's action was chosen from (x₋)."""
-            self._reading_fresh = torch.ones(n, dtype=torch.bool, device=self.device)
-            """Envs with no earlier reading this episode: extrapolated from none (x₋ = x)."""
 
         if self._obs_latency:
             depth = int(v.obs_latency_steps.max()) + 1
@@ -643,13 +638,14 @@ class ThrowEnv(VecEnv):
         if v.encoder_offset_rad is not None and sc["joint_pos_rel"] is not None:
             policy[:, sc["joint_pos_rel"]] += v.encoder_offset_rad.float() * TERMS["joint_pos_rel"].scale
 
-    def _compensate(self, policy: torch.Tensor) -> None:
+    def _compensate(self, policy: torch.Tensor, fresh: torch.Tensor) -> None:
         """Latency compensation of the measured terms, in place (``ThrowEnvCfg.compensate_latency``):
         x̂ = x + (a / Δ)(x − x₋), x the readings as sensed (late, misaligned, noisy), x₋ those one
-        control period earlier (x itself at an episode's first), a / Δ each env's ``_lead``."""
+        control period earlier (x itself where the readings start anew, ``fresh``: a reset or a new
+        command), a / Δ each env's ``_lead``."""
         cols = self._extrapolated_cols
         x = policy[:, cols]
-        prev = torch.where(self._reading_fresh[:, None], x, self._prev_reading)
+        prev = torch.where(fresh.to(self.device)[:, None], x, self._prev_reading)
         policy[:, cols] = extrapolated(x, prev, self._lead[:, None])
         self._last_reading = x
 
@@ -699,6 +695,8 @@ class ThrowEnv(VecEnv):
         # the same float32 values as casting each term first, in fewer operations.
         critic = torch.cat([values[t.name]() for t in self.layouts["critic"].terms], dim=1).to(torch.float32)
         policy = critic[:, : self.layouts["policy"].dim].clone()
+        # Where the readings start anew (_sensed starts their history and clears the flags).
+        fresh = self._fresh.clone() if self.cfg.compensate_latency else None
         self._sensed(policy)
         if self._noise_terms:
             width = sum(cols.stop - cols.start for cols, _ in self._noise_terms)
@@ -708,7 +706,7 @@ class ThrowEnv(VecEnv):
                 policy[:, cols] += half_width * noise[:, start:stop]
                 start = stop
         if self.cfg.compensate_latency:
-            self._compensate(policy)
+            self._compensate(policy, fresh)
         blend = self.difficulty.privileged_noise_blend
         if blend > 0 and self._displacement_column is not None:
             d = self._displacement_column
