@@ -313,8 +313,10 @@ def test_runtime_builds_the_ballistic_guidance_like_the_env(tmp_path, switch, na
         if out_k.release:
             robot.command_release()
         robot.advance(contract.control_dt_s)
-        obs = env.step(torch.as_tensor(actions[k], dtype=torch.float32)[None])[0]
-    assert np.abs(seen[0]).max() > 1.0 and not np.any(seen[-1]) and controller.release_tick == 9
+        obs, _, done, _ = env.step(torch.as_tensor(actions[k], dtype=torch.float32)[None])
+        if done.any():  # the throw was scored (no stability wait): the env starts a new episode
+            break
+    assert len(seen) >= 15 and np.abs(seen[0]).max() > 1.0 and not np.any(seen[-1]) and controller.release_tick == 9
     controller.reset((0.5, 0.0, 4.0))
     out = controller.tick(dataclasses.replace(robot.read_state(), ball_vel_c_mps=None))
     assert out.holding and controller.faults[-1].kind == "missing_reading"

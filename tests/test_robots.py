@@ -118,3 +118,50 @@ def test_the_stdlib_joint_ranges_are_mujocos(robot):
     assert ours.keys() == mujocos.keys()
     for joint, (lo, hi) in mujocos.items():
         assert ours[joint] == pytest.approx((lo, hi), abs=1e-9), joint
+
+
+def _settle_on_slippery_floor(home_targets: str, friction_scale: float, seconds: float = 3.0):
+    """(base height drop (m), largest |tangential| / normal force of a foot contact) after holding
+    the home targets with no policy on a floor of ``friction_scale`` × the model's friction."""
+    model = load_model(get_robot_spec("quadruped_arm", None, home_targets))
+    model.geom_friction[:, 0] *= friction_scale
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    z0 = data.qpos[2]
+    for _ in range(int(round(seconds / model.opt.timestep))):
+        mujoco.mj_step(model, data)
+    ratios = []
+    for c in range(data.ncon):
+        force = np.zeros(6)
+        mujoco.mj_contactForce(model, data, c, force)
+        if force[0] > 1.0:
+            ratios.append(np.hypot(force[1], force[2]) / force[0])
+    return z0 - data.qpos[2], max(ratios)
+
+
+def test_standing_home_targets_hold_the_quadruped_on_a_slippery_floor_where_its_pose_targets_do_not():
+    """``standing`` (the quadruped's default): the body joints' targets are the home pose plus τ/kp,
+    τ the torque that balances gravity with vertical foot forces, so the pose stands with no
+    friction used, on a floor of 0.3 × the model's friction; the pose's own angles as targets need
+    about half the friction cone and the legs splay there (the base sinks by > 0.2 m)."""
+    assert get_robot_spec("quadruped_arm").home_targets == "standing"
+    drop, ratio = _settle_on_slippery_floor("standing", 0.3)
+    assert abs(drop) < 0.005 and ratio < 0.01
+    model = load_model(get_robot_spec("quadruped_arm"))
+    key = model.key("home")
+    spec = get_robot_spec("quadruped_arm")
+    for joint in spec.body_joints:  # the legs stand at the home pose itself (within contact compliance)
+        assert key.qpos[model.jnt_qposadr[model.joint(joint).id]] == pytest.approx(spec.home_joint_pos[joint], abs=5e-3)
+    # The knees carry the most: their targets bend them less than the pose, by τ/kp of tens of N*m.
+    assert key.ctrl[spec.actuated_joints.index("LF_KFE")] > spec.home_joint_pos["LF_KFE"] + 0.2
+    drop, ratio = _settle_on_slippery_floor("pose", 1.0)
+    assert abs(drop) < 0.005 and ratio > 0.4
+    drop, _ = _settle_on_slippery_floor("pose", 0.3)
+    assert drop > 0.2
+
+
+def test_standing_home_targets_need_point_feet_and_unknown_ones_are_refused():
+    with pytest.raises(ValueError, match="standing home targets need point \\(sphere\\) feet"):
+        load_model(get_robot_spec("humanoid", None, "standing"))
+    with pytest.raises(ValueError, match="unknown home targets 'crouch'"):
+        get_robot_spec("quadruped_arm", None, "crouch")

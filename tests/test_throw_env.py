@@ -533,7 +533,13 @@ def test_config_round_trips_through_json():
     cfg = ThrowEnvCfg(robot="humanoid", task="general", target_r_range_m=(1.0, 5.0))
     data = json.loads(json.dumps(cfg.to_dict()))
     back = ThrowEnvCfg.from_dict(data)
-    assert back == dataclasses.replace(cfg, rewards=cfg.resolved_rewards, actuator_model="paper")
+    assert back == dataclasses.replace(cfg, rewards=cfg.resolved_rewards, actuator_model="paper", home_targets="pose")
+    # The robot's home targets are recorded resolved (the quadruped's default: standing); a file
+    # written before they were recorded was trained on the pose's own angles as targets.
+    quad = ThrowEnvCfg().to_dict()
+    assert quad["home_targets"] == "standing" and ThrowEnvCfg.from_dict(quad).robot_spec.home_targets == "standing"
+    del quad["home_targets"]
+    assert ThrowEnvCfg.from_dict(quad).robot_spec.home_targets == "pose"
     with pytest.raises(ValueError, match="unknown ThrowEnvCfg keys: nmu_envs"):
         ThrowEnvCfg.from_dict({**data, "nmu_envs": 3})
 

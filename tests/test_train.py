@@ -518,6 +518,57 @@ def test_fine_tuning_starts_from_the_policy_and_holds_the_curriculum_at_its_end(
         plain.close()
 
 
+def test_fine_tuning_a_policy_made_for_other_home_targets_keeps_its_absolute_joint_targets(tmp_path):
+    """A ``pose`` policy fine-tuned on the ``standing`` quadruped (whose zero action and
+    ``joint_pos_rel`` reference differ by d = h_standing − h_pose) starts commanding, for the same
+    robot state, the same absolute targets h + s·a as before: both robots' keyframes give d, the
+    old policy sees q − h_pose and its own actions a, the new one q − h_standing and a − d/s."""
+    from tensordict import TensorDict
+
+    from throwlab.policies import load_policy
+    from throwlab.robots.loader import load_model
+    from throwlab.robots.specs import get_robot_spec
+
+    base = tiny(2)
+    tr.train(
+        dataclasses.replace(base, env=dataclasses.replace(base.env, home_targets="pose")), tmp_path / "s", quiet=True
+    )
+    source = load_policy(tmp_path / "s" / "policy.pt")
+    assert source.env_cfg.home_targets == "pose"
+    cfg = dataclasses.replace(base, init_policy=str(tmp_path / "s" / "policy.pt"), critic_warmup_iterations=1)
+    trainer = tr.Trainer(cfg, tmp_path / "tuned", quiet=True)
+    try:
+        env = trainer.env
+        assert env.cfg.robot_spec.home_targets == "standing"
+        homes = [
+            torch.as_tensor(load_model(get_robot_spec("quadruped_arm", None, h)).key("home").ctrl)
+            for h in ("pose", "standing")
+        ]
+        d = homes[1] - homes[0]
+        assert float(d.abs().max()) > 0.2
+        torch.testing.assert_close(env.home_joint_pos, homes[1])
+        obs = env.get_observations()["policy"].clone()
+        layout = env.layouts["policy"]
+        pos, prev = layout.term("joint_pos_rel"), layout.term("prev_action")
+        scale = env.action_scale_rad  # body and arm, the curriculum's final body scale of 1
+        shift = torch.zeros(env.num_actions, dtype=torch.float64)
+        shift[:-1] = d[env.action_joint_ids] / scale
+        obs[:, prev.start : prev.stop] = 0.3 * torch.randn(obs.shape[0], prev.stop - prev.start)  # some earlier actions
+        seen_before = obs.clone()
+        seen_before[:, pos.start : pos.stop] += d.float()
+        seen_before[:, prev.start : prev.stop] += shift.float()
+        batch = [obs.shape[0]]
+        before = source.actor(TensorDict({"policy": seen_before}, batch_size=batch)).to(torch.float64)
+        after = trainer.runner.alg.get_policy()(TensorDict({"policy": obs}, batch_size=batch)).to(torch.float64)
+        cols = env.action_joint_ids
+        torch.testing.assert_close(
+            homes[1][cols] + after[:, :-1] * scale, homes[0][cols] + before[:, :-1] * scale, atol=1e-5, rtol=0
+        )
+        torch.testing.assert_close(after[:, -1], before[:, -1], atol=1e-5, rtol=0)  # the release command
+    finally:
+        trainer.close()
+
+
 def test_the_variation_ramp_grows_the_robots_spread_after_the_warm_up_and_resumes_where_it_was(tmp_path):
     """variation_ramp_iterations N: the spread at iteration k is (k − warm-up) / N in [0, 1], in the
     env while iteration k runs, and again after a resume; it needs a robot variation."""

@@ -72,9 +72,11 @@ class CapacityCfg:
     swing to count: a throw that ends in a fall (a dive) is not a throw the task would accept."""
     seed: int = 0
     """Seed of the CEM sampler."""
+    home_targets: str | None = None
+    """How the home pose is held (``pose`` | ``standing``; None: the robot's default)."""
 
     def __post_init__(self) -> None:
-        get_robot_spec(self.robot, self.actuator_model)  # a one-line error naming the robots or models
+        get_robot_spec(self.robot, self.actuator_model, self.home_targets)  # a one-line error naming the robots or models
         if self.joints not in ("arm", "full"):
             raise ValueError(f"joints must be 'arm' or 'full', got {self.joints!r}")
         if self.samples < 8 or self.iterations < 1:
@@ -132,7 +134,7 @@ class _Swinger:
 
     def __init__(self, cfg: CapacityCfg, spec: RobotSpec | None = None):
         self.cfg = cfg
-        self.spec = spec or get_robot_spec(cfg.robot, cfg.actuator_model)
+        self.spec = spec or get_robot_spec(cfg.robot, cfg.actuator_model, cfg.home_targets)
         self.idx = probed_joints(self.spec, cfg.joints)
         self.sim = make_simulator("mujoco_cpu", self.spec, cfg.samples)
         limits = self.sim.joint_pos_limits[self.idx].to(torch.float64)

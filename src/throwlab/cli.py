@@ -530,6 +530,9 @@ class Capacity:
     --perturb describes (e.g. friction_scale=0.5; docs/robustness.md)."""
     perturb: tuple[str, ...] = ()
     """With --stance: NAME=VALUE items as ``throwlab eval --perturb`` takes them."""
+    home_targets: Literal["pose", "standing"] | None = None
+    """How the home pose is held: pose (its joint angles are the PD targets) or standing (targets
+    that hold it with vertical foot forces); default: the robot's (quadruped standing, humanoid pose)."""
 
     def run(self) -> None:
         import json
@@ -540,7 +543,10 @@ class Capacity:
         if self.stance:
             from throwlab.robustness import stance_test
 
-            print(stance_test(self.robot, self.perturb, actuator_model=self.actuator_model, seed=self.seed).report())
+            result = stance_test(
+                self.robot, self.perturb, actuator_model=self.actuator_model, home_targets=self.home_targets, seed=self.seed
+            )
+            print(result.report())
             return
         from throwlab.capacity import CapacityCfg, probe
 
@@ -555,6 +561,7 @@ class Capacity:
             settle_s=self.settle_s,
             body_amplitude_rad=self.body_amplitude_rad,
             seed=self.seed,
+            home_targets=self.home_targets,
         )
         result = probe(cfg, out=sys.stdout)
         print(result.summary())

@@ -120,6 +120,7 @@ def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dic
         kp_nm_per_rad=tuple(spec.drives[j].kp_nm_per_rad for j in joints),
         kd_nms_per_rad=tuple(spec.drives[j].kd_nms_per_rad for j in joints),
         actuator_model=spec.actuator_model,
+        home_targets=spec.home_targets,
         dc_motors={
             j: {
                 "stall_torque_nm": spec.drives[j].motor.stall_torque_nm,

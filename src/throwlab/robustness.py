@@ -241,6 +241,7 @@ class StanceResult:
 
     robot: str
     perturb: tuple[str, ...]
+    home_targets: str
     duration_s: float
     start_base_height_m: float
     end_base_height_m: float
@@ -251,7 +252,7 @@ class StanceResult:
     def report(self) -> str:
         what = " ".join(self.perturb) or "nominal"
         return (
-            f"{self.robot} holding its home pose ({what}): base {self.start_base_height_m:.3f} m -> "
+            f"{self.robot} holding its home pose with its {self.home_targets} targets ({what}): base {self.start_base_height_m:.3f} m -> "
             f"{self.end_base_height_m:.3f} m after {self.duration_s:g} s, fell in {100 * self.fell_share:.0f} % of envs"
         )
 
@@ -261,13 +262,15 @@ def stance_test(
     perturb: tuple[str, ...] | list[str] = (),
     *,
     actuator_model: str | None = None,
+    home_targets: str | None = None,
     num_envs: int = 16,
     duration_s: float = 3.0,
     seed: int = 0,
 ) -> StanceResult:
     """The robot holding its home targets (zero actions, the ball kept) for ``duration_s`` on the
     robot ``perturb`` describes, the paper's randomisation off: a perturbation the model cannot
-    stand under with no policy is one no policy should be expected to survive easily."""
+    stand under with no policy is one no policy should be expected to survive easily. ``home_targets``:
+    how the pose is held (``pose`` | ``standing``; None: the robot's default)."""
     from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
     from throwlab.tasks.throw.cfg import DomainRandomizationCfg
 
@@ -277,6 +280,7 @@ def stance_test(
     cfg = ThrowEnvCfg(
         robot=robot,
         actuator_model=actuator_model,
+        home_targets=home_targets,
         num_envs=num_envs,
         seed=seed,
         episode_length_s=duration_s + 1.0,
@@ -293,6 +297,7 @@ def stance_test(
     return StanceResult(
         robot=robot,
         perturb=tuple(perturb),
+        home_targets=env.robot.home_targets,
         duration_s=duration_s,
         start_base_height_m=start,
         end_base_height_m=float(env.sim.state.base_pos_w[:, 2].mean()),

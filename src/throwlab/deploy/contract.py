@@ -19,6 +19,7 @@ from throwlab.config_check import short_repr
 from throwlab.curriculum import Difficulty
 from throwlab.obs_layout import ObsTerm
 from throwlab.obs_terms import DEPLOYABLE_TERMS, TERMS, term_sizes
+from throwlab.robots.specs import HOME_TARGETS
 
 FORMAT = "throwlab-deploy-1"
 METADATA_FILE = "metadata.json"
@@ -117,6 +118,11 @@ class PolicyContract:
     """The policy was trained with latency compensation (``ThrowEnvCfg.compensate_latency``): the
     runtime extrapolates its measured terms by the reading's age plus the actuation latency and
     holds the release command by the actuation latency (false in older exports)."""
+    home_targets: str = "pose"
+    """How ``home_joint_pos_rad`` hold the home pose (``throwlab.robots.specs.HOME_TARGETS``):
+    ``pose``, they are its joint angles; ``standing``, they hold it with vertical foot forces (the
+    pose plus gravity compensation on the body joints). A simulated robot is built with the same
+    (``pose`` in exports that predate it)."""
 
     def __post_init__(self) -> None:
         if self.format != FORMAT:
@@ -126,6 +132,10 @@ class PolicyContract:
         self._check_meaning()
         if not (isinstance(self.actuator_model, str) and self.actuator_model):
             raise ValueError(f"metadata actuator_model must be a non-empty string, got {self.actuator_model!r}")
+        if self.home_targets not in HOME_TARGETS:
+            raise ValueError(
+                f"metadata home_targets must be one of {', '.join(HOME_TARGETS)}, got {short_repr(self.home_targets)}"
+            )
         n = len(self.joint_names)
         for name in ("home_joint_pos_rad", "joint_pos_limits_rad", "kp_nm_per_rad", "kd_nms_per_rad"):
             if len(getattr(self, name)) != n:

@@ -304,7 +304,8 @@ def transfer_actor(source: Policy, actor: torch.nn.Module, env) -> None:
     """Start ``actor`` (a fresh rsl_rl MLP actor of ``env``'s policy group) from ``source``'s weights,
     in place: each observation term ``source`` observes is matched by name, a term it lacks gets
     zero weights (the actor computes what ``source`` computes) and its normaliser the statistics of
-    ``env``'s current observations; the action distribution's std is kept. A one-line error for a
+    ``env``'s current observations; the action distribution's std is kept; a policy made for other
+    home targets is re-zeroed to ``env``'s (:func:`_rehome`). A one-line error for a
     policy of another robot, action set, network shape, or one that observes a term ``env`` lacks."""
     cfg = source.env_cfg
     if cfg.robot != env.cfg.robot or cfg.body_mode != env.cfg.body_mode:
@@ -349,8 +350,35 @@ def transfer_actor(source: Policy, actor: torch.nn.Module, env) -> None:
             norm["_var"][:, new] = obs[:, new].var(0, unbiased=False)
             norm["_std"][:, new] = norm["_var"][:, new].sqrt()
     weights["mlp.0.weight"] = w_new
+    _rehome(weights, norm, new_layout, source, env)
     weights.update({f"obs_normalizer.{k}": v for k, v in norm.items()})
     actor.load_state_dict(weights)
+
+
+def _rehome(weights: dict, norm: dict, layout, source: Policy, env) -> None:
+    """A policy made for other home targets (``pose`` vs ``standing``) starts commanding the same
+    absolute joint targets and reading the same normalised inputs, in place: with d = h_env − h_policy
+    (rad) per joint, the zero action moves by d, so each action column's output bias moves by
+    −d / s (s its scale in rad) and the action terms' normaliser means likewise; ``joint_pos_rel`` = q − h
+    moves by −d, its normaliser mean likewise."""
+    from throwlab.robots.loader import load_model
+
+    old_home = torch.as_tensor(load_model(source.env_cfg.robot_spec).key("home").ctrl, dtype=torch.float64)
+    d = env.home_joint_pos.to(torch.float64) - old_home
+    if not bool(d.abs().gt(0).any()):
+        return
+    scale = torch.where(
+        env.is_body_action, env.action_scale_rad * env.difficulty.body_action_scale, env.action_scale_rad
+    )
+    shift = torch.zeros(env.num_actions, dtype=torch.float64)
+    shift[:-1] = d[env.action_joint_ids] / scale
+    out_bias = [k for k in weights if k.startswith("mlp.") and k.endswith(".bias")][-1]
+    weights[out_bias] = weights[out_bias] - shift.to(weights[out_bias].dtype)
+    by_term = {"joint_pos_rel": -d, "prev_action": -shift, "action_history": -shift}
+    for t in layout.terms:
+        if t.name in by_term:
+            delta = by_term[t.name].repeat((t.stop - t.start) // len(by_term[t.name])) * t.scale
+            norm["_mean"][:, t.start : t.stop] += delta.to(norm["_mean"].dtype)
 
 
 def shipped_metrics(name: str) -> dict[str, Any]:

@@ -10,9 +10,11 @@ The loader adds, from the spec:
   (no speed cap, Isaac Lab's implicit actuator) is a position servo ``kp (q* - q) - kd qdot`` with
   force range ±tau_c. :func:`throwlab.sim.actuators.dc_motor_torque` is the reference of both; the
   tests compare. Either is evaluated inside every physics step, at the physics rate.
-* a ``home`` keyframe: the home joint targets, the base lifted so the feet touch the floor,
-  then settled for ``settle_s`` seconds under PD at zero action, so that a reset starts at rest
-  rather than dropping onto the floor. The ball is placed at the hand site and its hold constraint is on.
+* a ``home`` keyframe: the home pose, the base lifted so the feet touch the floor, then settled
+  for ``settle_s`` seconds under PD at zero action, so that a reset starts at rest rather than
+  dropping onto the floor. The ball is placed at the hand site and its hold constraint is on. Its
+  ``ctrl`` are the home targets (the spec's ``home_targets``): the pose's joint angles, or
+  :func:`standing_targets`, which hold the settled pose with vertical foot forces.
 
 It checks every name the spec uses against the compiled model.
 """
@@ -104,7 +106,8 @@ def _place_ball(model: mujoco.MjModel, data: mujoco.MjData, robot: RobotSpec) ->
     data.qvel[vadr : vadr + 6] = 0.0
 
 
-def _home_state(model: mujoco.MjModel, robot: RobotSpec, settle_s: float) -> np.ndarray:
+def _home_state(model: mujoco.MjModel, robot: RobotSpec, settle_s: float, targets: np.ndarray) -> np.ndarray:
+    """The home pose settled on the floor for ``settle_s`` under PD to ``targets`` (nu,), facing +x at the origin."""
     data = mujoco.MjData(model)
     mujoco.mj_resetData(model, data)
     root = _joint_qpos_addr(model, "root")
@@ -118,7 +121,7 @@ def _home_state(model: mujoco.MjModel, robot: RobotSpec, settle_s: float) -> np.
     lowest = min(_geom_bottom_z(model, data, model.geom(g).id) for g in robot.foot_geoms)
     data.qpos[root + 2] -= lowest
     _place_ball(model, data, robot)
-    data.ctrl[:] = [robot.home_joint_pos[j] for j in robot.actuated_joints]
+    data.ctrl[:] = targets
     data.eq_active[model.equality(robot.ball_hold).id] = 1
     for _ in range(int(round(settle_s / model.opt.timestep))):
         mujoco.mj_step(model, data)
@@ -145,28 +148,69 @@ def _geom_bottom_z(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> flo
     raise ValueError(f"foot geom {model.geom(geom).name!r} must be a sphere or a box")
 
 
+def standing_targets(model: mujoco.MjModel, robot: RobotSpec, qpos: np.ndarray) -> np.ndarray:
+    """PD targets (nu,) that hold the robot at rest at ``qpos`` with every foot's force vertical.
+
+    At rest the joint torques balance gravity: τ = g(q) − Σ_f J_fᵀ (0, 0, F_f), with F_f ≥ 0 the
+    vertical force at foot f's lowest point and J_f that point's Jacobian. The floating base's six
+    rows carry no torque, which fixes the F_f (least squares, exact for three or more point feet
+    not on a line). A PD drive holds τ at zero speed with the target q* = q + τ / kp: so the body
+    joints' targets are q + τ / kp, and the arm and hand keep their pose's (the pose was settled
+    under those). No tangential foot force is then needed to stand, on any floor. Point (sphere)
+    feet only: a flat foot's moment leaves the forces undetermined.
+    """
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    data.eq_active[model.equality(robot.ball_hold).id] = 1
+    mujoco.mj_forward(model, data)
+    bias = data.qfrc_bias.copy()  # gravity (qvel = 0)
+    jacobians = []
+    for name in robot.foot_geoms:
+        geom = model.geom(name).id
+        if model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_SPHERE:
+            raise ValueError(f"{robot.name}: standing home targets need point (sphere) feet; {name!r} is not one")
+        point = data.geom_xpos[geom] - [0.0, 0.0, model.geom_size[geom][0]]
+        jac = np.zeros((3, model.nv))
+        mujoco.mj_jac(model, data, jac, None, point, model.geom_bodyid[geom])
+        jacobians.append(jac[2])
+    base = slice(0, 6)  # the free joint's dofs come first
+    a = np.stack([jac[base] for jac in jacobians], axis=1)
+    forces, *_ = np.linalg.lstsq(a, bias[base], rcond=None)
+    if np.abs(a @ forces - bias[base]).max() > 1e-6 * np.abs(bias[base]).max() or (forces <= 0).any():
+        raise ValueError(f"{robot.name}: no vertical foot forces hold the home pose (feet {forces.round(1)} N)")
+    tau = bias - sum(f * jac for f, jac in zip(forces, jacobians, strict=True))
+    targets = np.array([robot.home_joint_pos[j] for j in robot.actuated_joints])
+    for i, joint in enumerate(robot.body_joints):
+        q = qpos[_joint_qpos_addr(model, joint)]
+        targets[i] = q + tau[model.jnt_dofadr[model.joint(joint).id]] / robot.drives[joint].kp_nm_per_rad
+    return targets
+
+
 def _build_xml(robot: RobotSpec, settle_s: float) -> str:
     spec = mujoco.MjSpec.from_file(robot.mjcf_path)
     _add_actuators(spec, robot)
     model = spec.compile()
     check_names(model, robot)
-    qpos = _home_state(model, robot, settle_s)
+    targets = np.array([robot.home_joint_pos[j] for j in robot.actuated_joints])
+    if robot.home_targets == "standing":
+        targets = standing_targets(model, robot, _home_state(model, robot, 0.0, targets))
+    qpos = _home_state(model, robot, settle_s, targets)
     key = spec.add_key()
     key.name = "home"
     key.qpos = qpos
-    key.ctrl = [robot.home_joint_pos[j] for j in robot.actuated_joints]
+    key.ctrl = targets
     return spec.to_xml()
 
 
 @functools.lru_cache(maxsize=8)
-def _registered_xml(robot_name: str, actuator_model: str, settle_s: float) -> str:
-    return _build_xml(get_robot_spec(robot_name, actuator_model), settle_s)
+def _registered_xml(robot_name: str, actuator_model: str, home_targets: str, settle_s: float) -> str:
+    return _build_xml(get_robot_spec(robot_name, actuator_model, home_targets), settle_s)
 
 
 def _is_registered(robot: RobotSpec) -> bool:
     if robot.name not in ROBOTS or robot.actuator_model not in ACTUATOR_MODELS[robot.name]:
         return False
-    return robot == get_robot_spec(robot.name, robot.actuator_model)
+    return robot == get_robot_spec(robot.name, robot.actuator_model, robot.home_targets)
 
 
 def load_model(robot: RobotSpec | str, *, settle_s: float = 5.0) -> mujoco.MjModel:
@@ -177,7 +221,7 @@ def load_model(robot: RobotSpec | str, *, settle_s: float = 5.0) -> mujoco.MjMod
     """
     robot = get_robot_spec(robot) if isinstance(robot, str) else robot
     if _is_registered(robot):
-        xml = _registered_xml(robot.name, robot.actuator_model, float(settle_s))
+        xml = _registered_xml(robot.name, robot.actuator_model, robot.home_targets, float(settle_s))
     else:
         xml = _build_xml(robot, float(settle_s))
     model = mujoco.MjModel.from_xml_string(xml)  # names were checked by _build_xml

@@ -80,6 +80,15 @@ class ActuatorModel:
     """PD gains and motor of every actuated joint."""
 
 
+HOME_TARGETS = ("pose", "standing")
+"""How a robot's home pose is held: ``pose`` (its joint angles as PD targets: zero torque at the
+pose, so the legs' load is carried by the floor's friction) or ``standing`` (targets that hold the
+pose with vertical foot forces, :func:`throwlab.robots.loader.standing_targets`)."""
+
+UNRECORDED_HOME_TARGETS = "pose"
+"""The home targets of a run, policy file or export written before they were recorded."""
+
+
 @dataclass(frozen=True, kw_only=True)
 class RobotSpec:
     """Everything task code needs to know about one robot besides its MJCF."""
@@ -95,7 +104,11 @@ class RobotSpec:
     hand_joints: tuple[str, ...]
     """Actuated joints of the throwing hand, in action order."""
     home_joint_pos: dict[str, float]
-    """PD targets of the home pose (rad), for every actuated joint."""
+    """The home pose (rad), for every actuated joint: the PD targets with ``home_targets="pose"``."""
+    home_targets: str = "pose"
+    """How the home pose is held (:data:`HOME_TARGETS`): ``pose``, its joint angles are the PD
+    targets; ``standing``, the targets hold the settled home pose with every foot's force vertical
+    (the loader adds τ/kp to the body joints' angles), so standing needs no friction."""
     drives: dict[str, JointDrive]
     """PD gains and DC motor of every actuated joint (those of ``actuator_model``)."""
     actuator_model: str
@@ -122,6 +135,10 @@ class RobotSpec:
     """Why the numbers are what they are."""
 
     def __post_init__(self) -> None:
+        if self.home_targets not in HOME_TARGETS:
+            raise ValueError(
+                f"unknown home targets {self.home_targets!r} for {self.name}; choose one of: {', '.join(HOME_TARGETS)}"
+            )
         joints = self.actuated_joints
         if len(set(joints)) != len(joints):
             raise ValueError(f"{self.name}: an actuated joint is listed twice")
@@ -259,6 +276,11 @@ QUADRUPED_ARM = RobotSpec(
     arm_joints=_QUAD_ARM,
     hand_joints=("finger_1",),
     home_joint_pos=_QUAD_HOME,
+    # Held with its PD targets at the pose, the soft 80 N*m/rad legs carry the trunk's weight only
+    # through the floor's friction (the feet stand 0.2 m outboard of the HAA axes): the model did
+    # the splits on a floor 20 % less grippy than the simulator's. A real robot's stand holds its
+    # legs' load; "standing" targets do (docs/robustness.md, "Can the model stand at all?").
+    home_targets="standing",
     drives=_QUAD_MODELS[0].drives,
     actuator_model=_QUAD_MODELS[0].name,
     base_body="base",
@@ -367,27 +389,30 @@ humanoid's drives never changed (``paper``); the quadruped's arm then had 10 / 1
 speeds, a throwlab choice that modelled no real or simulated arm and was retired (None)."""
 
 
-def get_robot_spec(name: str, actuator_model: str | None = None) -> RobotSpec:
-    """The spec registered under ``name`` with the named actuator model (None: the default).
+def get_robot_spec(name: str, actuator_model: str | None = None, home_targets: str | None = None) -> RobotSpec:
+    """The spec registered under ``name`` with the named actuator model and home targets (None:
+    the robot's defaults).
 
-    A clear one-line error for an unknown robot or a model the robot does not have.
+    A clear one-line error for an unknown robot, a model the robot does not have, or unknown home targets.
     """
     try:
         spec = ROBOTS[name]
     except KeyError:
         raise ValueError(f"unknown robot {name!r}; choose one of: {', '.join(ROBOTS)}") from None
-    if actuator_model is None or actuator_model == spec.actuator_model:
+    model = spec.actuator_model if actuator_model is None else actuator_model
+    targets = spec.home_targets if home_targets is None else home_targets
+    if (model, targets) == (spec.actuator_model, spec.home_targets):
         return spec
-    return _with_model(name, actuator_model)
+    return _variant(name, model, targets)
 
 
 @functools.cache
-def _with_model(name: str, actuator_model: str) -> RobotSpec:
+def _variant(name: str, actuator_model: str, home_targets: str) -> RobotSpec:
     models = ACTUATOR_MODELS[name]
     if actuator_model not in models:
         raise ValueError(f"unknown actuator model {actuator_model!r} for {name}; choose one of: {', '.join(models)}")
     model = models[actuator_model]
-    return dataclasses.replace(ROBOTS[name], drives=model.drives, actuator_model=model.name)
+    return dataclasses.replace(ROBOTS[name], drives=model.drives, actuator_model=model.name, home_targets=home_targets)
 
 
 def check_actuator_model(trained: str, simulated: str, *, what: str, allow_mismatch: bool = False) -> None:

@@ -39,12 +39,13 @@ class MujocoRobot:
         robot: str,
         *,
         actuator_model: str | None = None,
+        home_targets: str | None = None,
         release_delay_s: float = 0.1,
         backend: str = "mujoco_cpu",
         variation: RobotVariationCfg | None = None,
         seed: int = 0,
     ) -> None:
-        self.spec = get_robot_spec(robot, actuator_model)
+        self.spec = get_robot_spec(robot, actuator_model, home_targets)
         self.actuator_model = self.spec.actuator_model
         """The actuator model simulated (run_loop refuses a policy trained for another)."""
         self.sim = make_simulator(backend, self.spec, 1, num_threads=1)
@@ -89,7 +90,14 @@ class MujocoRobot:
         delay = contract.release_delay_s if release_delay_s is None else release_delay_s
         if not delay >= 0:
             raise ValueError(f"the hand's release delay must be >= 0 s, got {delay}")
-        robot = cls(contract.robot, actuator_model=simulated, release_delay_s=delay, variation=variation, seed=seed)
+        robot = cls(
+            contract.robot,
+            actuator_model=simulated,
+            home_targets=contract.home_targets,
+            release_delay_s=delay,
+            variation=variation,
+            seed=seed,
+        )
         if tuple(robot.joint_names) != tuple(contract.joint_names):
             raise ValueError("the policy's joint order does not match this robot's")
         return robot

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from throwlab.config_check import check_r_range, check_unit_interval, check_wait, coerce_fields, name_list, section
-from throwlab.robots.specs import ROBOTS, UNRECORDED_ACTUATOR_MODEL, get_robot_spec
+from throwlab.robots.specs import ROBOTS, UNRECORDED_ACTUATOR_MODEL, UNRECORDED_HOME_TARGETS, RobotSpec, get_robot_spec
 from throwlab.sim import BACKENDS
 
 Task = Literal["distance", "general"]
@@ -191,6 +191,11 @@ class ThrowEnvCfg:
     actuator_model: str | None = None
     """The robot's actuator model (:data:`throwlab.robots.specs.ACTUATOR_MODELS`: ``paper``, or the
     quadruped's ``gen3-rated``); None: the robot's default, ``paper``. Recorded resolved."""
+    home_targets: str | None = None
+    """How the home pose is held (:data:`throwlab.robots.specs.HOME_TARGETS`): ``pose`` (its joint
+    angles are the PD targets) or ``standing`` (targets that hold it with vertical foot forces); the
+    zero action and the deploy runtime's hold are these targets. None: the robot's default (the
+    quadruped's ``standing``, the humanoid's ``pose``). Recorded resolved; files that predate it read ``pose``."""
     task: Task = "distance"
     """``distance``: targets on the ground straight ahead (θ̃ = φ = 0); ``general``: anywhere in the
     hemisphere, θ̃ ∈ ``theta_tilde_range``, φ ∈ ``phi_range_rad``."""
@@ -337,7 +342,8 @@ class ThrowEnvCfg:
     def __post_init__(self) -> None:
         if self.robot not in ROBOTS:
             raise ValueError(f"unknown robot {self.robot!r}; choose one of: {', '.join(ROBOTS)}")
-        get_robot_spec(self.robot, self.actuator_model)  # a one-line error for a model the robot lacks
+        # A one-line error for a model the robot lacks or home targets its feet cannot have.
+        get_robot_spec(self.robot, self.actuator_model, self.home_targets)
         if self.task not in ("distance", "general"):
             raise ValueError(f"unknown task {self.task!r}; choose 'distance' or 'general'")
         if self.body_mode not in ("full", "arm"):
@@ -418,11 +424,19 @@ class ThrowEnvCfg:
 
     @property
     def resolved_actuator_model(self) -> str:
-        return get_robot_spec(self.robot, self.actuator_model).actuator_model
+        return self.robot_spec.actuator_model
+
+    @property
+    def robot_spec(self) -> RobotSpec:
+        """The robot this config simulates: its actuator model and home targets resolved."""
+        return get_robot_spec(self.robot, self.actuator_model, self.home_targets)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict with the defaults that depend on the robot filled in."""
-        resolved = dataclasses.replace(self, rewards=self.resolved_rewards, actuator_model=self.resolved_actuator_model)
+        spec = self.robot_spec
+        resolved = dataclasses.replace(
+            self, rewards=self.resolved_rewards, actuator_model=spec.actuator_model, home_targets=spec.home_targets
+        )
         return dataclasses.asdict(resolved)
 
     @classmethod
@@ -437,6 +451,7 @@ class ThrowEnvCfg:
             raise ValueError(f"unknown ThrowEnvCfg keys: {name_list(unknown)}")
         if "actuator_model" not in data:
             data["actuator_model"] = unrecorded_actuator_model(str(data.get("robot", "quadruped_arm")))
+        data.setdefault("home_targets", UNRECORDED_HOME_TARGETS)
         data = coerce_fields(cls, data, "env.")
         for key, sub in (
             ("rewards", RewardWeights),

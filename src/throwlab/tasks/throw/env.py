@@ -40,7 +40,7 @@ from throwlab import ballistics
 from throwlab.curriculum import Difficulty
 from throwlab.latency import extrapolated
 from throwlab.obs_terms import EXTRAPOLATED_TERMS, SWITCHES, TERMS, critic_terms, policy_terms, term_sizes
-from throwlab.robots.specs import check_actuator_model, get_robot_spec
+from throwlab.robots.specs import check_actuator_model
 from throwlab.sim import Simulator, make_simulator
 from throwlab.targets import heading_rad, sample_distance_targets, sample_general_targets, target_position_w
 from throwlab.tasks.throw import observations, randomization, variation
@@ -81,7 +81,7 @@ class ThrowEnv(VecEnv):
 
     def __init__(self, cfg: ThrowEnvCfg, sim: Simulator | None = None) -> None:
         self.cfg = cfg
-        self.robot = get_robot_spec(cfg.robot, cfg.actuator_model)
+        self.robot = cfg.robot_spec
         self.sim = (
             sim
             if sim is not None
