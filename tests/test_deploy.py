@@ -1091,6 +1091,18 @@ def test_a_loop_left_early_leaves_the_robot_holding_home(quad_export, stop):
     assert controller.faults[-1].kind == ("interrupted" if isinstance(stop, KeyboardInterrupt) else "runtime_error")
 
 
+def test_the_release_hold_is_the_actuation_latency_in_whole_control_steps_rounded_up():
+    """throwlab.latency.release_hold_steps, the one rule env (torch, per env) and runtime (a float)
+    share: ⌈l / 20 ms⌉, a whole number of periods up to float rounding staying that number."""
+    from throwlab.latency import release_hold_steps
+
+    latency_s = [0.0, 0.005, 0.02, 0.025, 0.04, 0.06, 0.0601]
+    expected = [0, 1, 1, 2, 2, 3, 4]  # 0.06 / 0.02 is 2.9999999999999996 in floats
+    assert [int(release_hold_steps(x, 0.02)) for x in latency_s] == expected
+    assert release_hold_steps(torch.tensor(latency_s, dtype=torch.float64), 0.02).long().tolist() == expected
+    assert release_hold_steps(np.array(latency_s), 0.02).astype(int).tolist() == expected
+
+
 def test_latency_compensation_extrapolates_the_readings_and_holds_the_release_alike_in_env_and_runtime(tmp_path):
     """A policy trained with latency compensation, on a robot with 10 ms of sensor and 20 ms of
     actuation latency: the env's measured terms are x + 1.5 (x − x₋) of the uncompensated env's

@@ -46,7 +46,7 @@ from throwlab import guidance
 from throwlab.deploy.contract import PolicyContract, load_contract
 from throwlab.deploy.robot import RobotInterface, RobotState, SteppedRobot, TickOutput
 from throwlab.deploy.safety import Fault, SafetyCfg, SafetyMonitor
-from throwlab.latency import extrapolated
+from throwlab.latency import extrapolated, release_hold_steps
 from throwlab.obs_terms import ACTION_HISTORY_STEPS, EXTRAPOLATED_TERMS, GUIDANCE_TERMS
 from throwlab.robots.specs import check_actuator_model
 
@@ -296,9 +296,11 @@ class ThrowController:
             dtype=np.int64,
         )
         """The observation's columns the latency compensation extrapolates."""
-        self.release_hold_ticks = c.steps(self.actuation_latency_s) if c.compensates_latency else 0
-        """Ticks the ball's leaving waits beyond the gripper's delay (latency compensation: until the
-        arm's targets of the command's tick have reached the drives), else 0."""
+        self.release_hold_ticks = (
+            int(release_hold_steps(self.actuation_latency_s, c.control_dt_s)) if c.compensates_latency else 0
+        )
+        """Ticks the ball's leaving waits beyond the gripper's delay (latency compensation,
+        :func:`throwlab.latency.release_hold_steps`), else 0."""
         self.readings = [r for t in c.observation_terms for r in TERM_READINGS.get(t.name, ())]
         self.clipped_ticks = 0
         self.reset((0.0, 0.0, 1.0))

@@ -38,7 +38,7 @@ from tensordict import TensorDict
 
 from throwlab import ballistics
 from throwlab.curriculum import Difficulty
-from throwlab.latency import extrapolated
+from throwlab.latency import extrapolated, release_hold_steps
 from throwlab.obs_terms import EXTRAPOLATED_TERMS, SWITCHES, TERMS, critic_terms, policy_terms, term_sizes
 from throwlab.robots.specs import check_actuator_model
 from throwlab.sim import Simulator, make_simulator
@@ -240,15 +240,14 @@ class ThrowEnv(VecEnv):
         self._lead = lead / d if compensate else torch.zeros(self.num_envs, device=self.device)
         """(N,) a / Δ of the latency compensation: how far ahead each env's readings are extrapolated,
         in control periods (its sensor plus actuation latency); zero without compensation."""
+        actuation_latency_s = v.action_latency_steps.to(torch.float64) * self.sim.physics_dt_s
         self._release_hold_steps = (
-            torch.div(v.action_latency_steps + d - 1, d, rounding_mode="floor").to(self.device)
+            release_hold_steps(actuation_latency_s, self.control_dt_s).to(self.device, torch.long)
             if compensate
             else torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
         )
-        """(N,) control steps the ball's leaving is held beyond the hand's delay: ⌈actuation latency /
-        period⌉ with compensation (the hand's targets open at the command and reach the drives that
-        late, as every target does; the ball's leaving is the gripper's end-to-end delay, not
-        delayed by the actuation latency, so it is held to match), else 0."""
+        """(N,) control steps the ball's leaving is held beyond the hand's delay
+        (:func:`throwlab.latency.release_hold_steps` with compensation, else 0)."""
 
     # --- rsl_rl VecEnv ----------------------------------------------------------------------
 
