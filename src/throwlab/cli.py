@@ -544,7 +544,11 @@ class Capacity:
             from throwlab.robustness import stance_test
 
             result = stance_test(
-                self.robot, self.perturb, actuator_model=self.actuator_model, home_targets=self.home_targets, seed=self.seed
+                self.robot,
+                self.perturb,
+                actuator_model=self.actuator_model,
+                home_targets=self.home_targets,
+                seed=self.seed,
             )
             print(result.report())
             return
