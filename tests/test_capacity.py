@@ -98,4 +98,4 @@ def test_the_cli_options_have_the_config_defaults():
 
     cfg = {f.name: f.default for f in dataclasses.fields(CapacityCfg)}
     cli = {f.name: f.default for f in dataclasses.fields(Capacity) if f.name in cfg}
-    assert len(cli) == 8 and all(cli[name] == cfg[name] for name in cli)
+    assert len(cli) == 9 and all(cli[name] == cfg[name] for name in cli)

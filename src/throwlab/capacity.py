@@ -109,6 +109,8 @@ class CapacityResult:
     minutes: float
     actuator_model: str = ""
     """The actuator model probed."""
+    home_targets: str = ""
+    """How the probed robot held its home pose (``pose`` | ``standing``)."""
     best_swing: dict[str, list[Any]] = field(default_factory=dict)
     """The best swing: wind-up and swing targets (rad) and delays (s) per probed joint."""
     config: dict[str, Any] = field(default_factory=dict)
@@ -240,6 +242,7 @@ def probe(cfg: CapacityCfg, *, spec: RobotSpec | None = None, out: TextIO | None
         iterations=cfg.iterations,
         minutes=(time.perf_counter() - t0) / 60,
         actuator_model=swinger.spec.actuator_model,
+        home_targets=swinger.spec.home_targets,
         best_swing={
             "joints": names,
             "windup_rad": windup[0].tolist(),

@@ -164,6 +164,7 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
             seed=cfg.seed,
             sample_actions=mode == "sampled",
             actuator_model=policy.env_cfg.resolved_actuator_model,
+            home_targets=policy.env_cfg.robot_spec.home_targets,
         )
         if cfg.record_episodes and out:
             from throwlab.episode_file import from_records
@@ -172,6 +173,7 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
                 "policy": cfg.policy,
                 "robot": policy.env_cfg.robot,
                 "actuator_model": policy.env_cfg.resolved_actuator_model,
+                "home_targets": policy.env_cfg.robot_spec.home_targets,
                 "actions": mode,
                 "command": command,
             }

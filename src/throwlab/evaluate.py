@@ -153,6 +153,8 @@ class EvalResult:
     actuator_model: str = ""
     """The actuator model simulated (the policy's own unless overridden, see
     :func:`throwlab.policies.on_actuator_model`)."""
+    home_targets: str = ""
+    """How the robot held its home pose (the policy's: ``pose`` | ``standing``)."""
     release_delay_s: float = math.nan
     """The hand's opening delay (s) simulated: the ball left the hand this long after the release
     command (the policy's own unless overridden)."""
@@ -522,11 +524,18 @@ def evaluate_policy(
         seed=seed,
         sample_actions=sample_actions,
         actuator_model=policy.env_cfg.resolved_actuator_model,
+        home_targets=policy.env_cfg.robot_spec.home_targets,
     )
 
 
 def summarize_episodes(
-    rec: EpisodeRecords, *, domain_randomization: bool, seed: int, sample_actions: bool, actuator_model: str
+    rec: EpisodeRecords,
+    *,
+    domain_randomization: bool,
+    seed: int,
+    sample_actions: bool,
+    actuator_model: str,
+    home_targets: str = "",
 ) -> EvalResult:
     """:class:`EvalResult` of one evaluation's episodes (the arguments as :func:`evaluate_episodes` ran)."""
     num_episodes = int(rec.command.shape[0])
@@ -571,6 +580,7 @@ def summarize_episodes(
         mean_miss_left_m=left[0],
         std_miss_left_m=left[1],
         actuator_model=actuator_model,
+        home_targets=home_targets,
         release_delay_s=rec.release_delay_s,
         release_delay_jitter_s=rec.release_delay_jitter_s,
         max_joint_overshoot_rad=float(overshoot.max()) if overshoot is not None else math.nan,
@@ -604,6 +614,7 @@ def angle_heatmap(
     return {
         "robot": policy.env_cfg.robot,
         "actuator_model": policy.env_cfg.resolved_actuator_model,
+        "home_targets": policy.env_cfg.robot_spec.home_targets,
         "body_mode": policy.env_cfg.body_mode,
         "r_m": float(r_m),
         "bins": [n_phi, n_theta],

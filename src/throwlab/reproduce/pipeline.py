@@ -21,6 +21,7 @@ from throwlab.reproduce.plan import (
     _output_paths,
     job_cfg,
     recorded_actuator_model,
+    recorded_home_targets,
     train_jobs,
 )
 from throwlab.reproduce.report import report_markdown
@@ -91,30 +92,38 @@ def _capacity_job(robot: str, joints: str, scale: Scale) -> dict[str, Any]:
     return probe(cfg).to_dict()
 
 
-def _is_stale(path: Path, robot: str, model: str) -> bool:
-    """``path`` exists but was made with another actuator model than ``model`` (unreadable: not stale,
-    the reader reports it)."""
+def _is_stale(path: Path, robot: str) -> bool:
+    """``path`` exists but was made with another robot model than the robot's default: another
+    actuator model or other home targets (unreadable: not stale, the reader reports it)."""
     if not path.exists():
         return False
+    spec = get_robot_spec(robot)
     try:
-        return recorded_actuator_model(json.loads(path.read_text()), robot) != model
+        data = json.loads(path.read_text())
+        return (recorded_actuator_model(data, robot), recorded_home_targets(data)) != (
+            spec.actuator_model,
+            spec.home_targets,
+        )
     except (OSError, json.JSONDecodeError, AttributeError):
         return False
 
 
 def _retire_stale(paths: list[Path], run: Path | None, robot: str, out: Path, log) -> None:
-    """Move outputs (and the run) made with another actuator model than the robot's default to
-    ``OUT/evals/stale/`` and ``OUT/runs/stale/``, so the pipeline makes them again."""
-    model = get_robot_spec(robot).actuator_model
-    moves = [(p, out / "evals" / "stale" / p.name) for p in paths if _is_stale(p, robot, model)]
-    if run is not None and _is_stale(run / "config.json", robot, model):
+    """Move outputs (and the run) made with another actuator model or home targets than the
+    robot's defaults to ``OUT/evals/stale/`` and ``OUT/runs/stale/``, so the pipeline makes them again."""
+    spec = get_robot_spec(robot)
+    moves = [(p, out / "evals" / "stale" / p.name) for p in paths if _is_stale(p, robot)]
+    if run is not None and _is_stale(run / "config.json", robot):
         moves.append((run, out / "runs" / "stale" / run.name))
     for src, dest in moves:
         dest.parent.mkdir(parents=True, exist_ok=True)
         if dest.exists():
             dest = dest.with_name(f"{dest.stem}-{int(time.time())}{dest.suffix}")
         src.replace(dest)
-        log(f"  {src} was made with another actuator model than {model!r}: moved to {dest}")
+        log(
+            f"  {src} was made with another robot model than actuators {spec.actuator_model!r}, home targets "
+            f"{spec.home_targets!r}: moved to {dest}"
+        )
 
 
 def _finished(run: Path) -> bool:
@@ -155,11 +164,10 @@ def run_job(
     runs_dir, evals_dir, _ = _dirs(out)
     paths = _output_paths(job, scale, evals_dir)
     robot = presets.get_preset(job.preset).robot
-    model = get_robot_spec(robot).actuator_model
     if train:
         _retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log)
-    elif any(_is_stale(p, robot, model) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
-        return None  # made with another actuator model: missing from this report
+    elif any(_is_stale(p, robot) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
+        return None  # made with another robot model: missing from this report
     if train and not all(p.exists() for p in paths.values()):
         log(f"{label}{job.name}")
         run = _run_training(job, scale, runs_dir, log, sim=sim)
@@ -248,7 +256,7 @@ def status_markdown(scale_name: str, out_dir: str | Path) -> str:
     for job in jobs:
         path = out / "evals" / f"{job.name}.json"
         robot = presets.get_preset(job.preset).robot
-        if not path.exists() or _is_stale(path, robot, get_robot_spec(robot).actuator_model):
+        if not path.exists() or _is_stale(path, robot):
             continue
         try:
             e = json.loads(path.read_text())

@@ -9,7 +9,7 @@ from typing import Any
 
 from throwlab import presets
 from throwlab import train as tr
-from throwlab.robots.specs import UNRECORDED_ACTUATOR_MODEL
+from throwlab.robots.specs import UNRECORDED_ACTUATOR_MODEL, UNRECORDED_HOME_TARGETS
 
 ROBOTS = ("quadruped_arm", "humanoid")
 MODES = ("full", "arm")
@@ -201,6 +201,15 @@ def job_cfg(job: TrainJob, scale: Scale, *, sim: str = "cpu") -> tr.TrainCfg:
         w = env.resolved_rewards
         env = dataclasses.replace(env, rewards=dataclasses.replace(w, stability=0.0))
     return dataclasses.replace(cfg, env=dataclasses.replace(env, sim_backend=presets.SIM_BACKENDS[sim]))
+
+
+def recorded_home_targets(data: dict[str, Any]) -> str:
+    """The home targets an evaluation, heat map or capacity file (or a run's ``config.json``) was
+    made with; a file from before they were recorded was made with ``pose``."""
+    for part in (data, data.get("mean"), data.get("env")):
+        if isinstance(part, dict) and part.get("home_targets"):
+            return str(part["home_targets"])
+    return UNRECORDED_HOME_TARGETS
 
 
 def recorded_actuator_model(data: dict[str, Any], robot: str) -> str | None:

@@ -114,12 +114,17 @@ class ThrowViewer:
         if cfg.episodes:
             from throwlab.episode_file import load_episodes
             from throwlab.robots.loader import load_model
-            from throwlab.robots.specs import get_robot_spec
+            from throwlab.robots.specs import UNRECORDED_HOME_TARGETS, get_robot_spec
             from throwlab.sim.addresses import model_addresses
 
             self.episodes = load_episodes(cfg.episodes)
             self.episodes.episode(cfg.episode)  # a one-line error if it is not in the file
-            spec = get_robot_spec(self.episodes.robot, self.episodes.meta.get("actuator_model"))
+            # Episodes recorded before home targets were recorded were thrown with the pose's.
+            spec = get_robot_spec(
+                self.episodes.robot,
+                self.episodes.meta.get("actuator_model"),
+                self.episodes.meta.get("home_targets", UNRECORDED_HOME_TARGETS),
+            )
             model = load_model(spec)
             self._addresses = model_addresses(model, spec)
             self._episode_index = cfg.episode
