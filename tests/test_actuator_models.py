@@ -121,27 +121,32 @@ def test_export_records_the_model_and_deploy_refuses_another(tmp_path):
         load_contract(tmp_path)
 
 
-def test_reproduce_retires_results_of_another_actuator_model(tmp_path):
+def test_reproduce_retires_results_of_another_actuator_model_or_other_home_targets(tmp_path):
     from throwlab.reproduce.pipeline import _retire_stale
 
     evals = tmp_path / "evals"
     evals.mkdir()
     old_quad = evals / "quadruped_arm-distance14-full-s0.json"
     old_quad.write_text(json.dumps({"mean": {"mean_throw_error_m": 9.2}}))  # before models were recorded
+    pose_quad = evals / "quadruped_arm-distance25-full-s0.json"  # before home targets were recorded: pose
+    pose_quad.write_text(json.dumps({"mean": {"mean_throw_error_m": 0.5, "actuator_model": "paper"}}))
     new_quad = evals / "quadruped_arm-distance3-full-s0.json"
-    new_quad.write_text(json.dumps({"mean": {"mean_throw_error_m": 0.2, "actuator_model": "paper"}}))
+    new_quad.write_text(
+        json.dumps({"mean": {"mean_throw_error_m": 0.2, "actuator_model": "paper", "home_targets": "standing"}})
+    )
     old_hum = evals / "humanoid-distance4-full-s0.json"
     old_hum.write_text(json.dumps({"mean": {"mean_throw_error_m": 0.2}}))
     run = tmp_path / "runs" / "quadruped_arm-distance14-full-s0"
     run.mkdir(parents=True)
     (run / "config.json").write_text(json.dumps({"env": {"robot": "quadruped_arm", "actuator_model": "gen3-rated"}}))
     lines = []
-    _retire_stale([old_quad, new_quad], run, "quadruped_arm", tmp_path, lines.append)
+    _retire_stale([old_quad, pose_quad, new_quad], run, "quadruped_arm", tmp_path, lines.append)
     _retire_stale([old_hum], None, "humanoid", tmp_path, lines.append)
-    assert not old_quad.exists() and (evals / "stale" / old_quad.name).exists()
+    for retired in (old_quad, pose_quad):
+        assert not retired.exists() and (evals / "stale" / retired.name).exists()
     assert not run.exists() and (tmp_path / "runs" / "stale" / run.name / "config.json").exists()
     assert new_quad.exists() and old_hum.exists()
-    assert len(lines) == 2 and all("another actuator model than 'paper'" in line for line in lines)
+    assert len(lines) == 3 and all("actuators 'paper', home targets 'standing'" in line for line in lines)
 
 
 def test_the_report_lists_each_result_against_the_one_it_replaced(tmp_path):
