@@ -751,3 +751,24 @@ def test_the_action_history_holds_the_actions_before_the_last_and_starts_at_zero
     env.state.clear(torch.tensor([1]))
     assert float(env.state.action_history[1].abs().max()) == 0.0 and float(env.state.action_history[0].abs().min()) > 0
     assert "action_history" not in [t.name for t in ThrowEnv(ThrowEnvCfg(num_envs=1)).layouts["critic"].terms]
+
+
+def test_every_observed_term_is_its_value_times_its_layout_scale(monkeypatch):
+    """The env scales each term by its layout's scale (the deploy runtime does the same), not one
+    term by name: with the base velocity's scale set to 0.5 in the term table, the policy and critic
+    columns are 0.5 × the IMU velocity, and the joint velocities stay 0.1 × theirs."""
+    from throwlab import obs_terms
+
+    patched = tuple(
+        dataclasses.replace(t, scale=0.5) if t.name == "base_lin_vel_b" else t for t in obs_terms.OBSERVATION_TERMS
+    )
+    monkeypatch.setattr(obs_terms, "OBSERVATION_TERMS", patched)
+    env = ThrowEnv(ThrowEnvCfg(num_envs=4, seed=2, domain_randomization=DomainRandomizationCfg(enabled=False)))
+    obs = env.step(0.5 * torch.randn(4, env.num_actions, generator=torch.Generator().manual_seed(1)))[0]
+    s = env.sim.state
+    for group in ("policy", "critic"):
+        vel, qd = env.layouts[group].term("base_lin_vel_b"), env.layouts[group].term("joint_vel")
+        assert vel.scale == 0.5
+        torch.testing.assert_close(obs[group][:, vel.start : vel.stop], (0.5 * s.base_lin_vel_b).float())
+        torch.testing.assert_close(obs[group][:, qd.start : qd.stop], (0.1 * s.joint_vel).float())
+    assert float(s.base_lin_vel_b.abs().max()) > 1e-3

@@ -174,6 +174,9 @@ class ThrowEnv(VecEnv):
             "critic": observations.build_layout("critic", critic_spec),
         }
         pol = self.layouts["policy"]
+        self._critic_scale = _column_scales(self.layouts["critic"].terms)
+        """Each critic column's layout scale (the policy group's are its first): every term is
+        observed as its value × its scale, as the deploy runtime builds it; None where all are 1."""
         # Observation noise: (column slice, half-width · scale) per noisy term, one draw per step.
         self._noise_terms = [(slice(t.start, t.stop), t.noise * t.scale) for t in pol.terms if t.noise > 0]
         self._noise_rng = randomization.NoiseSource(self.generator, self.device)
@@ -563,6 +566,7 @@ class ThrowEnv(VecEnv):
         self._latency = self._obs_latency or self._action_latency
         self._measured_terms = [t for t in policy_layout.terms if TERMS[t.name].measured]
         self._measured_cols = torch.cat([torch.arange(t.start, t.stop) for t in self._measured_terms])
+        self._measured_scale = _column_scales(self._measured_terms)
         self._fresh = torch.zeros(n, dtype=torch.bool)
         """Envs whose observation history starts anew at the next observation (reset, new command)."""
         if self.cfg.compensate_latency:
@@ -614,7 +618,7 @@ class ThrowEnv(VecEnv):
     def _measured_values(self) -> torch.Tensor:
         """(N, M) the policy group's measured terms at the simulator's current state, scaled as observed, without noise."""
         values = self._term_values()
-        return torch.cat([values[t.name]() for t in self._measured_terms], dim=1).to(torch.float32)
+        return _scaled(torch.cat([values[t.name]() for t in self._measured_terms], dim=1), self._measured_scale)
 
     def _sensed(self, policy: torch.Tensor) -> None:
         """The policy's readings as the robot's sensors give them, in place: delayed by the sensor
@@ -635,7 +639,9 @@ class ThrowEnv(VecEnv):
             if sc["base_roll"] is not None:
                 policy[:, sc["base_roll"]] += v.imu_roll_error_rad.float()[:, None]
         if v.encoder_offset_rad is not None and sc["joint_pos_rel"] is not None:
-            policy[:, sc["joint_pos_rel"]] += v.encoder_offset_rad.float() * TERMS["joint_pos_rel"].scale
+            policy[:, sc["joint_pos_rel"]] += (
+                v.encoder_offset_rad.float() * self.layouts["policy"].term("joint_pos_rel").scale
+            )
 
     def _compensate(self, policy: torch.Tensor, fresh: torch.Tensor) -> None:
         """Latency compensation of the measured terms, in place (``ThrowEnvCfg.compensate_latency``):
@@ -649,7 +655,8 @@ class ThrowEnv(VecEnv):
         self._last_reading = x
 
     def _term_values(self) -> dict:
-        """Every observation term's value function (name → callable returning (N, dim))."""
+        """Every observation term's value function (name → callable returning (N, dim)), in the
+        term's unit, before its layout scale."""
         s, st = self.sim.state, self.state
         since_release = torch.where(st.released, (st.step - st.release_step) * self.control_dt_s, 0.0)
         knobs = torch.tensor([self.difficulty.body_action_scale, self.difficulty.stability_wait_s])
@@ -657,7 +664,7 @@ class ThrowEnv(VecEnv):
             "base_lin_vel_b": lambda: s.base_lin_vel_b,
             "command": lambda: st.command_obs,
             "joint_pos_rel": lambda: observations.joint_pos_rel(s.joint_pos, self.home_joint_pos),
-            "joint_vel": lambda: s.joint_vel * TERMS["joint_vel"].scale,
+            "joint_vel": lambda: s.joint_vel,
             "prev_action": lambda: st.action,
             "action_history": lambda: st.action_history,
             "ball_released": lambda: st.released[:, None],
@@ -692,7 +699,7 @@ class ThrowEnv(VecEnv):
         g, values = self.generator, self._term_values()
         # One concatenation in the terms' promoted dtype (float64 where a term is), then one cast:
         # the same float32 values as casting each term first, in fewer operations.
-        critic = torch.cat([values[t.name]() for t in self.layouts["critic"].terms], dim=1).to(torch.float32)
+        critic = _scaled(torch.cat([values[t.name]() for t in self.layouts["critic"].terms], dim=1), self._critic_scale)
         policy = critic[:, : self.layouts["policy"].dim].clone()
         # Where the readings start anew (_sensed starts their history and clears the flags).
         fresh = self._fresh.clone() if self.cfg.compensate_latency else None
@@ -782,3 +789,15 @@ class ThrowEnv(VecEnv):
             stats.timeouts += int(timed_out.sum())
         stats.divergences += n_div
         return log, outcomes
+
+
+def _column_scales(terms) -> torch.Tensor | None:
+    """(D,) each column's layout scale over ``terms`` in order, or None where every scale is 1."""
+    scales = [t.scale for t in terms for _ in range(t.stop - t.start)]
+    return None if all(x == 1.0 for x in scales) else torch.tensor(scales, dtype=torch.float64)
+
+
+def _scaled(values: torch.Tensor, scales: torch.Tensor | None) -> torch.Tensor:
+    """``values`` (N, D) times each column's scale (none: as they are), in their own dtype, then as
+    float32 (the same numbers as scaling each term before the concatenation)."""
+    return (values if scales is None else values * scales.to(values.dtype)).to(torch.float32)
