@@ -32,6 +32,7 @@ SHIPPED = (
     "humanoid-general-1to5m-robust",
     "quadruped_arm-distance-4m-gen3",
     "quadruped_arm-general-1to5m-gen3",
+    "quadruped_arm-general-3to8m-robust",
 )
 DEFAULT_SHIPPED = "quadruped_arm-distance-4m"
 
