@@ -260,7 +260,8 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
     assert presets.make_preset("quadruped_arm-distance-full", paper=True).env.num_envs == 4096
     cfg = presets.make_preset("humanoid-general-arm")
     assert tr.TrainCfg.from_dict(json.loads(json.dumps(cfg.to_dict()))) == dataclasses.replace(
-        cfg, env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards, actuator_model="paper")
+        cfg,
+        env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards, actuator_model="paper", home_targets="pose"),
     )
 
 
@@ -304,7 +305,9 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
     path.write_text(json.dumps(cfg.to_dict()))
     again = presets.resolve_train_cfg(TrainOptions(config=str(path), max_iterations=12))
     assert again == dataclasses.replace(
-        cfg, max_iterations=12, env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards)
+        cfg,
+        max_iterations=12,
+        env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards, home_targets="standing"),
     )
     # ... --seed and --num-envs replace its own; the preset-building options are refused.
     seeded = presets.resolve_train_cfg(TrainOptions(config=str(path), seed=7, num_envs=32, release_delay_jitter=0.0))

@@ -374,7 +374,8 @@ def _rehome(weights: dict, norm: dict, layout, source: Policy, env) -> None:
         env.is_body_action, env.action_scale_rad * env.difficulty.body_action_scale, env.action_scale_rad
     )
     shift = torch.zeros(env.num_actions, dtype=torch.float64)
-    shift[:-1] = d[env.action_joint_ids] / scale
+    # A column of scale 0 (a body the curriculum has not yet given actions) cannot move its target.
+    shift[:-1] = torch.where(scale > 0, d[env.action_joint_ids] / scale.clamp(min=1e-12), 0.0)
     out_bias = [k for k in weights if k.startswith("mlp.") and k.endswith(".bias")][-1]
     weights[out_bias] = weights[out_bias] - shift.to(weights[out_bias].dtype)
     by_term = {"joint_pos_rel": -d, "prev_action": -shift, "action_history": -shift}
