@@ -1,6 +1,8 @@
 """The robustness benchmark: perturbations parsed, applied through evaluation, tabled."""
 
+import dataclasses
 import json
+import math
 
 import pytest
 
@@ -82,6 +84,14 @@ def test_benchmark_rows_ratios_and_table(humanoid, monkeypatch):
     assert rows[3].result.release_delay_jitter_s == pytest.approx(0.02)
     text = robustness.robustness_markdown("humanoid-general-1to5m", rows, "throwlab eval --robustness")
     assert "| kp_scale=0.3 |" in text and "Survived" in text and len(lines) == 4
+    # A row where the robot fell before every release says so, not "nan ± nan".
+    unthrown = dataclasses.replace(
+        rows[1].result, throws=0, mean_throw_error_m=math.nan, std_throw_error_m=math.nan, stability_rate=0.0
+    )
+    fallen = dataclasses.replace(rows[1], result=unthrown, error_ratio=math.nan)
+    text = robustness.robustness_markdown("x", [rows[0], fallen], "throwlab eval --robustness")
+    assert "| kp_scale=0.3 | PD position gains × | – (nothing thrown) | – | 0.0 % |" in text and "nan" not in text
+    assert fallen.survived is False
 
 
 def test_cli_perturb_and_its_errors(tmp_path, capsys):

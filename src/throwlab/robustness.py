@@ -201,7 +201,7 @@ def robustness_benchmark(
         rows.append(row)
         if log is not None:
             log(
-                f"[{k + 1}/{len(cases)}] {label}: E {result.mean_throw_error_m:.3f} m ({ratio:.2f}× nominal), "
+                f"[{k + 1}/{len(cases)}] {label}: {_error_text(result, ratio)}, "
                 f"stable {100 * result.stability_rate:.1f} %"
             )
     return rows
@@ -226,9 +226,14 @@ def robustness_markdown(policy_name: str, rows: list[RobustnessRow], command: st
     for row in rows:
         r = row.result
         mark = "–" if row.survived is None else ("yes" if row.survived else "**no**")
+        error, ratio = (
+            (f"{r.mean_throw_error_m:.3f} ± {r.std_throw_error_m:.3f}", f"{row.error_ratio:.2f}")
+            if r.throws
+            else ("– (nothing thrown)", "–")
+        )
         lines.append(
-            f"| {row.label} | {row.what} | {r.mean_throw_error_m:.3f} ± {r.std_throw_error_m:.3f} | "
-            f"{row.error_ratio:.2f} | {100 * r.stability_rate:.1f} % | {100 * r.fall_rate:.1f} % | {mark} |"
+            f"| {row.label} | {row.what} | {error} | {ratio} | {100 * r.stability_rate:.1f} % | "
+            f"{100 * r.fall_rate:.1f} % | {mark} |"
         )
     judged = [r for r in rows if r.survived is not None]
     lines += ["", f"Survived {sum(bool(r.survived) for r in judged)} of {len(judged)}."]
@@ -303,3 +308,10 @@ def stance_test(
         end_base_height_m=float(env.sim.state.base_pos_w[:, 2].mean()),
         fell_share=float(env.state.fell.float().mean()),
     )
+
+
+def _error_text(result, ratio: float) -> str:
+    """A row's E for the progress line: 'E 0.214 m (1.00× nominal)', or that nothing was thrown."""
+    if not result.throws:
+        return "nothing thrown"
+    return f"E {result.mean_throw_error_m:.3f} m ({ratio:.2f}× nominal)"
