@@ -105,6 +105,15 @@ def test_export_records_the_model_and_deploy_refuses_another(tmp_path):
     assert meta["dc_motors"]["LF_KFE"]["no_load_speed_rad_s"] == 7.5
     with pytest.raises(ValueError, match="made for the actuator model 'paper' but would run on 'gen3-rated'"):
         MujocoRobot.from_contract(contract, actuator_model="gen3-rated")
+    # Its home targets: the pose's own angles (a policy file from before they were recorded); the
+    # simulated robot is built with the same, an export without the key reads so, a wrong value is refused.
+    assert contract.home_targets == meta["home_targets"] == "pose"
+    assert MujocoRobot.from_contract(contract).spec.home_targets == "pose"
+    from throwlab.deploy.contract import PolicyContract
+
+    assert PolicyContract.from_dict({k: v for k, v in meta.items() if k != "home_targets"}).home_targets == "pose"
+    with pytest.raises(ValueError, match="metadata home_targets must be one of pose, standing, got 'crouch'"):
+        PolicyContract.from_dict({**meta, "home_targets": "crouch"})
     # A robot that declares another model is refused by the loop before any target is written.
     controller = load_exported(tmp_path)
     robot = MujocoRobot("quadruped_arm", actuator_model="gen3-rated")
