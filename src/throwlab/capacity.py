@@ -76,9 +76,8 @@ class CapacityCfg:
     """How the home pose is held (``pose`` | ``standing``; None: the robot's default)."""
 
     def __post_init__(self) -> None:
-        get_robot_spec(
-            self.robot, self.actuator_model, self.home_targets
-        )  # a one-line error naming the robots or models
+        # A one-line error naming the robots, models or home targets.
+        get_robot_spec(self.robot, self.actuator_model, self.home_targets)
         if self.joints not in ("arm", "full"):
             raise ValueError(f"joints must be 'arm' or 'full', got {self.joints!r}")
         if self.samples < 8 or self.iterations < 1:

@@ -96,8 +96,7 @@ def _observation_sequences(policy: Policy, *, num_envs: int, seed: int) -> np.nd
 
 def _contract(policy: Policy, env: ThrowEnv, samples: np.ndarray, actor_cfg: dict | None) -> PolicyContract:
     spec, cfg = env.robot, policy.env_cfg
-    body_scale = policy.difficulty.body_action_scale
-    scale = torch.where(env.is_body_action, env.action_scale_rad * body_scale, env.action_scale_rad)
+    scale = env.action_scales_rad(policy.difficulty.body_action_scale)
     layout = policy.observation_layouts["policy"]
     recurrent = None
     if actor_cfg and str(actor_cfg.get("class_name", "")).endswith("RNNModel"):

@@ -370,9 +370,7 @@ def _rehome(weights: dict, norm: dict, layout, source: Policy, env) -> None:
     d = env.home_joint_pos.to(torch.float64) - old_home
     if not bool(d.abs().gt(0).any()):
         return
-    scale = torch.where(
-        env.is_body_action, env.action_scale_rad * env.difficulty.body_action_scale, env.action_scale_rad
-    )
+    scale = env.action_scales_rad()
     shift = torch.zeros(env.num_actions, dtype=torch.float64)
     # A column of scale 0 (a body the curriculum has not yet given actions) cannot move its target.
     shift[:-1] = torch.where(scale > 0, d[env.action_joint_ids] / scale.clamp(min=1e-12), 0.0)

@@ -203,20 +203,21 @@ def job_cfg(job: TrainJob, scale: Scale, *, sim: str = "cpu") -> tr.TrainCfg:
     return dataclasses.replace(cfg, env=dataclasses.replace(env, sim_backend=presets.SIM_BACKENDS[sim]))
 
 
-def recorded_home_targets(data: dict[str, Any]) -> str:
-    """The home targets an evaluation, heat map or capacity file (or a run's ``config.json``) was
-    made with; a file from before they were recorded was made with ``pose``."""
+def _recorded(data: dict[str, Any], key: str) -> str | None:
+    """``key`` as an evaluation, heat map or capacity file (or a run's ``config.json``) records it:
+    at its top level, in its ``mean`` evaluation or in its ``env`` config; None where it is not."""
     for part in (data, data.get("mean"), data.get("env")):
-        if isinstance(part, dict) and part.get("home_targets"):
-            return str(part["home_targets"])
-    return UNRECORDED_HOME_TARGETS
+        if isinstance(part, dict) and part.get(key):
+            return str(part[key])
+    return None
+
+
+def recorded_home_targets(data: dict[str, Any]) -> str:
+    """The home targets a file was made with; a file from before they were recorded was made with ``pose``."""
+    return _recorded(data, "home_targets") or UNRECORDED_HOME_TARGETS
 
 
 def recorded_actuator_model(data: dict[str, Any], robot: str) -> str | None:
-    """The actuator model an evaluation, heat map or capacity file (or a run's ``config.json``) was
-    made with; a file from before models were recorded has the robot's unrecorded model (None for
-    the quadruped's retired arm)."""
-    for part in (data, data.get("mean"), data.get("env")):
-        if isinstance(part, dict) and part.get("actuator_model"):
-            return str(part["actuator_model"])
-    return UNRECORDED_ACTUATOR_MODEL[robot]
+    """The actuator model a file was made with; a file from before models were recorded has the
+    robot's unrecorded model (None for the quadruped's retired arm)."""
+    return _recorded(data, "actuator_model") or UNRECORDED_ACTUATOR_MODEL[robot]

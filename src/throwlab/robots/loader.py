@@ -14,7 +14,7 @@ The loader adds, from the spec:
   for ``settle_s`` seconds under PD at zero action, so that a reset starts at rest rather than
   dropping onto the floor. The ball is placed at the hand site and its hold constraint is on. Its
   ``ctrl`` are the home targets (the spec's ``home_targets``): the pose's joint angles, or
-  :func:`standing_targets`, which hold the settled pose with vertical foot forces.
+  :func:`standing_targets`, which hold the pose itself with vertical foot forces.
 
 It checks every name the spec uses against the compiled model.
 """
@@ -155,8 +155,8 @@ def standing_targets(model: mujoco.MjModel, robot: RobotSpec, qpos: np.ndarray) 
     vertical force at foot f's lowest point and J_f that point's Jacobian. The floating base's six
     rows carry no torque, which fixes the F_f (least squares, exact for three or more point feet
     not on a line). A PD drive holds τ at zero speed with the target q* = q + τ / kp: so the body
-    joints' targets are q + τ / kp, and the arm and hand keep their pose's (the pose was settled
-    under those). No tangential foot force is then needed to stand, on any floor. Point (sphere)
+    joints' targets are q + τ / kp, and the arm and hand keep their pose's (they carry no
+    foot force). No tangential foot force is then needed to stand, on any floor. Point (sphere)
     feet only: a flat foot's moment leaves the forces undetermined.
     """
     data = mujoco.MjData(model)

@@ -107,7 +107,7 @@ class RobotSpec:
     """The home pose (rad), for every actuated joint: the PD targets with ``home_targets="pose"``."""
     home_targets: str = "pose"
     """How the home pose is held (:data:`HOME_TARGETS`): ``pose``, its joint angles are the PD
-    targets; ``standing``, the targets hold the settled home pose with every foot's force vertical
+    targets; ``standing``, the targets hold the home pose itself with every foot's force vertical
     (the loader adds τ/kp to the body joints' angles), so standing needs no friction."""
     drives: dict[str, JointDrive]
     """PD gains and DC motor of every actuated joint (those of ``actuator_model``)."""

@@ -441,13 +441,17 @@ class ThrowEnv(VecEnv):
         """Every group's layout (term name → slice, scale, noise, unit), JSON-ready."""
         return {name: layout.to_dict() for name, layout in self.layouts.items()}
 
+    def action_scales_rad(self, body_action_scale: float | None = None) -> torch.Tensor:
+        """(A − 1,) float64 rad per unit action of each driven joint: its action scale, the body's
+        times the curriculum's body-action scale (``body_action_scale``; None: the env's current)."""
+        body = self.difficulty.body_action_scale if body_action_scale is None else body_action_scale
+        return torch.where(self.is_body_action, self.action_scale_rad * body, self.action_scale_rad)
+
     # --- internals --------------------------------------------------------------------------
 
     def _joint_targets(self, action: torch.Tensor, release_commanded: torch.Tensor) -> torch.Tensor:
         """(N, J) absolute targets (rad): home + scaled actions, fingers open once release is commanded."""
-        scale = torch.where(
-            self.is_body_action, self.action_scale_rad * self.difficulty.body_action_scale, self.action_scale_rad
-        )
+        scale = self.action_scales_rad()
         targets = self.home_joint_pos.expand(self.num_envs, -1).clone()
         targets[:, self._driven_cols] += action[:, :-1].to(torch.float64) * scale
         targets[:, self._hand_cols] = torch.where(
@@ -578,7 +582,6 @@ class ThrowEnv(VecEnv):
             """(N, M) the measured terms of the latest observation, as sensed, before extrapolation."""
             self._prev_reading = torch.zeros(n, m, device=self.device)
             """(N, M) those of the observation the current step's action was chosen from (x₋)."""
-
         if self._obs_latency:
             depth = int(v.obs_latency_steps.max()) + 1
             self._measured_hist = torch.zeros(depth, n, int(self._measured_cols.numel()))
