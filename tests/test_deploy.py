@@ -1170,6 +1170,53 @@ def test_latency_compensation_extrapolates_the_readings_and_holds_the_release_al
     assert controller.release_tick == 21 and robot.released
 
 
+def test_the_joint_history_is_the_joints_as_observed_at_the_previous_ticks_alike_in_env_and_runtime(tmp_path):
+    """A policy that observes its joint history, with 10 ms of sensor and 20 ms of actuation
+    latency compensated: at every tick the env's ``joint_history`` is the ``joint_pos_rel`` and
+    ``joint_vel`` entries of its observations of the 3 previous ticks, newest first (the current
+    ones repeated before there are 3), as observed (late and extrapolated); the deploy runtime on
+    the same robot observes the same vectors tick by tick; and computing the env's observations
+    twice in a step (Gymnasium's final observations) shifts the history once."""
+    from throwlab.obs_terms import JOINT_HISTORY_STEPS
+    from throwlab.tasks.throw.cfg import RobotVariationCfg
+
+    late = RobotVariationCfg(obs_latency_s=(0.01, 0.01), action_latency_s=(0.02, 0.02))
+    cfg = ThrowEnvCfg(
+        **GENERAL_ONE_ENV,
+        observe_displacement=False,  # the runtime draws it: a sample, not a reading
+        robot_variation=late,
+        compensate_latency=True,
+        observe_joint_history=True,
+    )
+    env, contract = _export_untrained(cfg, tmp_path, torch_seed=2)
+    twice = ThrowEnv(cfg)  # computes its observations twice a step, as where it reports final observations
+    pos, vel, hist = (contract.term(n) for n in ("joint_pos_rel", "joint_vel", "joint_history"))
+    j = len(contract.joint_names)
+    assert JOINT_HISTORY_STEPS == 3 and hist.stop - hist.start == 3 * 2 * j and hist.scale == 1.0
+    gen = np.random.default_rng(4)
+    actions = gen.normal(0.0, 0.8, (12, contract.num_actions)).astype(np.float32).astype(np.float64)
+    actions[:, -1] = -1.0
+    robot = MujocoRobot.from_contract(contract, variation=late)
+    controller = ThrowController(contract, _Scripted(actions), actuation_latency_s=robot.actuation_latency_s)
+    obs, obs_twice = env.reset(), twice.reset()
+    controller.reset(tuple(env.state.command[0].tolist()))
+    seen = []  # the joint entries observed at each tick
+    for k in range(12):
+        out_k = controller.tick(robot.read_state())
+        o = obs["policy"][0].numpy()
+        np.testing.assert_allclose(controller.last_obs, o, atol=1e-4)
+        np.testing.assert_array_equal(obs_twice["policy"][0].numpy(), o)
+        seen.append(np.concatenate((o[pos.start : pos.stop], o[vel.start : vel.stop])))
+        earlier = [seen[max(k - b, 0)] for b in (1, 2, 3)]
+        np.testing.assert_array_equal(o[hist.start : hist.stop], np.concatenate(earlier))
+        robot.write_joint_targets(out_k.joint_targets_rad)
+        robot.advance(contract.control_dt_s)
+        action = torch.as_tensor(actions[k], dtype=torch.float32)[None]
+        obs, obs_twice = env.step(action)[0], twice.step(action)[0]
+        twice._compute_observations()
+    assert np.abs(seen[-1] - seen[-4]).max() > 0.1  # the joints moved: the history is not constant
+
+
 def test_the_runtime_compensation_bounds_close_stamps_and_sends_a_held_release_after_a_stale_tick(quad_export):
     """Compensating with 20 ms of actuation latency: a reading stamped 1 ms after the previous is
     extrapolated over half a period (a / Δ = 20 / 10 ms), not 1 ms (20×); and the release held one

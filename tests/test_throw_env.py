@@ -460,6 +460,7 @@ def test_every_term_of_the_table_is_built_by_the_env_as_declared():
         "actions": env.num_actions,
         "feet": len(env.robot.foot_geoms),
         "action_history": 3 * env.num_actions,
+        "joint_history": 3 * 2 * len(env.robot.actuated_joints),
     }
     for spec in OBSERVATION_TERMS:
         term = critic.term(spec.name)

@@ -525,7 +525,8 @@ def test_fine_tuning_a_policy_made_for_other_home_targets_keeps_its_absolute_joi
     """A ``pose`` policy fine-tuned on the ``standing`` quadruped (whose zero action and
     ``joint_pos_rel`` reference differ by d = h_standing − h_pose) starts commanding, for the same
     robot state, the same absolute targets h + s·a as before: both robots' keyframes give d, the
-    old policy sees q − h_pose and its own actions a, the new one q − h_standing and a − d/s."""
+    old policy sees q − h_pose (now and in its joint history) and its own actions a, the new one
+    q − h_standing and a − d/s."""
     from tensordict import TensorDict
 
     from throwlab.policies import load_policy
@@ -533,6 +534,7 @@ def test_fine_tuning_a_policy_made_for_other_home_targets_keeps_its_absolute_joi
     from throwlab.robots.specs import get_robot_spec
 
     base = tiny(2)
+    base = dataclasses.replace(base, env=dataclasses.replace(base.env, observe_joint_history=True))
     tr.train(
         dataclasses.replace(base, env=dataclasses.replace(base.env, home_targets="pose")), tmp_path / "s", quiet=True
     )
@@ -557,9 +559,14 @@ def test_fine_tuning_a_policy_made_for_other_home_targets_keeps_its_absolute_joi
         shift = torch.zeros(env.num_actions, dtype=torch.float64)
         shift[:-1] = d[env.action_joint_ids] / scale
         obs[:, prev.start : prev.stop] = 0.3 * torch.randn(obs.shape[0], prev.stop - prev.start)  # some earlier actions
+        hist = layout.term("joint_history")  # (joint_pos_rel, joint_vel) of 3 earlier steps
+        obs[:, hist.start : hist.stop] = 0.3 * torch.randn(obs.shape[0], hist.stop - hist.start)
         seen_before = obs.clone()
         seen_before[:, pos.start : pos.stop] += d.float()
         seen_before[:, prev.start : prev.stop] += shift.float()
+        j = pos.stop - pos.start
+        for k in range(3):
+            seen_before[:, hist.start + 2 * j * k : hist.start + 2 * j * k + j] += d.float()
         batch = [obs.shape[0]]
         before = source.actor(TensorDict({"policy": seen_before}, batch_size=batch)).to(torch.float64)
         after = trainer.runner.alg.get_policy()(TensorDict({"policy": obs}, batch_size=batch)).to(torch.float64)

@@ -20,17 +20,29 @@ from dataclasses import dataclass
 from typing import Literal
 
 Role = Literal["policy", "switchable", "critic"]
-SizeName = Literal["joints", "actions", "feet", "action_history"]
+SizeName = Literal["joints", "actions", "feet", "action_history", "joint_history"]
 
 ACTION_HISTORY_STEPS = 3
 """Control steps of the ``action_history`` term: the actions sent 2 to 4 steps ago, which with
 ``prev_action`` cover the 80 ms that ``--robust``'s longest sensor plus actuation latency hold in
 flight (4 steps of 20 ms)."""
 
+JOINT_HISTORY_STEPS = 3
+"""Control steps of the ``joint_history`` term: the joint positions and velocities the policy
+observed at its 3 previous ticks (60 ms). With the actions it sent then (``prev_action``,
+``action_history``), how its joints answered its targets: what tells a policy its drives' gains
+and its links' inertia."""
+
 
 def term_sizes(*, joints: int, actions: int, feet: int) -> dict[str, int]:
     """The entries of each named size (:attr:`ObservationTermSpec.dim`) on a robot with these counts."""
-    return {"joints": joints, "actions": actions, "feet": feet, "action_history": ACTION_HISTORY_STEPS * actions}
+    return {
+        "joints": joints,
+        "actions": actions,
+        "feet": feet,
+        "action_history": ACTION_HISTORY_STEPS * actions,
+        "joint_history": JOINT_HISTORY_STEPS * 2 * joints,
+    }
 
 
 @dataclass(frozen=True)
@@ -109,6 +121,18 @@ OBSERVATION_TERMS: tuple[ObservationTermSpec, ...] = (
     # latency still holds in flight, so that a delayed reading and the actions since make a state.
     ObservationTermSpec(
         "action_history", "action_history", "1", "switchable", switch="observe_action_history", critic_when_off=False
+    ),
+    # The joint readings the policy observed at its previous ticks (the controller's own memory of
+    # its observations, as observed: scaled, late, offset, noisy and compensated as they were):
+    # (joint_pos_rel, joint_vel) of t−1, t−2, t−3, newest first, the current ones repeated where an
+    # episode starts (a robot that stood still). Its scale is 1: the entries are already scaled.
+    ObservationTermSpec(
+        "joint_history",
+        "joint_history",
+        "rad, 0.1 rad/s (as observed)",
+        "switchable",
+        switch="observe_joint_history",
+        critic_when_off=False,
     ),
     # The robot's physics departures from its model, as drawn (privileged: a teacher's input).
     ObservationTermSpec(

@@ -47,7 +47,7 @@ from throwlab.deploy.contract import PolicyContract, load_contract
 from throwlab.deploy.robot import RobotInterface, RobotState, SteppedRobot, TickOutput
 from throwlab.deploy.safety import Fault, SafetyCfg, SafetyMonitor
 from throwlab.latency import extrapolated, release_hold_steps
-from throwlab.obs_terms import ACTION_HISTORY_STEPS, EXTRAPOLATED_TERMS, GUIDANCE_TERMS
+from throwlab.obs_terms import ACTION_HISTORY_STEPS, EXTRAPOLATED_TERMS, GUIDANCE_TERMS, JOINT_HISTORY_STEPS
 from throwlab.robots.specs import check_actuator_model
 
 log = logging.getLogger(__name__)
@@ -134,6 +134,9 @@ OBSERVATION_BUILDERS: dict[str, Callable[[ThrowController, RobotState], object]]
     "latency": lambda c, s: (c.reading_age_s(s), c.actuation_latency_s),
     # The actions it sent before the last, newest first (its own memory).
     "action_history": lambda c, s: c.action_history,
+    # The joint entries it observed at its previous ticks, newest first (its own memory; at a
+    # throw's first tick the current ones, written by ThrowController._observe_joint_history).
+    "joint_history": lambda c, s: c.joint_history if c.joint_history is not None else 0.0,
 }
 
 
@@ -296,6 +299,11 @@ class ThrowController:
             dtype=np.int64,
         )
         """The observation's columns the latency compensation extrapolates."""
+        cols = {t.name: slice(t.start, t.stop) for t in c.observation_terms}
+        self.joint_history_cols = (
+            (cols["joint_pos_rel"], cols["joint_vel"], cols["joint_history"]) if "joint_history" in cols else None
+        )
+        """(joint_pos_rel, joint_vel, joint_history) columns where the policy observes its joint history."""
         self.release_hold_ticks = (
             int(release_hold_steps(self.actuation_latency_s, c.control_dt_s)) if c.compensates_latency else 0
         )
@@ -327,6 +335,9 @@ class ThrowController:
         self.prev_action = np.zeros(self.contract.num_actions, dtype=np.float64)
         self.action_history = np.zeros(ACTION_HISTORY_STEPS * self.contract.num_actions, dtype=np.float64)
         """The actions before ``prev_action``, newest first (the ``action_history`` term)."""
+        self.joint_history: np.ndarray | None = None
+        """The ``joint_pos_rel`` and ``joint_vel`` entries of the observations of the previous
+        ticks, as observed, newest first (the ``joint_history`` term); None before the first."""
         self.release_cmd_tick = -1
         self.release_tick = -1
         self.monitor.reset()
@@ -357,7 +368,20 @@ class ThrowController:
             obs[cols] = scale * np.asarray(OBSERVATION_BUILDERS[name](self, state), dtype=np.float64)
         if self.contract.compensates_latency:
             self._compensate(obs, state)
+        if self.joint_history_cols is not None:
+            self._observe_joint_history(obs)
         return obs
+
+    def _observe_joint_history(self, obs: np.ndarray) -> None:
+        """The ``joint_history`` term, in place, as the env's: the joint entries observed at the
+        previous ticks, this observation's repeated at a throw's first tick (a robot that stood
+        still); then this observation's entries become the newest."""
+        pos, vel, cols = self.joint_history_cols
+        now = np.concatenate((obs[pos], obs[vel]))
+        if self.joint_history is None:
+            self.joint_history = np.tile(now, JOINT_HISTORY_STEPS)
+        obs[cols] = self.joint_history
+        self.joint_history = np.concatenate((now, self.joint_history[: -len(now)]))
 
     def reading_age_s(self, state: RobotState) -> float:
         """How old ``state`` is (s): its own ``age_s`` where the driver reports it, else the sensor

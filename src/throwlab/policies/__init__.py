@@ -376,7 +376,14 @@ def _rehome(weights: dict, norm: dict, layout, source: Policy, env) -> None:
     shift[:-1] = torch.where(scale > 0, d[env.action_joint_ids] / scale.clamp(min=1e-12), 0.0)
     out_bias = [k for k in weights if k.startswith("mlp.") and k.endswith(".bias")][-1]
     weights[out_bias] = weights[out_bias] - shift.to(weights[out_bias].dtype)
-    by_term = {"joint_pos_rel": -d, "prev_action": -shift, "action_history": -shift}
+    # joint_history holds (joint_pos_rel, joint_vel) as observed, so its positions move by −d too.
+    pos_scale = layout.term("joint_pos_rel").scale
+    by_term = {
+        "joint_pos_rel": -d,
+        "prev_action": -shift,
+        "action_history": -shift,
+        "joint_history": torch.cat((-d * pos_scale, torch.zeros_like(d))),
+    }
     for t in layout.terms:
         if t.name in by_term:
             delta = by_term[t.name].repeat((t.stop - t.start) // len(by_term[t.name])) * t.scale

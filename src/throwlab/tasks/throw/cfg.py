@@ -309,6 +309,13 @@ class ThrowEnvCfg:
     beyond the paper). Under a latency the readings are old and the actions sent since have not
     yet shown in them: with ``prev_action`` these are the rest of what a delayed robot's state is
     made of. The controller's own, so the deploy runtime keeps them as the env does."""
+    observe_joint_history: bool = False
+    """Policy observes the joint positions and velocities it observed at its 3 previous control
+    steps (:data:`~throwlab.obs_terms.JOINT_HISTORY_STEPS`, newest first, as observed; beyond the
+    paper). With the action history, how the joints answered the targets it sent: a robot whose
+    drives are softer or links heavier than the model's answers later, so a policy trained over
+    their range can tell which robot it is on instead of throwing for their average. The
+    controller's own memory, so the deploy runtime keeps it as the env does."""
     compensate_latency: bool = False
     """Latency compensation (beyond the paper): the policy is given its readings (the IMU, the
     joints and what is computed from them: :data:`~throwlab.obs_terms.EXTRAPOLATED_TERMS`)

@@ -39,7 +39,15 @@ from tensordict import TensorDict
 from throwlab import ballistics
 from throwlab.curriculum import Difficulty
 from throwlab.latency import extrapolated, release_hold_steps
-from throwlab.obs_terms import EXTRAPOLATED_TERMS, SWITCHES, TERMS, critic_terms, policy_terms, term_sizes
+from throwlab.obs_terms import (
+    EXTRAPOLATED_TERMS,
+    JOINT_HISTORY_STEPS,
+    SWITCHES,
+    TERMS,
+    critic_terms,
+    policy_terms,
+    term_sizes,
+)
 from throwlab.robots.specs import check_actuator_model
 from throwlab.sim import Simulator, make_simulator
 from throwlab.targets import heading_rad, sample_distance_targets, sample_general_targets, target_position_w
@@ -154,8 +162,8 @@ class ThrowEnv(VecEnv):
         observations before the ended ones are reset (what Gymnasium calls the final observation;
         off in training: it costs one more observation pass)."""
         self.divergences_total = 0
-        self.state = ThrowState.zeros(self.num_envs, self.num_actions, self.device)
         num_joints = len(joints)
+        self.state = ThrowState.zeros(self.num_envs, self.num_actions, num_joints, self.device)
         # Both groups' layouts from the term table (throwlab.obs_terms): sizes from this robot,
         # the policy group's noise from the randomisation config.
         sizes = term_sizes(joints=num_joints, actions=self.num_actions, feet=len(spec.foot_geoms))
@@ -281,6 +289,8 @@ class ThrowEnv(VecEnv):
         st, sim = self.state, self.sim
         if self.cfg.compensate_latency:
             self._prev_reading = self._last_reading
+        if self.cfg.observe_joint_history:
+            st.joint_history[:] = torch.cat((self._last_joints, st.joint_history[:, : -self._last_joints.shape[1]]), dim=1)
 
         # 1. Actions, zeroed 250 ms after the ball left the hand; the release command.
         zeroed = st.released & (st.step - st.release_step >= self.zero_actions_after_steps)
@@ -657,6 +667,23 @@ class ThrowEnv(VecEnv):
         policy[:, cols] = extrapolated(x, prev, self._lead[:, None])
         self._last_reading = x
 
+    def _observe_joint_history(self, policy: torch.Tensor, critic: torch.Tensor, fresh: torch.Tensor) -> None:
+        """The ``joint_history`` term, in place in both groups: the ``joint_pos_rel`` and
+        ``joint_vel`` entries the policy observed at its previous steps (``state.joint_history``,
+        shifted at each step's start), this observation's repeated where the readings start anew
+        (``fresh``: a reset or a new command; a robot that stood still). This observation's entries
+        are kept for the next step's shift, so computing the observations twice in one step (the
+        final observations) shifts the history once."""
+        pol = self.layouts["policy"]
+        pos, vel, cols = pol.term("joint_pos_rel"), pol.term("joint_vel"), pol.term("joint_history")
+        now = torch.cat((policy[:, pos.start : pos.stop], policy[:, vel.start : vel.stop]), dim=1)
+        hist = self.state.joint_history
+        if bool(fresh.any()):
+            hist[fresh] = now[fresh].repeat(1, JOINT_HISTORY_STEPS)
+        policy[:, cols.start : cols.stop] = hist
+        critic[:, cols.start : cols.stop] = hist
+        self._last_joints = now
+
     def _term_values(self) -> dict:
         """Every observation term's value function (name → callable returning (N, dim)), in the
         term's unit, before its layout scale."""
@@ -670,6 +697,7 @@ class ThrowEnv(VecEnv):
             "joint_vel": lambda: s.joint_vel,
             "prev_action": lambda: st.action,
             "action_history": lambda: st.action_history,
+            "joint_history": lambda: st.joint_history,
             "ball_released": lambda: st.released[:, None],
             "displacement_if_released": lambda: observations.displacement_if_released_m(
                 s.ball_pos_w, s.ball_lin_vel_w, st.target_pos_w
@@ -705,7 +733,7 @@ class ThrowEnv(VecEnv):
         critic = _scaled(torch.cat([values[t.name]() for t in self.layouts["critic"].terms], dim=1), self._critic_scale)
         policy = critic[:, : self.layouts["policy"].dim].clone()
         # Where the readings start anew (_sensed starts their history and clears the flags).
-        fresh = self._fresh.clone() if self.cfg.compensate_latency else None
+        fresh = self._fresh.clone() if self.cfg.compensate_latency or self.cfg.observe_joint_history else None
         self._sensed(policy)
         if self._noise_terms:
             width = sum(cols.stop - cols.start for cols, _ in self._noise_terms)
@@ -725,6 +753,8 @@ class ThrowEnv(VecEnv):
                 policy[:, d : d + 1] = observations.blend_with_pool(
                     policy[:, d : d + 1], blend, self.displacement_pool, g
                 )
+        if self.cfg.observe_joint_history:
+            self._observe_joint_history(policy, critic, fresh)
         return TensorDict({"policy": policy, "critic": critic}, batch_size=[self.num_envs], device=self.device)
 
     def _log(

@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields
 
 import torch
 
-from throwlab.obs_terms import ACTION_HISTORY_STEPS
+from throwlab.obs_terms import ACTION_HISTORY_STEPS, JOINT_HISTORY_STEPS
 
 
 @dataclass(kw_only=True)
@@ -36,6 +36,10 @@ class ThrowState:
     action_history: torch.Tensor
     """(N, ACTION_HISTORY_STEPS · num_actions) the actions before it, newest first (kept only
     where the env observes them; zero otherwise)."""
+    joint_history: torch.Tensor
+    """(N, JOINT_HISTORY_STEPS · 2 · num_joints) the ``joint_pos_rel`` and ``joint_vel`` entries
+    of the policy's observations at its previous control steps, as observed, newest first (kept
+    only where the env observes them; zero otherwise)."""
     release_cmd_step: torch.Tensor
     """(N,) long: step at which the release was commanded, −1 before."""
     released: torch.Tensor
@@ -68,7 +72,7 @@ class ThrowState:
     """(N,) the furthest (rad) any body or arm joint has been beyond its range this episode (0 within)."""
 
     @classmethod
-    def zeros(cls, num_envs: int, num_actions: int, device: torch.device) -> ThrowState:
+    def zeros(cls, num_envs: int, num_actions: int, num_joints: int, device: torch.device) -> ThrowState:
         def f(*shape: int) -> torch.Tensor:
             return torch.zeros(num_envs, *shape, device=device)
 
@@ -86,6 +90,7 @@ class ThrowState:
             step=i(),
             action=f(num_actions),
             action_history=f(ACTION_HISTORY_STEPS * num_actions),
+            joint_history=f(JOINT_HISTORY_STEPS * 2 * num_joints),
             release_cmd_step=i() - 1,
             released=b(),
             release_step=i() - 1,
