@@ -93,11 +93,15 @@ def test_bench_train_general_evaluates_on_the_paper_range_and_writes_the_curve(t
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "bench train --task general: humanoid-general-full, 16 envs, seed 0" in out
-    assert "held-out E <= 0.9 m (mean actions) with >= 85% stable (sampled actions) on 1-5 m targets" in out
+    assert (
+        "held-out E <= 0.9 m (mean actions, every target: one not thrown a miss, >= 99% thrown) with >= 85% "
+        "stable (sampled actions) on 1-5 m targets"
+    ) in out
     assert "not reached in 2 iterations" in out and "evaluations and setup" in out
     rows = list(csv.DictReader(open(run / "eval.csv")))
     assert len(rows) == 2 and all(0.0 <= float(r["sampled_stability"]) <= 1.0 for r in rows)
     assert all(float(r["sampled_throw_error_m"]) == float(r["sampled_throw_error_m"]) for r in rows)  # finite
+    assert all(float(r["target_error_m"]) > 0 and 0.0 <= float(r["thrown_rate"]) <= 1.0 for r in rows)
     assert (run / "bench_curve.png").stat().st_size > 10_000
     cfg = json.loads((run / "config.json").read_text())
     # Evaluated on the paper's 1–5 m whatever the curriculum's range, as deployed, stability sampled.
@@ -107,6 +111,8 @@ def test_bench_train_general_evaluates_on_the_paper_range_and_writes_the_curve(t
         "stability": 0.85,
         "require_final_difficulty": False,
         "stop_at_target": True,
+        "every_target": True,
+        "min_thrown": 0.99,
         "max_minutes": 60.0,
     }
     assert cfg["env"]["observe_release_guidance"]  # the preset's efficiency change (docs/efficiency.md)

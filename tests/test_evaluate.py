@@ -153,6 +153,65 @@ def test_failure_reasons_at_hand_made_policies():
     assert 3.0 < drop.mean_throw_error_m < 4.5
 
 
+def test_a_target_not_thrown_at_is_a_miss_by_the_balls_distance_from_it():
+    """A policy that never releases: every target is missed by the held ball's distance from it
+    at the episode's end (within 1 cm of the motion's last frame, a record of its own a step
+    earlier: the step that ends an episode is not recorded); E over the throws stays
+    undefined. Hand-made records: E over every target averages the throws' E with those distances."""
+    never = evaluate_episodes(_constant_policy(-1.0), num_episodes=3, seed=1, record_motion=True)
+    m = never.motion
+    last = m.ball_pos_w[m.frames - 1, torch.arange(3)]
+    torch.testing.assert_close(never.unthrown_miss_m, (last - m.target_pos_w).norm(dim=1), atol=0.01, rtol=0)
+    assert bool((never.unthrown_miss_m > 2.0).all())  # the targets are metres away, the ball at the hand
+    result = summarize_episodes(never, domain_randomization=True, seed=1, sample_actions=False, actuator_model="")
+    assert result.thrown_rate == 0.0 and math.isnan(result.mean_throw_error_m)
+    assert result.mean_target_error_m == pytest.approx(float(never.unthrown_miss_m.double().mean()))
+    nan = math.nan
+    rec = _records(
+        torch.tensor([[0.5, 0.0, 4.0]] * 3),
+        throw_error_m=[0.2, nan, 0.4],
+        release_speed_mps=[6.0, nan, 6.0],
+        miss_m=[[0.0, 0.0, 0.0]] * 3,
+        target_r_range_m=(4.0, 4.0),
+    )
+    rec = dataclasses.replace(
+        rec, unthrown_miss_m=torch.tensor([nan, 3.0, nan]), release_command_s=torch.full((3,), 0.5)
+    )
+    result = summarize_episodes(rec, domain_randomization=True, seed=0, sample_actions=False, actuator_model="")
+    assert result.mean_throw_error_m == pytest.approx(0.3) and result.mean_target_error_m == pytest.approx(1.2)
+    assert result.thrown_rate == pytest.approx(2 / 3)
+    assert "E over every target, a target not thrown a miss: 1.200 m" in result.report()
+    assert "| E over every target, a target not thrown a miss (m): mean ± std | 1.200 ± " in summary_markdown(
+        "p", {"mean": result}, "cmd"
+    )
+
+
+def test_the_general_benchmarks_bar_counts_every_target_and_wants_them_thrown():
+    """stop.every_target (``throwlab bench train --task general``): the bar reads E over every
+    target and the share thrown; without it, E over the throws alone."""
+    from throwlab.bench_train import MIN_THROWN
+    from throwlab.train import StopCfg, TrainCfg
+    from throwlab.train.trainer import EvalRecord, Trainer
+
+    class _Bar:
+        _eval_met, _threshold = Trainer._eval_met, Trainer._threshold
+
+        def __init__(self, stop):
+            self.cfg = TrainCfg(stop=stop, eval_every=1)
+
+    def ev(e_throws, e_every, thrown):
+        return EvalRecord(0, 0.0, 0, e_throws, 0.1, 0.95, True, target_error_m=e_every, thrown_rate=thrown)
+
+    assert MIN_THROWN == 0.99
+    every = _Bar(StopCfg(throw_error_m=0.55, every_target=True))
+    throws = _Bar(StopCfg(throw_error_m=0.55))
+    # 80 % thrown, those well: met over the throws, not over every target nor with so few thrown.
+    assert throws._eval_met(ev(0.4, 1.5, 0.8)) and not every._eval_met(ev(0.4, 1.5, 0.8))
+    assert not every._eval_met(ev(0.4, 0.5, 0.98)) and every._eval_met(ev(0.4, 0.5, 0.99))
+    with pytest.raises(ValueError, match="needs eval_every"):
+        TrainCfg(stop=StopCfg(every_target=True))
+
+
 def test_a_fall_past_the_joint_range_limit_has_its_own_reason():
     from types import SimpleNamespace
 

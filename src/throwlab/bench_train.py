@@ -74,7 +74,13 @@ def bench_train(
 GENERAL_BAR = {"quadruped_arm": (0.55, 0.90), "humanoid": (0.90, 0.85)}
 """The general-task benchmark's bar per robot: mean held-out E (m, mean actions) and the stable
 share with sampled actions (the paper's protocol). The paper's full-body E (quadruped 0.55 m,
-humanoid 0.914 m on stable policies) with at least its stability (81.8 %, 84.2 %)."""
+humanoid 0.914 m on stable policies) with at least its stability (81.8 %, 84.2 %). E counts every
+held-out target: a target not thrown at is a miss by the ball's distance from it, and at least
+:data:`MIN_THROWN` of them must be thrown at (a policy that does not throw at the hard targets
+does not meet it by averaging the easy ones)."""
+
+MIN_THROWN = 0.99
+"""The general-task bar's least share of held-out targets thrown at (mean actions)."""
 
 GENERAL_ITERATIONS = 900
 """The general-task benchmark's default schedule (iterations): both robots' presets met their bar
@@ -194,6 +200,8 @@ def bench_train_general(
             require_final_difficulty=False,
             max_minutes=max_minutes,
             stop_at_target=not continue_after_bar,
+            every_target=True,
+            min_thrown=MIN_THROWN,
         ),
         eval_every=eval_every,
         eval_episodes=eval_episodes,
@@ -212,12 +220,14 @@ def bench_train_general(
     head = (
         f"bench train --task general: {preset}, {cfg.env.num_envs} envs, seed {cfg.env.seed}, "
         f"{'all CPU' if threads == 0 else threads} thread{'' if threads == 1 else 's'}; bar: held-out E <= {bar_e:g} m "
-        f"(mean actions) with >= {bar_stable:.0%} stable (sampled actions) on {lo:g}-{hi:g} m targets"
+        f"(mean actions, every target: one not thrown a miss, >= {MIN_THROWN:.0%} thrown) with >= {bar_stable:.0%} "
+        f"stable (sampled actions) on {lo:g}-{hi:g} m targets"
     )
     if first:
         result = (
             f"  reached at iteration {first['iteration'] + 1}: {first['elapsed_s'] / 60:.2f} min of training, "
-            f"{first['env_steps']:,} env steps (E {first['throw_error_m']:.3f} m, stable {first['sampled_stability']:.2f})"
+            f"{first['env_steps']:,} env steps (E {first['target_error_m']:.3f} m over every target, "
+            f"{100 * first['thrown_rate']:.1f} % thrown; stable {first['sampled_stability']:.2f})"
         )
     else:
         result = f"  not reached in {metrics['iterations']} iterations, {metrics['minutes']:.1f} min of training"
@@ -227,13 +237,14 @@ def bench_train_general(
     if curve:
 
         def e(row: dict[str, float]) -> str:
-            return f"{row['throw_error_m']:.3f} m" if math.isfinite(row["throw_error_m"]) else "– (no throws)"
+            v = row["target_error_m"]
+            return f"{v:.3f} m ({100 * row['thrown_rate']:.1f} % thrown)" if math.isfinite(v) else "–"
 
-        best = min(curve, key=lambda r: r["throw_error_m"] if math.isfinite(r["throw_error_m"]) else math.inf)
+        best = min(curve, key=lambda r: r["target_error_m"] if math.isfinite(r["target_error_m"]) else math.inf)
         last = curve[-1]
         result += (
-            f"\n  last evaluation (iteration {int(last['iteration']) + 1}): E {e(last)}, stable "
-            f"{last['sampled_stability']:.2f}; best E {e(best)} at iteration {int(best['iteration']) + 1}"
+            f"\n  last evaluation (iteration {int(last['iteration']) + 1}): E over every target {e(last)}, stable "
+            f"{last['sampled_stability']:.2f}; best {e(best)} at iteration {int(best['iteration']) + 1}"
         )
     png = _draw_bench_curve(
         curve, directory / "bench_curve.png", bar_e, bar_stable, title=f"{preset}, seed {cfg.env.seed}"
@@ -250,7 +261,8 @@ def bench_train_general(
 
 
 def _draw_bench_curve(curve: list[dict[str, float]], path, bar_e: float, bar_stable: float, *, title: str):
-    """Held-out E (mean and sampled actions) and sampled stability against training minutes."""
+    """Held-out E (over every target and over the throws, mean actions; sampled actions) and
+    sampled stability against training minutes."""
     if not curve:
         return None
     from throwlab.plot import pyplot
@@ -258,7 +270,8 @@ def _draw_bench_curve(curve: list[dict[str, float]], path, bar_e: float, bar_sta
     plt = pyplot()
     minutes = [r["elapsed_s"] / 60 for r in curve]
     fig, (ax_e, ax_s) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
-    ax_e.plot(minutes, [r["throw_error_m"] for r in curve], "o-", label="E, mean actions")
+    ax_e.plot(minutes, [r["target_error_m"] for r in curve], "o-", label="E over every target, mean actions")
+    ax_e.plot(minutes, [r["throw_error_m"] for r in curve], ".:", label="E over the throws, mean actions")
     ax_e.plot(minutes, [r["sampled_throw_error_m"] for r in curve], "s--", label="E, sampled actions")
     ax_e.axhline(bar_e, color="k", lw=0.8, ls=":", label=f"bar {bar_e:g} m")
     ax_e.set_ylabel("held-out E (m)")

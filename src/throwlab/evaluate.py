@@ -164,6 +164,13 @@ class EvalResult:
     max_joint_overshoot_rad: float = math.nan
     """The furthest (rad) any body or arm joint went beyond its range, over all episodes (MuJoCo's
     joint limits are soft; a real arm meets its end stop)."""
+    thrown_rate: float = math.nan
+    """Share of the targets thrown at (a throw scored)."""
+    mean_target_error_m: float = math.nan
+    """E over every target: a thrown target's E as predicted, a target not thrown counted as a
+    miss by the ball's distance from it when its episode ended (:attr:`EpisodeRecords.unthrown_miss_m`);
+    ``mean_throw_error_m`` averages the throws alone. Episodes that never ended (diverged) count in neither."""
+    std_target_error_m: float = math.nan
     joint_overshoot_rate: float = math.nan
     """Share of episodes in which a body or arm joint went further beyond its range than the deploy
     runtime's margin (``SafetyCfg.joint_limit_margin_rad``): on a robot the runtime would have
@@ -178,6 +185,11 @@ class EvalResult:
         jitter = f" ± {self.release_delay_jitter_s:g}" if self.release_delay_jitter_s else ""
         return f", hand opens {self.release_delay_s:g}{jitter} s after the command"
 
+    def _every_target_text(self) -> str:
+        if self.throws == self.episodes or not math.isfinite(self.mean_target_error_m):
+            return ""
+        return f" (E over every target, a target not thrown a miss: {self.mean_target_error_m:.3f} m)"
+
     def report(self) -> str:
         return (
             f"{self.episodes} episodes (targets r in [{self.target_r_range_m[0]:g}, {self.target_r_range_m[1]:g}] m, "
@@ -187,7 +199,8 @@ class EvalResult:
             f"{self._delay_text()}): "
             f"throw error {self.mean_throw_error_m:.3f} ± {self.std_throw_error_m:.3f} m "
             f"(median {self.median_throw_error_m:.3f}; simulated flight {self.mean_simulated_error_m:.3f}), "
-            f"stable {100 * self.stability_rate:.1f} %, fell {100 * self.fall_rate:.1f} %, {self.throws} thrown, "
+            f"stable {100 * self.stability_rate:.1f} %, fell {100 * self.fall_rate:.1f} %, {self.throws} thrown"
+            f"{self._every_target_text()}, "
             f"release commanded {self.median_release_command_s:.2f} s after the start (median), "
             f"joints at most {self.max_joint_overshoot_rad:.3f} rad past their ranges "
             f"({100 * self.joint_overshoot_rate:.1f} % of episodes past the deploy runtime's "
@@ -226,6 +239,9 @@ class EpisodeRecords:
     """Its per-episode offset (± s, whole control steps) where the randomisation's jitter was on."""
     max_joint_overshoot_rad: torch.Tensor | None = None
     """(n,) the furthest (rad) a body or arm joint went beyond its range in each episode."""
+    unthrown_miss_m: torch.Tensor | None = None
+    """(n,) where the ball was never thrown, its distance (m) from the target when the episode
+    ended (a target not thrown is a miss by that much); NaN where thrown."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -360,6 +376,7 @@ def evaluate_episodes(
     flight_seen = torch.zeros(n, dtype=torch.bool)
     release_cmd_s = torch.full((n,), math.nan)
     overshoot = torch.zeros(n)
+    unthrown = torch.full((n,), math.nan)
     recorder = _MotionRecorder(env) if record_motion else None
     rng_state = torch.get_rng_state()
     if sample_actions:
@@ -384,6 +401,7 @@ def evaluate_episodes(
             stable |= first & out.stable
             fell |= first & out.fell
             overshoot = torch.where(first, out.max_joint_overshoot_rad, overshoot)
+            unthrown = torch.where(first & ~out.thrown, out.ball_to_target_m, unthrown)
             reason = torch.where(first & ~out.stable, _failure_reason(out, env.cfg.max_joint_overshoot_rad), reason)
             # The step the flight begins (25 cm from the hand) the env's flight tracker holds the
             # ball's state there: the state the reward's projectile prediction starts from.
@@ -421,6 +439,7 @@ def evaluate_episodes(
         release_delay_s=cfg.release_delay_s,
         release_delay_jitter_s=env.release_delay_jitter_steps * env.control_dt_s,
         max_joint_overshoot_rad=overshoot,
+        unthrown_miss_m=unthrown,
     )
 
 
@@ -548,6 +567,12 @@ def summarize_episodes(
     long, left = (_stats(rec.miss_m[:, k]) for k in (0, 1))
     release_cmd = _stats(rec.release_command_s)
     overshoot = rec.max_joint_overshoot_rad
+    every_target = (
+        rec.throw_error_m
+        if rec.unthrown_miss_m is None
+        else torch.where(thrown, rec.throw_error_m, rec.unthrown_miss_m)
+    )
+    target_mean, target_std, _ = _stats(every_target)
     return EvalResult(
         episodes=num_episodes,
         throws=int(thrown.sum()),
@@ -584,6 +609,9 @@ def summarize_episodes(
         release_delay_s=rec.release_delay_s,
         release_delay_jitter_s=rec.release_delay_jitter_s,
         max_joint_overshoot_rad=float(overshoot.max()) if overshoot is not None else math.nan,
+        thrown_rate=float(thrown.float().mean()),
+        mean_target_error_m=target_mean,
+        std_target_error_m=target_std,
         joint_overshoot_rate=float((overshoot > _JOINT_MARGIN_RAD).float().mean())
         if overshoot is not None
         else math.nan,
@@ -717,6 +745,10 @@ def summary_markdown(policy_name: str, results: dict[str, EvalResult], command: 
         row("fell", lambda r: f"{100 * r.fall_rate:.1f} %"),
         row("thrown", lambda r: f"{r.throws} / {r.episodes}"),
         row(
+            "E over every target, a target not thrown a miss (m): mean ± std",
+            lambda r: f"{m(r.mean_target_error_m)} ± {m(r.std_target_error_m)}",
+        ),
+        row(
             "release speed (m/s): mean ± std", lambda r: f"{m(r.mean_release_speed_mps)} ± {m(r.std_release_speed_mps)}"
         ),
         row(
@@ -744,6 +776,8 @@ def summary_markdown(policy_name: str, results: dict[str, EvalResult], command: 
         "E predicted: the reward's projectile-motion prediction once the ball is 25 cm from the hand. "
         "E simulated: the closest approach of the simulated ball path to the target until it lands "
         "(MuJoCo's semi-implicit Euler flight sags ~1.5 cm below the exact parabola after 0.6 s). "
+        "E over every target: a target not thrown at counts as a miss by the ball's distance from it when "
+        "its episode ended (the rows above average the throws alone). "
         "Miss: where the drag-free flight from the same state passes closest to the target, along and "
         "across the horizontal line from the release point to the target; its mean is the policy's bias, "
         "its std the spread. "

@@ -125,6 +125,14 @@ class StopCfg:
     stop_at_target: bool = True
     """Stop there (False: record the first iteration that met it, ``first_target_met``, and train on
     to the budget, e.g. to ship the finished policy of a benchmark run)."""
+    every_target: bool = False
+    """The target counts every held-out target (``throwlab bench train``): its E is the evaluation's
+    E over every target (a target not thrown a miss by the ball's distance from it,
+    :attr:`~throwlab.evaluate.EvalResult.mean_target_error_m`) and at least ``min_thrown`` of the
+    targets must be thrown at (held-out evaluations only: needs ``eval_every``); False: E over the
+    throws that happened."""
+    min_thrown: float = 0.99
+    """With ``every_target``: the least share of held-out targets thrown at."""
     max_minutes: float | None = None
     """Stop once the run's training time (evaluations excluded) reaches this many minutes (a
     wall-clock budget, e.g. ``throwlab bench train --task general``), whether or not the target was met."""
@@ -132,6 +140,8 @@ class StopCfg:
     def __post_init__(self) -> None:
         if self.max_minutes is not None and not self.max_minutes > 0:
             raise ValueError(f"max_minutes must be > 0, got {self.max_minutes}")
+        if not 0.0 <= self.min_thrown <= 1.0:
+            raise ValueError(f"min_thrown must be in [0, 1], got {self.min_thrown}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -205,6 +215,8 @@ class TrainCfg:
             )
         if self.eval_every < 0 or self.eval_episodes < 1:
             raise ValueError("eval_every must be >= 0 and eval_episodes >= 1")
+        if self.stop.every_target and not self.eval_every:
+            raise ValueError("stop.every_target counts held-out targets: it needs eval_every > 0")
         if self.eval_r_range_m is not None:
             check_r_range(self.eval_r_range_m)
 

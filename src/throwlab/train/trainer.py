@@ -117,6 +117,10 @@ class EvalRecord:
     """With ``TrainCfg.eval_sampled``: E (m) with actions sampled from the policy's Gaussian."""
     sampled_stability: float = math.nan
     """With ``TrainCfg.eval_sampled``: the stable share with sampled actions."""
+    target_error_m: float = math.nan
+    """E (m) over every held-out target, a target not thrown a miss by the ball's distance from it."""
+    thrown_rate: float = math.nan
+    """The share of held-out targets thrown at."""
 
 
 def _eval_error_text(result, *, std: bool = True) -> str:
@@ -373,7 +377,11 @@ class Trainer:
     def _eval_met(self, ev: EvalRecord | None) -> bool:
         if ev is None:
             return False
-        ok = math.isfinite(ev.throw_error_m) and ev.throw_error_m <= self._threshold()
+        stop = self.cfg.stop
+        e = ev.target_error_m if stop.every_target else ev.throw_error_m
+        ok = math.isfinite(e) and e <= self._threshold()
+        if stop.every_target:
+            ok = ok and ev.thrown_rate >= stop.min_thrown
         final = ev.final_difficulty or not self.cfg.stop.require_final_difficulty
         stability = ev.sampled_stability if self.cfg.eval_sampled else ev.stability
         return ok and stability >= self.cfg.stop.stability and final
@@ -429,6 +437,8 @@ class Trainer:
             final_difficulty=at_final,
             sampled_throw_error_m=sampled.mean_throw_error_m if sampled else math.nan,
             sampled_stability=sampled.stability_rate if sampled else math.nan,
+            target_error_m=result.mean_target_error_m,
+            thrown_rate=result.thrown_rate,
         )
         self.evals.append(ev)
         self._write_csv(ev, self.run_dir / "eval.csv")
@@ -450,8 +460,14 @@ class Trainer:
     def _write_csv(self, rec: IterationRecord | EvalRecord, path: Path) -> None:
         row = dataclasses.asdict(rec)
         new = not path.exists()
+        # A run resumed from a file written before a column was added keeps that file's columns.
+        if new:
+            names = list(row)
+        else:
+            with open(path, newline="") as f:
+                names = next(csv.reader(f), list(row))
         with open(path, "a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(row))
+            w = csv.DictWriter(f, fieldnames=names, extrasaction="ignore")
             if new:
                 w.writeheader()
             w.writerow(row)

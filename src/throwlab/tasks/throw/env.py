@@ -290,7 +290,9 @@ class ThrowEnv(VecEnv):
         if self.cfg.compensate_latency:
             self._prev_reading = self._last_reading
         if self.cfg.observe_joint_history:
-            st.joint_history[:] = torch.cat((self._last_joints, st.joint_history[:, : -self._last_joints.shape[1]]), dim=1)
+            st.joint_history[:] = torch.cat(
+                (self._last_joints, st.joint_history[:, : -self._last_joints.shape[1]]), dim=1
+            )
 
         # 1. Actions, zeroed 250 ms after the ball left the hand; the release command.
         zeroed = st.released & (st.step - st.release_step >= self.zero_actions_after_steps)
@@ -794,6 +796,9 @@ class ThrowEnv(VecEnv):
             released=st.released.clone(),
             timed_out=timeout.clone(),
             max_joint_overshoot_rad=st.max_joint_overshoot_rad.clone(),
+            ball_to_target_m=torch.linalg.vector_norm(
+                self.sim.state.ball_pos_w.to(torch.float32) - st.target_pos_w, dim=1
+            ),
         )
         log: dict[str, float | torch.Tensor] = {
             "/sim/divergences_total": float(self.divergences_total),

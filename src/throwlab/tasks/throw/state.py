@@ -139,6 +139,9 @@ class EpisodeOutcomes:
     timed_out: torch.Tensor
     max_joint_overshoot_rad: torch.Tensor
     """(N,) the furthest (rad) a body or arm joint went beyond its range during the episode."""
+    ball_to_target_m: torch.Tensor
+    """(N,) the ball's distance (m) from the target when the episode ended: what a target that was
+    not thrown at is missed by (the ball in the hand, or wherever it fell)."""
 
 
 @dataclass
