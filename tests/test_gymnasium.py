@@ -14,6 +14,25 @@ from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")  # the checker's advice on unbounded Boxes
 
 
+def test_importing_throwlab_registers_the_env_by_name_without_importing_it():
+    """In a fresh interpreter: ``import throwlab`` registers throwlab/Throw-v0 (Gymnasium's
+    ``register_envs`` convention) without importing torch, MuJoCo or the env; ``gym.make`` then
+    imports and builds it."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, gymnasium as gym, throwlab\n"
+        "gym.register_envs(throwlab)\n"
+        "spec = gym.spec('throwlab/Throw-v0')\n"
+        "print(spec.entry_point, 'torch' in sys.modules, 'mujoco' in sys.modules, 'throwlab.gymnasium_env' in sys.modules)\n"
+        "env = gym.make('throwlab/Throw-v0', robot='humanoid', task='general')\n"
+        "print(type(env.unwrapped).__name__, env.observation_space.shape[0] > 0)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["throwlab.gymnasium_env:ThrowGymEnv", "False", "False", "False", "ThrowGymEnv", "True"]
+
+
 def test_single_env_passes_gymnasiums_checker_and_reports_the_time_limit_as_truncation():
     env = gym.make(tg.ENV_ID, robot="quadruped_arm", task="distance")
     check_env(env.unwrapped, skip_render_check=True)

@@ -2,7 +2,7 @@
 
 ```python
 import gymnasium as gym
-import throwlab.gymnasium_env  # registers throwlab/Throw-v0
+import throwlab  # registers throwlab/Throw-v0 (gym.register_envs(throwlab) keeps linters quiet)
 
 env = gym.make("throwlab/Throw-v0", robot="humanoid", task="general")            # one env
 envs = gym.make_vec("throwlab/Throw-v0", num_envs=64, robot="quadruped_arm")      # one batched ThrowEnv
@@ -37,9 +37,10 @@ import torch
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
+from throwlab import GYMNASIUM_ENV_ID
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 
-ENV_ID = "throwlab/Throw-v0"
+ENV_ID = GYMNASIUM_ENV_ID
 RELEASE_ACTION_RANGE = (0.0, 2.0)
 """The release column's interval: it commands the release above 1 (ThrowEnv's threshold)."""
 
@@ -148,11 +149,3 @@ class ThrowVectorEnv(VectorEnv):
             info["final_info"] = {**_outcome_info(extras["outcomes"], slice(None)), "_final": done}
             info["_final_obs"] = done
         return _numpy(obs["policy"]), _numpy(reward).astype(np.float32), done & ~truncated, truncated, info
-
-
-gymnasium.register(
-    ENV_ID,
-    entry_point=ThrowGymEnv,
-    vector_entry_point=ThrowVectorEnv,
-    disable_env_checker=False,
-)
