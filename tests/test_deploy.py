@@ -635,6 +635,76 @@ def test_each_throw_reports_only_its_own_faults(quad_export):
     assert len(controller.faults) == 1
 
 
+def test_the_flight_recorder_logs_every_tick_of_a_sim_to_sim_run_as_mcap(quad_export, tmp_path):
+    """sim_to_sim writes the runtime's flight log; read back with the mcap reader, it holds one
+    throw message per target and one tick message per tick the throws ran (the targets the runs
+    recorded, tick by tick), each tick's observation mapping to its logged action through the
+    exported ONNX policy, the readings' joints and the robot's clock; a throw that faults logs the
+    fault at its tick and holds from there (observation and action absent)."""
+    from mcap.reader import make_reader
+
+    from throwlab.deploy.flight_log import FlightRecorder, read_flight_log
+    from throwlab.deploy.runtime import OnnxPolicy
+    from throwlab.sim2sim.throws import run_throw, sim_to_sim
+
+    out, _ = quad_export
+    contract = load_contract(out)
+    result = sim_to_sim(
+        "quadruped_arm-distance-4m", export_dir=out, num_episodes=2, seed=777, log_path=tmp_path / "s.mcap"
+    )
+    assert result.log_path == str(tmp_path / "s.mcap") and "flight log" in result.report()
+    with open(tmp_path / "s.mcap", "rb") as f:  # an MCAP file any reader opens (Foxglove's format)
+        topics = [channel.topic for _, channel, _ in make_reader(f).iter_messages()]
+    assert topics.count("/throwlab/throw") == 2 and topics.count("/throwlab/tick") > 50
+    log = read_flight_log(tmp_path / "s.mcap")
+    assert log.metadata["onnx_sha256"] == contract.onnx_sha256
+    assert log.metadata["joint_names"] == list(contract.joint_names)
+    target = tuple(log.throws[0]["target"])  # a held-out target of the policy's own task
+
+    # One throw by hand, recorded both ways: the log's targets are the run's, tick by tick.
+    robot = MujocoRobot.from_contract(contract)
+    controller = load_exported(out)
+    with FlightRecorder(tmp_path / "one.mcap", contract) as recorder:
+        rec = run_throw(robot, controller, target, record=True, recorder=recorder)
+    log = read_flight_log(tmp_path / "one.mcap")
+    assert log.throws == [
+        {
+            "throw": 0,
+            "target": list(target),
+            "release_delay_s": 0.1,
+            "sensor_latency_s": 0.0,
+            "actuation_latency_s": 0.0,
+        }
+    ]
+    assert rec.thrown and [t["tick"] for t in log.ticks] == list(range(rec.ticks))
+    np.testing.assert_array_equal(log.array("joint_targets_rad"), rec.joint_targets_rad)
+    assert [t["release"] for t in log.ticks].index(True) == rec.release_tick
+    onnx = OnnxPolicy(out / "policy.onnx", contract)
+    obs, action = log.array("observation"), log.array("action")
+    np.testing.assert_allclose(onnx(obs[10].astype(np.float32)), action[10], atol=1e-5)
+    np.testing.assert_allclose(np.diff(log.array("reading", "stamp_s")[:, 0]), contract.control_dt_s, atol=1e-9)
+    assert np.abs(np.diff(log.array("reading", "joint_pos_rad"), axis=0)).max() > 0.01  # the arm moved
+    assert np.diff(log.tick_times_ns).min() > 0 and all(not t["holding"] and not t["faults"] for t in log.ticks)
+
+    class _FailsAtTick5:
+        calls = 0
+
+        def __call__(self, o):
+            self.calls += 1
+            return np.full(contract.num_actions, np.nan if self.calls == 6 else -1.0)
+
+    controller = ThrowController(contract, _FailsAtTick5())
+    with FlightRecorder(tmp_path / "fault.mcap", contract) as recorder:
+        run_throw(robot, controller, (0.5, 0.0, 4.0), episode_length_s=0.2, recorder=recorder)
+    ticks = read_flight_log(tmp_path / "fault.mcap").ticks
+    assert [t["faults"] for t in ticks][5] == [{"tick": 5, "kind": "nan_action", "message": "non-finite action"}]
+    assert [t["holding"] for t in ticks] == [False] * 5 + [True] * 5
+    assert ticks[6]["observation"] is None and ticks[6]["action"] is None and ticks[4]["action"] is not None
+    np.testing.assert_array_equal(ticks[7]["joint_targets_rad"], contract.home_joint_pos_rad)
+    with pytest.raises(ValueError, match="cannot read the flight log"):
+        read_flight_log(out / "metadata.json")
+
+
 def test_a_flight_the_throw_end_cuts_short_goes_on_as_the_drag_free_parabola():
     """The deploy scorer's E along the simulated flight follows the env's rule: a ball still in the
     air when the throw ends is followed along its drag-free parabola from the last sample."""
@@ -956,7 +1026,11 @@ class Robot:  # a robot holding still at home, level, the ball held still in its
 
 robot = Robot()
 controller.reset((0.0, 0.0, 4.0))
-d.run_loop(robot, controller, ticks=10, realtime=False)
+log_path = sys.argv[2]
+with d.FlightRecorder(log_path, c) as recorder:
+    recorder.start_throw(controller, (0.0, 0.0, 4.0), 0.0)
+    d.run_loop(robot, controller, ticks=10, realtime=False, recorder=recorder)
+assert [t["tick"] for t in d.read_flight_log(log_path).ticks] == list(range(10))
 limits = np.asarray(c.joint_pos_limits_rad)
 written = np.stack(robot.targets)
 assert len(written) == 10 and np.isfinite(written).all()
@@ -969,12 +1043,14 @@ print("ok", len(written), "ticks")
 
 
 def test_the_deploy_runtime_runs_an_export_without_torch_or_mujoco(quad_export, tmp_path):
-    """`import throwlab.deploy` and a real 10-tick throw loop on an export, in a process where torch,
-    mujoco, rsl_rl, warp, matplotlib and optuna cannot be imported (a robot's computer)."""
+    """`import throwlab.deploy` and a real 10-tick throw loop on an export, its flight log written
+    and read back, in a process where torch, mujoco, rsl_rl, warp, matplotlib and optuna cannot be
+    imported (a robot's computer)."""
     out, _ = quad_export
     script = tmp_path / "deploy_without_torch.py"
     script.write_text(_TORCH_FREE_SCRIPT)
-    run = subprocess.run([sys.executable, str(script), str(out)], capture_output=True, text=True, timeout=120)
+    log = tmp_path / "flight.mcap"
+    run = subprocess.run([sys.executable, str(script), str(out), str(log)], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.strip() == "ok 10 ticks"
 

@@ -391,6 +391,9 @@ class Sim2Sim(ActuatorOptions):
     (latency in the runtime's loop, gains, friction, masses, sensors; docs/robustness.md)."""
     compensate_latency: bool = False
     """Both sides with the latency compensation on (docs/robustness.md), for a policy trained without it."""
+    log: str | None = None
+    """The deploy runtime's flight log (MCAP: every tick's reading, observation, action, targets and
+    faults; docs/deploy.md); default flight.mcap in the export directory."""
 
     def run(self) -> None:
         from throwlab.sim2sim.throws import sim_to_sim
@@ -407,6 +410,7 @@ class Sim2Sim(ActuatorOptions):
             release_delay_s=self.release_delay,
             perturb=self.perturb,
             compensate_latency=self.compensate_latency,
+            log_path=self.log,
         )
         print(result.report())
 

@@ -343,7 +343,9 @@ class ThrowController:
         self.monitor.reset()
         self.last_targets = self.home.copy()
         self.last_obs: np.ndarray | None = None
+        """The observation the policy was given at the last tick (None where it held before one)."""
         self.last_action: np.ndarray | None = None
+        """The action the policy returned at the last tick, before any zeroing (None where it held before)."""
         self.prev_reading: tuple[np.ndarray, float] | None = None
         """(measured columns before extrapolation, stamp) of the last observation (compensation)."""
         self.release_sent = False
@@ -424,6 +426,7 @@ class ThrowController:
             self.tick_count += 1
 
     def _tick(self, state: RobotState | None) -> TickOutput:
+        self.last_obs = self.last_action = None  # this tick's, where it gets that far
         screened = self.monitor.screen(self.tick_count, state, self.last_targets)
         if screened is not None:
             if screened.holding:
@@ -549,10 +552,14 @@ def run_loop(
     realtime: bool | None = None,
     on_tick=None,
     allow_actuator_mismatch: bool = False,
+    recorder=None,
 ) -> LoopStats:
     """Run ``ticks`` control periods. ``realtime`` None: real time unless the robot is a SteppedRobot.
 
     ``on_tick(tick, output)`` is called after each tick's targets are written (e.g. to record).
+    ``recorder`` (a :class:`throwlab.deploy.flight_log.FlightRecorder`) logs every tick: its
+    reading, observation, action, targets, faults and compute time, stamped with the robot's clock
+    where it has one (``time_s``, a simulation's) and the wall clock otherwise.
     A robot that declares an ``actuator_model`` other than the contract's is refused (ValueError,
     before any target is written) unless ``allow_actuator_mismatch``.
     """
@@ -594,6 +601,10 @@ def run_loop(
                 stats.io_errors += 1
                 controller.hold("write_error", f"{type(err).__name__}: {err}")
             stats.compute_s.append(time.perf_counter() - start)
+            if recorder is not None:
+                clock = getattr(robot, "time_s", None) if stepped else None
+                now_s = float(clock) if isinstance(clock, int | float) else time.time()
+                recorder.record(controller.tick_count - 1, now_s, state, controller, out, stats.compute_s[-1])
             if on_tick is not None:
                 on_tick(controller.tick_count - 1, out)
             stats.ticks += 1

@@ -20,6 +20,7 @@ import torch
 
 from throwlab import ballistics
 from throwlab.deploy.contract import load_contract
+from throwlab.deploy.flight_log import FlightRecorder
 from throwlab.deploy.robot import TickOutput
 from throwlab.deploy.runtime import ThrowController, check_release_delay, load_exported, run_loop
 from throwlab.deploy.safety import Fault, SafetyCfg, tilt_rad
@@ -151,8 +152,10 @@ def run_throw(
     record: bool = False,
     until_landed: bool = False,
     allow_actuator_mismatch: bool = False,
+    recorder=None,
 ) -> ThrowRecord:
-    """One throw from the home pose at ``target`` (θ̃, φ rad, r m).
+    """One throw from the home pose at ``target`` (θ̃, φ rad, r m); ``recorder`` (a
+    :class:`throwlab.deploy.flight_log.FlightRecorder`) logs the throw and its every tick.
 
     Ends like a training episode (stability wait after the score passed, a fall, the time limit);
     ``until_landed`` keeps going after the wait until the ball lands (for landing points).
@@ -162,6 +165,8 @@ def run_throw(
     robot.reset(joint_pos_offset_rad)
     controller.reset(target)
     earlier_faults = len(controller.faults)  # the controller keeps every throw's
+    if recorder is not None:
+        recorder.start_throw(controller, target, robot.time_s)
     target_w = target_world_position(robot, target)
     rec = ThrowRecord(target=tuple(float(v) for v in target), target_w=target_w)
     scorer = ThrowScorer(robot, target_w, rec)
@@ -178,7 +183,13 @@ def run_throw(
 
     for tick in range(max_ticks):
         run_loop(
-            robot, controller, ticks=1, realtime=False, on_tick=on_tick, allow_actuator_mismatch=allow_actuator_mismatch
+            robot,
+            controller,
+            ticks=1,
+            realtime=False,
+            on_tick=on_tick,
+            allow_actuator_mismatch=allow_actuator_mismatch,
+            recorder=recorder,
         )
         rec.ticks = tick + 1
         scorer.update(tick)
@@ -223,6 +234,8 @@ class SimToSimResult:
     fault_kinds: dict[str, int] = field(default_factory=dict)
     """Faults by kind: throws in which the runtime held the pose (one fault latches the hold until
     the next throw)."""
+    log_path: str = ""
+    """The runtime's flight log (MCAP, :mod:`throwlab.deploy.flight_log`): every throw's every tick."""
 
     @property
     def faults(self) -> int:
@@ -236,6 +249,7 @@ class SimToSimResult:
                 f"sim-to-sim on {self.episodes} targets ({self.system}): throwlab eval {self.eval_mean_error_m:.3f} m "
                 f"({100 * self.eval_stability:.1f} % stable); the ONNX runtime on MujocoRobot threw no ball: "
                 f"{self.faults} faults ({kinds or 'none'}; the pose held from then on)"
+                + (f"; flight log {self.log_path}" if self.log_path else "")
             )
         return (
             f"sim-to-sim on {self.episodes} targets ({self.system}): throwlab eval {self.eval_mean_error_m:.3f} m, "
@@ -244,6 +258,7 @@ class SimToSimResult:
             f"stable {100 * self.eval_stability:.1f} % vs {100 * self.deploy_stability:.1f} %; E along the simulated "
             f"flight {self.eval_mean_simulated_error_m:.3f} m vs {self.deploy_mean_simulated_error_m:.3f} m; max tilt {self.max_tilt_rad:.2f} rad; {self.faults} faults"
             + (f" ({kinds}; the pose held from then on)" if kinds else "")
+            + (f"; flight log {self.log_path}" if self.log_path else "")
         )
 
 
@@ -259,6 +274,7 @@ def sim_to_sim(
     release_delay_s: float | None = None,
     perturb: tuple[str, ...] | list[str] = (),
     compensate_latency: bool = False,
+    log_path: str | Path | None = None,
 ) -> SimToSimResult:
     """``throwlab eval`` (domain randomisation off) vs the exported policy on MujocoRobot, same targets.
 
@@ -270,7 +286,8 @@ def sim_to_sim(
     from the model as :func:`throwlab.robustness.parse_perturbations` reads the items (latency in
     the runtime's loop, gains, friction, masses, sensors); one draw for the simulated robot.
     ``compensate_latency``: both sides with the latency compensation on, for a policy trained
-    without it (:func:`throwlab.policies.with_latency_compensation`).
+    without it (:func:`throwlab.policies.with_latency_compensation`). The runtime's every tick is
+    logged to ``log_path`` (default ``flight.mcap`` in the export directory; :mod:`throwlab.deploy.flight_log`).
     """
     from throwlab.robustness import parse_perturbations
 
@@ -324,16 +341,19 @@ def sim_to_sim(
         if contract.observes_latency or contract.compensates_latency
         else None,
     )
-    throws = [
-        run_throw(
-            robot,
-            controller,
-            tuple(float(v) for v in cmd),
-            stability_wait_s=rec.stability_wait_s,
-            allow_actuator_mismatch=allow_actuator_mismatch,
-        )
-        for cmd in rec.command
-    ]
+    log_path = Path(export_dir) / "flight.mcap" if log_path is None else Path(log_path)
+    with FlightRecorder(log_path, contract) as recorder:
+        throws = [
+            run_throw(
+                robot,
+                controller,
+                tuple(float(v) for v in cmd),
+                stability_wait_s=rec.stability_wait_s,
+                allow_actuator_mismatch=allow_actuator_mismatch,
+                recorder=recorder,
+            )
+            for cmd in rec.command
+        ]
     deploy_e = np.array([t.throw_error_m for t in throws])
     eval_e = rec.throw_error_m.double().numpy()
     both = ~np.isnan(deploy_e) & ~np.isnan(eval_e)
@@ -349,6 +369,7 @@ def sim_to_sim(
         max_tilt_rad=float(max(t.max_tilt_rad for t in throws)),
         system="perturbed: " + " ".join(perturb) if perturb else "nominal system",
         fault_kinds=dict(Counter(f.kind for t in throws for f in t.faults)),
+        log_path=str(log_path),
     )
 
 
