@@ -304,6 +304,30 @@ def test_cli_eval_writes_json_and_markdown(tmp_path, capsys):
     assert "episodes must be >= 1" in capsys.readouterr().err
 
 
+def test_a_shipped_policy_is_evaluated_on_the_range_its_name_promises(tmp_path, capsys):
+    """``throwlab eval --policy humanoid-general-1to5m`` draws its targets on 1–5 m (the name's
+    range; its curriculum ended on a wider one) and says so; --r-range overrides; a policy file keeps
+    its final training range."""
+    from throwlab.policies import promised_r_range_m, shipped_path
+
+    assert promised_r_range_m("quadruped_arm-general-3to8m") == (3.0, 8.0)
+    assert promised_r_range_m("humanoid-distance-4m") == (4.0, 4.0)
+    assert load_policy("quadruped_arm-general-3to8m").difficulty.target_r_range_m[0] < 3.0  # the curriculum's
+    out = tmp_path / "ev"
+    args = ["eval", "--policy", "humanoid-general-1to5m", "--episodes", "4", "--actions", "mean", "--out", str(out)]
+    assert main(args) == 0
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["mean"]["target_r_range_m"] == [1.0, 5.0] and "--r-range 1 5" in data["command"]
+    assert "the range humanoid-general-1to5m is shipped for" in capsys.readouterr().out
+    assert main([*args, "--r-range", "2", "3"]) == 0
+    assert json.loads((out / "metrics.json").read_text())["mean"]["target_r_range_m"] == [2.0, 3.0]
+    path = str(shipped_path("humanoid-general-1to5m"))
+    assert promised_r_range_m(path) is None
+    assert main(["eval", "--policy", path, "--episodes", "4", "--actions", "mean", "--out", str(out)]) == 0
+    trained = list(load_policy(path).difficulty.target_r_range_m)
+    assert json.loads((out / "metrics.json").read_text())["mean"]["target_r_range_m"] == trained
+
+
 def test_summary_markdown_table_has_one_column_per_mode(quad):
     r = evaluate_policy(quad, num_episodes=4, seed=1)
     md = summary_markdown("p", {"mean": r, "x": dataclasses.replace(r, failures={"no_release": 2})}, "cmd")

@@ -6,6 +6,7 @@ when it runs. Each written file records the command that reproduces it.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,7 +31,8 @@ class EvalRunCfg(ActuatorOptions):
     actions: Literal["mean", "sampled", "both"] = "both"
     """The policy's mean actions, actions sampled from its Gaussian (the paper's stability protocol), or both."""
     r_range: tuple[float, float] | None = None
-    """Target distance range (m), e.g. 3 8 (default: the policy's final training range)."""
+    """Target distance range (m), e.g. 3 8 (default: a shipped policy's the range its name promises,
+    ``…-3to8m`` 3–8 m; a policy file's its final training range)."""
     out: str | None = None
     """Write metrics.json and summary.md into this directory."""
     record_episodes: bool = False
@@ -104,7 +106,14 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
     if cfg.out:
         check_writable_dir(cfg.out)
     from throwlab import evaluate
-    from throwlab.policies import load_policy, on_actuator_model, with_latency_compensation
+    from throwlab.policies import load_policy, on_actuator_model, promised_r_range_m, with_latency_compensation
+
+    promised = promised_r_range_m(cfg.policy) if cfg.r_range is None else None
+    if promised is not None:
+        cfg = dataclasses.replace(cfg, r_range=promised)
+        log(
+            f"targets r in [{promised[0]:g}, {promised[1]:g}] m, the range {cfg.policy} is shipped for (--r-range to change)"
+        )
 
     policy = on_actuator_model(load_policy(cfg.policy), cfg.actuator_model, allow_mismatch=cfg.allow_actuator_mismatch)
     if cfg.compensate_latency:

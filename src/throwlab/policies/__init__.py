@@ -392,3 +392,12 @@ def _rehome(weights: dict, norm: dict, layout, source: Policy, env) -> None:
 
 def shipped_metrics(name: str) -> dict[str, Any]:
     return json.loads((shipped_path(name).parent / "metrics.json").read_text())
+
+
+def promised_r_range_m(name_or_path: str | Path) -> tuple[float, float] | None:
+    """The target distance range (m) a shipped policy's name promises (``…-3to8m``: 3–8 m), as its
+    shipped evaluation ran; None for a policy file (its final training range is its own)."""
+    if str(name_or_path) not in SHIPPED:
+        return None
+    lo, hi = shipped_metrics(str(name_or_path))["eval"]["target_r_range_m"]
+    return float(lo), float(hi)
