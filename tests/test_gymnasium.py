@@ -34,8 +34,17 @@ def test_importing_throwlab_registers_the_env_by_name_without_importing_it():
 
 
 def test_single_env_passes_gymnasiums_checker_and_reports_the_time_limit_as_truncation():
-    env = gym.make(tg.ENV_ID, robot="quadruped_arm", task="distance")
-    check_env(env.unwrapped, skip_render_check=True)
+    """Gymnasium's checker, rendering included, passes with only the warnings docs/environment.md
+    explains (an unbounded observation Box; an action Box that is each joint's reach, not [-1, 1])."""
+    import warnings
+
+    env = gym.make(tg.ENV_ID, robot="quadruped_arm", task="distance", render_mode="rgb_array")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    said = {str(w.message) for w in caught}
+    expected = ("minimum value is -infinity", "maximum value is infinity", "symmetric and normalized space")
+    assert said and all(any(e in m for e in expected) for m in said), said
     obs, info = env.reset(seed=0)
     assert obs.shape == env.observation_space.shape and info["critic"].shape[0] > obs.shape[0]
     # Release column 0 (< 1): never released, so the episode runs to the 5 s (250-step) limit.
@@ -139,3 +148,55 @@ def test_bad_arguments_are_one_line_errors():
         gym.make(tg.ENV_ID, no_such_field=1)
     with pytest.raises(ValueError, match="unknown robot|robot"):
         gym.make_vec(tg.ENV_ID, num_envs=2, robot="spot")
+    with pytest.raises(ValueError, match="render_mode must be None or 'rgb_array', got 'ansi'"):
+        tg.ThrowGymEnv(render_mode="ansi")
+
+
+def test_bad_actions_are_one_line_errors_in_the_callers_shapes():
+    env = gym.make(tg.ENV_ID, robot="humanoid", task="general").unwrapped
+    env.reset(seed=0)
+    n = env.action_space.shape[0]
+    with pytest.raises(ValueError, match=rf"actions must have shape \({n},\) .*got \(1, {n}\)"):
+        env.step(np.zeros((1, n)))
+    bad = np.zeros(n)
+    bad[2] = np.nan
+    with pytest.raises(ValueError, match=r"the actions hold NaN or Inf \(at \[2\]\)"):
+        env.step(bad)
+    with pytest.raises(ValueError, match="actions must be numbers"):
+        env.step(["a"] * n)
+    envs = gym.make_vec(tg.ENV_ID, num_envs=3, robot="humanoid", task="general")
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match=rf"actions must have shape \(3, {n}\) .*got \(2, {n}\)"):
+        envs.step(np.zeros((2, n)))
+
+
+def test_rgb_array_frames_record_a_video_and_an_unthrown_target_reports_no_error(tmp_path):
+    """render_mode="rgb_array" renders each step's robot and target (frames differ as it moves)
+    for Gymnasium's RecordVideo; an episode that ends without a throw reports E and the release
+    speed as NaN, not 0."""
+    from gymnasium.wrappers import RecordVideo
+
+    env = gym.make(tg.ENV_ID, robot="humanoid", task="general", render_mode="rgb_array", episode_length_s=0.5)
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (*tg.RENDER_SIZE, 3) and first.dtype == np.uint8 and first.std() > 10
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        env.step(np.clip(rng.normal(0, 1, env.action_space.shape), 0, 0.9).astype(np.float32))
+    assert np.abs(env.render().astype(int) - first.astype(int)).mean() > 0.5  # the robot moved
+    env.close()
+    video = RecordVideo(
+        gym.make(tg.ENV_ID, robot="humanoid", task="general", render_mode="rgb_array", episode_length_s=0.3),
+        str(tmp_path),
+        episode_trigger=lambda episode: True,
+        disable_logger=True,
+    )
+    video.reset(seed=0)
+    hold = np.zeros(video.action_space.shape, dtype=np.float32)  # release column 0: never thrown
+    done, info = False, {}
+    while not done:
+        _, _, terminated, truncated, info = video.step(hold)
+        done = terminated or truncated
+    video.close()
+    assert not info["thrown"] and np.isnan(info["throw_error_m"]) and np.isnan(info["release_speed_mps"])
+    assert [p.suffix for p in tmp_path.iterdir()] == [".mp4"] and next(tmp_path.iterdir()).stat().st_size > 1000

@@ -41,6 +41,8 @@ from throwlab import GYMNASIUM_ENV_ID
 from throwlab.tasks.throw import ThrowEnv, ThrowEnvCfg
 
 ENV_ID = GYMNASIUM_ENV_ID
+RENDER_SIZE = (480, 640)
+"""(height, width) of a rendered frame (pixels)."""
 RELEASE_ACTION_RANGE = (0.0, 2.0)
 """The release column's interval: it commands the release above 1 (ThrowEnv's threshold)."""
 
@@ -79,21 +81,70 @@ OUTCOME_INFO = ("thrown", "throw_error_m", "stable", "fell", "release_speed_mps"
 
 
 def _outcome_info(outcomes, rows: slice) -> dict[str, np.ndarray]:
-    """The ended episodes' outcomes (:data:`OUTCOME_INFO`) for ``rows``."""
-    return {name: _numpy(getattr(outcomes, name))[rows] for name in OUTCOME_INFO}
+    """The ended episodes' outcomes (:data:`OUTCOME_INFO`) for ``rows``; E and the release speed
+    NaN where nothing was thrown (a throw that did not happen has no error)."""
+    info = {name: _numpy(getattr(outcomes, name))[rows] for name in OUTCOME_INFO}
+    for name in ("throw_error_m", "release_speed_mps"):
+        info[name] = np.where(info["thrown"], info[name], np.nan).astype(np.float32)
+    return info
+
+
+def _checked_actions(actions: Any, shape: tuple[int, ...]) -> torch.Tensor:
+    """``actions`` as a float32 tensor of ``shape``; a one-line error in the caller's terms for
+    another shape or a non-finite entry."""
+    try:
+        a = np.asarray(actions, dtype=np.float32)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{ENV_ID}: actions must be numbers of shape {shape}: {err}") from None
+    if a.shape != shape:
+        raise ValueError(
+            f"{ENV_ID}: actions must have shape {shape} (one per driven joint, then the release), got {a.shape}"
+        )
+    if not np.isfinite(a).all():
+        raise ValueError(f"{ENV_ID}: the actions hold NaN or Inf (at {np.argwhere(~np.isfinite(a))[0].tolist()})")
+    return torch.from_numpy(a)
 
 
 class ThrowGymEnv(gymnasium.Env):
     """One throwing env through Gymnasium's ``Env`` API (``gymnasium.make(ENV_ID, ...)``)."""
 
-    metadata: dict[str, Any] = {"render_modes": []}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 50}
 
-    def __init__(self, seed: int = 0, **kwargs: Any) -> None:
+    def __init__(self, seed: int = 0, render_mode: str | None = None, **kwargs: Any) -> None:
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"{ENV_ID}: render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
         self._kwargs = kwargs
         self.env = _make_throw_env(1, seed, kwargs)
         dim = self.env.layouts["policy"].dim
         self.observation_space = spaces.Box(-np.inf, np.inf, (dim,), np.float32)
         self.action_space = spaces.Box(*action_bounds(self.env), dtype=np.float32)
+        self._renderer = None
+
+    def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``: a (480, 640, 3) uint8 frame of the robot, the ball and
+        the target (red), framed for the throw; None otherwise."""
+        if self.render_mode != "rgb_array":
+            return None
+        import mujoco
+
+        from throwlab.render import TARGET_RGBA, add_sphere, throw_camera
+
+        sim = self.env.sim
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(sim.model, RENDER_SIZE[0], RENDER_SIZE[1])
+            self._data = mujoco.MjData(sim.model)
+        sim.batch.get_data(0, self._data)
+        target = self.env.state.target_pos_w[0].double().numpy()
+        self._renderer.update_scene(self._data, throw_camera(sim.state.base_pos_w[0].numpy(), target))
+        add_sphere(self._renderer.scene, target, 0.08, TARGET_RGBA)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -103,7 +154,7 @@ class ThrowGymEnv(gymnasium.Env):
         return _numpy(obs["policy"][0]), {"critic": _numpy(obs["critic"][0])}
 
     def step(self, action):
-        a = torch.as_tensor(np.asarray(action, dtype=np.float32).reshape(1, -1))
+        a = _checked_actions(action, self.action_space.shape)[None]
         obs, reward, dones, extras = self.env.step(a)
         info: dict[str, Any] = {"critic": _numpy(obs["critic"][0])}
         done = bool(dones[0])
@@ -138,7 +189,7 @@ class ThrowVectorEnv(VectorEnv):
         return _numpy(obs["policy"]), {"critic": _numpy(obs["critic"])}
 
     def step(self, actions):
-        a = torch.as_tensor(np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1))
+        a = _checked_actions(actions, self.action_space.shape)
         obs, reward, dones, extras = self.env.step(a)
         done = _numpy(dones).astype(bool)
         truncated = done & _numpy(extras["time_outs"]).astype(bool)

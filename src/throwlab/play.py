@@ -15,7 +15,6 @@ from throwlab.evaluate import displacement_distribution
 from throwlab.policies import Policy, load_policy
 from throwlab.tasks.throw import ThrowEnv
 
-_TARGET_RGBA = np.array([0.9, 0.1, 0.1, 0.9], dtype=np.float32)
 _BALL_TRAIL_RGBA = np.array([1.0, 0.85, 0.1, 0.8], dtype=np.float32)
 
 
@@ -78,16 +77,6 @@ class EpisodeRun:
             yield self.steps
 
 
-def _add_sphere(scene: mujoco.MjvScene, pos: np.ndarray, radius: float, rgba: np.ndarray) -> None:
-    if scene.ngeom >= scene.maxgeom:
-        return
-    geom = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(
-        geom, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0, 0]), pos.astype(np.float64), np.eye(3).ravel(), rgba
-    )
-    scene.ngeom += 1
-
-
 @torch.inference_mode()
 def record_throw(
     policy_name_or_path: str = "quadruped_arm-distance-4m",
@@ -107,7 +96,7 @@ def record_throw(
     """
     import imageio.v2 as imageio
 
-    from throwlab.render import check_image_size
+    from throwlab.render import TARGET_RGBA, add_sphere, check_image_size, throw_camera
 
     check_image_size(width, height)
     if width % 2 or height % 2:
@@ -120,12 +109,7 @@ def record_throw(
     model = sim.model
     data = mujoco.MjData(model)
     target_w = env.state.target_pos_w[0].double().numpy()
-    base = env.sim.state.base_pos_w[0].numpy()
-    span = float(np.linalg.norm(target_w[:2] - base[:2]))
-    camera = mujoco.MjvCamera()
-    camera.lookat[:] = [(base[0] + target_w[0]) / 2, (base[1] + target_w[1]) / 2, 0.5]
-    camera.distance = max(3.0, 1.3 * span + 1.5)
-    camera.azimuth, camera.elevation = 120.0, -15.0
+    camera = throw_camera(env.sim.state.base_pos_w[0].numpy(), target_w)
     frames, trail = [], []
     episode = EpisodeRun(env, policy, extra_steps=int(round(extra_s / env.control_dt_s)))
     with mujoco.Renderer(model, height, width) as renderer:
@@ -134,9 +118,9 @@ def record_throw(
             if bool(env.state.released[0]):
                 trail.append(sim.state.ball_pos_w[0].numpy().copy())
             renderer.update_scene(data, camera)
-            _add_sphere(renderer.scene, target_w, 0.08, _TARGET_RGBA)
+            add_sphere(renderer.scene, target_w, 0.08, TARGET_RGBA)
             for p in trail[::2]:
-                _add_sphere(renderer.scene, p, 0.015, _BALL_TRAIL_RGBA)
+                add_sphere(renderer.scene, p, 0.015, _BALL_TRAIL_RGBA)
             frames.append(renderer.render())
     outcome = dict(episode.outcome)
     out = Path(out)

@@ -37,6 +37,38 @@ def render_home(robot: str, *, width: int = 640, height: int = 480) -> np.ndarra
         return renderer.render()
 
 
+def throw_camera(base_pos_w: np.ndarray, target_pos_w: np.ndarray) -> mujoco.MjvCamera:
+    """A camera that frames a throw: looking at the midpoint of the base and the target, far enough
+    back for both (at least 3 m), from the side and a little above."""
+    base, target = np.asarray(base_pos_w, dtype=np.float64), np.asarray(target_pos_w, dtype=np.float64)
+    span = float(np.linalg.norm(target[:2] - base[:2]))
+    camera = mujoco.MjvCamera()
+    camera.lookat[:] = [(base[0] + target[0]) / 2, (base[1] + target[1]) / 2, 0.5]
+    camera.distance = max(3.0, 1.3 * span + 1.5)
+    camera.azimuth, camera.elevation = 120.0, -15.0
+    return camera
+
+
+def add_sphere(scene: mujoco.MjvScene, pos: np.ndarray, radius: float, rgba: np.ndarray) -> None:
+    """Draw a marker sphere (m, world) into a scene already updated (none once the scene is full)."""
+    if scene.ngeom >= scene.maxgeom:
+        return
+    geom = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(
+        geom,
+        mujoco.mjtGeom.mjGEOM_SPHERE,
+        np.array([radius, 0, 0]),
+        np.asarray(pos, np.float64),
+        np.eye(3).ravel(),
+        rgba,
+    )
+    scene.ngeom += 1
+
+
+TARGET_RGBA = np.array([0.9, 0.1, 0.1, 0.9], dtype=np.float32)
+"""The target marker's colour."""
+
+
 def save_png(image: np.ndarray, path: str | Path) -> Path:
     import imageio.v3 as iio
 
