@@ -398,7 +398,7 @@ def test_injected_divergence_is_reset_and_counted():
     _, r, dones, extras = env.step(torch.zeros(3, env.num_actions))
     assert dones.tolist() == [0, 1, 0] and extras["time_outs"].tolist() == [False, True, False]
     assert float(r[1]) == 0.0
-    assert env.divergences_total == 1 and extras["log"]["/sim/divergences_total"] == 1.0
+    assert env.divergences_total == 1 and extras["log"]["Sim/divergences_total"] == 1.0
     s = env.sim.state
     assert bool(torch.isfinite(s.joint_vel).all()) and int(env.state.step[1]) == 0
     assert float(s.joint_vel[1].abs().max()) < 1e-6  # back at rest
@@ -443,6 +443,28 @@ def test_observation_layout_and_noise():
     diff = obs["policy"][:, jp.start : jp.stop] - obs["critic"][:, jp.start : jp.stop]
     assert float(diff.abs().max()) <= 0.01 + 1e-6 and float(diff.abs().max()) > 0.009
     assert abs(float(diff.mean())) < 1e-3  # zero-mean uniform noise
+
+
+def test_each_reward_terms_episode_sum_is_logged_and_they_add_up_to_the_episodes_reward():
+    """``Episode_Reward/<term>``: each weighted term summed over an episode, over the episodes that
+    ended in the step; the terms of every ended episode add up to the reward it was paid."""
+    from throwlab.tasks.throw.rewards import REWARD_TERMS
+
+    env = ThrowEnv(ThrowEnvCfg(num_envs=4, episode_length_s=0.2, seed=3))
+    total = torch.zeros(4)
+    logged = None
+    for _ in range(12):
+        _, reward, dones, extras = env.step(0.3 * torch.randn(4, env.num_actions))
+        total += reward
+        if bool(dones.any()):
+            logged, ended_total = extras["log"], total[dones.bool()].clone()
+            break
+    assert logged is not None
+    names = [t.name for t in REWARD_TERMS if env.reward_step_weights[t.name] != 0.0]
+    assert names and all(f"Episode_Reward/{n}" in logged for n in names)
+    per_episode = sum(logged[f"Episode_Reward/{n}"] for n in names)
+    torch.testing.assert_close(per_episode, ended_total, atol=1e-4, rtol=1e-5)
+    assert not [k for k in logged if k.startswith("/")]
 
 
 def test_every_term_of_the_table_is_built_by_the_env_as_declared():

@@ -37,6 +37,14 @@ def test_run_directory_has_config_logs_checkpoints_metrics_and_policy(tmp_path):
     assert [int(r["iteration"]) for r in rows] == [0, 1, 2]
     assert 0.0 < float(rows[-1]["ppo_share"]) < 1.0
     assert list((run / "tensorboard").glob("events.out.tfevents.*"))
+    assert not list((run / "tensorboard").glob("model_*.pt"))  # rsl_rl's copies: checkpoints/ holds them
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags = EventAccumulator(str(run / "tensorboard")).Reload().Tags()["scalars"]
+    assert {"Curriculum/target_r_max_m", "Curriculum/accuracy", "Sim/divergences_total", "Loss/learning_rate"} <= set(
+        tags
+    )
+    assert not [t for t in tags if t.startswith("/")], tags  # one scheme: Group/name
     assert (run / "rsl_rl.log").read_text().count("Learning iteration") == 3
     assert json.loads((run / "metrics.json").read_text())["iterations"] == 3
     assert not list(run.rglob("*.tmp"))  # atomic writes leave nothing behind

@@ -601,7 +601,16 @@ class Trainer:
         # The policy first, then the finished marker (each written atomically): a run whose policy
         # could not be written is not marked finished, and --resume writes both.
         self.save_policy()
+        self._drop_rsl_rl_model_copies()
         return self._write_metrics(stopped_early)
+
+    def _drop_rsl_rl_model_copies(self) -> None:
+        """rsl_rl's runner writes its own model_*.pt into its log directory (``tensorboard/``) at
+        the first and last iteration; ``checkpoints/`` and ``policy.pt`` hold the run, so those
+        copies are removed (a run directory holds each model once)."""
+        for copy in (self.run_dir / "tensorboard").glob("model_*.pt"):
+            with contextlib.suppress(OSError):
+                copy.unlink()
 
     def save_policy(self) -> Path:
         """The actor as a policy file (``policy.pt``) with the difficulty it ended at."""

@@ -164,6 +164,8 @@ class ThrowEnv(VecEnv):
         self.divergences_total = 0
         num_joints = len(joints)
         self.state = ThrowState.zeros(self.num_envs, self.num_actions, num_joints, self.device)
+        self._episode_reward_sums = torch.zeros(self.num_envs, len(REWARD_TERMS), device=self.device)
+        """(N, K) each reward term's λ_k r_k summed over the running episode (logging only)."""
         # Both groups' layouts from the term table (throwlab.obs_terms): sizes from this robot,
         # the policy group's noise from the randomisation config.
         sizes = term_sizes(joints=num_joints, actions=self.num_actions, feet=len(spec.foot_geoms))
@@ -472,12 +474,15 @@ class ThrowEnv(VecEnv):
         return torch.clamp(targets, self.joint_limits[:, 0], self.joint_limits[:, 1])
 
     def _reward(self, inputs: RewardInputs) -> torch.Tensor:
-        """r = Σ_k λ_k r_k (N,) over :data:`REWARD_TERMS` in order, terms of weight 0 skipped."""
+        """r = Σ_k λ_k r_k (N,) over :data:`REWARD_TERMS` in order, terms of weight 0 skipped; each
+        term's λ_k r_k is also summed over the episode (``Episode_Reward/<term>`` in the log)."""
         reward = torch.zeros(self.num_envs, device=self.device)
-        for term in REWARD_TERMS:
+        for k, term in enumerate(REWARD_TERMS):
             weight = self.reward_step_weights[term.name]
             if weight != 0.0:
-                reward = reward + weight * term.value(inputs)
+                paid = weight * term.value(inputs)
+                self._episode_reward_sums[:, k] += paid
+                reward = reward + paid
         return reward
 
     def _score_throws(self) -> torch.Tensor:
@@ -559,6 +564,7 @@ class ThrowEnv(VecEnv):
             self._target_hist[:, env_ids] = self.home_joint_pos.to(self._target_hist.dtype)
         st = self.state
         st.clear(env_ids)
+        self._episode_reward_sums[env_ids] = 0.0
         st.command[env_ids] = command.to(self.device)
         st.command_obs[env_ids] = observations.command_obs(st.command[env_ids])
         s = self.sim.state
@@ -801,25 +807,29 @@ class ThrowEnv(VecEnv):
             ),
         )
         log: dict[str, float | torch.Tensor] = {
-            "/sim/divergences_total": float(self.divergences_total),
-            "/curriculum/target_r_max_m": self.difficulty.target_r_range_m[1],
-            "/curriculum/body_action_scale": self.difficulty.body_action_scale,
-            "/curriculum/stability_wait_s": self.difficulty.stability_wait_s,
-            "/curriculum/privileged_noise_blend": self.difficulty.privileged_noise_blend,
+            "Sim/divergences_total": float(self.divergences_total),
+            "Curriculum/target_r_max_m": self.difficulty.target_r_range_m[1],
+            "Curriculum/body_action_scale": self.difficulty.body_action_scale,
+            "Curriculum/stability_wait_s": self.difficulty.stability_wait_s,
+            "Curriculum/privileged_noise_blend": self.difficulty.privileged_noise_blend,
         }
         if bool(scored_now.any()):
             errors = st.throw_error_m[scored_now]
-            log["/throw/error_m"] = errors
-            log["/throw/release_speed_mps"] = st.release_speed_mps[scored_now]
+            log["Throw/error_m"] = errors
+            log["Throw/release_speed_mps"] = st.release_speed_mps[scored_now]
             stats.throws += int(errors.numel())
             stats.throw_error_sum_m += float(errors.sum())
         if bool(ended.any()):
             episode_r_throw = torch.where(st.throw_scored, throw_reward(st.throw_error_m, st.command[:, 2]), 0.0)[ended]
             stable, fell, timed_out = stable[ended], st.fell[ended].float(), timeout[ended].float()
-            log["/episode/stable"] = stable
-            log["/episode/fell"] = fell
-            log["/episode/timed_out"] = timed_out
-            log["/episode/throw_reward"] = episode_r_throw
+            log["Episode/stable"] = stable
+            log["Episode/fell"] = fell
+            log["Episode/timed_out"] = timed_out
+            log["Episode/throw_reward"] = episode_r_throw
+            sums = self._episode_reward_sums[ended]
+            for k, term in enumerate(REWARD_TERMS):
+                if self.reward_step_weights[term.name] != 0.0:
+                    log[f"Episode_Reward/{term.name}"] = sums[:, k]
             stats.episodes += int(ended.sum())
             stats.throw_reward_sum += float(episode_r_throw.sum())
             stats.stable += int(stable.sum())
