@@ -7,6 +7,7 @@ import dataclasses
 import json
 import math
 
+import numpy as np
 import pytest
 import torch
 
@@ -156,6 +157,17 @@ def test_cli_train_resume_eval_play_and_errors(tmp_path, capsys):
 
     frames = iio.imread(video)
     assert frames.shape[0] > 5 and frames.shape[1:] == (120, 160, 3)
+    # Slow motion writes every frame twice; the caption (white text on a dark band) is on the frames.
+    slow, bare = tmp_path / "slow.mp4", tmp_path / "bare.mp4"
+    common = ["play", "--policy", str(run / "policy.pt"), "--width", "160", "--height", "120"]
+    assert main([*common, "--out", str(slow), "--slow-motion", "2", "--no-annotate"]) == 0
+    assert main([*common, "--out", str(bare), "--no-annotate"]) == 0
+    bare_frames = iio.imread(bare)
+    assert iio.imread(slow).shape[0] == 2 * bare_frames.shape[0] == 2 * frames.shape[0]
+    band = (slice(0, 12), slice(0, 120))
+    assert np.abs(frames[0][band].astype(int) - bare_frames[0][band].astype(int)).max() > 100
+    assert main([*common, "--out", str(slow), "--slow-motion", "0"]) == 2
+    assert "slow_motion must be a whole factor of 1-20" in capsys.readouterr().err
     # Bad input: one line, exit 2.
     assert main(["train", "--resume", str(tmp_path / "nope")]) == 2
     assert "not a throwlab run directory" in capsys.readouterr().err

@@ -222,6 +222,10 @@ class Play:
     """Open mujoco.viewer instead (needs a display)."""
     width: int = 640
     height: int = 480
+    slow_motion: int = 1
+    """Write every frame this many times: the video plays at 1/K speed (1-20), to study a release."""
+    no_annotate: bool = False
+    """Leave the frames bare (default: the target, the time and, from the release, E on each)."""
 
     def run(self) -> None:
         from pathlib import Path
@@ -240,6 +244,8 @@ class Play:
             target=parse_target(self.target) if self.target else None,
             width=self.width,
             height=self.height,
+            slow_motion=self.slow_motion,
+            annotate=not self.no_annotate,
         )
         err = out["throw_error_m"]
         err_s = f"{err:.3f} m" if err == err else "no throw"

@@ -77,6 +77,32 @@ class EpisodeRun:
             yield self.steps
 
 
+def _caption(t_s: float, command: tuple[float, float, float], outcome: dict, released: bool) -> str:
+    """The text on a frame: the target, the time and, once the ball has left, the throw's result."""
+    theta, phi, r = command
+    text = f"target r {r:.2f} m, phi {math.degrees(phi):+.0f} deg, theta~ {theta:.2f}   t {t_s:.2f} s"
+    if released:
+        e = outcome["throw_error_m"]
+        text += (
+            "\n"
+            + (f"E {e:.2f} m" if e == e else "not scored")
+            + f", released at {outcome['release_speed_mps']:.1f} m/s"
+        )
+    return text
+
+
+def _annotated(frame: np.ndarray, text: str) -> np.ndarray:
+    """``frame`` with ``text`` written in white on a dark band at its top-left."""
+    from PIL import Image, ImageDraw
+
+    image = Image.fromarray(frame)
+    draw = ImageDraw.Draw(image)
+    left, top, right, bottom = draw.multiline_textbbox((6, 4), text)
+    draw.rectangle((0, 0, right + 6, bottom + 4), fill=(20, 20, 20))
+    draw.multiline_text((6, 4), text, fill=(255, 255, 255))
+    return np.asarray(image)
+
+
 @torch.inference_mode()
 def record_throw(
     policy_name_or_path: str = "quadruped_arm-distance-4m",
@@ -88,17 +114,23 @@ def record_throw(
     width: int = 640,
     height: int = 480,
     extra_s: float = 0.5,
+    slow_motion: int = 1,
+    annotate: bool = True,
 ) -> dict:
     """Render one episode at 50 frames/s (every control step) and write it as an MP4.
 
     Returns the episode's outcome (throw error, stability, frames). The episode is nominal: no
-    domain randomisation, deterministic actions.
+    domain randomisation, deterministic actions. ``slow_motion`` K writes every frame K times (the
+    video plays at 1/K speed); ``annotate`` writes the target, the time and, from the release, the
+    throw's E and release speed on each frame.
     """
     import imageio.v2 as imageio
 
     from throwlab.render import TARGET_RGBA, add_sphere, check_image_size, throw_camera
 
     check_image_size(width, height)
+    if not (isinstance(slow_motion, int) and 1 <= slow_motion <= 20):
+        raise ValueError(f"slow_motion must be a whole factor of 1-20, got {slow_motion!r}")
     if width % 2 or height % 2:
         raise ValueError(f"an H.264 video needs an even width and height, got {width} × {height}")
     if Path(out).suffix.lower() != ".mp4":
@@ -110,25 +142,41 @@ def record_throw(
     data = mujoco.MjData(model)
     target_w = env.state.target_pos_w[0].double().numpy()
     camera = throw_camera(env.sim.state.base_pos_w[0].numpy(), target_w)
-    frames, trail = [], []
+    command = tuple(float(v) for v in env.state.command[0])
+    frames, trail, released_at = [], [], None
     episode = EpisodeRun(env, policy, extra_steps=int(round(extra_s / env.control_dt_s)))
     with mujoco.Renderer(model, height, width) as renderer:
         for _ in episode:
             sim.batch.get_data(0, data)
             if bool(env.state.released[0]):
                 trail.append(sim.state.ball_pos_w[0].numpy().copy())
+                released_at = len(frames) if released_at is None else released_at
             renderer.update_scene(data, camera)
             add_sphere(renderer.scene, target_w, 0.08, TARGET_RGBA)
             for p in trail[::2]:
                 add_sphere(renderer.scene, p, 0.015, _BALL_TRAIL_RGBA)
             frames.append(renderer.render())
     outcome = dict(episode.outcome)
+    if annotate:
+        released_at = len(frames) if released_at is None else released_at
+        frames = [
+            _annotated(frame, _caption(k * env.control_dt_s, command, outcome, k >= released_at))
+            for k, frame in enumerate(frames)
+        ]
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with imageio.get_writer(out, fps=round(1 / env.control_dt_s), codec="libx264", macro_block_size=1) as writer:
         for frame in frames:
-            writer.append_data(frame)
-    outcome.update({"frames": len(frames), "path": str(out), "target_w": target_w.tolist()})
+            for _ in range(slow_motion):
+                writer.append_data(frame)
+    outcome.update(
+        {
+            "frames": len(frames) * slow_motion,
+            "path": str(out),
+            "target_w": target_w.tolist(),
+            "slow_motion": slow_motion,
+        }
+    )
     return outcome
 
 
