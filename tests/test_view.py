@@ -95,6 +95,21 @@ def test_the_throw_result_reads_as_one_line_of_markdown():
 
 
 @pytest.mark.slow
+def test_before_the_first_throw_the_policys_robot_stands_at_its_reset_state():
+    """Policy mode: every body is drawn at the env's reset pose before any throw (it was drawn at
+    the world origin, a pile of parts, until the first throw)."""
+    from throwlab.view.app import ThrowViewer
+
+    viewer = ThrowViewer(ViewCfg(policy="humanoid-general-1to5m", port=0))
+    try:
+        heights = [frame.position[2] for frame in viewer.sim_scene._bodies.values()]
+        base = viewer.sim_scene._bodies[1].position
+    finally:
+        viewer.close()
+    assert base[2] == pytest.approx(viewer._base_pos_w[0, 2].item(), abs=1e-6) and base[2] > 0.2
+    assert len({round(h, 3) for h in heights}) > 5  # the bodies are spread over the robot's height
+
+
 def test_the_viewer_replays_a_trajectory_file_as_the_replay_command_does(tmp_path):
     from throwlab.export import export_policy
     from throwlab.sim2sim.replay import record_trajectory, replay_in_sim
@@ -105,6 +120,8 @@ def test_the_viewer_replays_a_trajectory_file_as_the_replay_command_does(tmp_pat
     path = traj.save(tmp_path / "traj.json")
     viewer = ThrowViewer(ViewCfg(trajectory=str(path), port=0, speed=10.0))
     try:
+        # Before the first throw the robot stands where the replay's robot starts (not at the origin).
+        assert viewer.sim_scene._bodies[1].position[2] > 0.3
         result = viewer.throw()
     finally:
         viewer.close()

@@ -111,6 +111,7 @@ class ThrowViewer:
         self._requests: queue.Queue[tuple[float, float, float] | None] = queue.Queue()
         self.trajectory = None
         self.episodes = None
+        initial_sim = None  # the simulation whose reset state the scene shows before the first throw
         if cfg.episodes:
             from throwlab.episode_file import load_episodes
             from throwlab.robots.loader import load_model
@@ -144,6 +145,7 @@ class ThrowViewer:
             robot = MujocoRobot.from_contract(self.contract)  # the replay's robot, for its model and frame
             model = robot.sim.model
             self._set_frame(robot.sim.state)
+            initial_sim = robot.sim
             self.policy = None
             theta_range, phi_range, r_range = ((0.0, 1.0), (0.0, 2 * math.pi), (0.1, 50.0))
             self.general = True
@@ -164,6 +166,7 @@ class ThrowViewer:
             env = make_play_env(self.policy, seed=cfg.seed, distance_m=start[2], target=None)
             model = env.sim.model
             self._set_frame(env.sim.state)
+            initial_sim = env.sim
         self.r_range_m = (float(r_range[0]), float(r_range[1]))
         self.model = model
         self._data = mujoco.MjData(model)
@@ -190,6 +193,10 @@ class ThrowViewer:
         self._target_node = self.server.scene.add_icosphere("/target", radius=0.12, color=_TARGET_RGB)
         self._build_gui(theta_range, phi_range, start)
         self._show_target(start)
+        if initial_sim is not None:  # the robot standing at its reset state, not its bodies at the origin
+            initial_sim.batch.get_data(0, self._data)
+            mujoco.mj_kinematics(self.model, self._data)
+            self.sim_scene.update(self._data)
         if self.episodes is not None:
             self.select_episode(cfg.episode)
         self._closed = threading.Event()
