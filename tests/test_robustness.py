@@ -86,11 +86,18 @@ def test_benchmark_rows_ratios_and_table(humanoid, monkeypatch):
     assert "| kp_scale=0.3 |" in text and "Survived" in text and len(lines) == 4
     # A row where the robot fell before every release says so, not "nan ± nan".
     unthrown = dataclasses.replace(
-        rows[1].result, throws=0, mean_throw_error_m=math.nan, std_throw_error_m=math.nan, stability_rate=0.0
+        rows[1].result,
+        throws=0,
+        mean_throw_error_m=math.nan,
+        std_throw_error_m=math.nan,
+        stability_rate=0.0,
+        thrown_rate=0.0,
+        mean_target_error_m=3.25,
     )
     fallen = dataclasses.replace(rows[1], result=unthrown, error_ratio=math.nan)
     text = robustness.robustness_markdown("x", [rows[0], fallen], "throwlab eval --robustness")
     assert "| kp_scale=0.3 | PD position gains × | – (nothing thrown) | – | 0.0 % |" in text and "nan" not in text
+    assert "| 0.0 % | 3.250 | **no** |" in text  # thrown at none: E over every target is the ball's distance
     assert fallen.survived is False
 
 

@@ -218,10 +218,11 @@ def robustness_markdown(policy_name: str, rows: list[RobustnessRow], command: st
         f"{first.target_r_range_m[1]:g}] m, mean actions, the paper's randomisation on; each row changes the "
         f"robot as named (docs/robustness.md), the same targets every row. Survived: a single perturbation "
         f"E ≤ {single[0]:g}× nominal and ≥ {100 * single[1]:g} % stable; the combined draw E ≤ {combined[0]:g}× "
-        f"and ≥ {100 * combined[1]:g} %. Reproduce: `{command}`",
+        f"and ≥ {100 * combined[1]:g} %. E averages the throws; E over every target counts a target not "
+        f"thrown at as a miss by the ball's distance from it. Reproduce: `{command}`",
         "",
-        "| perturbation | what | E (m) | E / nominal | stable | fell | survived |",
-        "|---|---|---|---|---|---|---|",
+        "| perturbation | what | E (m) | E / nominal | stable | fell | thrown | E over every target (m) | survived |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         r = row.result
@@ -231,9 +232,10 @@ def robustness_markdown(policy_name: str, rows: list[RobustnessRow], command: st
             if r.throws
             else ("– (nothing thrown)", "–")
         )
+        every = f"{r.mean_target_error_m:.3f}" if r.mean_target_error_m == r.mean_target_error_m else "–"
         lines.append(
             f"| {row.label} | {row.what} | {error} | {ratio} | {100 * r.stability_rate:.1f} % | "
-            f"{100 * r.fall_rate:.1f} % | {mark} |"
+            f"{100 * r.fall_rate:.1f} % | {100 * r.thrown_rate:.1f} % | {every} | {mark} |"
         )
     judged = [r for r in rows if r.survived is not None]
     lines += ["", f"Survived {sum(bool(r.survived) for r in judged)} of {len(judged)}."]
