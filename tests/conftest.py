@@ -15,7 +15,8 @@ class Reached(Exception):  # noqa: N818 (a signal, not an error)
 
 HEAVY = {
     "throwlab.train": ["train", "resume"],
-    "throwlab.evaluate": ["evaluate_policy", "evaluate_episodes", "angle_heatmap", "randomization_sweep"],
+    "throwlab.evaluate": ["evaluate_policy", "evaluate_episodes"],
+    "throwlab.evaluate_grids": ["angle_heatmap", "randomization_sweep"],
     "throwlab.capacity": ["probe"],
     "throwlab.robustness": ["robustness_benchmark", "stance_test"],
     "throwlab.export": ["export_policy"],

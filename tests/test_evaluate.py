@@ -11,16 +11,9 @@ import torch
 
 from conftest import copy_of
 from throwlab.cli import main, parse_target
-from throwlab.evaluate import (
-    angle_grid_commands,
-    angle_heatmap,
-    evaluate_episodes,
-    evaluate_policy,
-    randomization_sweep,
-    summarize_episodes,
-    summary_markdown,
-    sweep_markdown,
-)
+from throwlab.evaluate import evaluate_episodes, evaluate_policy, summarize_episodes
+from throwlab.evaluate_grids import angle_grid_commands, angle_heatmap, randomization_sweep
+from throwlab.evaluate_markdown import summary_markdown, sweep_markdown
 from throwlab.policies import Policy, load_policy
 from throwlab.reproduce import SCALES, full_minus_arm, full_wins_share, train_jobs
 from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg

@@ -105,7 +105,7 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
     release_delay = perturbation.hand_delay_s(cfg.release_delay)
     if cfg.out:
         check_writable_dir(cfg.out)
-    from throwlab import evaluate
+    from throwlab import evaluate, evaluate_grids, evaluate_markdown
     from throwlab.policies import load_policy, on_actuator_model, promised_r_range_m, with_latency_compensation
 
     promised = promised_r_range_m(cfg.policy) if cfg.r_range is None else None
@@ -136,7 +136,7 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
         return
     if cfg.randomization_sweep:
         rows = []
-        for label, result in evaluate.randomization_sweep(
+        for label, result in evaluate_grids.randomization_sweep(
             policy,
             num_episodes=cfg.episodes,
             seed=cfg.seed,
@@ -145,7 +145,7 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
         ):
             log(f"{label}: {result.report()}")
             rows.append((label, result))
-        text = evaluate.sweep_markdown(cfg.policy, rows, cfg.command())
+        text = evaluate_markdown.sweep_markdown(cfg.policy, rows, cfg.command())
         log(text.rstrip("\n"))
         if out:
             out.mkdir(parents=True, exist_ok=True)
@@ -199,5 +199,5 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
         }
         out.mkdir(parents=True, exist_ok=True)
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-        (out / "summary.md").write_text(evaluate.summary_markdown(cfg.policy, results, command))
+        (out / "summary.md").write_text(evaluate_markdown.summary_markdown(cfg.policy, results, command))
         log(f"wrote {out / 'metrics.json'} and {out / 'summary.md'}")

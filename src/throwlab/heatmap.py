@@ -1,6 +1,6 @@
 """``throwlab heatmap``: the full body against the arm only over throwing angles (paper Fig. 5).
 
-Both policies throw on the same (φ, θ̃) grid at one radius (:func:`throwlab.evaluate.angle_heatmap`);
+Both policies throw on the same (φ, θ̃) grid at one radius (:func:`throwlab.evaluate_grids.angle_heatmap`);
 the difference full − arm is drawn as a polar map in the paper's colours (red: the full body is
 more accurate) next to both maps as JSON. The config is light (the CLI imports it); the work
 imports torch and the simulator when it runs.
@@ -44,7 +44,7 @@ def compare_heatmaps(cfg: HeatmapCfg, *, log: Callable[[str], None] = print) -> 
     check_writable_dir(cfg.out)  # before the long work
     import numpy as np
 
-    from throwlab import evaluate, policies
+    from throwlab import evaluate_grids, policies
     from throwlab.reproduce.figures import draw_polar_diff
     from throwlab.reproduce.plan import HEATMAP_R_M
     from throwlab.reproduce.stats import full_wins_share
@@ -65,7 +65,7 @@ def compare_heatmaps(cfg: HeatmapCfg, *, log: Callable[[str], None] = print) -> 
     maps = {}
     for mode, policy in loaded.items():
         log(f"{mode}: {n} throws at r = {r_m:g} m ({bins[0]} × {bins[1]} bins × {throws})")
-        maps[mode] = evaluate.angle_heatmap(policy, r_m=r_m, bins=bins, throws=throws, seed=cfg.seed)
+        maps[mode] = evaluate_grids.angle_heatmap(policy, r_m=r_m, bins=bins, throws=throws, seed=cfg.seed)
         (out / f"heatmap-{mode}.json").write_text(json.dumps(maps[mode], indent=1) + "\n")
     diff = np.array(maps["full"]["mean_error_m"]) - np.array(maps["arm"]["mean_error_m"])
     png = draw_polar_diff(diff, f"{robot}, r = {r_m:g} m", out / "polar_diff.png")

@@ -77,7 +77,7 @@ def _eval_job(run: Path, scale: Scale, *, r_range=None, payload_kg: float = 0.0)
 
 
 def _heatmap_job(run: Path, robot: str, scale: Scale) -> dict[str, Any]:
-    from throwlab.evaluate import angle_heatmap
+    from throwlab.evaluate_grids import angle_heatmap
     from throwlab.policies import load_policy
 
     return angle_heatmap(
