@@ -299,7 +299,7 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
     opts = TrainOptions(
         preset="quadruped_arm-general-arm", num_envs=64, max_iterations=30, seed=5, gru=True, eval_every=10,
         stop_at_error=0.4, actuator_model="gen3-rated", efficiency_changes=False, release_delay_jitter=0.04,
-        observe_release_delay=True, max_joint_overshoot=0.08,
+        observe_release_delay=True, max_joint_overshoot=0.08, observe_joint_history=True,
     )  # fmt: skip
     cfg = presets.resolve_train_cfg(opts)
     assert (cfg.preset, cfg.env.num_envs, cfg.max_iterations, cfg.env.seed, cfg.ppo.gru) == (
@@ -311,9 +311,10 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
     )
     assert (cfg.eval_every, cfg.stop.throw_error_m, cfg.env.actuator_model) == (10, 0.4, "gen3-rated")
     assert cfg.env.domain_randomization.release_delay_jitter_s == 0.04 and cfg.env.observe_release_delay
-    assert cfg.env.max_joint_overshoot_rad == 0.08
+    assert cfg.env.max_joint_overshoot_rad == 0.08 and cfg.env.observe_joint_history
     default = presets.resolve_train_cfg(TrainOptions()).env
     assert not default.observe_release_delay and default.max_joint_overshoot_rad is None
+    assert not default.observe_joint_history
     # A jitter the hand cannot run is refused while the config is built, before a run directory exists.
     for jitter, message in ((0.03, "multiple of the control step"), (0.12, "must not exceed release_delay_s")):
         with pytest.raises(ValueError, match=message):

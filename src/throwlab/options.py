@@ -67,6 +67,11 @@ class TrainOptions:
     runtime tells it a real robot's, and the actions it sent that are still in flight, its readings
     extrapolated over the latencies (latency compensation; docs/robustness.md; default: off; with
     --config, the config's own)."""
+    observe_joint_history: bool = False
+    """The policy also observes the joint positions and velocities it observed at its 3 previous
+    control steps: how its joints answered its targets, what tells softer drives or heavier links
+    from the model's (the shipped humanoid-general-1to5m-robust; docs/robustness.md; with --config:
+    on, or the config's own)."""
     teacher: bool = False
     """With --robust: the policy also observes its robot's physics as drawn (gain, torque-limit,
     friction and mass factors, the base's CoM offset), which only a simulator knows: a teacher that

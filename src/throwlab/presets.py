@@ -331,6 +331,8 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
     if opts.robust:
         robust = {"observe_latency": True, "observe_action_history": True, "compensate_latency": True}
         cfg = replace(cfg, env=replace(cfg.env, robot_variation=robust_variation(), **robust))
+    if opts.observe_joint_history:
+        cfg = replace(cfg, env=replace(cfg.env, observe_joint_history=True))
     if opts.teacher:
         cfg = replace(cfg, env=replace(cfg.env, observe_robot_physics=True))
     if opts.init_policy is not None:
