@@ -178,6 +178,7 @@ def test_rgb_array_frames_record_a_video_and_an_unthrown_target_reports_no_error
 
     env = gym.make(tg.ENV_ID, robot="humanoid", task="general", render_mode="rgb_array", episode_length_s=0.5)
     env.reset(seed=0)
+    assert env.metadata["render_fps"] == 50  # one frame per 20 ms control step
     first = env.render()
     assert first.shape == (*tg.RENDER_SIZE, 3) and first.dtype == np.uint8 and first.std() > 10
     rng = np.random.default_rng(0)

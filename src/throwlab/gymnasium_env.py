@@ -108,7 +108,8 @@ def _checked_actions(actions: Any, shape: tuple[int, ...]) -> torch.Tensor:
 class ThrowGymEnv(gymnasium.Env):
     """One throwing env through Gymnasium's ``Env`` API (``gymnasium.make(ENV_ID, ...)``)."""
 
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"]}
+    """With ``render_fps`` added per env: one frame per control step."""
 
     def __init__(self, seed: int = 0, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -116,6 +117,7 @@ class ThrowGymEnv(gymnasium.Env):
         self.render_mode = render_mode
         self._kwargs = kwargs
         self.env = _make_throw_env(1, seed, kwargs)
+        self.metadata = {**self.metadata, "render_fps": round(1 / self.env.control_dt_s)}
         dim = self.env.layouts["policy"].dim
         self.observation_space = spaces.Box(-np.inf, np.inf, (dim,), np.float32)
         self.action_space = spaces.Box(*action_bounds(self.env), dtype=np.float32)

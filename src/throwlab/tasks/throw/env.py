@@ -191,6 +191,13 @@ class ThrowEnv(VecEnv):
         self._noise_terms = [(slice(t.start, t.stop), t.noise * t.scale) for t in pol.terms if t.noise > 0]
         self._noise_rng = randomization.NoiseSource(self.generator, self.device)
         self._displacement_column = pol.term("displacement_if_released").start if cfg.observe_displacement else None
+        self._joint_history_cols = (
+            tuple(slice(t.start, t.stop) for t in map(pol.term, ("joint_pos_rel", "joint_vel", "joint_history")))
+            if cfg.observe_joint_history
+            else None
+        )
+        """(joint_pos_rel, joint_vel, joint_history) policy columns where the joint history is observed
+        (the critic's first columns are the policy's)."""
         self.displacement_pool: torch.Tensor | None = None
         critic = self.layouts["critic"]
         if [t.name for t in critic.terms[: len(pol.terms)]] != [t.name for t in pol.terms]:
@@ -682,14 +689,13 @@ class ThrowEnv(VecEnv):
         (``fresh``: a reset or a new command; a robot that stood still). This observation's entries
         are kept for the next step's shift, so computing the observations twice in one step (the
         final observations) shifts the history once."""
-        pol = self.layouts["policy"]
-        pos, vel, cols = pol.term("joint_pos_rel"), pol.term("joint_vel"), pol.term("joint_history")
-        now = torch.cat((policy[:, pos.start : pos.stop], policy[:, vel.start : vel.stop]), dim=1)
+        pos, vel, cols = self._joint_history_cols
+        now = torch.cat((policy[:, pos], policy[:, vel]), dim=1)
         hist = self.state.joint_history
         if bool(fresh.any()):
             hist[fresh] = now[fresh].repeat(1, JOINT_HISTORY_STEPS)
-        policy[:, cols.start : cols.stop] = hist
-        critic[:, cols.start : cols.stop] = hist
+        policy[:, cols] = hist
+        critic[:, cols] = hist
         self._last_joints = now
 
     def _term_values(self) -> dict:
