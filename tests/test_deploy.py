@@ -664,6 +664,7 @@ def test_the_flight_recorder_logs_every_tick_of_a_sim_to_sim_run_as_mcap(quad_ex
     # One throw by hand, recorded both ways: the log's targets are the run's, tick by tick.
     robot = MujocoRobot.from_contract(contract)
     controller = load_exported(out)
+    rng_at_start = json.dumps(controller.rng.bit_generator.state)
     with FlightRecorder(tmp_path / "one.mcap", contract) as recorder:
         rec = run_throw(robot, controller, target, record=True, recorder=recorder)
     log = read_flight_log(tmp_path / "one.mcap")
@@ -674,8 +675,18 @@ def test_the_flight_recorder_logs_every_tick_of_a_sim_to_sim_run_as_mcap(quad_ex
             "release_delay_s": 0.1,
             "sensor_latency_s": 0.0,
             "actuation_latency_s": 0.0,
+            "rng_state": rng_at_start,  # the throw's own draws can be replayed
         }
     ]
+    # The world as the simulation had it when each tick read its sensors: the joints the (nominal)
+    # encoders read, the ball out of the hand from the tick after the hand opened (0.1 s after the
+    # release command) on, and where the robot was left at the end.
+    world = log.array("world", "joint_pos_rad")
+    np.testing.assert_array_equal(world, log.array("reading", "joint_pos_rad"))
+    released = [t["world"]["released"] for t in log.ticks]
+    assert released.index(True) == rec.release_tick + round(0.1 / contract.control_dt_s) + 1
+    assert all(released[released.index(True) :])
+    assert log.ticks[0]["world"]["base_pos_w_m"][2] > 0.3
     assert rec.thrown and [t["tick"] for t in log.ticks] == list(range(rec.ticks))
     np.testing.assert_array_equal(log.array("joint_targets_rad"), rec.joint_targets_rad)
     assert [t["release"] for t in log.ticks].index(True) == rec.release_tick

@@ -78,8 +78,12 @@ def test_view_options_out_of_range_are_one_line_errors():
         ViewCfg(port=70000)
     with pytest.raises(ValueError, match="speed must be in"):
         ViewCfg(speed=0.0)
-    with pytest.raises(ValueError, match="two kinds of replay"):
+    with pytest.raises(ValueError, match="three kinds of replay"):
         ViewCfg(episodes="x.npz", trajectory="y.json")
+    with pytest.raises(ValueError, match="three kinds of replay"):
+        ViewCfg(log="f.mcap", trajectory="y.json")
+    with pytest.raises(ValueError, match="--export names the export of a flight log"):
+        ViewCfg(export="dir")
     with pytest.raises(ValueError, match="episode must be an index"):
         ViewCfg(episode=-1)
 
@@ -219,21 +223,40 @@ def test_browser_throws_through_the_page_and_shows_the_scene_and_the_servers_res
             browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1100, "height": 700})
             page.goto(viewer.url)
-            page.get_by_role("button", name="Throw").click(timeout=60_000)
-            page.get_by_text(re.compile(r"Throw: (E = [0-9.]+ m|not thrown)")).wait_for(timeout=120_000)
+            page.get_by_role("button", name="Throw").wait_for(timeout=60_000)
+            page.wait_for_timeout(3000)
             for close in page.locator(".mantine-Notification-closeButton").all():
                 close.click()  # Chromium's "software WebGL" notice covers part of the scene
+            page.wait_for_timeout(1000)
+            before = tmp_path / "before.png"
+            page.screenshot(path=str(before))
+            page.get_by_role("button", name="Throw").click(timeout=60_000)
+            page.get_by_text(re.compile(r"Throw: (E = [0-9.]+ m|not thrown)")).wait_for(timeout=120_000)
             page.wait_for_timeout(1500)
             shot = tmp_path / "viewer.png"
             page.screenshot(path=str(shot))
             text = page.inner_text("body")
+            # The playback controls: step back twice, then play to the end again.
+            n = len(viewer.take.frames) - 1
+            page.get_by_text(f"frame {n} of {n}").wait_for(timeout=30_000)
+            for _ in range(2):
+                page.get_by_role("button", name="◂ Step").click()
+            page.get_by_text(f"frame {n - 2} of {n}").wait_for(timeout=30_000)
+            stepped = viewer.cursor
+            page.get_by_role("button", name="Play", exact=True).click()
+            page.get_by_text(f"frame {n} of {n}").wait_for(timeout=30_000)
+            # Keep this throw drawn, throw again: the first one's path stays (under /kept).
+            page.get_by_text("keep earlier throws").click()
+            page.get_by_role("button", name="Throw").click()
+            page.wait_for_function("document.body.innerText.split('Throw: ').length > 1", timeout=120_000)
+            _wait(lambda: len(viewer.results) == 2, timeout_s=120)
             browser.close()
     finally:
         stop.set()
         server.join(timeout=30)
         viewer.close()
     # The page's result is the one the server computed for the throw the click asked for.
-    assert len(viewer.results) == 1
+    assert len(viewer.results) == 2  # the click, and the second throw after "keep earlier throws"
     result = viewer.results[0]
     assert result.frames > 10 and not result.replay
     shown = re.search(r"Throw: E = ([0-9.]+) m", text)
@@ -244,7 +267,238 @@ def test_browser_throws_through_the_page_and_shows_the_scene_and_the_servers_res
     assert len(np.unique(image[..., :3].reshape(-1, 3), axis=0)) > 500
     assert _colour_share(image, (230, 25, 25)) > 1e-4
     assert _colour_share(image, (191, 191, 199), tol=25) > 1e-3
+
+    # Before the first throw the robot stands (its bodies were once all drawn at the world origin, a
+    # pile of parts): its grey spans about the height it spans after the throw.
+    def grey_rows(path):
+        grey = np.abs(iio.imread(path)[..., :3].astype(int) - np.array((191, 191, 199))).max(axis=-1) <= 25
+        rows = np.flatnonzero(grey[:, 300:].sum(axis=1) > 2)  # right of the control panel
+        return rows.max() - rows.min() if rows.size else 0
+
+    assert grey_rows(before) > 0.6 * grey_rows(shot) > 0
+    assert stepped == n - 2 and len(viewer.kept) == 1 and viewer.results[1].frames == result.frames
     keep = os.environ.get("THROWLAB_VIEW_SCREENSHOT")
     if keep:
         Path(keep).parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(shot, keep)
+
+
+# --- a throw as frames: markers, camera, playback, flight logs ------------------------------------
+
+
+def _frame(pos, released: bool, vel=(0.0, 0.0, 0.0)):
+    from throwlab.view.take import Frame
+
+    return Frame(
+        qpos=np.zeros(7),
+        released=released,
+        ball_pos_w=np.array(pos, float),
+        ball_vel_w=np.array(vel, float),
+        time_s=0.0,
+    )
+
+
+def test_the_markers_of_a_flight_at_hand_computed_points():
+    from throwlab.view.take import closest_point_on_path, flight_markers
+
+    point, d = closest_point_on_path(np.array([[0.0, 0, 1], [2.0, 0, 1]]), np.array([1.0, 1, 1]))
+    np.testing.assert_allclose(point, [1.0, 0, 1])
+    assert d == pytest.approx(1.0)
+    point, d = closest_point_on_path(np.array([[0.0, 0, 1], [2.0, 0, 1]]), np.array([3.0, 0, 1]))
+    np.testing.assert_allclose(point, [2.0, 0, 1])
+    assert d == pytest.approx(1.0)
+    # In the hand at (9, 9, 9) (ignored), out at (0, 0, 1), then (1, 0, 0.5), then below its resting
+    # height 0.1 at (2, 0, 0): it came down 0.8 of the way along the last chord, at (1.8, 0, 0.1).
+    frames = [_frame((9, 9, 9), False), _frame((0, 0, 1), True), _frame((1, 0, 0.5), True), _frame((2, 0, 0), True)]
+    frames.append(_frame((5, 0, 0.1), True))  # rolling on after the landing: not the flight
+    m = flight_markers(frames, np.array([5.5, 0.0, 0.1]), ball_radius_m=0.1)
+    np.testing.assert_allclose(m.release_w, [0, 0, 1])
+    np.testing.assert_allclose(m.landing_w, [1.8, 0, 0.1])
+    # The target lies beyond the landing (the rolling ball's 0.5 m does not count): 3.7 m from it.
+    np.testing.assert_allclose(m.closest_w, [1.8, 0, 0.1], atol=1e-12)
+    assert m.closest_distance_m == pytest.approx(3.7)
+    unthrown = flight_markers(frames[:1], np.zeros(3), 0.1)
+    assert unthrown.release_w is None and unthrown.closest_w is None and math.isnan(unthrown.closest_distance_m)
+
+
+@pytest.mark.parametrize("phi_deg", [0.0, 90.0, 200.0])
+def test_the_throw_camera_sees_the_robot_and_the_target_whatever_the_azimuth(phi_deg):
+    """The camera was framed for φ = 0, so a throw to the side left the frame."""
+    from throwlab.view.take import arc_camera
+
+    fov = math.radians(50.0)
+    phi = math.radians(phi_deg)
+    origin, target = np.array([1.0, -2.0, 0.0]), np.array([1.0 + 7 * math.cos(phi), -2.0 + 7 * math.sin(phi), 2.0])
+    position, look_at = arc_camera(origin, target, fov_rad=fov)
+    view = (look_at - position) / np.linalg.norm(look_at - position)
+    for point in (origin, origin + [0, 0, 0.8], target):  # the robot's feet and top, the target
+        ray = (point - position) / np.linalg.norm(point - position)
+        assert math.acos(float(np.clip(ray @ view, -1, 1))) < fov / 2
+    # From the throw's right: (target − origin) × (camera − origin) points down.
+    d, c = (target - origin)[:2], (position - origin)[:2]
+    assert d[0] * c[1] - d[1] * c[0] < 0
+
+
+def test_a_base_orientation_from_the_imus_gravity_direction_and_a_heading():
+    from throwlab.targets import heading_rad
+    from throwlab.view.flight import base_quat_from_gravity
+
+    np.testing.assert_allclose(
+        base_quat_from_gravity(np.array([0.0, 0, -1]), math.pi / 2),
+        [math.cos(math.pi / 4), 0, 0, math.sin(math.pi / 4)],
+    )
+    g = np.array([0.1, -0.2, -0.97])
+    g /= np.linalg.norm(g)
+    q = base_quat_from_gravity(g, 0.7)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, q)
+    np.testing.assert_allclose(rot.reshape(3, 3).T @ [0.0, 0.0, -1.0], g, atol=1e-12)  # the body reads g
+    import torch
+
+    assert float(heading_rad(torch.tensor(q)[None])[0]) == pytest.approx(0.7, abs=0.05)  # tilt moves it a little
+
+
+def _wait(condition, timeout_s=60.0):
+    import time
+
+    end = time.time() + timeout_s
+    while not condition():
+        assert time.time() < end, "timed out"
+        time.sleep(0.02)
+
+
+def test_a_throw_pauses_steps_scrubs_and_plays_again_and_earlier_throws_stay_drawn():
+    """Pausing a live throw stops the simulation (a step makes one frame more); the throw's result
+    is the unpaused throw's; back on its frames the robot is drawn as each frame poses it; *Play*
+    plays it again from the frame on screen; a kept throw stays drawn under /kept."""
+    from throwlab.view.app import ThrowViewer
+
+    viewer = ThrowViewer(ViewCfg(policy="humanoid-general-1to5m", port=0, speed=0.5))
+    stop = threading.Event()
+    server = threading.Thread(target=viewer.serve, kwargs={"until": stop}, daemon=True)
+    server.start()
+    try:
+        target = (0.3, 0.5, 3.0)
+        viewer._requests.put(("throw", target))
+        _wait(lambda: viewer.take is not None and len(viewer.take.frames) >= 5)
+        viewer.pause()
+        import time
+
+        time.sleep(0.2)
+        held = len(viewer.take.frames)
+        time.sleep(0.4)
+        assert len(viewer.take.frames) == held  # paused: the simulation waits
+        viewer.step(+1)
+        _wait(lambda: len(viewer.take.frames) == held + 1)
+        viewer.step(-1)
+        assert viewer.cursor == held - 1
+        base = viewer.sim_scene._bodies[1].position
+        np.testing.assert_allclose(base, viewer.take.frames[held - 1].qpos[0:3], atol=1e-9)
+        viewer._speed.value = 10.0
+        viewer.play_request()  # resume: the throw goes on to its end
+        _wait(lambda: len(viewer.results) == 1)
+        paused_take = viewer.take
+        n = len(paused_take.frames)
+        assert viewer.cursor == n - 1 and viewer._timeline.max == n - 1
+        viewer._keep.value = True
+        viewer._requests.put(("throw", target))
+        _wait(lambda: len(viewer.results) == 2)
+        assert viewer.kept == [paused_take]
+        assert viewer.server.scene._handle_from_node_name.get("/kept/0/trail") is not None
+        first, second = viewer.results
+        assert first.throw_error_m == second.throw_error_m and first.frames == second.frames == n
+        # Scrub to frame 3, then play to the end again.
+        for _ in range(n - 4):
+            viewer.step(-1)
+        assert viewer.cursor == 3
+        viewer.play_request()
+        _wait(lambda: not viewer._busy and viewer.cursor == n - 1)
+        assert not viewer._keep.value or viewer.kept
+        viewer._keep.value = False
+        assert viewer.kept == [] and viewer.server.scene._handle_from_node_name.get("/kept") is None
+    finally:
+        stop.set()
+        server.join(timeout=30)
+        viewer.close()
+
+
+def test_view_log_replays_a_sim_to_sim_flight_beside_the_throw_it_planned(quad_export, tmp_path, capsys):
+    """``throwlab view --log``: a nominal sim-to-sim log's every tick drawn as the simulation's truth
+    logged it, beside its plan (the same target through the same export on the nominal robot): the
+    same throw, joint for joint; a log that faulted says where; the wrong export, a log without an
+    export beside it or no file are one-line errors."""
+    import dataclasses
+
+    from throwlab.cli import main
+    from throwlab.deploy.contract import load_contract
+    from throwlab.deploy.flight_log import FlightRecorder, read_flight_log
+    from throwlab.sim2sim.throws import sim_to_sim
+    from throwlab.view.app import ThrowViewer
+    from throwlab.view.flight import joint_deviation, release_frame
+
+    out, _ = quad_export
+    sim_to_sim("quadruped_arm-distance-4m", export_dir=out, num_episodes=1, seed=5, log_path=out / "nominal.mcap")
+    log = read_flight_log(out / "nominal.mcap")
+    viewer = ThrowViewer(ViewCfg(log=str(out / "nominal.mcap"), port=0, speed=10.0))
+    try:
+        take, plan = viewer.take, viewer.take.ghost
+        assert len(take.frames) == len(log.ticks) and viewer.cursor == 0
+        for k in (0, len(log.ticks) // 2, len(log.ticks) - 1):
+            world = log.ticks[k]["world"]
+            np.testing.assert_allclose(take.frames[k].qpos[0:3], world["base_pos_w_m"])
+            np.testing.assert_allclose(take.frames[k].ball_pos_w, world["ball_pos_w_m"])
+        assert joint_deviation(take, plan, viewer._addresses)[0] == 0.0  # the plan is the logged throw
+        assert release_frame(take) == release_frame(plan) > 0
+        # A robot that logs no world state: the joints as read, the base at home tilted as its IMU
+        # reads gravity, the ball in the hand until the release command, then not drawn.
+        from throwlab.view.flight import log_take
+
+        blind = dataclasses.replace(log, ticks=[{**t, "world": None} for t in log.ticks])
+        seen = log_take(blind, 0, viewer.flight.scene, take.target_w)
+        adr = viewer._addresses
+        for k in (0, 20, len(log.ticks) - 1):
+            np.testing.assert_array_equal(seen.frames[k].qpos[adr.qpos_adr], log.ticks[k]["reading"]["joint_pos_rad"])
+            np.testing.assert_allclose(seen.frames[k].qpos[0:3], viewer.flight.scene.home_base_pos_w)
+            q = seen.frames[k].qpos[3:7]
+            rot = np.zeros(9)
+            mujoco.mju_quat2Mat(rot, q)
+            np.testing.assert_allclose(
+                rot.reshape(3, 3).T @ [0, 0, -1.0], log.ticks[k]["reading"]["projected_gravity_b"], atol=1e-9
+            )
+        command = [t["release"] for t in log.ticks].index(True)
+        assert not seen.frames[command - 1].released and seen.frames[command].released
+        assert np.isnan(seen.frames[command].ball_pos_w).all() and seen.trail_w().shape == (0, 3)
+        result = viewer.throw()
+    finally:
+        viewer.close()
+    assert result.replay and result.stable and result.frames == len(log.ticks)
+    assert "planned" in result.markdown() and "largest |logged − planned| 0.000 rad" in result.detail
+    assert result.throw_error_m >= take.ghost.markers(viewer._ball_radius_m).closest_distance_m - 1e-9
+
+    # 20 ms late readings: the policy was trained for none, so the runtime holds at its first tick.
+    sim_to_sim(
+        "quadruped_arm-distance-4m", export_dir=out, num_episodes=1, seed=5, perturb=["obs_latency_s=0.02"],
+        log_path=out / "late.mcap",
+    )  # fmt: skip
+    viewer = ThrowViewer(ViewCfg(log=str(out / "late.mcap"), port=0, speed=10.0))
+    try:
+        late = viewer.throw()
+    finally:
+        viewer.close()
+    assert not late.stable and late.failure == "1 fault logged, the first late_state at tick 0"
+    assert math.isnan(late.throw_error_m)  # never thrown
+
+    contract = load_contract(out)
+    other = dataclasses.replace(contract, onnx_sha256="0" * 64)
+    with FlightRecorder(out / "other.mcap", other):
+        pass
+    alone = tmp_path / "alone.mcap"
+    alone.write_bytes((out / "nominal.mcap").read_bytes())
+    for args, message in (
+        (["--log", str(out / "other.mcap")], "the flight log was flown with another policy"),
+        (["--log", str(alone)], "no export beside the flight log"),
+        (["--log", str(tmp_path / "missing.mcap")], "no flight log at"),
+    ):
+        assert main(["view", *args, "--port", "0"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("throwlab: error: ") and message in err and "\n" not in err

@@ -5,13 +5,18 @@ What diagnoses a miss on a robot is what each tick read, observed, commanded, an
 robotics log format; Foxglove opens it), as JSON messages on two channels:
 
 - ``/throwlab/throw``: one message per throw, at its start: the target (θ̃, φ rad, r m), the
-  gripper's delay and the latencies the controller was given.
+  gripper's delay and the latencies the controller was given, and the state of the controller's
+  random generator (JSON text; the draws of the unmeasurable privileged observation), so that the
+  same export replays the throw's very draws (``throwlab view --log``'s plan).
 - ``/throwlab/tick``: one message per control tick: the tick number and the loop's clock (s); the
   reading (stamp, age, joint positions and velocities, the IMU's velocity and gravity direction;
   null where the driver returned none); the observation and the action the policy was given and
   returned this tick (null where the tick held before it); the joint targets sent; whether the
   release was sent and the pose is held; the faults raised this tick (kind, message); the tick's
-  compute time (s).
+  compute time (s); and, where the robot offers one (``world_state()``: a simulator's truth, or a
+  motion-capture system's), the world as it was when the tick read its sensors (base position and
+  orientation, true joint positions, the ball's position and velocity, whether it has left the
+  hand), which ``throwlab view --log`` draws; null otherwise.
 
 The file's metadata record ``throwlab`` names the policy (preset, ONNX digest, joint names and the
 observation's terms), so a log can be read against its export. :func:`read_flight_log` reads a
@@ -51,6 +56,7 @@ _TICK_SCHEMA = {
         "holding": {"type": "boolean"},
         "faults": {"type": "array", "items": {"type": "object"}},
         "compute_s": {"type": "number"},
+        "world": {"type": ["object", "null"]},
     },
 }
 _THROW_SCHEMA = {
@@ -62,6 +68,7 @@ _THROW_SCHEMA = {
         "release_delay_s": {"type": "number"},
         "sensor_latency_s": {"type": "number"},
         "actuation_latency_s": {"type": "number"},
+        "rng_state": {"type": ["string", "null"]},
     },
 }
 
@@ -71,6 +78,18 @@ def _floats(values) -> list[float] | None:
     if values is None:
         return None
     return [float(v) if math.isfinite(v) else None for v in np.asarray(values, dtype=np.float64).reshape(-1)]
+
+
+_WORLD_FIELDS = ("base_pos_w_m", "base_quat_w", "joint_pos_rad", "ball_pos_w_m", "ball_vel_w_mps")
+"""A world state's arrays (a robot's ``world_state()`` gives these and ``released``)."""
+
+
+def _world(world: dict[str, Any] | None) -> dict[str, Any] | None:
+    if world is None:
+        return None
+    out: dict[str, Any] = {name: _floats(world[name]) for name in _WORLD_FIELDS if world.get(name) is not None}
+    out["released"] = bool(world.get("released", False))
+    return out
 
 
 def _reading(state: RobotState | None) -> dict[str, Any] | None:
@@ -89,6 +108,12 @@ def _reading(state: RobotState | None) -> dict[str, Any] | None:
         if value is not None:
             out[name] = _floats(value)
     return out
+
+
+def _rng_state(controller) -> str | None:
+    """The controller's numpy generator state as JSON text (its 128-bit integers kept exact)."""
+    rng = getattr(controller, "rng", None)
+    return None if rng is None else json.dumps(rng.bit_generator.state)
 
 
 class FlightRecorder:
@@ -153,6 +178,7 @@ class FlightRecorder:
                 "release_delay_s": float(getattr(controller, "release_delay_s", math.nan)),
                 "sensor_latency_s": float(getattr(controller, "sensor_latency_s", 0.0)),
                 "actuation_latency_s": float(getattr(controller, "actuation_latency_s", 0.0)),
+                "rng_state": _rng_state(controller),
             },
         )
         self._throws += 1
@@ -165,8 +191,10 @@ class FlightRecorder:
         controller,
         out: TickOutput,
         compute_s: float,
+        world: dict[str, Any] | None = None,
     ) -> None:
-        """One ``/throwlab/tick`` message for the tick just run (``controller`` after its tick)."""
+        """One ``/throwlab/tick`` message for the tick just run (``controller`` after its tick;
+        ``world``: the robot's ``world_state()`` when the tick read its sensors, if it has one)."""
         faults = controller.faults[self._faults_seen :]
         self._faults_seen = len(controller.faults)
         self._write(
@@ -183,6 +211,7 @@ class FlightRecorder:
                 "holding": bool(out.holding),
                 "faults": [{"tick": f.tick, "kind": f.kind, "message": f.message} for f in faults],
                 "compute_s": float(compute_s),
+                "world": _world(world),
             },
         )
 
@@ -210,6 +239,18 @@ class FlightLog:
     ticks: list[dict[str, Any]] = field(default_factory=list)
     tick_times_ns: list[int] = field(default_factory=list)
     """Each tick message's MCAP log time (ns)."""
+    throw_first_tick: list[int] = field(default_factory=list)
+    """For each throw, the index in :attr:`ticks` of its first tick (messages in the order written)."""
+
+    def throw_ticks(self, throw: int) -> list[dict[str, Any]]:
+        """The ticks of throw ``throw`` (from its start to the next throw's); a one-line error for
+        a throw the log does not hold."""
+        if not (isinstance(throw, int) and 0 <= throw < len(self.throws)):
+            raise ValueError(
+                f"the flight log holds {len(self.throws)} throws (0-{len(self.throws) - 1}), not {throw!r}"
+            )
+        stop = self.throw_first_tick[throw + 1] if throw + 1 < len(self.throws) else len(self.ticks)
+        return self.ticks[self.throw_first_tick[throw] : stop]
 
     def array(self, key: str, sub: str | None = None) -> np.ndarray:
         """(T, K) one field of every tick (``sub``: a field of the reading; a number is one column),
@@ -245,13 +286,16 @@ def read_flight_log(path: str | Path) -> FlightLog:
                     "observation_terms": json.loads(info["observation_terms"]),
                 }
             )
-            for _, channel, message in reader.iter_messages(topics=[TICK_TOPIC, THROW_TOPIC]):
+            # In the order written (a throw's message shares its first tick's time).
+            messages = reader.iter_messages(topics=[TICK_TOPIC, THROW_TOPIC], log_time_order=False)
+            for _, channel, message in sorted(messages, key=lambda m: m[2].sequence):
                 data = json.loads(message.data)
                 if channel.topic == TICK_TOPIC:
                     log.ticks.append(data)
                     log.tick_times_ns.append(int(message.log_time))
                 else:
                     log.throws.append(data)
+                    log.throw_first_tick.append(len(log.ticks))
     except (OSError, McapError, json.JSONDecodeError, KeyError, EOFError) as err:
         raise ValueError(f"cannot read the flight log {path}: {type(err).__name__}: {err}") from None
     return log

@@ -592,6 +592,7 @@ def run_loop(
                 log.warning("throwlab deploy: read_state raised %s: %s", type(err).__name__, err)
                 stats.io_errors += 1
                 state = None
+            world = _world_state(robot) if recorder is not None else None
             out = controller.tick(state)
             try:
                 robot.write_joint_targets(out.joint_targets_rad)
@@ -604,7 +605,9 @@ def run_loop(
             if recorder is not None:
                 clock = getattr(robot, "time_s", None) if stepped else None
                 now_s = float(clock) if isinstance(clock, int | float) else time.time()
-                recorder.record(controller.tick_count - 1, now_s, state, controller, out, stats.compute_s[-1])
+                recorder.record(
+                    controller.tick_count - 1, now_s, state, controller, out, stats.compute_s[-1], world=world
+                )
             if on_tick is not None:
                 on_tick(controller.tick_count - 1, out)
             stats.ticks += 1
@@ -626,6 +629,19 @@ def run_loop(
             robot.write_joint_targets(out.joint_targets_rad)
         raise
     return stats
+
+
+def _world_state(robot) -> dict | None:
+    """The robot's ``world_state()`` for the flight log where it offers one (a simulator's truth, a
+    motion-capture system's); None where it does not or it fails (the log is not the control path)."""
+    world_state = getattr(robot, "world_state", None)
+    if world_state is None:
+        return None
+    try:
+        return world_state()
+    except Exception as err:
+        log.warning("throwlab deploy: world_state raised %s: %s", type(err).__name__, err)
+        return None
 
 
 def load_exported(

@@ -219,6 +219,21 @@ class MujocoRobot:
     def base_quat_w(self) -> np.ndarray:
         return self.sim.state.base_quat_w[0].numpy().copy()
 
+    def world_state(self) -> dict:
+        """The simulation's truth now, for the flight log (:mod:`throwlab.deploy.flight_log`): the
+        base's position (m) and orientation (w, x, y, z), the joints' true positions (rad, no
+        encoder offset), the ball's position (m) and velocity (m/s), all in the world frame, and
+        whether the ball has left the hand."""
+        s = self.sim.state
+        return {
+            "base_pos_w_m": self.base_pos_w,
+            "base_quat_w": self.base_quat_w,
+            "joint_pos_rad": s.joint_pos[0].numpy().copy(),
+            "ball_pos_w_m": self.ball_pos_w,
+            "ball_vel_w_mps": self.ball_vel_w,
+            "released": self.released,
+        }
+
     def fallen(self, height_range_m: tuple[float, float] | None = None) -> bool:
         """A non-foot geom on the floor, or the base height out of range (training's definition)."""
         s = self.sim.state

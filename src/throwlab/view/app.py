@@ -1,13 +1,19 @@
 """``throwlab view``: throw in the browser. A viser server shows the robot, the ball, the target,
-the ballistic path predicted from the ball's state (in the hand, then in flight) and the result.
+the ballistic path predicted from the ball's state (in the hand, then at the release) and the result.
 
 Aim with the sliders (θ̃, φ, r) or click the ground (φ and r so that the target lies above the
 clicked point, θ̃ kept); *Throw* runs one nominal episode (no randomisation, deterministic
 actions) of the same CPU simulation as training and evaluation, streamed at the chosen speed.
 With a trajectory file (``throwlab replay``'s), *Throw* replays it open loop on the deploy path's
 simulated robot instead; with an episode file (``throwlab eval --record-episodes``), *Replay*
-shows the chosen evaluation episode's recorded motion. No display and no GPU are needed: the page
-renders in the browser.
+shows the chosen evaluation episode's recorded motion; with a flight log (``--log``), *Replay*
+shows a logged throw beside the throw the same export makes on the nominal simulated robot.
+
+Every throw is kept as frames (:class:`~throwlab.view.take.Take`): *Pause*, *Step* back and
+forth and the timeline scrub it, *Play* plays it again at any speed; markers show the release
+point, the landing point and the E segment (the path's closest approach to the target); earlier
+throws can stay drawn; the camera frames the whole arc, follows the ball, or is left alone. No
+display and no GPU are needed: the page renders in the browser.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import secrets
 import socket
 import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,12 +35,27 @@ import torch
 from throwlab import ballistics
 from throwlab.view.cfg import ViewCfg
 from throwlab.view.scene import MujocoScene
+from throwlab.view.take import Frame, Take, arc_camera
 
 _TARGET_RGB = (230, 25, 25)
 _PATH_RGB = (40, 110, 255)
 _TRAIL_RGB = (255, 200, 20)
+_PLAN_RGB = (170, 60, 220)
+_KEPT_RGB = (150, 130, 70)
+_RELEASE_RGB = (255, 255, 255)
+_LANDING_RGB = (20, 200, 90)
+_E_RGB = (255, 120, 0)
+_PLAN_OPACITY = 0.35
 _MIN_PATH_SPEED_MPS = 0.5
 """The predicted path is drawn once the ball moves faster than this (a held ball drops, not flies)."""
+CAMERAS = ("frame the throw", "follow the ball", "free")
+"""The camera's modes: framing the whole arc at each throw, following the ball, or left alone."""
+_HINTS = {
+    "policy": "Aim with the sliders or click the ground, then *Throw*.",
+    "trajectory": "*Throw* replays the trajectory file open loop on the simulated robot.",
+    "episodes": "Pick an episode (the order, then its number), then *Replay*.",
+    "log": "Pick a throw of the log, then *Replay*: the translucent robot is the plan (the nominal simulated robot).",
+}
 
 
 @dataclass(frozen=True)
@@ -43,15 +65,17 @@ class ThrowResult:
     target: tuple[float, float, float]
     """(θ̃, φ rad, r m)."""
     throw_error_m: float
-    """E (m); NaN when the ball was not thrown."""
+    """E (m); NaN when the ball was not thrown (a flight log: the logged path's closest approach)."""
     stable: bool
     fell: bool
     release_speed_mps: float
     frames: int
     replay: bool
-    """True for a replay (of a trajectory file or a recorded evaluation episode)."""
+    """True for a replay (of a trajectory file, a recorded evaluation episode or a flight log)."""
     failure: str = ""
     """A recorded episode's failure reason ("" when stable or not recorded)."""
+    detail: str = ""
+    """A further line (a flight log's comparison with its plan)."""
 
     def markdown(self) -> str:
         theta, phi, r = self.target
@@ -63,6 +87,7 @@ class ThrowResult:
         return (
             f"**{what}: {err}**, {balance}{why}{speed}  \n"
             f"target θ̃ {theta:.2f}, φ {math.degrees(phi):.0f}°, r {r:.2f} m ({self.frames} frames)"
+            + (f"  \n{self.detail}" if self.detail else "")
         )
 
 
@@ -98,6 +123,11 @@ def aim_at_ground_point(
     return phi, float(min(max(r, r_range_m[0]), r_range_m[1]))
 
 
+def _segments(points: np.ndarray) -> np.ndarray:
+    pts = np.asarray(points, dtype=np.float32)
+    return np.stack([pts[:-1], pts[1:]], axis=1)
+
+
 class ThrowViewer:
     """The viewer's server, scene and controls; :meth:`throw` runs one throw, :meth:`serve` the page's."""
 
@@ -108,16 +138,34 @@ class ThrowViewer:
 
         self.cfg = cfg
         self.results: list[ThrowResult] = []
-        self._requests: queue.Queue[tuple[float, float, float] | None] = queue.Queue()
+        self._requests: queue.Queue[tuple | None] = queue.Queue()
         self.trajectory = None
         self.episodes = None
+        self.flight = None
+        self.policy = None
+        self.take: Take | None = None
+        """The throw on screen (its frames so far while it is made)."""
+        self.cursor = -1
+        """The frame of :attr:`take` on screen."""
+        self.kept: list[Take] = []
+        """Earlier throws still drawn ("keep earlier throws")."""
+        self.pace_note = ""
+        """What the last playback's pace was, where it fell short of the speed asked."""
+        self._paused = threading.Event()
+        self._steps = 0
+        self._busy = False  # a throw or a playback is running in the serve thread
+        self._lock = threading.RLock()  # drawing: the serve thread's playback and the page's scrubbing
+        self._closed = threading.Event()
         initial_sim = None  # the simulation whose reset state the scene shows before the first throw
+        theta_range, phi_range, r_range = ((0.0, 1.0), (0.0, 2 * math.pi), (0.1, 50.0))
+        self.general = True
         if cfg.episodes:
             from throwlab.episode_file import load_episodes
             from throwlab.robots.loader import load_model
             from throwlab.robots.specs import UNRECORDED_HOME_TARGETS, get_robot_spec
             from throwlab.sim.addresses import model_addresses
 
+            self.mode = "episodes"
             self.episodes = load_episodes(cfg.episodes)
             self.episodes.episode(cfg.episode)  # a one-line error if it is not in the file
             # Episodes recorded before home targets were recorded were thrown with the pose's.
@@ -129,28 +177,37 @@ class ThrowViewer:
             model = load_model(spec)
             self._addresses = model_addresses(model, spec)
             self._episode_index = cfg.episode
-            self.policy = None
-            self.general = True
-            theta_range, phi_range, r_range = ((0.0, 1.0), (0.0, 2 * math.pi), (0.1, 50.0))
+            self._ball_radius_m = float(self._addresses.ball_radius_m)
             start = self.episodes.episode(cfg.episode)["command"]
             a = self.episodes.arrays
             self._set_frame_from(a["base_pos_w"][0, cfg.episode], a["base_quat_w"][0, cfg.episode])
+        elif cfg.log:
+            from throwlab.view.flight import FlightLogSource
+
+            self.mode = "log"
+            self.flight = FlightLogSource(cfg.log, cfg.export)
+            model = self.flight.model
+            self._addresses = self.flight.addresses
+            self._ball_radius_m = self.flight.scene.ball_radius_m
+            self._set_frame_from(self.flight.scene.home_base_pos_w, self.flight.scene.home_base_quat_w)
+            self._log_throw = 0
+            start = self.flight.target(0)
         elif cfg.trajectory:
             from throwlab.deploy.contract import load_contract
             from throwlab.sim2sim.mujoco_robot import MujocoRobot
             from throwlab.sim2sim.replay import Trajectory
 
+            self.mode = "trajectory"
             self.trajectory = Trajectory.load(cfg.trajectory)
             self.contract = load_contract(self.trajectory.export_dir)
             robot = MujocoRobot.from_contract(self.contract)  # the replay's robot, for its model and frame
             model = robot.sim.model
+            self._ball_radius_m = robot.ball_radius_m
             self._set_frame(robot.sim.state)
             initial_sim = robot.sim
-            self.policy = None
-            theta_range, phi_range, r_range = ((0.0, 1.0), (0.0, 2 * math.pi), (0.1, 50.0))
-            self.general = True
             start = self.trajectory.target
         else:
+            self.mode = "policy"
             self.policy = load_policy(cfg.policy)
             env_cfg = self.policy.env_cfg
             self.general = env_cfg.task == "general"
@@ -165,11 +222,13 @@ class ThrowViewer:
             )
             env = make_play_env(self.policy, seed=cfg.seed, distance_m=start[2], target=None)
             model = env.sim.model
+            self._ball_radius_m = env.sim.ball_radius_m
             self._set_frame(env.sim.state)
             initial_sim = env.sim
         self.r_range_m = (float(r_range[0]), float(r_range[1]))
         self.model = model
         self._data = mujoco.MjData(model)
+        self._ghost_data = mujoco.MjData(model)
         # viser listens on loopback only; the guard, on the served address, checks every request's
         # Host and Origin (and a token off loopback) before forwarding it (throwlab.view.guard).
         from throwlab.view.guard import RequestGuard, is_loopback
@@ -184,22 +243,24 @@ class ThrowViewer:
         if cfg.host in ("0.0.0.0", "::"):
             self.guard.allow_host(socket.gethostname())
         self.server.scene.set_up_direction("+z")
-        # From the robot's right, looking at the middle of the first throw.
-        reach = start[2]
-        camera = self.server.initial_camera
-        camera.look_at = (*(self._origin_xy + [reach / 2, 0.0]), 0.5)
-        camera.position = (*(self._origin_xy + [reach / 2 - 1.5, -(0.8 * reach + 1.5)]), 0.3 * reach + 1.0)
         self.sim_scene = MujocoScene(self.server.scene, model)
+        self.ghost_scene = (
+            MujocoScene(self.server.scene, model, root="/plan", opacity=_PLAN_OPACITY, floor=False)
+            if self.flight is not None
+            else None
+        )
         self._target_node = self.server.scene.add_icosphere("/target", radius=0.12, color=_TARGET_RGB)
         self._build_gui(theta_range, phi_range, start)
         self._show_target(start)
+        self._frame_camera()
         if initial_sim is not None:  # the robot standing at its reset state, not its bodies at the origin
             initial_sim.batch.get_data(0, self._data)
             mujoco.mj_kinematics(self.model, self._data)
             self.sim_scene.update(self._data)
         if self.episodes is not None:
             self.select_episode(cfg.episode)
-        self._closed = threading.Event()
+        if self.flight is not None:
+            self.select_log_throw(0)
 
     @property
     def url(self) -> str:
@@ -211,14 +272,16 @@ class ThrowViewer:
 
     def _build_gui(self, theta_range, phi_range, start) -> None:
         gui = self.server.gui
-        if self.episodes is not None:
-            title = f"episodes of {self.episodes.meta.get('policy', '?')} ({self.episodes.meta.get('actions', '?')} actions)"
-        elif self.trajectory is not None:
-            title = f"replay of {Path(self.cfg.trajectory).name}"
-        else:
-            title = f"policy {self.cfg.policy}"
-        gui.add_markdown(f"**throwlab** · {title}")
-        fixed = self.trajectory is not None or self.episodes is not None
+        titles = {
+            "episodes": lambda: (
+                f"episodes of {self.episodes.meta.get('policy', '?')} ({self.episodes.meta.get('actions', '?')} actions)"
+            ),
+            "trajectory": lambda: f"replay of {Path(self.cfg.trajectory).name}",
+            "log": lambda: f"flight log {Path(self.cfg.log).name} ({self.flight.num_throws} throws)",
+            "policy": lambda: f"policy {self.cfg.policy}",
+        }
+        gui.add_markdown(f"**throwlab** · {titles[self.mode]()}")
+        fixed = self.mode != "policy"
         if self.episodes is not None:
             self._order = gui.add_dropdown("episodes", ("evaluated", "worst", "unstable"), initial_value="evaluated")
             n = self.episodes.num_episodes
@@ -227,6 +290,12 @@ class ThrowViewer:
             )
             self._order.on_update(lambda _: self._on_pick(reset=True))
             self._pick.on_update(lambda _: self._on_pick(reset=False))
+        if self.flight is not None:
+            n = self.flight.num_throws
+            self._log_pick = gui.add_slider(
+                "throw of the log", min=0, max=max(n - 1, 1), step=1, initial_value=0, disabled=n == 1
+            )
+            self._log_pick.on_update(lambda _: self.select_log_throw(min(int(self._log_pick.value), n - 1)))
         self._theta = gui.add_slider(
             "θ̃ (height / r)", min=0.0, max=1.0, step=0.01, initial_value=start[0], disabled=fixed or not self.general
         )
@@ -239,19 +308,218 @@ class ThrowViewer:
             "r (m)", min=lo, max=max(hi, lo + 0.01), step=0.05, initial_value=start[2], disabled=fixed or lo == hi
         )
         self._ranges = (theta_range, phi_range)
-        self._speed = gui.add_slider("speed (× real time)", min=0.05, max=10.0, step=0.05, initial_value=self.cfg.speed)
-        self._button = gui.add_button("Replay" if fixed else "Throw")
-        if self.episodes is not None:
+        self._button = gui.add_button("Throw" if self.mode in ("policy", "trajectory") else "Replay")
+        if self.mode in ("episodes", "log"):
             self._episode_info = gui.add_markdown("")
-        self._result = gui.add_markdown("Aim with the sliders or click the ground, then throw.")
+        self._result = gui.add_markdown(_HINTS[self.mode])
+        # Playback: every throw is kept as frames.
+        self._play = gui.add_button("Play")
+        self._pause = gui.add_button("Pause")
+        self._step_back = gui.add_button("◂ Step")
+        self._step_fwd = gui.add_button("Step ▸")
+        self._timeline = gui.add_slider("frame", min=0, max=1, step=1, initial_value=0, disabled=True)
+        self._clock = gui.add_markdown("")
+        self._speed = gui.add_slider("speed (× real time)", min=0.05, max=10.0, step=0.05, initial_value=self.cfg.speed)
+        self._pace_info = gui.add_markdown("")
+        self._keep = gui.add_checkbox("keep earlier throws", initial_value=False)
+        self._camera = gui.add_dropdown("camera", CAMERAS, initial_value=CAMERAS[0])
         if not fixed:
             for slider in (self._theta, self._phi, self._r):
                 slider.on_update(lambda _: self._show_target(self._slider_target()))
-        self._button.on_click(lambda _: self._requests.put(self._slider_target()))
+        self._button.on_click(lambda _: self._requests.put(("throw", self._slider_target())))
+        self._play.on_click(lambda _: self.play_request())
+        self._pause.on_click(lambda _: self.pause())
+        self._step_back.on_click(lambda _: self.step(-1))
+        self._step_fwd.on_click(lambda _: self.step(+1))
+        self._timeline.on_update(self._on_scrub)
+        self._keep.on_update(lambda _: self._on_keep())
+        self._camera.on_update(lambda _: self._frame_camera())
         if not fixed and self.general:
             self.server.scene.on_click()(self._on_scene_click)
 
-    # --- recorded episodes ---------------------------------------------------------------------
+    # --- playback: pause, step, scrub, play again -----------------------------------------------
+
+    def pause(self) -> None:
+        self._paused.set()
+
+    def play_request(self) -> None:
+        """*Play*: resume a paused throw, or play the throw on screen again from its frame on
+        screen (from its start if that is its last)."""
+        if self._busy:
+            self._paused.clear()
+        elif self.take is not None and self.take.frames:
+            self._paused.clear()
+            self._requests.put(("play",))
+
+    def step(self, direction: int) -> None:
+        """*Step*: one frame back or forth; forth past the last frame of a throw being made lets
+        the simulation make one more. Pauses first."""
+        self._paused.set()
+        with self._lock:
+            if self.take is None or not self.take.frames:
+                return
+            k = self.cursor + direction
+            if 0 <= k < len(self.take.frames):
+                self.show_frame(k)
+            elif direction > 0 and self._busy:
+                self._steps += 1
+
+    def _on_scrub(self, event) -> None:
+        if event.client is None or self.take is None or not self.take.frames:
+            return  # the playback moving the timeline, not the user
+        self._paused.set()
+        with self._lock:
+            self.show_frame(min(int(self._timeline.value), len(self.take.frames) - 1))
+
+    def _wait_if_paused(self) -> bool:
+        """Block while paused (a *Step* lets one frame through); False once the viewer closes."""
+        while self._paused.is_set():
+            if self._closed.is_set():
+                return False
+            with self._lock:
+                if self._steps > 0:
+                    self._steps -= 1
+                    return True
+            time.sleep(0.02)
+        return True
+
+    def _run(self, frames: Iterator[Frame] | None) -> None:
+        """Show the take's frames as ``frames`` makes them (a throw being made), or, with None, the
+        take's recorded frames from the one after the cursor on (from the start after the last), at
+        the speed asked; note where the pace fell short of it."""
+        take = self.take
+        assert take is not None
+        if frames is None and self.cursor >= len(take.frames) - 1:
+            self.cursor = -1
+        shown, busy_s = 0, 0.0
+        self._busy = True
+        try:
+            while self._wait_if_paused():
+                t0 = time.perf_counter()
+                if frames is not None:
+                    item = next(frames, None)  # the simulation's step, outside the drawing lock
+                    if item is None:
+                        break
+                with self._lock:
+                    if frames is not None:
+                        take.frames.append(item)
+                        self._timeline.max = max(len(take.frames) - 1, 1)
+                        k = len(take.frames) - 1
+                    else:
+                        k = self.cursor + 1
+                        if k >= len(take.frames):
+                            break
+                    self.show_frame(k)
+                shown += 1
+                busy_s += time.perf_counter() - t0
+                self._pace(t0, take.dt_s)
+        finally:
+            self._busy = False
+            self._steps = 0
+        speed = max(float(self._speed.value), 0.05)
+        reached = shown * take.dt_s / busy_s if busy_s > 0 else math.inf
+        live = "simulates live; *Play* replays the throw at the speed asked" if frames is not None else "draws"
+        self.pace_note = (
+            f"ran at ×{reached:.2f} of real time: ×{speed:g} asked is faster than this machine {live}"
+            if shown > 5 and reached < 0.9 * speed
+            else ""
+        )
+        self._pace_info.content = self.pace_note
+
+    def _pace(self, t0: float, dt_s: float) -> None:
+        speed = max(float(self._speed.value), 0.05)
+        time.sleep(max(0.0, dt_s / speed - (time.perf_counter() - t0)))
+
+    # --- drawing ------------------------------------------------------------------------------
+
+    def show_frame(self, k: int) -> None:
+        """Draw frame ``k`` of the take on screen: the robot, the predicted path (from the last
+        frame in the hand), the trail, the markers found so far, the plan beside it."""
+        take = self.take
+        assert take is not None and 0 <= k < len(take.frames)
+        self.cursor = k
+        frame = take.frames[k]
+        self._data.qpos[:] = frame.qpos
+        mujoco.mj_kinematics(self.model, self._data)
+        with self.server.atomic():
+            self.sim_scene.update(self._data)
+            self._draw_paths("/throw", take, k, _TRAIL_RGB, predicted=True)
+            ghost = take.ghost
+            if ghost is not None and self.ghost_scene is not None and ghost.frames:
+                g = min(k, len(ghost.frames) - 1)
+                self._ghost_data.qpos[:] = ghost.frames[g].qpos
+                mujoco.mj_kinematics(self.model, self._ghost_data)
+                self.ghost_scene.update(self._ghost_data)
+                self._draw_paths("/plan_path", ghost, g, _PLAN_RGB, predicted=False)
+            self._timeline.value = k
+            self._clock.content = f"t = {frame.time_s:.2f} s · frame {k} of {len(take.frames) - 1}" + (
+                " · released" if frame.released else ""
+            )
+            if str(self._camera.value) == "follow the ball" and np.all(np.isfinite(frame.ball_pos_w)):
+                self._set_cameras(frame.ball_pos_w + np.array([-1.5, -4.0, 1.5]), frame.ball_pos_w)
+
+    def _draw_paths(self, root: str, take: Take, k: int, rgb, *, predicted: bool) -> None:
+        """Under ``root``: the ball's trail to frame k, the markers known by then and (``predicted``)
+        the path predicted from the last frame the ball was in the hand."""
+        scene = self.server.scene
+        scene.remove_by_name(root)
+        trail = take.trail_w(k)
+        if len(trail) > 1:
+            scene.add_line_segments(f"{root}/trail", _segments(trail), rgb, thickness=0.03)
+        if predicted:
+            held = [j for j in range(k + 1) if not take.frames[j].released]
+            if held:
+                f = take.frames[held[-1]]
+                vel = torch.as_tensor(f.ball_vel_w, dtype=torch.float64)
+                if bool(torch.isfinite(vel).all()) and float(torch.linalg.vector_norm(vel)) > _MIN_PATH_SPEED_MPS:
+                    pos = torch.as_tensor(f.ball_pos_w, dtype=torch.float64)
+                    path = ballistics.trajectory(pos, vel, drag=take.drag_per_m, dt=0.02).numpy()
+                    if len(path) > 1:
+                        scene.add_line_segments(f"{root}/predicted", _segments(path), _PATH_RGB, thickness=0.02)
+        m = take.markers(self._ball_radius_m, upto=k)
+        if m.release_w is not None:
+            scene.add_icosphere(f"{root}/release", radius=0.06, color=_RELEASE_RGB, position=tuple(m.release_w))
+        if m.landing_w is not None:
+            scene.add_icosphere(f"{root}/landing", radius=0.09, color=_LANDING_RGB, position=tuple(m.landing_w))
+        if m.closest_w is not None:
+            seg = np.stack([m.closest_w, take.target_w])[None].astype(np.float32)
+            scene.add_line_segments(f"{root}/e_segment", seg, _E_RGB, thickness=0.04)
+
+    def _draw_kept(self) -> None:
+        scene = self.server.scene
+        scene.remove_by_name("/kept")
+        for i, take in enumerate(self.kept):
+            trail = take.trail_w()
+            if len(trail) > 1:
+                scene.add_line_segments(f"/kept/{i}/trail", _segments(trail), _KEPT_RGB, thickness=0.02)
+            m = take.markers(self._ball_radius_m)
+            if m.landing_w is not None:
+                scene.add_icosphere(f"/kept/{i}/landing", radius=0.06, color=_KEPT_RGB, position=tuple(m.landing_w))
+            scene.add_icosphere(f"/kept/{i}/target", radius=0.06, color=_KEPT_RGB, position=tuple(take.target_w))
+
+    def _on_keep(self) -> None:
+        if not self._keep.value:
+            self.kept.clear()
+            self.server.scene.remove_by_name("/kept")
+
+    def _set_cameras(self, position, look_at) -> None:
+        position, look_at = tuple(float(v) for v in position), tuple(float(v) for v in look_at)
+        for client in self.server.get_clients().values():
+            with client.atomic():
+                client.camera.position = position
+                client.camera.look_at = look_at
+
+    def _frame_camera(self) -> None:
+        """ "frame the throw": every page's camera (and a new page's) on the whole arc from the robot
+        to the target, whatever its azimuth."""
+        if str(self._camera.value) != "frame the throw":
+            return
+        position, look_at = arc_camera(self._origin_w(), self._target_w())
+        initial = self.server.initial_camera
+        initial.position, initial.look_at = tuple(position), tuple(look_at)
+        self._set_cameras(position, look_at)
+
+    # --- recorded episodes and flight logs ------------------------------------------------------
 
     def select_episode(self, index: int) -> dict:
         """Show episode ``index`` of the episode file (its target, its first frame, its record)."""
@@ -261,13 +529,10 @@ class ThrowViewer:
         a = self.episodes.arrays
         self._set_frame_from(a["base_pos_w"][0, index], a["base_quat_w"][0, index])
         theta, phi, r = info["command"]
-        self._theta.value, self._phi.value = round(theta, 2), round(math.degrees(phi)) % 360
-        self._r.value = min(max(round(r, 2), self._r.min), self._r.max)
+        self._set_sliders(info["command"])
         self._target_node.position = info["target_pos_w"]
-        for name in ("/predicted", "/trail"):
-            self.server.scene.remove_by_name(name)
-        self._pose_recorded(index, 0)
-        self.sim_scene.update(self._data)
+        self._new_take(self._episode_take(index, frames=1), keep=False)
+        self.show_frame(0)
         e = info["throw_error_m"]
         outcome = "not thrown" if math.isnan(e) else f"E {e:.3f} m"
         balance = "stable" if info["stable"] else f"not stable: {info['failure'].replace('_', ' ')}"
@@ -281,12 +546,13 @@ class ThrowViewer:
         if not order:
             self._episode_info.content = f"no {self._order.value} episodes in this file"
             return
-        if reset:
-            self._pick.value = 0
+        # The episode box holds an index into this order: never one past its end.
+        self._pick.max = max(len(order) - 1, 1)
+        if reset or int(self._pick.value) > len(order) - 1:
+            self._pick.value = 0 if reset else len(order) - 1
         self.select_episode(order[min(int(self._pick.value), len(order) - 1)])
 
-    def _pose_recorded(self, index: int, frame: int) -> None:
-        """Write episode ``index``'s recorded frame into the viewer's MjData and run kinematics."""
+    def _episode_frame(self, index: int, frame: int) -> Frame:
         a, adr, q = self.episodes.arrays, self._addresses, self._data.qpos
         q[0:3], q[3:7] = a["base_pos_w"][frame, index], a["base_quat_w"][frame, index]
         q[adr.qpos_adr] = a["joint_pos"][frame, index]
@@ -294,36 +560,84 @@ class ThrowViewer:
             q[follower] = q[leader]
         q[adr.ball_qpos : adr.ball_qpos + 3] = a["ball_pos_w"][frame, index]
         q[adr.ball_qpos + 3 : adr.ball_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
-        mujoco.mj_kinematics(self.model, self._data)
-
-    def _replay_episode(self) -> ThrowResult:
-        assert self.episodes is not None
-        index = self._episode_index
-        info = self.select_episode(index)
-        a = self.episodes.arrays
-        trail, t0 = [], time.perf_counter()
-        for frame in range(info["frames"]):
-            self._pose_recorded(index, frame)
-            released = bool(a["released"][frame, index])
-            if released:
-                trail.append(a["ball_pos_w"][frame, index].astype(np.float64))
-            self._draw_scene(released, trail)
-            self._pace(t0, self.episodes.control_dt_s)
-            t0 = time.perf_counter()
-        return ThrowResult(
-            target=info["command"],
-            throw_error_m=info["throw_error_m"],
-            stable=info["stable"],
-            fell=info["fell"],
-            release_speed_mps=info["release_speed_mps"],
-            frames=info["frames"],
-            replay=True,
-            failure=info["failure"],
+        return Frame(
+            qpos=q.copy(),
+            released=bool(a["released"][frame, index]),
+            ball_pos_w=a["ball_pos_w"][frame, index].astype(np.float64),
+            ball_vel_w=np.full(3, np.nan),
+            time_s=frame * self.episodes.control_dt_s,
         )
+
+    def _episode_take(self, index: int, frames: int) -> Take:
+        info = self.episodes.episode(index)
+        take = Take(
+            target_w=np.asarray(info["target_pos_w"], dtype=np.float64),
+            origin_w=self._origin_w(),
+            dt_s=self.episodes.control_dt_s,
+            label=f"episode {index}",
+        )
+        take.frames.extend(self._episode_frame(index, k) for k in range(frames))
+        return take
+
+    def select_log_throw(self, throw: int) -> None:
+        """Show throw ``throw`` of the flight log at its first tick, beside its plan."""
+        assert self.flight is not None
+        self._log_throw = throw
+        self._set_sliders(self.flight.target(throw))
+        take = self.flight.logged(throw)
+        take.ghost = self.flight.planned(throw)
+        self._target_node.position = tuple(float(v) for v in take.target_w)
+        self._new_take(take, keep=False)
+        self.show_frame(0)
+        self._episode_info.content = (
+            f"log throw **{throw}** of {self.flight.num_throws}: {len(take.frames)} ticks logged, "
+            f"the plan {len(take.ghost.frames)}"
+        )
+
+    def _log_result(self) -> ThrowResult:
+        from throwlab.view.flight import joint_deviation, release_frame
+
+        take = self.take
+        plan = take.ghost
+        logged, planned = take.markers(self._ball_radius_m), plan.markers(self._ball_radius_m)
+        dev, frame, joint = joint_deviation(take, plan, self._addresses)
+        names = self.flight.contract.joint_names
+        detail = (
+            f"closest approach logged {_m(logged.closest_distance_m)}, planned {_m(planned.closest_distance_m)}; "
+            f"released at tick {release_frame(take)} (planned {release_frame(plan)}); "
+            + (f"joints: largest |logged − planned| {dev:.3f} rad ({names[joint]}, tick {frame})" if frame >= 0 else "")
+        )
+        faults = [f for t in self.flight.log.throw_ticks(self._log_throw) for f in t.get("faults") or []]
+        plural = "s" if len(faults) > 1 else ""
+        first = (
+            f"{len(faults)} fault{plural} logged, the first {faults[0]['kind']} at tick {faults[0]['tick']}"
+            if faults
+            else ""
+        )
+        return ThrowResult(
+            target=self.flight.target(self._log_throw),
+            throw_error_m=logged.closest_distance_m,
+            stable=not faults,
+            fell=False,
+            release_speed_mps=math.nan,
+            frames=len(take.frames),
+            replay=True,
+            failure=first,
+            detail=detail,
+        )
+
+    # --- aiming -------------------------------------------------------------------------------
+
+    def _set_sliders(self, command) -> None:
+        theta, phi, r = command
+        self._theta.value, self._phi.value = round(theta, 2), round(math.degrees(phi)) % 360
+        self._r.value = min(max(round(r, 2), self._r.min), self._r.max)
 
     def _slider_target(self) -> tuple[float, float, float]:
         if self.episodes is not None:
             return self.episodes.episode(self._episode_index)["command"]
+        if self.flight is not None:
+            return self.flight.target(self._log_throw)
         if self.trajectory is not None:
             return tuple(self.trajectory.target)  # type: ignore[return-value]
         # Within the policy's trained ranges (a distance policy's are (0, 0)).
@@ -352,6 +666,12 @@ class ThrowViewer:
         self._origin_xy = self._base_pos_w[0, :2].numpy()
         self._yaw_rad = float(heading_rad(self._base_quat_w)[0])
 
+    def _origin_w(self) -> np.ndarray:
+        return np.array([*self._origin_xy, 0.0])
+
+    def _target_w(self) -> np.ndarray:
+        return np.asarray(self._target_node.position, dtype=np.float64)
+
     def _show_target(self, target) -> None:
         from throwlab.targets import target_position_w
 
@@ -359,45 +679,51 @@ class ThrowViewer:
         pos = target_position_w(self._base_pos_w, self._base_quat_w, command)[0]
         self._target_node.position = tuple(float(v) for v in pos)
 
-    # --- drawing ------------------------------------------------------------------------------
-
-    def _draw(self, sim, released: bool, trail: list[np.ndarray], drag_per_m: float) -> None:
-        sim.batch.get_data(0, self._data)
-        mujoco.mj_kinematics(self.model, self._data)
-        ball = (sim.state.ball_pos_w[0].double(), sim.state.ball_lin_vel_w[0].double(), drag_per_m)
-        self._draw_scene(released, trail, ball)
-
-    def _draw_scene(self, released: bool, trail: list[np.ndarray], ball=None) -> None:
-        """The robot as ``self._data`` poses it, the trail, and (``ball`` = (position, velocity,
-        drag), before the release) the path predicted from the ball's state."""
-        scene = self.server.scene
-        with self.server.atomic():
-            self.sim_scene.update(self._data)
-            if ball is not None and not released and float(torch.linalg.vector_norm(ball[1])) > _MIN_PATH_SPEED_MPS:
-                path = ballistics.trajectory(ball[0], ball[1], drag=ball[2], dt=0.02).numpy()
-                if len(path) > 1:
-                    segments = np.stack([path[:-1], path[1:]], axis=1).astype(np.float32)
-                    scene.add_line_segments("/predicted", segments, _PATH_RGB, thickness=0.02)
-            if len(trail) > 1:
-                pts = np.asarray(trail, dtype=np.float32)
-                scene.add_line_segments("/trail", np.stack([pts[:-1], pts[1:]], axis=1), _TRAIL_RGB, thickness=0.03)
-
-    def _pace(self, t0: float, dt_s: float) -> None:
-        speed = max(float(self._speed.value), 0.05)
-        time.sleep(max(0.0, dt_s / speed - (time.perf_counter() - t0)))
-
     # --- throwing -----------------------------------------------------------------------------
 
+    def _new_take(self, take: Take, *, keep: bool) -> None:
+        """Put ``take`` on screen; ``keep``: the one it replaces stays drawn if asked."""
+        with self._lock:
+            if keep and self._keep.value and self.take is not None and len(self.take.frames) > 1:
+                self.kept.append(self.take)
+                self._draw_kept()
+            self.take, self.cursor = take, -1
+            for name in ("/throw", "/plan_path"):
+                self.server.scene.remove_by_name(name)
+            self._timeline.max = max(len(take.frames) - 1, 1)
+            self._timeline.value = 0
+            self._timeline.disabled = False
+
     def throw(self, target: tuple[float, float, float] | None = None) -> ThrowResult:
-        """Run one throw at ``target`` (θ̃, φ rad, r m; default the sliders'), streaming it to the page."""
+        """Run one throw at ``target`` (θ̃, φ rad, r m; default the sliders'), streaming it to the
+        page (a replay mode: its file's throw); the throw stays on screen to play, step and scrub."""
         target = tuple(float(v) for v in (target or self._slider_target()))
         self._button.disabled = True
         self._result.content = "throwing…"
-        for name in ("/predicted", "/trail"):
-            self.server.scene.remove_by_name(name)
+        self._paused.clear()
         try:
             if self.episodes is not None:
-                result = self._replay_episode()
+                info = self.episodes.episode(self._episode_index)
+                self._new_take(self._episode_take(self._episode_index, frames=0), keep=True)
+                index = self._episode_index
+                self._run(self._episode_frame(index, k) for k in range(info["frames"]))
+                result = ThrowResult(
+                    target=info["command"],
+                    throw_error_m=info["throw_error_m"],
+                    stable=info["stable"],
+                    fell=info["fell"],
+                    release_speed_mps=info["release_speed_mps"],
+                    frames=info["frames"],
+                    replay=True,
+                    failure=info["failure"],
+                )
+            elif self.flight is not None:
+                take = self.take
+                self.cursor = -1
+                self._frame_camera()
+                self._run(None)
+                self.take = take
+                result = self._log_result()
             elif self.trajectory is not None:
                 result = self._replay()
             else:
@@ -407,6 +733,21 @@ class ThrowViewer:
         self.results.append(result)
         self._result.content = result.markdown()
         return result
+
+    def play(self) -> None:
+        """Play the throw on screen again from the frame on screen (its start after its last)."""
+        if self.take is not None and self.take.frames:
+            self._run(None)
+
+    def _sim_frame(self, sim, released: bool, t_s: float) -> Frame:
+        sim.batch.get_data(0, self._data)
+        return Frame(
+            qpos=self._data.qpos.copy(),
+            released=released,
+            ball_pos_w=sim.state.ball_pos_w[0].double().numpy().copy(),
+            ball_vel_w=sim.state.ball_lin_vel_w[0].double().numpy().copy(),
+            time_s=t_s,
+        )
 
     def _throw_policy(self, target: tuple[float, float, float]) -> ThrowResult:
         from throwlab.play import EpisodeRun, make_play_env
@@ -418,17 +759,17 @@ class ThrowViewer:
             env = make_play_env(self.policy, seed=self.cfg.seed, distance_m=target[2], target=None)
         self._set_frame(env.sim.state)
         self._show_target(target)
-        drag = float(self.policy.env_cfg.drag_per_m)
-        episode, trail, frames = EpisodeRun(env, self.policy), [], 0
-        t0 = time.perf_counter()
-        for _ in episode:
-            released = bool(env.state.released[0])
-            if released:
-                trail.append(env.sim.state.ball_pos_w[0].numpy().copy())
-            self._draw(env.sim, released, trail, drag)
-            frames += 1
-            self._pace(t0, env.control_dt_s)
-            t0 = time.perf_counter()
+        self._frame_camera()
+        take = Take(
+            target_w=self._target_w(),
+            origin_w=self._origin_w(),
+            dt_s=env.control_dt_s,
+            drag_per_m=float(self.policy.env_cfg.drag_per_m),
+            label=f"throw {len(self.results)}",
+        )
+        self._new_take(take, keep=True)
+        episode = EpisodeRun(env, self.policy)
+        self._run(self._sim_frame(env.sim, bool(env.state.released[0]), step * env.control_dt_s) for step in episode)
         o = episode.outcome
         return ThrowResult(
             target=target,
@@ -436,7 +777,7 @@ class ThrowViewer:
             stable=o["stable"],
             fell=o["fell"],
             release_speed_mps=o["release_speed_mps"],
-            frames=frames,
+            frames=len(take.frames),
             replay=False,
         )
 
@@ -448,15 +789,10 @@ class ThrowViewer:
         robot = run.robot
         self._set_frame(robot.sim.state)
         self._show_target(self.trajectory.target)
-        trail, frames = [], 0
-        t0 = time.perf_counter()
-        for _ in run:
-            if robot.released:
-                trail.append(robot.ball_pos_w)
-            self._draw(robot.sim, robot.released, trail, 0.0)
-            frames += 1
-            self._pace(t0, self.contract.control_dt_s)
-            t0 = time.perf_counter()
+        self._frame_camera()
+        take = Take(target_w=self._target_w(), origin_w=self._origin_w(), dt_s=self.contract.control_dt_s)
+        self._new_take(take, keep=True)
+        self._run(self._sim_frame(robot.sim, robot.released, (t + 1) * self.contract.control_dt_s) for t in run)
         res = run.result()
         return ThrowResult(
             target=tuple(self.trajectory.target),  # type: ignore[arg-type]
@@ -464,26 +800,35 @@ class ThrowViewer:
             stable=not robot.fallen(),
             fell=robot.fallen(),
             release_speed_mps=robot.release_speed_mps,
-            frames=frames,
+            frames=len(take.frames),
             replay=True,
         )
 
     def serve(self, *, until: threading.Event | None = None) -> None:
-        """Run the page's throws until ``until`` is set, :meth:`close` is called or Ctrl-C."""
+        """Run the page's throws and playbacks until ``until`` is set, :meth:`close` is called or Ctrl-C."""
         stop = until or threading.Event()
         while not (stop.is_set() or self._closed.is_set()):
             try:
-                target = self._requests.get(timeout=0.1)
+                request = self._requests.get(timeout=0.1)
             except queue.Empty:
                 continue
-            if target is not None:
-                self.throw(target)
+            if request is None:
+                continue
+            if request[0] == "throw":
+                self.throw(request[1])
+            elif request[0] == "play":
+                self.play()
 
     def close(self) -> None:
         self._closed.set()
+        self._paused.clear()
         self._requests.put(None)
         self.guard.close()
         self.server.stop()
+
+
+def _m(value: float) -> str:
+    return "unknown" if math.isnan(value) else f"{value:.3f} m"
 
 
 def serve(cfg: ViewCfg, *, log=print) -> None:

@@ -18,6 +18,13 @@ class ViewCfg:
     (as evaluated, worst first, or the unstable ones) and replay its recorded motion."""
     episode: int = 0
     """With --episodes: the episode shown first (its index in the file)."""
+    log: str | None = None
+    """A flight log (``throwlab sim2sim`` writes ``flight.mcap``; ``run_loop(recorder=)`` on a robot):
+    replay each of its throws, beside the throw the same export makes on the nominal simulated
+    robot (a translucent robot and its ball's path)."""
+    export: str | None = None
+    """With --log: the export directory the log's policy was exported to (default: the log's own
+    directory, where sim2sim writes it)."""
     host: str = "127.0.0.1"
     """Interface to serve on (loopback by default: reach it through ``ssh -L PORT:localhost:PORT``);
     any other needs --expose."""
@@ -41,8 +48,10 @@ class ViewCfg:
                 "(each session then needs the token in the printed URL), or reach a loopback viewer "
                 "through ssh -L PORT:localhost:PORT"
             )
-        if self.trajectory and self.episodes:
-            raise ValueError("--trajectory and --episodes are two kinds of replay: give one")
+        if sum(bool(x) for x in (self.trajectory, self.episodes, self.log)) > 1:
+            raise ValueError("--trajectory, --episodes and --log are three kinds of replay: give one")
+        if self.export and not self.log:
+            raise ValueError("--export names the export of a flight log: give --log FILE with it")
         if not (isinstance(self.episode, int) and self.episode >= 0):
             raise ValueError(f"episode must be an index >= 0, got {self.episode!r}")
         if not (isinstance(self.port, int) and 0 <= self.port < 65536):

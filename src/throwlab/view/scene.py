@@ -96,14 +96,19 @@ def _rgb(model: mujoco.MjModel, geom: int) -> tuple[int, int, int]:
 class MujocoScene:
     """The bodies and geoms of ``model`` under ``root`` in a viser scene; planes become a grid."""
 
-    def __init__(self, scene, model: mujoco.MjModel, *, root: str = "/sim") -> None:
+    def __init__(
+        self, scene, model: mujoco.MjModel, *, root: str = "/sim", opacity: float | None = None, floor: bool = True
+    ) -> None:
+        """``opacity``: every mesh's (None: opaque; a translucent second robot beside the first);
+        ``floor``: draw the model's planes as a grid."""
         self.model = model
         self._bodies = {}
         for body in range(1, model.nbody):
             self._bodies[body] = scene.add_frame(f"{root}/body{body}", show_axes=False)
         for geom in range(model.ngeom):
             if model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_PLANE:
-                scene.add_grid(f"{root}/floor", width=40.0, height=40.0, cell_size=1.0, section_size=5.0)
+                if floor:
+                    scene.add_grid(f"{root}/floor", width=40.0, height=40.0, cell_size=1.0, section_size=5.0)
                 continue
             if model.geom_rgba[geom][3] == 0:
                 continue
@@ -118,6 +123,7 @@ class MujocoScene:
                 position=tuple(model.geom_pos[geom]),
                 wxyz=tuple(model.geom_quat[geom]),
                 side="double",
+                opacity=opacity,
             )
 
     def update(self, data: mujoco.MjData) -> None:

@@ -1,0 +1,145 @@
+"""A throw as the viewer keeps it: its frames, the markers of its flight, and a camera framing it.
+
+Every mode of ``throwlab view`` (a live policy throw, a trajectory replay, a recorded evaluation
+episode, a flight log) yields the same :class:`Frame` per control step into a :class:`Take`, so
+playing, pausing, stepping and scrubbing a throw are one thing whatever made it. Plain numpy: no
+viser, no torch, no simulation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One control step of a throw, as drawn."""
+
+    qpos: np.ndarray
+    """The viewer model's MuJoCo ``qpos`` (base, joints, ball) at this step."""
+    released: bool
+    """The ball has left the hand."""
+    ball_pos_w: np.ndarray
+    """(3,) the ball's centre (m, world); NaN where it is not known (a flight log without a world state)."""
+    ball_vel_w: np.ndarray
+    """(3,) its velocity (m/s, world), for the path predicted before the release; NaN where not known."""
+    time_s: float
+    """Since the throw's start (s)."""
+
+
+@dataclass(frozen=True)
+class Markers:
+    """Where a throw's flight is worth looking: each None where the throw has no such point."""
+
+    release_w: np.ndarray | None
+    """The ball's centre at the first step it was out of the hand."""
+    landing_w: np.ndarray | None
+    """Where the ball's centre came down to its resting height (on the chord between the last
+    airborne step and the first on the ground)."""
+    closest_w: np.ndarray | None
+    """The point of the ball's path (steps joined by straight chords) nearest the target: the E
+    segment runs from it to the target."""
+    closest_distance_m: float
+    """Its distance from the target (m); NaN without a flight."""
+
+
+def closest_point_on_path(points_w: np.ndarray, target_w: np.ndarray) -> tuple[np.ndarray, float]:
+    """The point of the polyline ``points_w`` (K, 3) nearest ``target_w`` (3,), and its distance (m).
+
+    Each chord p_k → p_{k+1} is searched at s = clip((t − p_k)·d / |d|², 0, 1), d = p_{k+1} − p_k
+    (training scores the simulated flight on the same chords). One point: that point.
+    """
+    p = np.asarray(points_w, dtype=np.float64).reshape(-1, 3)
+    t = np.asarray(target_w, dtype=np.float64).reshape(3)
+    if len(p) == 0:
+        raise ValueError("a path needs at least one point")
+    if len(p) == 1:
+        return p[0].copy(), float(np.linalg.norm(p[0] - t))
+    a, d = p[:-1], p[1:] - p[:-1]
+    length2 = np.einsum("ij,ij->i", d, d)
+    s = np.clip(np.einsum("ij,ij->i", t - a, d) / np.maximum(length2, 1e-18), 0.0, 1.0)
+    nearest = a + s[:, None] * d
+    dist = np.linalg.norm(nearest - t, axis=1)
+    k = int(np.argmin(dist))
+    return nearest[k], float(dist[k])
+
+
+def flight_markers(frames: list[Frame], target_w: np.ndarray, ball_radius_m: float) -> Markers:
+    """The release point, the landing point and the closest approach of a throw's frames.
+
+    The flight is the released frames up to the first whose ball is at its resting height
+    (``ball_radius_m`` above the floor, 1 mm allowed); frames with an unknown ball are left out.
+    """
+    flight = [f.ball_pos_w for f in frames if f.released and np.all(np.isfinite(f.ball_pos_w))]
+    if not flight:
+        return Markers(None, None, None, math.nan)
+    path = [flight[0]]
+    landing = None
+    for pos in flight[1:]:
+        if pos[2] <= ball_radius_m + 1e-3:
+            last = path[-1]
+            drop = last[2] - pos[2]
+            share = float(np.clip((last[2] - ball_radius_m) / drop, 0.0, 1.0)) if drop > 1e-12 else 1.0
+            landing = last + share * (pos - last)
+            path.append(landing)
+            break
+        path.append(pos)
+    closest, distance = closest_point_on_path(np.asarray(path), target_w)
+    return Markers(np.asarray(flight[0], dtype=np.float64), landing, closest, distance)
+
+
+@dataclass
+class Take:
+    """One throw's frames (appended as they are made) and what it was thrown at."""
+
+    target_w: np.ndarray
+    """(3,) the target (m, world)."""
+    origin_w: np.ndarray
+    """(3,) the command frame's origin (m, world: on the floor below the base at the start)."""
+    dt_s: float
+    """The time between frames (the control period, s)."""
+    drag_per_m: float = 0.0
+    """The ball's drag for the predicted path (1/m)."""
+    frames: list[Frame] = field(default_factory=list)
+    label: str = ""
+    """What made it ("throw 3", "episode 12", "log throw 0")."""
+    ghost: Take | None = None
+    """A throw drawn beside it frame by frame (a flight log's plan)."""
+
+    def trail_w(self, upto: int | None = None) -> np.ndarray:
+        """(K, 3) the known ball positions of the released frames up to frame ``upto`` (inclusive)."""
+        frames = self.frames if upto is None else self.frames[: upto + 1]
+        pts = [f.ball_pos_w for f in frames if f.released and np.all(np.isfinite(f.ball_pos_w))]
+        return np.asarray(pts, dtype=np.float64).reshape(-1, 3)
+
+    def markers(self, ball_radius_m: float, upto: int | None = None) -> Markers:
+        frames = self.frames if upto is None else self.frames[: upto + 1]
+        return flight_markers(frames, self.target_w, ball_radius_m)
+
+
+def arc_camera(
+    origin_w: np.ndarray, target_w: np.ndarray, *, fov_rad: float = math.radians(50.0)
+) -> tuple[np.ndarray, np.ndarray]:
+    """(position, look_at) of a camera that sees the robot and the target in one frame, from the
+    robot's right of the throw's direction whatever its azimuth.
+
+    It looks at the midpoint m of origin and target, from the horizontal normal n to the throw
+    (d rotated −90° about z), raised by a third of the distance: position = m + D·(n + 0.35 ẑ)/|…|
+    with D the distance at which a sphere of radius R = |d|/2 + 1.5 m about m fits ``fov_rad``
+    (D = R / sin(fov/2)).
+    """
+    o, t = np.asarray(origin_w, dtype=np.float64), np.asarray(target_w, dtype=np.float64)
+    mid = 0.5 * (o + t)
+    mid[2] = max(0.5 * (o[2] + t[2]), 0.5)
+    d = (t - o)[:2]
+    length = float(np.linalg.norm(d))
+    heading = d / length if length > 1e-9 else np.array([1.0, 0.0])
+    normal = np.array([heading[1], -heading[0], 0.0])
+    view = normal + np.array([0.0, 0.0, 0.35])
+    view /= np.linalg.norm(view)
+    radius = 0.5 * float(np.linalg.norm(t - o)) + 1.5
+    distance = radius / math.sin(fov_rad / 2)
+    return mid + distance * view, mid
