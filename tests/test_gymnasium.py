@@ -91,6 +91,23 @@ def test_vector_env_is_the_batched_throwenv_with_same_step_resets():
     assert ended > 0  # random humanoid actions end episodes (falls) within 120 steps
 
 
+def test_the_vector_env_renders_a_frame_per_env_each_framed_on_its_own_throw():
+    """``render_mode="rgb_array"``: one frame per env (or the first ``render_envs``), env i's the
+    single env's framing of the batch's env i: frames of envs at different targets differ."""
+    envs = gym.make_vec(tg.ENV_ID, num_envs=3, robot="humanoid", task="general", render_mode="rgb_array", render_envs=2)
+    envs.reset(seed=1)
+    frames = envs.render()
+    assert len(frames) == 2 and all(f.shape == (480, 640, 3) and f.dtype == np.uint8 for f in frames)
+    assert np.abs(frames[0].astype(int) - frames[1].astype(int)).mean() > 0.5  # each env's own target and camera
+    assert envs.metadata["render_fps"] == 50
+    red = [int(((f[..., 0] > 150) & (f[..., 1] < 80) & (f[..., 2] < 80)).sum()) for f in frames]
+    assert min(red) > 0  # each frame shows its target
+    envs.close()
+    assert gym.make_vec(tg.ENV_ID, num_envs=2, robot="humanoid").render() is None
+    with pytest.raises(ValueError, match="render_envs must be 1-2"):
+        tg.ThrowVectorEnv(num_envs=2, robot="humanoid", render_mode="rgb_array", render_envs=3)
+
+
 def test_a_cleanrl_style_ppo_loop_trains_through_the_vector_env():
     """Three updates of a minimal PPO (GAE, clipped surrogate, value loss) on 8 envs × 16 steps."""
     torch.manual_seed(0)

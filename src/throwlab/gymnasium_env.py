@@ -105,6 +105,30 @@ def _checked_actions(actions: Any, shape: tuple[int, ...]) -> torch.Tensor:
     return torch.from_numpy(a)
 
 
+class _FrameRenderer:
+    """Frames of one env of a batch: the robot, the ball and the target (red), framed for the throw."""
+
+    def __init__(self, env) -> None:
+        import mujoco
+
+        self.env = env
+        self.renderer = mujoco.Renderer(env.sim.model, RENDER_SIZE[0], RENDER_SIZE[1])
+        self.data = mujoco.MjData(env.sim.model)
+
+    def frame(self, i: int) -> np.ndarray:
+        from throwlab.render import TARGET_RGBA, add_sphere, throw_camera
+
+        sim = self.env.sim
+        sim.batch.get_data(i, self.data)
+        target = self.env.state.target_pos_w[i].double().numpy()
+        self.renderer.update_scene(self.data, throw_camera(sim.state.base_pos_w[i].numpy(), target))
+        add_sphere(self.renderer.scene, target, 0.08, TARGET_RGBA)
+        return self.renderer.render()
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
 class ThrowGymEnv(gymnasium.Env):
     """One throwing env through Gymnasium's ``Env`` API (``gymnasium.make(ENV_ID, ...)``)."""
 
@@ -128,30 +152,20 @@ class ThrowGymEnv(gymnasium.Env):
         the target (red), framed for the throw; None otherwise."""
         if self.render_mode != "rgb_array":
             return None
-        import mujoco
-
-        from throwlab.render import TARGET_RGBA, add_sphere, throw_camera
-
-        sim = self.env.sim
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(sim.model, RENDER_SIZE[0], RENDER_SIZE[1])
-            self._data = mujoco.MjData(sim.model)
-        sim.batch.get_data(0, self._data)
-        target = self.env.state.target_pos_w[0].double().numpy()
-        self._renderer.update_scene(self._data, throw_camera(sim.state.base_pos_w[0].numpy(), target))
-        add_sphere(self._renderer.scene, target, 0.08, TARGET_RGBA)
-        return self._renderer.render()
+            self._renderer = _FrameRenderer(self.env)
+        return self._renderer.frame(0)
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-        super().close()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         if seed is not None:
             self.env = _make_throw_env(1, seed, self._kwargs)
+            self.close()  # the renderer drew the replaced env
         obs = self.env.reset()
         return _numpy(obs["policy"][0]), {"critic": _numpy(obs["critic"][0])}
 
@@ -172,21 +186,54 @@ class ThrowVectorEnv(VectorEnv):
     """``num_envs`` throwing envs as one batched :class:`ThrowEnv` through Gymnasium's vector API
     (``gymnasium.make_vec(ENV_ID, num_envs=N, ...)``)."""
 
-    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": ["rgb_array"]}
 
-    def __init__(self, num_envs: int = 16, seed: int = 0, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        num_envs: int = 16,
+        seed: int = 0,
+        render_mode: str | None = None,
+        render_envs: int | None = None,
+        **kwargs: Any,
+    ) -> None:
+        """``render_mode="rgb_array"``: :meth:`render` returns one frame per env, as Gymnasium's
+        vector envs do, or of the first ``render_envs`` only (a frame costs ~5 ms: 1024 of them
+        are 5 s a step)."""
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"{ENV_ID}: render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if render_envs is not None and not (isinstance(render_envs, int) and 1 <= render_envs <= num_envs):
+            raise ValueError(f"{ENV_ID}: render_envs must be 1-{num_envs} (the envs to render), got {render_envs!r}")
+        self.render_mode = render_mode
+        self.render_envs = num_envs if render_envs is None else render_envs
+        self._renderer = None
         self._kwargs = kwargs
         self.num_envs = num_envs
         self.env = _make_throw_env(num_envs, seed, kwargs)
+        self.metadata = {**self.metadata, "render_fps": round(1 / self.env.control_dt_s)}
         dim = self.env.layouts["policy"].dim
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (dim,), np.float32)
         self.single_action_space = spaces.Box(*action_bounds(self.env), dtype=np.float32)
         self.observation_space = gymnasium.vector.utils.batch_space(self.single_observation_space, num_envs)
         self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
 
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """With ``render_mode="rgb_array"``: a (480, 640, 3) uint8 frame of each rendered env
+        (:class:`ThrowGymEnv`'s framing); None otherwise."""
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = _FrameRenderer(self.env)
+        return tuple(self._renderer.frame(i) for i in range(self.render_envs))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         if seed is not None:
             self.env = _make_throw_env(self.num_envs, seed, self._kwargs)
+            self.close_extras()  # the renderer drew the replaced env
         obs = self.env.reset()
         return _numpy(obs["policy"]), {"critic": _numpy(obs["critic"])}
 
