@@ -245,10 +245,23 @@ def test_browser_throws_through_the_page_and_shows_the_scene_and_the_servers_res
             stepped = viewer.cursor
             page.get_by_role("button", name="Play", exact=True).click()
             page.get_by_text(f"frame {n} of {n}").wait_for(timeout=30_000)
-            # Keep this throw drawn, throw again: the first one's path stays (under /kept).
+            result_take = viewer.take
+            # Keep this throw drawn and throw again, slowed: pause it (the simulation waits), step
+            # one frame, then play it to its end; the first throw's path stays (under /kept).
             page.get_by_text("keep earlier throws").click()
+            viewer._speed.value = 0.25
             page.get_by_role("button", name="Throw").click()
-            page.wait_for_function("document.body.innerText.split('Throw: ').length > 1", timeout=120_000)
+            _wait(lambda: viewer.take is not result_take and len(viewer.take.frames) >= 3, timeout_s=60)
+            page.get_by_role("button", name="Pause").click()
+            page.wait_for_timeout(500)
+            held = len(viewer.take.frames)
+            page.wait_for_timeout(700)
+            paused_frames = len(viewer.take.frames)
+            page.get_by_role("button", name="Step ▸").click()
+            _wait(lambda: len(viewer.take.frames) == held + 1, timeout_s=30)
+            page.get_by_text(f"frame {held} of {held}").wait_for(timeout=30_000)
+            viewer._speed.value = 4.0
+            page.get_by_role("button", name="Play", exact=True).click()
             _wait(lambda: len(viewer.results) == 2, timeout_s=120)
             browser.close()
     finally:
@@ -277,6 +290,7 @@ def test_browser_throws_through_the_page_and_shows_the_scene_and_the_servers_res
 
     assert grey_rows(before) > 0.6 * grey_rows(shot) > 0
     assert stepped == n - 2 and len(viewer.kept) == 1 and viewer.results[1].frames == result.frames
+    assert paused_frames == held  # paused: no frame made in 0.7 s
     keep = os.environ.get("THROWLAB_VIEW_SCREENSHOT")
     if keep:
         Path(keep).parent.mkdir(parents=True, exist_ok=True)
