@@ -249,7 +249,7 @@ def test_browser_throws_through_the_page_and_shows_the_scene_and_the_servers_res
             # Keep this throw drawn and throw again, slowed: pause it (the simulation waits), step
             # one frame, then play it to its end; the first throw's path stays (under /kept).
             page.get_by_text("keep earlier throws").click()
-            viewer._speed.value = 0.25
+            viewer.player.speed.value = 0.25
             page.get_by_role("button", name="Throw").click()
             _wait(lambda: viewer.take is not result_take and len(viewer.take.frames) >= 3, timeout_s=60)
             page.get_by_role("button", name="Pause").click()
@@ -260,7 +260,7 @@ def test_browser_throws_through_the_page_and_shows_the_scene_and_the_servers_res
             page.get_by_role("button", name="Step ▸").click()
             _wait(lambda: len(viewer.take.frames) == held + 1, timeout_s=30)
             page.get_by_text(f"frame {held} of {held}").wait_for(timeout=30_000)
-            viewer._speed.value = 4.0
+            viewer.player.speed.value = 4.0
             page.get_by_role("button", name="Play", exact=True).click()
             _wait(lambda: len(viewer.results) == 2, timeout_s=120)
             browser.close()
@@ -408,13 +408,13 @@ def test_a_throw_pauses_steps_scrubs_and_plays_again_and_earlier_throws_stay_dra
         assert viewer.cursor == held - 1
         base = viewer.sim_scene._bodies[1].position
         np.testing.assert_allclose(base, viewer.take.frames[held - 1].qpos[0:3], atol=1e-9)
-        viewer._speed.value = 10.0
+        viewer.player.speed.value = 10.0
         viewer.play_request()  # resume: the throw goes on to its end
         _wait(lambda: len(viewer.results) == 1)
         paused_take = viewer.take
         n = len(paused_take.frames)
-        assert viewer.cursor == n - 1 and viewer._timeline.max == n - 1
-        viewer._keep.value = True
+        assert viewer.cursor == n - 1 and viewer.player.timeline.max == n - 1
+        viewer.player.keep.value = True
         viewer._requests.put(("throw", target))
         _wait(lambda: len(viewer.results) == 2)
         assert viewer.kept == [paused_take]
@@ -426,9 +426,9 @@ def test_a_throw_pauses_steps_scrubs_and_plays_again_and_earlier_throws_stay_dra
             viewer.step(-1)
         assert viewer.cursor == 3
         viewer.play_request()
-        _wait(lambda: not viewer._busy and viewer.cursor == n - 1)
-        assert not viewer._keep.value or viewer.kept
-        viewer._keep.value = False
+        _wait(lambda: not viewer.player.busy and viewer.cursor == n - 1)
+        assert not viewer.player.keep.value or viewer.kept
+        viewer.player.keep.value = False
         assert viewer.kept == [] and viewer.server.scene._handle_from_node_name.get("/kept") is None
     finally:
         stop.set()

@@ -23,8 +23,6 @@ import queue
 import secrets
 import socket
 import threading
-import time
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,24 +30,13 @@ import mujoco
 import numpy as np
 import torch
 
-from throwlab import ballistics
 from throwlab.view.cfg import ViewCfg
+from throwlab.view.player import Player
 from throwlab.view.scene import MujocoScene
-from throwlab.view.take import Frame, Take, arc_camera
+from throwlab.view.take import Frame, Take
 
 _TARGET_RGB = (230, 25, 25)
-_PATH_RGB = (40, 110, 255)
-_TRAIL_RGB = (255, 200, 20)
-_PLAN_RGB = (170, 60, 220)
-_KEPT_RGB = (150, 130, 70)
-_RELEASE_RGB = (255, 255, 255)
-_LANDING_RGB = (20, 200, 90)
-_E_RGB = (255, 120, 0)
 _PLAN_OPACITY = 0.35
-_MIN_PATH_SPEED_MPS = 0.5
-"""The predicted path is drawn once the ball moves faster than this (a held ball drops, not flies)."""
-CAMERAS = ("frame the throw", "follow the ball", "free")
-"""The camera's modes: framing the whole arc at each throw, following the ball, or left alone."""
 _HINTS = {
     "policy": "Aim with the sliders or click the ground, then *Throw*.",
     "trajectory": "*Throw* replays the trajectory file open loop on the simulated robot.",
@@ -123,11 +110,6 @@ def aim_at_ground_point(
     return phi, float(min(max(r, r_range_m[0]), r_range_m[1]))
 
 
-def _segments(points: np.ndarray) -> np.ndarray:
-    pts = np.asarray(points, dtype=np.float32)
-    return np.stack([pts[:-1], pts[1:]], axis=1)
-
-
 class ThrowViewer:
     """The viewer's server, scene and controls; :meth:`throw` runs one throw, :meth:`serve` the page's."""
 
@@ -143,18 +125,6 @@ class ThrowViewer:
         self.episodes = None
         self.flight = None
         self.policy = None
-        self.take: Take | None = None
-        """The throw on screen (its frames so far while it is made)."""
-        self.cursor = -1
-        """The frame of :attr:`take` on screen."""
-        self.kept: list[Take] = []
-        """Earlier throws still drawn ("keep earlier throws")."""
-        self.pace_note = ""
-        """What the last playback's pace was, where it fell short of the speed asked."""
-        self._paused = threading.Event()
-        self._steps = 0
-        self._busy = False  # a throw or a playback is running in the serve thread
-        self._lock = threading.RLock()  # drawing: the serve thread's playback and the page's scrubbing
         self._closed = threading.Event()
         initial_sim = None  # the simulation whose reset state the scene shows before the first throw
         theta_range, phi_range, r_range = ((0.0, 1.0), (0.0, 2 * math.pi), (0.1, 50.0))
@@ -227,8 +197,7 @@ class ThrowViewer:
             initial_sim = env.sim
         self.r_range_m = (float(r_range[0]), float(r_range[1]))
         self.model = model
-        self._data = mujoco.MjData(model)
-        self._ghost_data = mujoco.MjData(model)
+        self._scratch = mujoco.MjData(model)  # frames are made in it
         # viser listens on loopback only; the guard, on the served address, checks every request's
         # Host and Origin (and a token off loopback) before forwarding it (throwlab.view.guard).
         from throwlab.view.guard import RequestGuard, is_loopback
@@ -252,7 +221,7 @@ class ThrowViewer:
         self._target_node = self.server.scene.add_icosphere("/target", radius=0.12, color=_TARGET_RGB)
         self._build_gui(theta_range, phi_range, start)
         self._show_target(start)
-        self._frame_camera()
+        self.player.frame_camera(self._origin_w(), self._target_w())
         if initial_sim is not None:  # the robot standing at its reset state, not its bodies at the origin
             initial_sim.batch.get_data(0, self._data)
             mujoco.mj_kinematics(self.model, self._data)
@@ -261,6 +230,22 @@ class ThrowViewer:
             self.select_episode(cfg.episode)
         if self.flight is not None:
             self.select_log_throw(0)
+
+    # The throw on screen and its playback (throwlab.view.player).
+    take = property(lambda self: self.player.take)
+    cursor = property(lambda self: self.player.cursor)
+    kept = property(lambda self: self.player.kept)
+    pace_note = property(lambda self: self.player.pace_note)
+    _data = property(lambda self: self.player.data, doc="The MjData the scene is drawn from.")
+
+    def pause(self) -> None:
+        self.player.pause()
+
+    def play_request(self) -> None:
+        self.player.play_request()
+
+    def step(self, direction: int) -> None:
+        self.player.step(direction)
 
     @property
     def url(self) -> str:
@@ -313,211 +298,21 @@ class ThrowViewer:
             self._episode_info = gui.add_markdown("")
         self._result = gui.add_markdown(_HINTS[self.mode])
         # Playback: every throw is kept as frames.
-        self._play = gui.add_button("Play")
-        self._pause = gui.add_button("Pause")
-        self._step_back = gui.add_button("◂ Step")
-        self._step_fwd = gui.add_button("Step ▸")
-        self._timeline = gui.add_slider("frame", min=0, max=1, step=1, initial_value=0, disabled=True)
-        self._clock = gui.add_markdown("")
-        self._speed = gui.add_slider("speed (× real time)", min=0.05, max=10.0, step=0.05, initial_value=self.cfg.speed)
-        self._pace_info = gui.add_markdown("")
-        self._keep = gui.add_checkbox("keep earlier throws", initial_value=False)
-        self._camera = gui.add_dropdown("camera", CAMERAS, initial_value=CAMERAS[0])
+        self.player = Player(
+            self.server,
+            self.sim_scene,
+            self.ghost_scene,
+            self._ball_radius_m,
+            speed=self.cfg.speed,
+            replay=lambda: self._requests.put(("play",)),
+            closed=self._closed,
+        )
         if not fixed:
             for slider in (self._theta, self._phi, self._r):
                 slider.on_update(lambda _: self._show_target(self._slider_target()))
         self._button.on_click(lambda _: self._requests.put(("throw", self._slider_target())))
-        self._play.on_click(lambda _: self.play_request())
-        self._pause.on_click(lambda _: self.pause())
-        self._step_back.on_click(lambda _: self.step(-1))
-        self._step_fwd.on_click(lambda _: self.step(+1))
-        self._timeline.on_update(self._on_scrub)
-        self._keep.on_update(lambda _: self._on_keep())
-        self._camera.on_update(lambda _: self._frame_camera())
         if not fixed and self.general:
             self.server.scene.on_click()(self._on_scene_click)
-
-    # --- playback: pause, step, scrub, play again -----------------------------------------------
-
-    def pause(self) -> None:
-        self._paused.set()
-
-    def play_request(self) -> None:
-        """*Play*: resume a paused throw, or play the throw on screen again from its frame on
-        screen (from its start if that is its last)."""
-        if self._busy:
-            self._paused.clear()
-        elif self.take is not None and self.take.frames:
-            self._paused.clear()
-            self._requests.put(("play",))
-
-    def step(self, direction: int) -> None:
-        """*Step*: one frame back or forth; forth past the last frame of a throw being made lets
-        the simulation make one more. Pauses first."""
-        self._paused.set()
-        with self._lock:
-            if self.take is None or not self.take.frames:
-                return
-            k = self.cursor + direction
-            if 0 <= k < len(self.take.frames):
-                self.show_frame(k)
-            elif direction > 0 and self._busy:
-                self._steps += 1
-
-    def _on_scrub(self, event) -> None:
-        if event.client is None or self.take is None or not self.take.frames:
-            return  # the playback moving the timeline, not the user
-        self._paused.set()
-        with self._lock:
-            self.show_frame(min(int(self._timeline.value), len(self.take.frames) - 1))
-
-    def _wait_if_paused(self) -> bool:
-        """Block while paused (a *Step* lets one frame through); False once the viewer closes."""
-        while self._paused.is_set():
-            if self._closed.is_set():
-                return False
-            with self._lock:
-                if self._steps > 0:
-                    self._steps -= 1
-                    return True
-            time.sleep(0.02)
-        return True
-
-    def _run(self, frames: Iterator[Frame] | None) -> None:
-        """Show the take's frames as ``frames`` makes them (a throw being made), or, with None, the
-        take's recorded frames from the one after the cursor on (from the start after the last), at
-        the speed asked; note where the pace fell short of it."""
-        take = self.take
-        assert take is not None
-        if frames is None and self.cursor >= len(take.frames) - 1:
-            self.cursor = -1
-        shown, busy_s = 0, 0.0
-        self._busy = True
-        try:
-            while self._wait_if_paused():
-                t0 = time.perf_counter()
-                if frames is not None:
-                    item = next(frames, None)  # the simulation's step, outside the drawing lock
-                    if item is None:
-                        break
-                with self._lock:
-                    if frames is not None:
-                        take.frames.append(item)
-                        self._timeline.max = max(len(take.frames) - 1, 1)
-                        k = len(take.frames) - 1
-                    else:
-                        k = self.cursor + 1
-                        if k >= len(take.frames):
-                            break
-                    self.show_frame(k)
-                shown += 1
-                busy_s += time.perf_counter() - t0
-                self._pace(t0, take.dt_s)
-        finally:
-            self._busy = False
-            self._steps = 0
-        speed = max(float(self._speed.value), 0.05)
-        reached = shown * take.dt_s / busy_s if busy_s > 0 else math.inf
-        live = "simulates live; *Play* replays the throw at the speed asked" if frames is not None else "draws"
-        self.pace_note = (
-            f"ran at ×{reached:.2f} of real time: ×{speed:g} asked is faster than this machine {live}"
-            if shown > 5 and reached < 0.9 * speed
-            else ""
-        )
-        self._pace_info.content = self.pace_note
-
-    def _pace(self, t0: float, dt_s: float) -> None:
-        speed = max(float(self._speed.value), 0.05)
-        time.sleep(max(0.0, dt_s / speed - (time.perf_counter() - t0)))
-
-    # --- drawing ------------------------------------------------------------------------------
-
-    def show_frame(self, k: int) -> None:
-        """Draw frame ``k`` of the take on screen: the robot, the predicted path (from the last
-        frame in the hand), the trail, the markers found so far, the plan beside it."""
-        take = self.take
-        assert take is not None and 0 <= k < len(take.frames)
-        self.cursor = k
-        frame = take.frames[k]
-        self._data.qpos[:] = frame.qpos
-        mujoco.mj_kinematics(self.model, self._data)
-        with self.server.atomic():
-            self.sim_scene.update(self._data)
-            self._draw_paths("/throw", take, k, _TRAIL_RGB, predicted=True)
-            ghost = take.ghost
-            if ghost is not None and self.ghost_scene is not None and ghost.frames:
-                g = min(k, len(ghost.frames) - 1)
-                self._ghost_data.qpos[:] = ghost.frames[g].qpos
-                mujoco.mj_kinematics(self.model, self._ghost_data)
-                self.ghost_scene.update(self._ghost_data)
-                self._draw_paths("/plan_path", ghost, g, _PLAN_RGB, predicted=False)
-            self._timeline.value = k
-            self._clock.content = f"t = {frame.time_s:.2f} s · frame {k} of {len(take.frames) - 1}" + (
-                " · released" if frame.released else ""
-            )
-            if str(self._camera.value) == "follow the ball" and np.all(np.isfinite(frame.ball_pos_w)):
-                self._set_cameras(frame.ball_pos_w + np.array([-1.5, -4.0, 1.5]), frame.ball_pos_w)
-
-    def _draw_paths(self, root: str, take: Take, k: int, rgb, *, predicted: bool) -> None:
-        """Under ``root``: the ball's trail to frame k, the markers known by then and (``predicted``)
-        the path predicted from the last frame the ball was in the hand."""
-        scene = self.server.scene
-        scene.remove_by_name(root)
-        trail = take.trail_w(k)
-        if len(trail) > 1:
-            scene.add_line_segments(f"{root}/trail", _segments(trail), rgb, thickness=0.03)
-        if predicted:
-            held = [j for j in range(k + 1) if not take.frames[j].released]
-            if held:
-                f = take.frames[held[-1]]
-                vel = torch.as_tensor(f.ball_vel_w, dtype=torch.float64)
-                if bool(torch.isfinite(vel).all()) and float(torch.linalg.vector_norm(vel)) > _MIN_PATH_SPEED_MPS:
-                    pos = torch.as_tensor(f.ball_pos_w, dtype=torch.float64)
-                    path = ballistics.trajectory(pos, vel, drag=take.drag_per_m, dt=0.02).numpy()
-                    if len(path) > 1:
-                        scene.add_line_segments(f"{root}/predicted", _segments(path), _PATH_RGB, thickness=0.02)
-        m = take.markers(self._ball_radius_m, upto=k)
-        if m.release_w is not None:
-            scene.add_icosphere(f"{root}/release", radius=0.06, color=_RELEASE_RGB, position=tuple(m.release_w))
-        if m.landing_w is not None:
-            scene.add_icosphere(f"{root}/landing", radius=0.09, color=_LANDING_RGB, position=tuple(m.landing_w))
-        if m.closest_w is not None:
-            seg = np.stack([m.closest_w, take.target_w])[None].astype(np.float32)
-            scene.add_line_segments(f"{root}/e_segment", seg, _E_RGB, thickness=0.04)
-
-    def _draw_kept(self) -> None:
-        scene = self.server.scene
-        scene.remove_by_name("/kept")
-        for i, take in enumerate(self.kept):
-            trail = take.trail_w()
-            if len(trail) > 1:
-                scene.add_line_segments(f"/kept/{i}/trail", _segments(trail), _KEPT_RGB, thickness=0.02)
-            m = take.markers(self._ball_radius_m)
-            if m.landing_w is not None:
-                scene.add_icosphere(f"/kept/{i}/landing", radius=0.06, color=_KEPT_RGB, position=tuple(m.landing_w))
-            scene.add_icosphere(f"/kept/{i}/target", radius=0.06, color=_KEPT_RGB, position=tuple(take.target_w))
-
-    def _on_keep(self) -> None:
-        if not self._keep.value:
-            self.kept.clear()
-            self.server.scene.remove_by_name("/kept")
-
-    def _set_cameras(self, position, look_at) -> None:
-        position, look_at = tuple(float(v) for v in position), tuple(float(v) for v in look_at)
-        for client in self.server.get_clients().values():
-            with client.atomic():
-                client.camera.position = position
-                client.camera.look_at = look_at
-
-    def _frame_camera(self) -> None:
-        """ "frame the throw": every page's camera (and a new page's) on the whole arc from the robot
-        to the target, whatever its azimuth."""
-        if str(self._camera.value) != "frame the throw":
-            return
-        position, look_at = arc_camera(self._origin_w(), self._target_w())
-        initial = self.server.initial_camera
-        initial.position, initial.look_at = tuple(position), tuple(look_at)
-        self._set_cameras(position, look_at)
 
     # --- recorded episodes and flight logs ------------------------------------------------------
 
@@ -531,8 +326,8 @@ class ThrowViewer:
         theta, phi, r = info["command"]
         self._set_sliders(info["command"])
         self._target_node.position = info["target_pos_w"]
-        self._new_take(self._episode_take(index, frames=1), keep=False)
-        self.show_frame(0)
+        self.player.new_take(self._episode_take(index, frames=1), keep=False)
+        self.player.show_frame(0)
         e = info["throw_error_m"]
         outcome = "not thrown" if math.isnan(e) else f"E {e:.3f} m"
         balance = "stable" if info["stable"] else f"not stable: {info['failure'].replace('_', ' ')}"
@@ -553,7 +348,7 @@ class ThrowViewer:
         self.select_episode(order[min(int(self._pick.value), len(order) - 1)])
 
     def _episode_frame(self, index: int, frame: int) -> Frame:
-        a, adr, q = self.episodes.arrays, self._addresses, self._data.qpos
+        a, adr, q = self.episodes.arrays, self._addresses, self._scratch.qpos
         q[0:3], q[3:7] = a["base_pos_w"][frame, index], a["base_quat_w"][frame, index]
         q[adr.qpos_adr] = a["joint_pos"][frame, index]
         for follower, leader in adr.coupled:
@@ -587,8 +382,8 @@ class ThrowViewer:
         take = self.flight.logged(throw)
         take.ghost = self.flight.planned(throw)
         self._target_node.position = tuple(float(v) for v in take.target_w)
-        self._new_take(take, keep=False)
-        self.show_frame(0)
+        self.player.new_take(take, keep=False)
+        self.player.show_frame(0)
         self._episode_info.content = (
             f"log throw **{throw}** of {self.flight.num_throws}: {len(take.frames)} ticks logged, "
             f"the plan {len(take.ghost.frames)}"
@@ -597,7 +392,7 @@ class ThrowViewer:
     def _log_result(self) -> ThrowResult:
         from throwlab.view.flight import joint_deviation, release_frame
 
-        take = self.take
+        take = self.player.take
         plan = take.ghost
         logged, planned = take.markers(self._ball_radius_m), plan.markers(self._ball_radius_m)
         dev, frame, joint = joint_deviation(take, plan, self._addresses)
@@ -681,32 +476,19 @@ class ThrowViewer:
 
     # --- throwing -----------------------------------------------------------------------------
 
-    def _new_take(self, take: Take, *, keep: bool) -> None:
-        """Put ``take`` on screen; ``keep``: the one it replaces stays drawn if asked."""
-        with self._lock:
-            if keep and self._keep.value and self.take is not None and len(self.take.frames) > 1:
-                self.kept.append(self.take)
-                self._draw_kept()
-            self.take, self.cursor = take, -1
-            for name in ("/throw", "/plan_path"):
-                self.server.scene.remove_by_name(name)
-            self._timeline.max = max(len(take.frames) - 1, 1)
-            self._timeline.value = 0
-            self._timeline.disabled = False
-
     def throw(self, target: tuple[float, float, float] | None = None) -> ThrowResult:
         """Run one throw at ``target`` (θ̃, φ rad, r m; default the sliders'), streaming it to the
         page (a replay mode: its file's throw); the throw stays on screen to play, step and scrub."""
         target = tuple(float(v) for v in (target or self._slider_target()))
         self._button.disabled = True
         self._result.content = "throwing…"
-        self._paused.clear()
+        self.player.start()
         try:
             if self.episodes is not None:
                 info = self.episodes.episode(self._episode_index)
-                self._new_take(self._episode_take(self._episode_index, frames=0), keep=True)
+                self.player.new_take(self._episode_take(self._episode_index, frames=0), keep=True)
                 index = self._episode_index
-                self._run(self._episode_frame(index, k) for k in range(info["frames"]))
+                self.player.run(self._episode_frame(index, k) for k in range(info["frames"]))
                 result = ThrowResult(
                     target=info["command"],
                     throw_error_m=info["throw_error_m"],
@@ -718,11 +500,9 @@ class ThrowViewer:
                     failure=info["failure"],
                 )
             elif self.flight is not None:
-                take = self.take
-                self.cursor = -1
-                self._frame_camera()
-                self._run(None)
-                self.take = take
+                self.player.cursor = -1
+                self.player.frame_camera(self._origin_w(), self._target_w())
+                self.player.run(None)
                 result = self._log_result()
             elif self.trajectory is not None:
                 result = self._replay()
@@ -736,13 +516,13 @@ class ThrowViewer:
 
     def play(self) -> None:
         """Play the throw on screen again from the frame on screen (its start after its last)."""
-        if self.take is not None and self.take.frames:
-            self._run(None)
+        if self.player.take is not None and self.player.take.frames:
+            self.player.run(None)
 
     def _sim_frame(self, sim, released: bool, t_s: float) -> Frame:
-        sim.batch.get_data(0, self._data)
+        sim.batch.get_data(0, self._scratch)
         return Frame(
-            qpos=self._data.qpos.copy(),
+            qpos=self._scratch.qpos.copy(),
             released=released,
             ball_pos_w=sim.state.ball_pos_w[0].double().numpy().copy(),
             ball_vel_w=sim.state.ball_lin_vel_w[0].double().numpy().copy(),
@@ -759,7 +539,7 @@ class ThrowViewer:
             env = make_play_env(self.policy, seed=self.cfg.seed, distance_m=target[2], target=None)
         self._set_frame(env.sim.state)
         self._show_target(target)
-        self._frame_camera()
+        self.player.frame_camera(self._origin_w(), self._target_w())
         take = Take(
             target_w=self._target_w(),
             origin_w=self._origin_w(),
@@ -767,9 +547,11 @@ class ThrowViewer:
             drag_per_m=float(self.policy.env_cfg.drag_per_m),
             label=f"throw {len(self.results)}",
         )
-        self._new_take(take, keep=True)
+        self.player.new_take(take, keep=True)
         episode = EpisodeRun(env, self.policy)
-        self._run(self._sim_frame(env.sim, bool(env.state.released[0]), step * env.control_dt_s) for step in episode)
+        self.player.run(
+            self._sim_frame(env.sim, bool(env.state.released[0]), step * env.control_dt_s) for step in episode
+        )
         o = episode.outcome
         return ThrowResult(
             target=target,
@@ -789,10 +571,10 @@ class ThrowViewer:
         robot = run.robot
         self._set_frame(robot.sim.state)
         self._show_target(self.trajectory.target)
-        self._frame_camera()
+        self.player.frame_camera(self._origin_w(), self._target_w())
         take = Take(target_w=self._target_w(), origin_w=self._origin_w(), dt_s=self.contract.control_dt_s)
-        self._new_take(take, keep=True)
-        self._run(self._sim_frame(robot.sim, robot.released, (t + 1) * self.contract.control_dt_s) for t in run)
+        self.player.new_take(take, keep=True)
+        self.player.run(self._sim_frame(robot.sim, robot.released, (t + 1) * self.contract.control_dt_s) for t in run)
         res = run.result()
         return ThrowResult(
             target=tuple(self.trajectory.target),  # type: ignore[arg-type]
@@ -821,7 +603,6 @@ class ThrowViewer:
 
     def close(self) -> None:
         self._closed.set()
-        self._paused.clear()
         self._requests.put(None)
         self.guard.close()
         self.server.stop()
