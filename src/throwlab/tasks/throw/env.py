@@ -36,14 +36,10 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from throwlab import ballistics
 from throwlab.curriculum import Difficulty
-from throwlab.latency import extrapolated, release_hold_steps
+from throwlab.latency import release_hold_steps
 from throwlab.obs_terms import (
-    EXTRAPOLATED_TERMS,
-    JOINT_HISTORY_STEPS,
     SWITCHES,
-    TERMS,
     critic_terms,
     policy_terms,
     term_sizes,
@@ -53,6 +49,7 @@ from throwlab.sim import Simulator, make_simulator
 from throwlab.targets import heading_rad, sample_distance_targets, sample_general_targets, target_position_w
 from throwlab.tasks.throw import observations, randomization, variation
 from throwlab.tasks.throw.cfg import ThrowEnvCfg
+from throwlab.tasks.throw.outcomes import ThrowScoring
 from throwlab.tasks.throw.rewards import (
     REWARD_TERMS,
     RewardInputs,
@@ -61,10 +58,9 @@ from throwlab.tasks.throw.rewards import (
     fallen,
     joint_overshoot_rad,
     stability_reward,
-    throw_reward,
 )
-from throwlab.tasks.throw.scoring import ball_on_ground, flight_started, with_parabola_tail_m
-from throwlab.tasks.throw.state import EpisodeOutcomes, EpisodeStats, ThrowState
+from throwlab.tasks.throw.sensing import RobotSignals, column_scales, scaled
+from throwlab.tasks.throw.state import EpisodeStats, ThrowState
 
 
 def _columns(ids: torch.Tensor) -> slice | torch.Tensor:
@@ -84,7 +80,7 @@ def _steps(duration_s: float, dt_s: float, name: str, *, exact: bool) -> int:
     return int(math.ceil(n - 1e-6))
 
 
-class ThrowEnv(VecEnv):
+class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
     """N throwing episodes of one robot, stepped together at 50 Hz (see the module docstring)."""
 
     def __init__(self, cfg: ThrowEnvCfg, sim: Simulator | None = None) -> None:
@@ -184,7 +180,7 @@ class ThrowEnv(VecEnv):
             "critic": observations.build_layout("critic", critic_spec),
         }
         pol = self.layouts["policy"]
-        self._critic_scale = _column_scales(self.layouts["critic"].terms)
+        self._critic_scale = column_scales(self.layouts["critic"].terms)
         """Each critic column's layout scale (the policy group's are its first): every term is
         observed as its value × its scale, as the deploy runtime builds it; None where all are 1."""
         # Observation noise: (column slice, half-width · scale) per noisy term, one draw per step.
@@ -492,64 +488,6 @@ class ThrowEnv(VecEnv):
                 reward = reward + paid
         return reward
 
-    def _score_throws(self) -> torch.Tensor:
-        """Advance the throw score; returns which envs' throws were scored this step (N,) bool."""
-        st, s, cfg = self.state, self.sim.state, self.cfg
-        ball_pos, ball_vel = s.ball_pos_w.to(torch.float32), s.ball_lin_vel_w.to(torch.float32)
-        target = st.target_pos_w
-        on_ground = ball_on_ground(ball_pos, self.sim.ball_radius_m)
-        starts = (
-            st.released
-            & ~st.in_flight
-            & flight_started(ball_pos, s.hand_pos_w.to(torch.float32), on_ground, cfg.flight_start_distance_m)
-        )
-        scored_now = torch.zeros_like(starts)
-
-        # Follow the simulated flight (in both modes: the reward uses it in ``simulated`` mode,
-        # evaluation reports it in both). Before this step's sample the ball was airborne at
-        # (last_pos, last_vel); it touched the ground during the step if its free parabola from
-        # there reaches the ball's resting height within one control step.
-        following = st.in_flight & ~st.flight_landed
-        lands = on_ground & starts
-        if bool(following.any()):
-            r_ball = self.sim.ball_radius_m
-            t_ground = ballistics.ground_time(
-                st.flight_last_pos_w[:, 2] - r_ball, st.flight_last_vel_w[:, 2], ballistics.GRAVITY_M_S2
-            )
-            lands_now = following & ((t_ground <= self.control_dt_s) | on_ground)
-            airborne = following & ~lands_now
-            chord = ballistics.segment_distance(st.flight_last_pos_w, ball_pos, target)
-            st.flight_error_m[:] = torch.where(airborne, torch.minimum(st.flight_error_m, chord), st.flight_error_m)
-            lands = lands | lands_now
-        else:
-            airborne = following
-        st.flight_error_m[:] = torch.where(
-            starts, torch.linalg.vector_norm(ball_pos - target, dim=1), st.flight_error_m
-        )
-        track = airborne | starts
-        st.flight_last_pos_w[:] = torch.where(track[:, None], ball_pos, st.flight_last_pos_w)
-        st.flight_last_vel_w[:] = torch.where(track[:, None], ball_vel, st.flight_last_vel_w)
-        if bool(lands.any()):
-            # The final partial step, where the floor contact would bend the path: the free parabola.
-            st.flight_error_m[lands] = with_parabola_tail_m(
-                st.flight_error_m[lands], st.flight_last_pos_w[lands], st.flight_last_vel_w[lands], target[lands]
-            )
-        st.flight_landed |= lands
-
-        if cfg.throw_eval == "predicted":
-            if bool(starts.any()):
-                e = ballistics.min_distance(
-                    ball_pos[starts], ball_vel[starts], target[starts], drag=cfg.drag_per_m, dt=cfg.drag_dt_s
-                )
-                st.throw_error_m[starts] = e
-                scored_now = starts
-        else:
-            st.throw_error_m[:] = torch.where(lands, st.flight_error_m, st.throw_error_m)
-            scored_now = lands
-        st.in_flight |= starts
-        st.throw_scored |= scored_now
-        return scored_now
-
     def _reset_envs(self, env_ids: torch.Tensor) -> None:
         n = int(env_ids.numel())
         cfg, g, dr = self.cfg, self.generator, self.cfg.domain_randomization
@@ -585,118 +523,6 @@ class ThrowEnv(VecEnv):
             # Drawn last, and only when on, so that every other draw is the same with and without it.
             delay += randomization.release_delay_offsets(n, self.release_delay_jitter_steps, g)
         st.release_delay_steps[env_ids] = delay.to(self.device)
-
-    def _setup_latency(self, policy_layout) -> None:
-        """Buffers of the latencies (only where a latency is on): the measured policy terms after
-        each physics step, and the joint targets of the last control steps."""
-        v, n = self.variation, self.num_envs
-        self._obs_latency = int(v.obs_latency_steps.max()) > 0
-        self._action_latency = int(v.action_latency_steps.max()) > 0
-        self._latency = self._obs_latency or self._action_latency
-        self._measured_terms = [t for t in policy_layout.terms if TERMS[t.name].measured]
-        self._measured_cols = torch.cat([torch.arange(t.start, t.stop) for t in self._measured_terms])
-        self._measured_scale = _column_scales(self._measured_terms)
-        self._fresh = torch.zeros(n, dtype=torch.bool)
-        """Envs whose observation history starts anew at the next observation (reset, new command)."""
-        if self.cfg.compensate_latency:
-            self._extrapolated_cols = torch.cat(
-                [torch.arange(t.start, t.stop) for t in policy_layout.terms if t.name in EXTRAPOLATED_TERMS]
-            )
-            m = int(self._extrapolated_cols.numel())
-            self._last_reading = torch.zeros(n, m, device=self.device)
-            """(N, M) the measured terms of the latest observation, as sensed, before extrapolation."""
-            self._prev_reading = torch.zeros(n, m, device=self.device)
-            """(N, M) those of the observation the current step's action was chosen from (x₋)."""
-        if self._obs_latency:
-            depth = int(v.obs_latency_steps.max()) + 1
-            self._measured_hist = torch.zeros(depth, n, int(self._measured_cols.numel()))
-            """(depth, N, M): the measured terms after each of the last physics steps, newest first."""
-        if self._action_latency:
-            depth = -(-int(v.action_latency_steps.max()) // self.decimation) + 1
-            self._target_hist = self.home_joint_pos.expand(depth, n, -1).clone()
-            """(depth, N, J): the joint targets of the last control steps, newest first."""
-        cols = {t.name: slice(t.start, t.stop) for t in policy_layout.terms}
-        self._sensor_cols = {name: cols.get(name) for name in ("base_lin_vel_b", "joint_pos_rel", "base_roll")}
-
-    def _step_with_latency(self, targets: torch.Tensor) -> torch.Tensor:
-        """The physics of one control step one physics step at a time: each drive gets the target
-        sent its latency ago (ceil((l − j)/D) control steps back at physics step j of D), and the
-        measured terms are kept after every physics step. Returns the diverged envs (N,)."""
-        n, d, rows = self.num_envs, self.decimation, torch.arange(self.num_envs)
-        if self._action_latency:
-            hist = self._target_hist
-            hist[1:] = hist[:-1].clone()
-            hist[0] = targets
-        diverged = torch.zeros(n, dtype=torch.bool)
-        for j in range(d):
-            if self._action_latency:
-                back = torch.clamp(
-                    torch.div(self.variation.action_latency_steps - j + d - 1, d, rounding_mode="floor"), min=0
-                )
-                self.sim.set_joint_targets(self._target_hist[back, rows])
-            elif j == 0:
-                self.sim.set_joint_targets(targets)
-            diverged |= self.sim.step(1).cpu()
-            if self._obs_latency:
-                hist = self._measured_hist
-                hist[1:] = hist[:-1].clone()
-                hist[0] = self._measured_values()
-        return diverged
-
-    def _measured_values(self) -> torch.Tensor:
-        """(N, M) the policy group's measured terms at the simulator's current state, scaled as observed, without noise."""
-        values = self._term_values()
-        return _scaled(torch.cat([values[t.name]() for t in self._measured_terms], dim=1), self._measured_scale)
-
-    def _sensed(self, policy: torch.Tensor) -> None:
-        """The policy's readings as the robot's sensors give them, in place: delayed by the sensor
-        latency (the history starts anew where an env was reset), then the IMU's misalignment and
-        the encoders' offsets."""
-        v, cols = self.variation, self._measured_cols
-        if self._obs_latency:
-            hist, fresh = self._measured_hist, self._fresh
-            if bool(fresh.any()):
-                hist[:, fresh] = policy[fresh][:, cols]
-            policy[:, cols] = hist[v.obs_latency_steps, torch.arange(self.num_envs)]
-        self._fresh[:] = False
-        sc = self._sensor_cols
-        if v.imu_rotation is not None:
-            if sc["base_lin_vel_b"] is not None:
-                lin = policy[:, sc["base_lin_vel_b"]]
-                policy[:, sc["base_lin_vel_b"]] = (v.imu_rotation.float() @ lin[:, :, None])[:, :, 0]
-            if sc["base_roll"] is not None:
-                policy[:, sc["base_roll"]] += v.imu_roll_error_rad.float()[:, None]
-        if v.encoder_offset_rad is not None and sc["joint_pos_rel"] is not None:
-            policy[:, sc["joint_pos_rel"]] += (
-                v.encoder_offset_rad.float() * self.layouts["policy"].term("joint_pos_rel").scale
-            )
-
-    def _compensate(self, policy: torch.Tensor, fresh: torch.Tensor) -> None:
-        """Latency compensation of the measured terms, in place (``ThrowEnvCfg.compensate_latency``):
-        x̂ = x + (a / Δ)(x − x₋), x the readings as sensed (late, misaligned, noisy), x₋ those one
-        control period earlier (x itself where the readings start anew, ``fresh``: a reset or a new
-        command), a / Δ each env's ``_lead``."""
-        cols = self._extrapolated_cols
-        x = policy[:, cols]
-        prev = torch.where(fresh.to(self.device)[:, None], x, self._prev_reading)
-        policy[:, cols] = extrapolated(x, prev, self._lead[:, None])
-        self._last_reading = x
-
-    def _observe_joint_history(self, policy: torch.Tensor, critic: torch.Tensor, fresh: torch.Tensor) -> None:
-        """The ``joint_history`` term, in place in both groups: the ``joint_pos_rel`` and
-        ``joint_vel`` entries the policy observed at its previous steps (``state.joint_history``,
-        shifted at each step's start), this observation's repeated where the readings start anew
-        (``fresh``: a reset or a new command; a robot that stood still). This observation's entries
-        are kept for the next step's shift, so computing the observations twice in one step (the
-        final observations) shifts the history once."""
-        pos, vel, cols = self._joint_history_cols
-        now = torch.cat((policy[:, pos], policy[:, vel]), dim=1)
-        hist = self.state.joint_history
-        if bool(fresh.any()):
-            hist[fresh] = now[fresh].repeat(1, JOINT_HISTORY_STEPS)
-        policy[:, cols] = hist
-        critic[:, cols] = hist
-        self._last_joints = now
 
     def _term_values(self) -> dict:
         """Every observation term's value function (name → callable returning (N, dim)), in the
@@ -744,7 +570,7 @@ class ThrowEnv(VecEnv):
         g, values = self.generator, self._term_values()
         # One concatenation in the terms' promoted dtype (float64 where a term is), then one cast:
         # the same float32 values as casting each term first, in fewer operations.
-        critic = _scaled(torch.cat([values[t.name]() for t in self.layouts["critic"].terms], dim=1), self._critic_scale)
+        critic = scaled(torch.cat([values[t.name]() for t in self.layouts["critic"].terms], dim=1), self._critic_scale)
         policy = critic[:, : self.layouts["policy"].dim].clone()
         # Where the readings start anew (_sensed starts their history and clears the flags).
         fresh = self._fresh.clone() if self.cfg.compensate_latency or self.cfg.observe_joint_history else None
@@ -770,88 +596,3 @@ class ThrowEnv(VecEnv):
         if self.cfg.observe_joint_history:
             self._observe_joint_history(policy, critic, fresh)
         return TensorDict({"policy": policy, "critic": critic}, batch_size=[self.num_envs], device=self.device)
-
-    def _log(
-        self,
-        dones: torch.Tensor,
-        diverged: torch.Tensor,
-        timeout: torch.Tensor,
-        stable: torch.Tensor,
-        scored_now: torch.Tensor,
-    ) -> tuple[dict[str, float | torch.Tensor], EpisodeOutcomes]:
-        """``extras["log"]`` for this step (rsl_rl averages every key over the iteration), updating
-        the sums, and ``extras["outcomes"]``, the ended episodes' outcomes."""
-        st, stats = self.state, self.stats
-        n_div = int(diverged.sum())
-        self.divergences_total += n_div
-        ended = dones & ~diverged
-        simulated = st.flight_error_m.clone()
-        truncated = ended & st.in_flight & ~st.flight_landed
-        if bool(truncated.any()):
-            simulated[truncated] = with_parabola_tail_m(
-                simulated[truncated],
-                st.flight_last_pos_w[truncated],
-                st.flight_last_vel_w[truncated],
-                st.target_pos_w[truncated],
-            )
-        outcomes = EpisodeOutcomes(
-            ended=ended,
-            thrown=st.throw_scored.clone(),
-            throw_error_m=st.throw_error_m.clone(),
-            release_speed_mps=st.release_speed_mps.clone(),
-            stable=stable > 0,
-            fell=st.fell.clone(),
-            target_r_m=st.command[:, 2].clone(),
-            simulated_error_m=simulated,
-            flight_truncated=truncated,
-            release_commanded=st.release_cmd_step >= 0,
-            released=st.released.clone(),
-            timed_out=timeout.clone(),
-            max_joint_overshoot_rad=st.max_joint_overshoot_rad.clone(),
-            ball_to_target_m=torch.linalg.vector_norm(
-                self.sim.state.ball_pos_w.to(torch.float32) - st.target_pos_w, dim=1
-            ),
-        )
-        log: dict[str, float | torch.Tensor] = {
-            "Sim/divergences_total": float(self.divergences_total),
-            "Curriculum/target_r_max_m": self.difficulty.target_r_range_m[1],
-            "Curriculum/body_action_scale": self.difficulty.body_action_scale,
-            "Curriculum/stability_wait_s": self.difficulty.stability_wait_s,
-            "Curriculum/privileged_noise_blend": self.difficulty.privileged_noise_blend,
-        }
-        if bool(scored_now.any()):
-            errors = st.throw_error_m[scored_now]
-            log["Throw/error_m"] = errors
-            log["Throw/release_speed_mps"] = st.release_speed_mps[scored_now]
-            stats.throws += int(errors.numel())
-            stats.throw_error_sum_m += float(errors.sum())
-        if bool(ended.any()):
-            episode_r_throw = torch.where(st.throw_scored, throw_reward(st.throw_error_m, st.command[:, 2]), 0.0)[ended]
-            stable, fell, timed_out = stable[ended], st.fell[ended].float(), timeout[ended].float()
-            log["Episode/stable"] = stable
-            log["Episode/fell"] = fell
-            log["Episode/timed_out"] = timed_out
-            log["Episode/throw_reward"] = episode_r_throw
-            sums = self._episode_reward_sums[ended]
-            for k, term in enumerate(REWARD_TERMS):
-                if self.reward_step_weights[term.name] != 0.0:
-                    log[f"Episode_Reward/{term.name}"] = sums[:, k]
-            stats.episodes += int(ended.sum())
-            stats.throw_reward_sum += float(episode_r_throw.sum())
-            stats.stable += int(stable.sum())
-            stats.falls += int(fell.sum())
-            stats.timeouts += int(timed_out.sum())
-        stats.divergences += n_div
-        return log, outcomes
-
-
-def _column_scales(terms) -> torch.Tensor | None:
-    """(D,) each column's layout scale over ``terms`` in order, or None where every scale is 1."""
-    scales = [t.scale for t in terms for _ in range(t.stop - t.start)]
-    return None if all(x == 1.0 for x in scales) else torch.tensor(scales, dtype=torch.float64)
-
-
-def _scaled(values: torch.Tensor, scales: torch.Tensor | None) -> torch.Tensor:
-    """``values`` (N, D) times each column's scale (none: as they are), in their own dtype, then as
-    float32 (the same numbers as scaling each term before the concatenation)."""
-    return (values if scales is None else values * scales.to(values.dtype)).to(torch.float32)
