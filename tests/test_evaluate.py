@@ -184,7 +184,8 @@ def test_the_general_benchmarks_bar_counts_every_target_and_wants_them_thrown():
     target and the share thrown; without it, E over the throws alone."""
     from throwlab.bench_train import MIN_THROWN
     from throwlab.train import StopCfg, TrainCfg
-    from throwlab.train.trainer import EvalRecord, Trainer
+    from throwlab.train.records import EvalRecord
+    from throwlab.train.trainer import Trainer
 
     class _Bar:
         _eval_met, _threshold = Trainer._eval_met, Trainer._threshold

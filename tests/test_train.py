@@ -461,7 +461,7 @@ def test_the_progress_line_says_no_throw_instead_of_a_nan_error():
     held-out E is undefined, and the line says so rather than printing "err nan ± nan m"."""
     from types import SimpleNamespace
 
-    from throwlab.train.trainer import _eval_error_text
+    from throwlab.train.records import eval_error_text as _eval_error_text
 
     none = SimpleNamespace(throws=0, episodes=256, mean_throw_error_m=math.nan, std_throw_error_m=math.nan)
     assert _eval_error_text(none) == "no throw scored"

@@ -14,15 +14,13 @@ resume).
 """
 
 from throwlab.train.cfg import CHECKPOINT_GLOB, PPOCfg, StopCfg, TrainCfg, distributed_rank_cfg, load_config
+from throwlab.train.records import EvalRecord, IterationRecord, eta_s
 from throwlab.train.run import new_run_dir, prepare_run_dir, resume, summary, train
 from throwlab.train.trainer import (
     FINE_TUNE_START_LEARNING_RATE,
-    EvalRecord,
     Interrupted,
-    IterationRecord,
     StopTraining,
     Trainer,
-    eta_s,
     latest_checkpoint,
 )
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import csv
 import dataclasses
 import json
 import math
@@ -11,7 +10,6 @@ import os
 import signal
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -23,6 +21,16 @@ from throwlab.cpus import usable_cpus
 from throwlab.tasks.throw import ThrowEnv
 from throwlab.train.cfg import CHECKPOINT_GLOB, TrainCfg, distributed_rank_cfg
 from throwlab.train.lock import RunLock
+from throwlab.train.records import (
+    EvalRecord,
+    IterationRecord,
+    RecordFiles,
+    eta_s,
+    eval_error_text,
+    fmt_time,
+    read_records,
+    truncate_csv,
+)
 
 
 class Interrupted(KeyboardInterrupt):
@@ -46,11 +54,6 @@ def _atomic_write_text(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
     os.replace(tmp, path)
-
-
-def _fmt_time(seconds: float) -> str:
-    seconds = max(0, int(seconds))
-    return f"{seconds // 60}:{seconds % 60:02d}"
 
 
 class _IterationEnv(VecEnv):
@@ -83,66 +86,6 @@ class _IterationEnv(VecEnv):
             self._k = 0
             self._on_rollout_end()
         return out
-
-
-@dataclass
-class IterationRecord:
-    iteration: int
-    elapsed_s: float
-    env_steps: int
-    steps_per_s: float
-    ppo_share: float
-    throw_error_m: float
-    accuracy: float
-    stability: float
-    episodes: int
-    falls: int
-    divergences: int
-    target_r_max_m: float
-    body_action_scale: float
-    stability_wait_s: float
-    privileged_noise_blend: float
-
-
-@dataclass
-class EvalRecord:
-    iteration: int
-    elapsed_s: float
-    env_steps: int
-    throw_error_m: float
-    throw_error_std_m: float
-    stability: float
-    final_difficulty: bool
-    sampled_throw_error_m: float = math.nan
-    """With ``TrainCfg.eval_sampled``: E (m) with actions sampled from the policy's Gaussian."""
-    sampled_stability: float = math.nan
-    """With ``TrainCfg.eval_sampled``: the stable share with sampled actions."""
-    target_error_m: float = math.nan
-    """E (m) over every held-out target, a target not thrown a miss by the ball's distance from it."""
-    thrown_rate: float = math.nan
-    """The share of held-out targets thrown at."""
-
-
-def _eval_error_text(result, *, std: bool = True) -> str:
-    """The held-out E of an :class:`~throwlab.evaluate.EvalResult` for the progress line; "no throw
-    scored" when no episode's throw was scored (early in a run whose releases wait, E is undefined),
-    and the number of scored throws when only some episodes had one."""
-    if result.throws == 0:
-        return "no throw scored"
-    text = f"err {result.mean_throw_error_m:.3f}" + (f" ± {result.std_throw_error_m:.3f}" if std else "") + " m"
-    return text if result.throws == result.episodes else f"{text} over {result.throws} throws"
-
-
-def eta_s(elapsed_this_process_s: float, iterations_this_process: int, iterations_left: int) -> float:
-    """Seconds left: t_left = (t_process / n_process) · n_left.
-
-    Only this process's time and iterations count: after ``--resume`` the run's total elapsed time
-    includes the iterations done before (and any pause), which must not be divided by the
-    iterations done since. 0 before the first iteration.
-    """
-    if iterations_this_process <= 0:
-        return 0.0
-    return elapsed_this_process_s / iterations_this_process * max(0, iterations_left)
 
 
 class Trainer:
@@ -213,6 +156,7 @@ class Trainer:
         self._t_rollout_end: float | None = None
         self._t_run_start = time.perf_counter()
         self._csv_path = self.run_dir / "progress.csv"
+        self._records = RecordFiles()
         self._stop_signal: int | None = None
 
     def _freeze_actor_in_warmup(self) -> None:
@@ -308,7 +252,7 @@ class Trainer:
             privileged_noise_blend=d.privileged_noise_blend,
         )
         self.history.append(rec)
-        self._write_csv(rec, self._csv_path)
+        self._records.append(rec, self._csv_path)
         evaluation = None
         if cfg.eval_every and (self.iteration + 1) % cfg.eval_every == 0:
             evaluation = self._evaluate(rec, at_final)
@@ -441,13 +385,13 @@ class Trainer:
             thrown_rate=result.thrown_rate,
         )
         self.evals.append(ev)
-        self._write_csv(ev, self.run_dir / "eval.csv")
+        self._records.append(ev, self.run_dir / "eval.csv")
         if not self.quiet:
             print(
-                f"  eval @ it {ev.iteration + 1}: {_eval_error_text(result)}, "
+                f"  eval @ it {ev.iteration + 1}: {eval_error_text(result)}, "
                 f"stable {ev.stability:.2f} ({self.cfg.eval_episodes} held-out targets, deterministic)"
                 + (
-                    f"; sampled actions: {_eval_error_text(sampled, std=False)}, stable {ev.sampled_stability:.2f}"
+                    f"; sampled actions: {eval_error_text(sampled, std=False)}, stable {ev.sampled_stability:.2f}"
                     if sampled
                     else ""
                 ),
@@ -456,21 +400,6 @@ class Trainer:
             )
         self._eval_s += time.perf_counter() - t0
         return ev
-
-    def _write_csv(self, rec: IterationRecord | EvalRecord, path: Path) -> None:
-        row = dataclasses.asdict(rec)
-        new = not path.exists()
-        # A run resumed from a file written before a column was added keeps that file's columns.
-        if new:
-            names = list(row)
-        else:
-            with open(path, newline="") as f:
-                names = next(csv.reader(f), list(row))
-        with open(path, "a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=names, extrasaction="ignore")
-            if new:
-                w.writeheader()
-            w.writerow(row)
 
     def _progress(self, rec: IterationRecord) -> None:
         if self.quiet:
@@ -482,7 +411,7 @@ class Trainer:
             f"it {done:4d}/{total} | {rec.steps_per_s:6,.0f} steps/s | err {err} | acc {rec.accuracy:.2f} | "
             f"stable {rec.stability:.2f} | r≤{rec.target_r_max_m:.1f} m body {rec.body_action_scale:.2f} "
             f"wait {rec.stability_wait_s:.2f} s | ppo {100 * rec.ppo_share:3.0f}% | "
-            f"{_fmt_time(rec.elapsed_s)} elapsed, ETA {_fmt_time(eta)}"
+            f"{fmt_time(rec.elapsed_s)} elapsed, ETA {fmt_time(eta)}"
         )
         if self.cfg.variation_ramp_iterations:
             line += f" | robot spread {self.variation_spread(rec.iteration):.2f}"
@@ -541,9 +470,10 @@ class Trainer:
             self.first_target_met = EvalRecord(**first) if "final_difficulty" in first else IterationRecord(**first)
         # Rows written after this checkpoint (a run killed between checkpoints) are redone: drop them.
         for path in (self._csv_path, self.run_dir / "eval.csv"):
-            _truncate_csv(path, self.iteration)
+            truncate_csv(path, self.iteration)
+        self._records.forget()
         # The iterations done so far, for the metrics (a finished run resumed to write them again).
-        self.history = _read_records(self._csv_path, IterationRecord)
+        self.history = read_records(self._csv_path, IterationRecord)
 
     # --- the loop ---
 
@@ -667,33 +597,3 @@ def latest_checkpoint(run_dir: str | Path) -> Path:
             "finished, so there is nothing to resume; start it again with the same command"
         )
     return files[-1]
-
-
-def _read_records(path: Path, kind: type) -> list:
-    """The rows of a CSV written by ``Trainer._write_csv`` as ``kind`` records ([] if none)."""
-    if not path.exists():
-        return []
-    types = {f.name: f.type for f in dataclasses.fields(kind)}
-    convert = {"int": int, "float": float, "bool": lambda v: v == "True"}
-    with open(path, newline="") as f:
-        return [
-            kind(**{k: convert[str(types[k])](v) for k, v in row.items() if k in types}) for row in csv.DictReader(f)
-        ]
-
-
-def _truncate_csv(path: Path, next_iteration: int) -> None:
-    """Keep the rows of ``path`` (a progress or eval CSV) for iterations before ``next_iteration``."""
-    if not path.exists():
-        return
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    if not rows:
-        return
-    col = rows[0].index("iteration") if "iteration" in rows[0] else 0
-    kept = [rows[0]] + [r for r in rows[1:] if r and int(r[col]) < next_iteration]
-    if len(kept) == len(rows):
-        return
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", newline="") as f:
-        csv.writer(f).writerows(kept)
-    tmp.replace(path)
