@@ -337,17 +337,26 @@ def test_the_markers_of_a_flight_at_hand_computed_points():
 
 @pytest.mark.parametrize("phi_deg", [0.0, 90.0, 200.0])
 def test_the_throw_camera_sees_the_robot_and_the_target_whatever_the_azimuth(phi_deg):
-    """The camera was framed for φ = 0, so a throw to the side left the frame."""
+    """The camera was framed for φ = 0, so a throw to the side left the frame. Projected into a
+    1100 × 700 page (viser's 50° vertical field of view) the robot, the target and where the ball
+    comes down beyond it are in view and left of the control panel (the page's right 30 %)."""
     from throwlab.view.take import arc_camera
 
     fov = math.radians(50.0)
     phi = math.radians(phi_deg)
-    origin, target = np.array([1.0, -2.0, 0.0]), np.array([1.0 + 7 * math.cos(phi), -2.0 + 7 * math.sin(phi), 2.0])
+    heading = np.array([math.cos(phi), math.sin(phi), 0.0])
+    origin, target = np.array([1.0, -2.0, 0.0]), np.array([1.0, -2.0, 2.0]) + 7 * heading
     position, look_at = arc_camera(origin, target, fov_rad=fov)
-    view = (look_at - position) / np.linalg.norm(look_at - position)
-    for point in (origin, origin + [0, 0, 0.8], target):  # the robot's feet and top, the target
-        ray = (point - position) / np.linalg.norm(point - position)
-        assert math.acos(float(np.clip(ray @ view, -1, 1))) < fov / 2
+    forward = (look_at - position) / np.linalg.norm(look_at - position)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    aspect, panel = 1100 / 700, 0.3
+    for point in (origin, origin + [0, 0, 0.8], target, origin + 10 * heading):  # feet, top, target, landing
+        rel = point - position
+        depth = rel @ forward
+        x, y = (rel @ right) / depth / math.tan(fov / 2), (rel @ up) / depth / math.tan(fov / 2)
+        assert depth > 0 and abs(y) < 1 and -aspect < x < aspect * (1 - 2 * panel), (point, x, y)
     # From the throw's right: (target − origin) × (camera − origin) points down.
     d, c = (target - origin)[:2], (position - origin)[:2]
     assert d[0] * c[1] - d[1] * c[0] < 0

@@ -121,17 +121,21 @@ class Take:
 
 
 def arc_camera(
-    origin_w: np.ndarray, target_w: np.ndarray, *, fov_rad: float = math.radians(50.0)
+    origin_w: np.ndarray, target_w: np.ndarray, *, fov_rad: float = math.radians(50.0), panel_share: float = 0.25
 ) -> tuple[np.ndarray, np.ndarray]:
     """(position, look_at) of a camera that sees the robot and the target in one frame, from the
     robot's right of the throw's direction whatever its azimuth.
 
-    It looks at the midpoint m of origin and target, from the horizontal normal n to the throw
+    The arc is taken as reaching on half as far again beyond the target horizontally (a ball that
+    passes the target comes down beyond it), at half its height: t' = o + 1.5 (t − o) in x, y, z_t / 2.
+    The camera looks at the midpoint m of o and t', from the horizontal normal n to the throw
     (d rotated −90° about z), raised by a third of the distance: position = m + D·(n + 0.35 ẑ)/|…|
-    with D the distance at which a sphere of radius R = |d|/2 + 1.5 m about m fits ``fov_rad``
-    (D = R / sin(fov/2)).
+    with D the distance at which a sphere of radius R = |d|/2 + 1 m about m fits ``fov_rad``
+    (D = R / sin(fov/2)). Both then pan right by ``panel_share`` of the half-width seen at m
+    (D·tan(fov/2)), so that the arc sits left of the page's control panel.
     """
     o, t = np.asarray(origin_w, dtype=np.float64), np.asarray(target_w, dtype=np.float64)
+    t = np.array([o[0] + 1.5 * (t[0] - o[0]), o[1] + 1.5 * (t[1] - o[1]), 0.5 * t[2]])
     mid = 0.5 * (o + t)
     mid[2] = max(0.5 * (o[2] + t[2]), 0.5)
     d = (t - o)[:2]
@@ -140,6 +144,8 @@ def arc_camera(
     normal = np.array([heading[1], -heading[0], 0.0])
     view = normal + np.array([0.0, 0.0, 0.35])
     view /= np.linalg.norm(view)
-    radius = 0.5 * float(np.linalg.norm(t - o)) + 1.5
+    radius = 0.5 * float(np.linalg.norm(t - o)) + 1.0
     distance = radius / math.sin(fov_rad / 2)
-    return mid + distance * view, mid
+    right = np.array([heading[0], heading[1], 0.0])  # the camera looks along −view: its right is the throw's way
+    pan = panel_share * distance * math.tan(fov_rad / 2) * right
+    return mid + distance * view + pan, mid + pan
