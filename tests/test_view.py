@@ -246,6 +246,14 @@ def test_browser_throws_through_the_page_and_shows_the_scene_and_the_servers_res
             page.get_by_role("button", name="Play", exact=True).click()
             page.get_by_text(f"frame {n} of {n}").wait_for(timeout=30_000)
             result_take = viewer.take
+            # The frame slider, from the keyboard: Home scrubs to the first frame.
+            frame_slider = page.locator(f'[role="slider"][aria-valuemax="{n}"]')
+            frame_slider.focus()
+            page.keyboard.press("Home")
+            page.get_by_text(f"frame 0 of {n}").wait_for(timeout=30_000)
+            scrubbed = viewer.cursor
+            page.get_by_role("button", name="Play", exact=True).click()
+            page.get_by_text(f"frame {n} of {n}").wait_for(timeout=30_000)
             # Keep this throw drawn and throw again, slowed: pause it (the simulation waits), step
             # one frame, then play it to its end; the first throw's path stays (under /kept).
             page.get_by_text("keep earlier throws").click()
@@ -263,6 +271,10 @@ def test_browser_throws_through_the_page_and_shows_the_scene_and_the_servers_res
             viewer.player.speed.value = 4.0
             page.get_by_role("button", name="Play", exact=True).click()
             _wait(lambda: len(viewer.results) == 2, timeout_s=120)
+            # The camera's menu: "free" leaves the camera where the user put it at the next throw.
+            page.get_by_role("combobox", name="camera").click()
+            page.get_by_role("option", name="free").click()
+            _wait(lambda: viewer.player.camera.value == "free", timeout_s=30)
             browser.close()
     finally:
         stop.set()
@@ -291,6 +303,7 @@ def test_browser_throws_through_the_page_and_shows_the_scene_and_the_servers_res
     assert grey_rows(before) > 0.6 * grey_rows(shot) > 0
     assert stepped == n - 2 and len(viewer.kept) == 1 and viewer.results[1].frames == result.frames
     assert paused_frames == held  # paused: no frame made in 0.7 s
+    assert scrubbed == 0
     keep = os.environ.get("THROWLAB_VIEW_SCREENSHOT")
     if keep:
         Path(keep).parent.mkdir(parents=True, exist_ok=True)
@@ -439,6 +452,19 @@ def test_a_throw_pauses_steps_scrubs_and_plays_again_and_earlier_throws_stay_dra
         assert not viewer.player.keep.value or viewer.kept
         viewer.player.keep.value = False
         assert viewer.kept == [] and viewer.server.scene._handle_from_node_name.get("/kept") is None
+        # The camera: "free" leaves it at the next throw, "frame the throw" frames the new one.
+        from throwlab.view.take import arc_camera
+
+        viewer.player.camera.value = "free"
+        before = tuple(viewer.server.initial_camera.position)
+        side = (0.3, math.pi / 2, 3.0)
+        viewer._requests.put(("throw", side))
+        _wait(lambda: len(viewer.results) == 3)
+        assert tuple(viewer.server.initial_camera.position) == pytest.approx(before)
+        viewer.player.camera.value = "frame the throw"
+        framed = arc_camera(viewer._origin_w(), viewer._target_w())[0]
+        np.testing.assert_allclose(viewer.server.initial_camera.position, framed, atol=1e-6)
+        assert np.linalg.norm(framed - np.asarray(before)) > 1.0  # a side throw is framed elsewhere
     finally:
         stop.set()
         server.join(timeout=30)
