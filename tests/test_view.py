@@ -156,6 +156,18 @@ def test_the_viewer_replays_a_recorded_evaluation_episode_as_it_was_evaluated(tm
         # The first frame as the evaluation left it: the ball in the hand that the recorded joint
         # angles put there (a wrong joint order would move the hand away).
         np.testing.assert_allclose(viewer._data.site_xpos[hand], a["ball_pos_w"][0, 2], atol=0.02)
+        # Episode mode says what to do here (it showed the policy mode's hint), and the episode box
+        # holds an index into the chosen order, never one past its end.
+        from throwlab.view.app import _HINTS
+
+        assert viewer._result.content == _HINTS["episodes"]
+        viewer._pick.value = 3
+        viewer._order.value = "unstable"
+        unstable = episodes.order("unstable")
+        if unstable:
+            assert viewer._pick.max == max(len(unstable) - 1, 1) and viewer._pick.value <= len(unstable) - 1
+        else:
+            assert viewer._episode_info.content == "no unstable episodes in this file"
         worst = episodes.order("worst")[0]
         viewer.select_episode(worst)
         result = viewer.throw()
