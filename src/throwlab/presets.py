@@ -68,58 +68,33 @@ def get_preset(name: str) -> Preset:
         raise ValueError(f"unknown preset {name!r}; choose one of: {', '.join(PRESETS)}") from None
 
 
-# The CPU quadruped distance presets' exploration (make_preset's ``cpu_exploration``). With 512
-# envs instead of 4096, the paper's std 0.5 and KL 0.01 learn the 4 m throw too slowly for 200
-# iterations (bench: 0.31 m at iteration 189 and 0.40 m at 199, not reached); KL 0.02 alone: 0.32-0.37 m
-# at final difficulty; std 0.8 -> 0.25 with KL 0.02: 0.26 m at iteration 139 (seed 0, 2026-12-12).
+# Where the CPU presets depart from the paper, one constant each; why, and what each measured, is
+# in docs/training.md ("The CPU presets go beyond the paper") and the studies it links.
+
+# The CPU quadruped distance presets' exploration (make_preset's ``cpu_exploration``): 512 envs
+# learn the 4 m throw too slowly with the paper's std 0.5 and KL 0.01 (docs/training-measurements.md).
 CPU_QUADRUPED_DISTANCE_PPO = {"init_noise_std": 0.8, "final_noise_std": 0.25, "desired_kl": 0.02}
-
-
-# Every CPU preset observes the ballistic guidance (the release velocity the held ball lacks to
-# hit the target, docs/efficiency.md): the general task learns in fewer env steps, and the long
-# throws learn at all (the quadruped's 25 m held-out error 13.7 -> 1.5 m with the wind-up changes
-# below, docs/evaluation.md). The paper's setup does not.
+# Every CPU preset observes the ballistic guidance (the release velocity the held ball lacks to hit
+# the target): fewer env steps for the general task, the long throws learnt at all (docs/efficiency.md).
 CPU_OBSERVE_RELEASE_GUIDANCE = True
-# Neither robot's CPU general presets observe the privileged displacement E (the guidance above
-# carries what a robot can know of it): the policy never has to unlearn it in a final fade. Full
-# body, 2 seeds each: the quadruped met the bar at iteration 500 and 450 instead of 900, ending at
-# 0.303 and 0.321 instead of 0.396 m; the humanoid at 350 and 400 instead of 600 and 450, ending at
-# 0.346 and 0.259 m on 1000 targets against the privileged seeds' 0.410 and 0.357 m, steadier
-# through the deploy runtime. The quadruped's arm-only preset: the bar at 700 instead of never in
-# 900 iterations (one seed); the humanoid's arm-only preset follows unmeasured (docs/efficiency.md).
-# The distance presets keep the privileged observation and its final fade.
+# The CPU general presets do not observe the privileged displacement E (nothing to unlearn in a
+# final fade; the bar met earlier, two seeds each: docs/efficiency.md); the distance presets keep it.
 CPU_GENERAL_OBSERVE_DISPLACEMENT = False
-# The humanoid's CPU presets weigh stability 0.5 instead of the paper's 0.05: its balance collapsed
-# as accuracy rose (general task: 57 % stable at 600 iterations, results/humanoid-general-600).
+# The humanoid's CPU presets weigh stability 0.5, not 0.05: its balance collapsed as accuracy rose
+# (results/humanoid-general-600).
 CPU_HUMANOID_STABILITY_WEIGHT = 0.5
-# The wind-up changes (every CPU preset): γ = 0.998 instead of 0.99. A throw's reward comes once, a
-# few steps after the release command, so γ^t taxes every step of wind-up (0.99^15 = 0.86, 0.998^15
-# = 0.97) and the paper's γ taught a release at the first step; with 0.998 the quadruped's general
-# held-out error at 600 iterations fell from 1.52 to 0.94 m (seed 0, docs/efficiency.md).
+# The wind-up changes (every CPU preset): γ = 0.998, not 0.99 (the paper's taxes every step of the
+# wind-up and taught a release at the first step) ...
 CPU_WINDUP_GAMMA = 0.998
-# ... and release commands ignored for the first 0.3 s (15 control steps), so that a throw winds up:
-# with γ alone the median release command came at 0.04 s; with both the quadruped's general held-out
-# error at iteration 600 fell from 0.94 to 0.57 m (seed 0, docs/efficiency.md). In the deploy
-# contract too. The humanoid's general preset with both: the bar at iteration 250 and 350 instead of
-# 400 and 350 (seeds 1 and 0); at 900 iterations 0.150 and 0.240 m on 1000 held-out targets instead
-# of 0.259 and 0.346 m (docs/efficiency.md). The humanoid's distance presets with both (and the
-# stability weight and std cap below): stable with sampled actions in 99.4 and 99.0 % of the 12 and 16 m throws instead of
-# 19-55 and 3-48 %, at 0.92 and 1.16 m (the paper's method: 0.75-2.28 and 0.93-7.54 m over two
-# seeds; one seed, 200 iterations, docs/evaluation.md).
+# ... and release commands ignored for the first 0.3 s, in the deploy contract too (docs/efficiency.md).
 CPU_WINDUP_MIN_RELEASE_TIME_S = 0.3
-# The humanoid's distance presets cap the action std linearly down to 0.25 over the run (from the
-# paper's 0.5; the quadruped's CPU_QUADRUPED_DISTANCE_PPO ends there too): with the wind-up changes
-# and the std left at ~0.45, the mean action threw 0.3-0.4 m/s faster than the sampled ones it was
-# trained with (4 m: 0.42 m off with mean actions, 0.29 m sampled); with the cap 0.23 m and 0.25 m
-# (seed 0, 500 held-out targets, results/humanoid-distance-windup).
+# The humanoid's distance presets cap the action std down to 0.25 over the run: the mean action
+# otherwise threw faster than the sampled ones it trained with (results/humanoid-distance-windup).
 CPU_HUMANOID_DISTANCE_PPO = {"final_noise_std": 0.25}
 
-
-# --robust keeps a quarter of the envs at the model (nominal_share), observes the actions still in
-# flight (observe_action_history) and compensates the latencies (compensate_latency): fine-tuning
-# the humanoid's general -delay policy over every range, its nominal error at the full ranges was
-# 1.26 m with the latencies only observed, 0.62-0.76 m with the first two, and 0.33 m with all
-# three (one seed each, results/robustness/humanoid-general-ramp-factors/, docs/robustness.md).
+# --robust keeps a quarter of the envs at the model, observes the actions still in flight and
+# compensates the latencies: the three together kept the most nominal accuracy over the full ranges
+# (results/robustness/humanoid-general-ramp-factors/, docs/robustness.md).
 ROBUST_NOMINAL_SHARE = 0.25
 
 
