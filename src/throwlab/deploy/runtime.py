@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from throwlab import guidance
+from throwlab import guidance, throw_protocol
 from throwlab.deploy.contract import PolicyContract, load_contract
 from throwlab.deploy.robot import RobotInterface, RobotState, SteppedRobot, TickOutput
 from throwlab.deploy.safety import Fault, SafetyCfg, SafetyMonitor
@@ -449,12 +449,12 @@ class ThrowController:
         self.last_action = action
 
         k = self.tick_count
-        if self.released and k - self.release_tick >= self.zero_ticks:
+        if throw_protocol.actions_zeroed(np.bool_(self.released), k, self.release_tick, self.zero_ticks):
             action = np.zeros_like(action)
-        release = (
-            bool(action[-1] > self.contract.release_threshold)
-            and self.release_cmd_tick < 0
-            and k >= self.min_release_ticks
+        release = bool(
+            throw_protocol.release_commanded(
+                action[-1], self.contract.release_threshold, self.release_cmd_tick, k, self.min_release_ticks
+            )
         )
         if release:
             self.release_cmd_tick = k
@@ -467,7 +467,7 @@ class ThrowController:
         )
         self.release_sent |= send_release
         wait = self.delay_ticks + self.release_hold_ticks
-        if self.release_cmd_tick >= 0 and not self.released and k - self.release_cmd_tick >= wait:
+        if throw_protocol.ball_leaves(self.release_cmd_tick, np.bool_(self.released), k, wait):
             self.release_tick = k
         self.action_history = np.concatenate((self.prev_action, self.action_history[: -len(action)]))
         self.prev_action = action

@@ -36,6 +36,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from throwlab import throw_protocol
 from throwlab.curriculum import Difficulty
 from throwlab.latency import release_hold_steps
 from throwlab.obs_terms import (
@@ -300,22 +301,20 @@ class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
             )
 
         # 1. Actions, zeroed 250 ms after the ball left the hand; the release command.
-        zeroed = st.released & (st.step - st.release_step >= self.zero_actions_after_steps)
+        zeroed = throw_protocol.actions_zeroed(st.released, st.step, st.release_step, self.zero_actions_after_steps)
         action = torch.where(zeroed[:, None], 0.0, action)
         if self.cfg.observe_action_history:
             st.action_history[:] = torch.cat((st.action, st.action_history[:, : -self.num_actions]), dim=1)
         st.action[:] = action
-        commanded = (
-            (action[:, -1] > self.cfg.release_threshold)
-            & (st.release_cmd_step < 0)
-            & (st.step >= self.min_release_steps)
+        commanded = throw_protocol.release_commanded(
+            action[:, -1], self.cfg.release_threshold, st.release_cmd_step, st.step, self.min_release_steps
         )
         st.release_cmd_step[:] = torch.where(commanded, st.step, st.release_cmd_step)
 
         # 2. The ball leaves the hand this episode's opening delay after the command (with latency
         # compensation, held until the arm's targets of the command's step have reached the drives).
         wait = st.release_delay_steps + self._release_hold_steps
-        due = (st.release_cmd_step >= 0) & ~st.released & (st.step - st.release_cmd_step >= wait)
+        due = throw_protocol.ball_leaves(st.release_cmd_step, st.released, st.step, wait)
         if bool(due.any()):
             sim.release_ball(due.nonzero().squeeze(1))
             st.released |= due

@@ -1,0 +1,48 @@
+"""The throw's per-tick rules at hand-computed steps, the same on torch tensors (the env) and on
+numpy values (the deploy runtime)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from throwlab import throw_protocol as tp
+
+
+def _both(fn, *columns):
+    """``fn`` on torch tensors and on numpy arrays of the same columns, and on each row's numpy
+    scalars as the runtime passes them: all three must agree."""
+    as_torch = fn(*(torch.tensor(c) for c in columns)).tolist()
+    as_numpy = fn(*(np.array(c) for c in columns)).tolist()
+    rows = [bool(fn(*(np.array(c)[k][()] for c in columns))) for k in range(len(columns[0]))]
+    assert as_torch == as_numpy == rows
+    return as_torch
+
+
+def test_the_release_is_commanded_above_the_threshold_once_after_the_minimum_time():
+    # (release action, threshold, earlier command step, step, minimum steps)
+    got = _both(
+        tp.release_commanded,
+        [1.5, 1.5, 1.0, 1.5, 1.5],
+        [1.0, 1.0, 1.0, 1.0, 1.0],
+        [-1, -1, -1, 12, -1],
+        [15, 14, 20, 20, 0],
+        [15, 15, 15, 15, 0],
+    )
+    # at the minimum: yes; one step early: no; at the threshold exactly: no (strictly above);
+    # commanded before: no; no minimum: yes
+    assert got == [True, False, False, False, True]
+
+
+def test_the_ball_leaves_the_opening_delay_after_the_command_and_only_once():
+    # (command step, released, step, wait steps): commanded at 20, a 5-step wait
+    got = _both(
+        tp.ball_leaves, [20, 20, 20, -1, 20], [False, False, True, False, False], [24, 25, 30, 30, 20], [5, 5, 5, 5, 0]
+    )
+    assert got == [False, True, False, False, True]
+
+
+def test_actions_are_zeroed_from_the_given_steps_after_the_release():
+    # (released, step, release step, steps): released at 30, zeroed 12 steps later
+    got = _both(tp.actions_zeroed, [True, True, False, True], [41, 42, 42, 30], [30, 30, -1, 30], [12, 12, 12, 0])
+    assert got == [False, True, False, True]
