@@ -6,16 +6,6 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
-def pytest_configure(config):
-    """Under pytest-xdist (the README's ``-n auto``) each worker's torch gets its share of the
-    cores, so that N workers do not each run as many threads as there are cores."""
-    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
-    if workers > 1:
-        import torch
-
-        torch.set_num_threads(max(1, (os.cpu_count() or 1) // workers))
-
-
 # --- the CLI with its work replaced (the fuzz and docs-commands tests) --------------------------
 
 

@@ -40,7 +40,6 @@ CLUSTER_PROBES = ("capacity-humanoid-full", "capacity-quadruped_arm-arm")
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("smoke_reproduction")  # one worker runs the shared smoke reproduction
 def test_reproduce_on_a_local_ray_cluster_finishes_when_a_worker_node_dies(smoke_reproduction, tmp_path):
     pytest.importorskip("ray")
     from ray.cluster_utils import Cluster

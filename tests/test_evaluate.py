@@ -530,7 +530,6 @@ def test_cli_heatmap_draws_full_minus_arm_and_refuses_mismatched_policies(tmp_pa
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("smoke_reproduction")  # one worker runs the shared smoke reproduction
 def test_reproduce_smoke_completes_and_resumes(smoke_reproduction, tmp_path, capsys):
     out, first = smoke_reproduction
     out = copy_of(out, tmp_path)
