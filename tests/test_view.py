@@ -226,7 +226,7 @@ def test_browser_throws_through_the_page_and_shows_the_scene_and_the_servers_res
 
     from throwlab.view.app import ThrowViewer
 
-    viewer = ThrowViewer(ViewCfg(policy="quadruped_arm-general-3to8m", port=0, speed=4.0))
+    viewer = ThrowViewer(ViewCfg(policy="quadruped_arm-general-3to8m", port=0, speed=10.0))
     stop = threading.Event()
     server = threading.Thread(target=viewer.serve, kwargs={"until": stop}, daemon=True)
     server.start()
@@ -299,6 +299,8 @@ def test_browser_throws_through_the_page_and_shows_the_scene_and_the_servers_res
     shown = re.search(r"Throw: E = ([0-9.]+) m", text)
     assert shown is not None and float(shown.group(1)) == pytest.approx(result.throw_error_m, abs=5e-4)
     assert ("stable" in text) == result.stable
+    # ×10 asked of a live throw is more than a CPU simulates it: the page says what it reached.
+    assert re.search(r"ran at ×[0-9.]+ of real time: ×10 asked is faster than this machine simulates live", text)
     # The canvas shows the scene: the target's red, the ball's yellow-green and the arm's grey.
     image = iio.imread(shot)
     assert len(np.unique(image[..., :3].reshape(-1, 3), axis=0)) > 500
