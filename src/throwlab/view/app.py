@@ -33,7 +33,7 @@ import torch
 from throwlab.view.cfg import ViewCfg
 from throwlab.view.player import Player
 from throwlab.view.scene import MujocoScene
-from throwlab.view.take import Frame, Take
+from throwlab.view.take import Frame, Take, pose_qpos
 
 _TARGET_RGB = (230, 25, 25)
 _PLAN_OPACITY = 0.35
@@ -348,13 +348,15 @@ class ThrowViewer:
         self.select_episode(order[min(int(self._pick.value), len(order) - 1)])
 
     def _episode_frame(self, index: int, frame: int) -> Frame:
-        a, adr, q = self.episodes.arrays, self._addresses, self._scratch.qpos
-        q[0:3], q[3:7] = a["base_pos_w"][frame, index], a["base_quat_w"][frame, index]
-        q[adr.qpos_adr] = a["joint_pos"][frame, index]
-        for follower, leader in adr.coupled:
-            q[follower] = q[leader]
-        q[adr.ball_qpos : adr.ball_qpos + 3] = a["ball_pos_w"][frame, index]
-        q[adr.ball_qpos + 3 : adr.ball_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
+        a = self.episodes.arrays
+        q = pose_qpos(
+            self._scratch.qpos,
+            self._addresses,
+            a["base_pos_w"][frame, index],
+            a["base_quat_w"][frame, index],
+            a["joint_pos"][frame, index],
+            a["ball_pos_w"][frame, index],
+        )
         return Frame(
             qpos=q.copy(),
             released=bool(a["released"][frame, index]),

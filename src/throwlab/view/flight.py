@@ -23,22 +23,9 @@ import mujoco
 import numpy as np
 
 from throwlab.deploy.flight_log import FlightLog, read_flight_log
-from throwlab.view.take import Frame, Take
+from throwlab.view.take import Frame, Take, pose_qpos
 
 _NAN3 = np.full(3, np.nan)
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
 
 
 def base_quat_from_gravity(projected_gravity_b: np.ndarray, yaw_rad: float) -> np.ndarray:
@@ -59,7 +46,9 @@ def base_quat_from_gravity(projected_gravity_b: np.ndarray, yaw_rad: float) -> n
         angle = math.atan2(s, c)
         tilt = np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis / s])
     heading = np.array([math.cos(yaw_rad / 2), 0.0, 0.0, math.sin(yaw_rad / 2)])
-    return _quat_mul(heading, tilt)
+    quat = np.zeros(4)
+    mujoco.mju_mulQuat(quat, heading, tilt)
+    return quat
 
 
 @dataclass
@@ -76,20 +65,15 @@ class LogScene:
 
 
 def _qpos(scene: LogScene, data: mujoco.MjData, base_pos, base_quat, joints, ball_pos) -> np.ndarray:
-    adr = scene.addresses
+    """The frame's qpos (:func:`~throwlab.view.take.pose_qpos`), the ball in the hand where the
+    joints put it when ``ball_pos`` is None."""
     q = data.qpos
-    q[:] = adr.home_qpos
-    q[0:3], q[3:7] = base_pos, base_quat
-    q[adr.qpos_adr] = joints
-    for follower, leader in adr.coupled:
-        q[follower] = q[leader]
-    if ball_pos is None:  # in the hand: where the joints put the hand
-        q[adr.ball_qpos : adr.ball_qpos + 3] = 0.0
+    q[:] = scene.addresses.home_qpos
+    if ball_pos is None:
+        pose_qpos(q, scene.addresses, base_pos, base_quat, joints, np.zeros(3))
         mujoco.mj_kinematics(scene.model, data)
-        ball_pos = data.site_xpos[adr.hand_site].copy()
-    q[adr.ball_qpos : adr.ball_qpos + 3] = ball_pos
-    q[adr.ball_qpos + 3 : adr.ball_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
-    return q.copy()
+        ball_pos = data.site_xpos[scene.addresses.hand_site].copy()
+    return pose_qpos(q, scene.addresses, base_pos, base_quat, joints, ball_pos).copy()
 
 
 def _array(values, size: int) -> np.ndarray | None:

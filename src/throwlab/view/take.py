@@ -30,6 +30,21 @@ class Frame:
     """Since the throw's start (s)."""
 
 
+def pose_qpos(qpos: np.ndarray, addresses, base_pos_w, base_quat_w, joint_pos_rad, ball_pos_w) -> np.ndarray:
+    """Write a robot state into ``qpos`` (a model's, in place; returned): the base's position and
+    orientation (w, x, y, z), the actuated joints (the coupled fingers following their leaders) and
+    the ball at ``ball_pos_w``, unrotated. ``addresses``: the model's
+    :class:`~throwlab.sim.addresses.ModelAddresses`."""
+    adr = addresses
+    qpos[0:3], qpos[3:7] = base_pos_w, base_quat_w
+    qpos[adr.qpos_adr] = joint_pos_rad
+    for follower, leader in adr.coupled:
+        qpos[follower] = qpos[leader]
+    qpos[adr.ball_qpos : adr.ball_qpos + 3] = ball_pos_w
+    qpos[adr.ball_qpos + 3 : adr.ball_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
+    return qpos
+
+
 @dataclass(frozen=True)
 class Markers:
     """Where a throw's flight is worth looking: each None where the throw has no such point."""
