@@ -46,3 +46,26 @@ def test_actions_are_zeroed_from_the_given_steps_after_the_release():
     # (released, step, release step, steps): released at 30, zeroed 12 steps later
     got = _both(tp.actions_zeroed, [True, True, False, True], [41, 42, 42, 30], [30, 30, -1, 30], [12, 12, 12, 0])
     assert got == [False, True, False, True]
+
+
+def test_the_joint_targets_are_home_plus_the_scaled_actions_the_hand_open_once_commanded_and_clipped():
+    # 5 joints: 0 and 2 driven, 3 and 4 the hand, 1 neither; limits ±1 rad except joint 2's [−0.5, 0.5]
+    home = [0.1, 0.2, 0.3, 0.0, 0.05]
+    limits = [[-1.0, 1.0], [-1.0, 1.0], [-0.5, 0.5], [-1.0, 1.0], [-1.0, 1.0]]
+    offsets = [[0.4, 0.1], [0.4, 0.4], [-2.0, -1.0]]  # (3 steps, 2 driven joints) rad
+    commanded = [False, True, True]
+    want = [
+        [0.5, 0.2, 0.4, 0.0, 0.05],  # home + offsets, hand at home
+        [0.5, 0.2, 0.5, -0.6, -0.7],  # joint 2 clipped at 0.5; the hand open
+        [-1.0, 0.2, -0.5, -0.6, -0.7],  # both driven joints clipped below
+    ]
+    cols, hand, hand_open = [0, 2], [3, 4], [-0.6, -0.7]
+    for lib in (lambda x: torch.as_tensor(np.array(x)), np.array):  # float64 both
+        got = tp.joint_targets(
+            lib(home), lib(cols), lib(offsets), lib(hand), lib(hand_open), lib(commanded), lib(limits)
+        )
+        np.testing.assert_allclose(np.asarray(got), want, rtol=0, atol=1e-12)
+    # one robot, as the runtime passes it: a Python bool for the command
+    one = tp.joint_targets(np.array(home), np.array(cols), np.array(offsets[1]), np.array(hand), np.array(hand_open),
+                           True, np.array(limits))  # fmt: skip
+    np.testing.assert_allclose(one, want[1], rtol=0, atol=1e-12)

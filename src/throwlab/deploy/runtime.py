@@ -409,12 +409,11 @@ class ThrowController:
 
     def joint_targets(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
         """(J,) targets (rad) from a (zeroed) action and whether any was clipped."""
-        targets = self.home.copy()
-        targets[self.action_ids] += action[:-1] * self.action_scale
-        if self.release_cmd_tick >= 0:
-            targets[self.hand_ids] = self.hand_open
-        clipped = np.clip(targets, self.limits[:, 0], self.limits[:, 1])
-        return clipped, bool((clipped != targets).any())
+        offsets = action[:-1] * self.action_scale
+        targets = throw_protocol.joint_targets(
+            self.home, self.action_ids, offsets, self.hand_ids, self.hand_open, self.release_cmd_tick >= 0, self.limits
+        )
+        return targets, bool((targets[self.action_ids] != self.home[self.action_ids] + offsets).any())
 
     def tick(self, state: RobotState | None) -> TickOutput:
         """One control period (see the module docstring); never raises."""

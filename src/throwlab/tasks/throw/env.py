@@ -466,14 +466,12 @@ class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
     # --- internals --------------------------------------------------------------------------
 
     def _joint_targets(self, action: torch.Tensor, release_commanded: torch.Tensor) -> torch.Tensor:
-        """(N, J) absolute targets (rad): home + scaled actions, fingers open once release is commanded."""
-        scale = self.action_scales_rad()
-        targets = self.home_joint_pos.expand(self.num_envs, -1).clone()
-        targets[:, self._driven_cols] += action[:, :-1].to(torch.float64) * scale
-        targets[:, self._hand_cols] = torch.where(
-            release_commanded[:, None], self.hand_open_pos, self.home_joint_pos[self.hand_joint_ids]
-        )
-        return torch.clamp(targets, self.joint_limits[:, 0], self.joint_limits[:, 1])
+        """(N, J) absolute targets (rad): :func:`throwlab.throw_protocol.joint_targets` of the scaled actions."""
+        offsets = action[:, :-1].to(torch.float64) * self.action_scales_rad()
+        return throw_protocol.joint_targets(
+            self.home_joint_pos, self._driven_cols, offsets, self._hand_cols, self.hand_open_pos,
+            release_commanded, self.joint_limits,
+        )  # fmt: skip
 
     def _reward(self, inputs: RewardInputs) -> torch.Tensor:
         """r = Σ_k λ_k r_k (N,) over :data:`REWARD_TERMS` in order, terms of weight 0 skipped; each
