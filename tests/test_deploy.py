@@ -86,6 +86,8 @@ def test_metadata_describes_the_contract(quad_export):
     assert c.privileged_noise_blend == 1.0 and len(c.displacement_samples_m) == 512
     assert min(c.displacement_samples_m) >= 0.0 and max(c.displacement_samples_m) > 1.0
     assert c.trained_difficulty.stability_wait_s == 2.0
+    # the runtime's timing record is the one the env was trained with
+    assert c.timing == load_policy("quadruped_arm-distance-4m").env_cfg.timing
 
 
 def test_malformed_metadata_is_a_clear_error(quad_export, tmp_path):
@@ -102,6 +104,7 @@ def test_malformed_metadata_is_a_clear_error(quad_export, tmp_path):
         ({"observation_dim": data["observation_dim"] - 1}, f"cover {data['observation_dim']} entries"),
         ({"extra": 1}, "unknown keys: extra"),
         ({"foot_names": None}, "foot_names must be a list of strings, got None"),
+        ({"release_delay_s": 0.11}, "metadata release_delay_s \\(0.11 s\\) must be a multiple of the control step"),
     ):
         (tmp_path / "metadata.json").write_text(json.dumps({**data, **change}))
         with pytest.raises(ValueError, match=match):
@@ -353,7 +356,7 @@ def test_a_policy_that_observes_its_grippers_delay_is_told_the_one_measured(tmp_
         assert controller.release_cmd_tick == 16 and controller.release_tick == 16 + ticks
     for delay_s, match in (
         (0.14, "trained for opening delays of 0.08-0.12 s"),
-        (0.09, "whole number of control periods"),
+        (0.09, "must be a multiple of the control step"),
         (float("nan"), "finite delay"),
         (True, "finite delay"),
     ):

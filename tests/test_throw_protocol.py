@@ -4,6 +4,7 @@ numpy values (the deploy runtime)."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from throwlab import throw_protocol as tp
@@ -69,3 +70,25 @@ def test_the_joint_targets_are_home_plus_the_scaled_actions_the_hand_open_once_c
     one = tp.joint_targets(np.array(home), np.array(cols), np.array(offsets[1]), np.array(hand), np.array(hand_open),
                            True, np.array(limits))  # fmt: skip
     np.testing.assert_allclose(one, want[1], rtol=0, atol=1e-12)
+
+
+def test_the_timing_record_counts_whole_control_steps_and_refuses_what_is_between_them():
+    t = tp.ThrowTiming(
+        control_dt_s=0.02, release_threshold=1.0, release_delay_s=0.1, release_delay_jitter_s=0.02,
+        min_release_time_s=0.3, zero_actions_after_s=0.25,
+    )  # fmt: skip
+    # 0.1 / 0.02 = 5, 0.02 / 0.02 = 1, 0.3 / 0.02 = 15; 0.25 / 0.02 = 12.5 → the first step after it, 13
+    assert (t.release_delay_steps, t.release_delay_jitter_steps, t.min_release_steps) == (5, 1, 15)
+    assert t.zero_actions_after_steps == 13 and tp.steps_at_or_after(0.24, 0.02) == 12
+    assert tp.steps_at_or_after(0.1 + 1e-9, 0.02) == 5  # float noise above a whole step is that step
+    base = dict(vars(t))
+    for change, message in (
+        ({"release_delay_s": 0.11}, r"release_delay_s \(0.11 s\) must be a multiple of the control step"),
+        ({"min_release_time_s": 0.01}, "min_release_time_s .* multiple of the control step"),
+        ({"release_delay_jitter_s": 0.12}, "must not exceed release_delay_s"),
+        ({"release_delay_s": float("nan")}, "release_delay_s must be finite"),
+        ({"control_dt_s": 0.0}, "control_dt_s must be > 0"),
+        ({"zero_actions_after_s": -0.1}, "zero_actions_after_s must be >= 0"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            tp.ThrowTiming(**{**base, **change})

@@ -11,7 +11,83 @@ standard through ``array_api_compat``), so the runtime still runs without torch.
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 from array_api_compat import array_namespace
+
+_STEP_SLACK = 1e-6
+"""How far (in control steps) a duration may sit from a whole number of steps and count as one."""
+
+
+def whole_steps(duration_s: float, control_dt_s: float, name: str) -> int:
+    """``duration_s`` as a whole number of control steps, or a one-line error naming ``name``: the
+    hand opens, and a release is commanded, at the start of a control step."""
+    n = duration_s / control_dt_s
+    if abs(n - round(n)) > _STEP_SLACK:
+        raise ValueError(
+            f"{name} ({duration_s:g} s) must be a multiple of the control step ({control_dt_s:g} s): "
+            "the hand opens, and a release is commanded, at the start of a control step"
+        )
+    return int(round(n))
+
+
+def steps_at_or_after(duration_s: float, control_dt_s: float) -> int:
+    """The first control step at or after ``duration_s`` (s): ``⌈t / Δt⌉`` (a duration within
+    10⁻⁶ of a step above a whole number counts as that number)."""
+    return int(math.ceil(duration_s / control_dt_s - _STEP_SLACK))
+
+
+@dataclass(frozen=True)
+class ThrowTiming:
+    """The throw's timing, the one record the env (``ThrowEnvCfg.timing``) and the deploy runtime
+    (``PolicyContract.timing``) read it from: checked here once, in whole control steps."""
+
+    control_dt_s: float
+    """The control period (s): one policy step, one tick of the runtime."""
+    release_threshold: float
+    """The release is commanded the first step the last action exceeds this."""
+    release_delay_s: float
+    """The ball leaves the hand this long (s) after the release command: the hand's opening."""
+    release_delay_jitter_s: float
+    """Training draws each episode's opening delay over ``release_delay_s`` ± this (s)."""
+    min_release_time_s: float
+    """A release command counts only from this long (s) after the throw's start."""
+    zero_actions_after_s: float
+    """Actions are zeroed (the targets return home) from the first step this long (s) after the
+    ball left the hand."""
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value}")
+            if name != "release_threshold" and value < 0:
+                raise ValueError(f"{name} must be >= 0, got {value:g}")
+        if not self.control_dt_s > 0:
+            raise ValueError(f"control_dt_s must be > 0, got {self.control_dt_s:g}")
+        if self.release_delay_jitter_s > self.release_delay_s + 1e-9:
+            raise ValueError(
+                f"release_delay_jitter_s ({self.release_delay_jitter_s:g} s) must not exceed release_delay_s "
+                f"({self.release_delay_s:g} s): the ball cannot leave the hand before the command"
+            )
+        for name in ("release_delay_s", "release_delay_jitter_s", "min_release_time_s"):
+            whole_steps(getattr(self, name), self.control_dt_s, name)
+
+    @property
+    def release_delay_steps(self) -> int:
+        return whole_steps(self.release_delay_s, self.control_dt_s, "release_delay_s")
+
+    @property
+    def release_delay_jitter_steps(self) -> int:
+        return whole_steps(self.release_delay_jitter_s, self.control_dt_s, "release_delay_jitter_s")
+
+    @property
+    def min_release_steps(self) -> int:
+        return whole_steps(self.min_release_time_s, self.control_dt_s, "min_release_time_s")
+
+    @property
+    def zero_actions_after_steps(self) -> int:
+        return steps_at_or_after(self.zero_actions_after_s, self.control_dt_s)
 
 
 def actions_zeroed(released, step, release_step, zero_after_steps):

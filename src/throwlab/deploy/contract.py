@@ -20,6 +20,7 @@ from throwlab.curriculum import Difficulty
 from throwlab.obs_layout import ObsTerm
 from throwlab.obs_terms import DEPLOYABLE_TERMS, TERMS, term_sizes
 from throwlab.robots.specs import HOME_TARGETS
+from throwlab.throw_protocol import ThrowTiming, steps_at_or_after
 
 FORMAT = "throwlab-deploy-1"
 METADATA_FILE = "metadata.json"
@@ -200,6 +201,10 @@ class PolicyContract:
         _numbers("min_release_time_s", [self.min_release_time_s], low=0.0)
         _numbers("release_delay_jitter_s", [self.release_delay_jitter_s], low=0.0, high=self.release_delay_s)
         _numbers("zero_actions_after_s", [self.zero_actions_after_s], low=0.0)
+        try:
+            _ = self.timing  # the throw's timing in whole control steps, checked as the env checks it
+        except ValueError as err:
+            raise ValueError(f"metadata {err}") from None
         _numbers("max_sensor_latency_s", [self.max_sensor_latency_s], low=0.0, high=1.0)
         _numbers("max_actuation_latency_s", [self.max_actuation_latency_s], low=0.0, high=1.0)
         _numbers("privileged_noise_blend", [self.privileged_noise_blend], low=0.0, high=1.0)
@@ -318,9 +323,22 @@ class PolicyContract:
         """(shortest, longest) opening delay (s) the policy was trained with."""
         return self.release_delay_s - self.release_delay_jitter_s, self.release_delay_s + self.release_delay_jitter_s
 
+    @property
+    def timing(self) -> ThrowTiming:
+        """The throw's timing record, the one the env was trained with (``ThrowEnvCfg.timing``)."""
+        return ThrowTiming(
+            control_dt_s=self.control_dt_s,
+            release_threshold=self.release_threshold,
+            release_delay_s=self.release_delay_s,
+            release_delay_jitter_s=self.release_delay_jitter_s,
+            min_release_time_s=self.min_release_time_s,
+            zero_actions_after_s=self.zero_actions_after_s,
+        )
+
     def steps(self, duration_s: float) -> int:
-        """A duration in whole control steps (rounded up)."""
-        return int(math.ceil(duration_s / self.control_dt_s - 1e-6))
+        """A duration in control steps: the first step at or after it
+        (:func:`throwlab.throw_protocol.steps_at_or_after`)."""
+        return steps_at_or_after(duration_s, self.control_dt_s)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

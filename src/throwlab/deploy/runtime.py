@@ -218,11 +218,7 @@ def check_release_delay(contract: PolicyContract, release_delay_s: float | None)
     if release_delay_s is None:
         return contract.release_delay_s
     delay = _duration_s(release_delay_s, "release_delay_s", "delay")
-    steps = delay / contract.control_dt_s
-    if abs(steps - round(steps)) > 1e-6:
-        raise ValueError(
-            f"release_delay_s ({delay:g} s) must be a whole number of control periods ({contract.control_dt_s:g} s)"
-        )
+    throw_protocol.whole_steps(delay, contract.control_dt_s, "release_delay_s")
     lo, hi = contract.release_delay_range_s
     if contract.observes_release_delay and not lo - 1e-9 <= delay <= hi + 1e-9:
         raise ValueError(
@@ -289,9 +285,10 @@ class ThrowController:
         self.action_scale = np.asarray(c.action_scale_rad, dtype=np.float64)
         self.hand_ids = np.array([names.index(j) for j in c.hand_joints], dtype=np.int64)
         self.hand_open = np.asarray(c.hand_open_pos_rad, dtype=np.float64)
-        self.delay_ticks = c.steps(self.release_delay_s)
-        self.min_release_ticks = c.steps(c.min_release_time_s)
-        self.zero_ticks = c.steps(c.zero_actions_after_s)
+        timing = c.timing
+        self.delay_ticks = throw_protocol.whole_steps(self.release_delay_s, c.control_dt_s, "release_delay_s")
+        self.min_release_ticks = timing.min_release_steps
+        self.zero_ticks = timing.zero_actions_after_steps
         self.samples = np.asarray(c.displacement_samples_m, dtype=np.float32)
         self.terms = [(t.name, slice(t.start, t.stop), t.scale) for t in c.observation_terms]
         self.extrapolated_cols = np.array(

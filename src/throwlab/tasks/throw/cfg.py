@@ -15,6 +15,7 @@ from typing import Any, Literal
 from throwlab.config_check import check_r_range, check_unit_interval, check_wait, coerce_fields, name_list, section
 from throwlab.robots.specs import ROBOTS, UNRECORDED_ACTUATOR_MODEL, UNRECORDED_HOME_TARGETS, RobotSpec, get_robot_spec
 from throwlab.sim import BACKENDS
+from throwlab.throw_protocol import ThrowTiming
 
 Task = Literal["distance", "general"]
 BodyMode = Literal["full", "arm"]
@@ -346,6 +347,20 @@ class ThrowEnvCfg:
     """How the simulated robot differs from its model (latency, gains, friction, masses, sensors);
     the model itself by default."""
 
+    @property
+    def timing(self) -> ThrowTiming:
+        """The throw's timing record (:class:`throwlab.throw_protocol.ThrowTiming`), the one an export's
+        contract carries: the opening delay's jitter is the domain randomisation's where it is enabled."""
+        dr = self.domain_randomization
+        return ThrowTiming(
+            control_dt_s=self.control_dt_s,
+            release_threshold=self.release_threshold,
+            release_delay_s=self.release_delay_s,
+            release_delay_jitter_s=dr.release_delay_jitter_s if dr.enabled else 0.0,
+            min_release_time_s=self.min_release_time_s,
+            zero_actions_after_s=self.zero_actions_after_s,
+        )
+
     def __post_init__(self) -> None:
         if self.robot not in ROBOTS:
             raise ValueError(f"unknown robot {self.robot!r}; choose one of: {', '.join(ROBOTS)}")
@@ -390,25 +405,9 @@ class ThrowEnvCfg:
         ):
             if not getattr(self, name) <= MAX_DURATION_S:
                 raise ValueError(f"{name} must be at most {MAX_DURATION_S:g} s, got {getattr(self, name):g}")
-        jitter = self.domain_randomization.release_delay_jitter_s
-        if jitter > self.release_delay_s + 1e-9:
-            raise ValueError(
-                f"domain randomisation release_delay_jitter_s ({jitter:g} s) must not exceed release_delay_s "
-                f"({self.release_delay_s:g} s): the ball cannot leave the hand before the command"
-            )
-        # The hand opens, and a release may be commanded, only at the start of a control step.
-        whole_steps = {
-            "release_delay_s": self.release_delay_s,
-            "min_release_time_s": self.min_release_time_s,
-            "domain randomisation release_delay_jitter_s": jitter,
-        }
-        for name, duration_s in whole_steps.items():
-            steps = duration_s / self.control_dt_s
-            if abs(steps - round(steps)) > 1e-6:
-                raise ValueError(
-                    f"{name} ({duration_s:g} s) must be a multiple of the control step ({self.control_dt_s:g} s): "
-                    "the hand opens, and a release is commanded, at the start of a control step"
-                )
+        # The throw's timing, checked once in whole control steps (ThrowTiming), with the jitter a
+        # disabled randomisation would draw once enabled.
+        dataclasses.replace(self.timing, release_delay_jitter_s=self.domain_randomization.release_delay_jitter_s)
         check_unit_interval("body_action_scale", self.body_action_scale)
         check_unit_interval("privileged_noise_blend", self.privileged_noise_blend)
         check_wait(self.stability_wait_s)

@@ -72,15 +72,6 @@ def _columns(ids: torch.Tensor) -> slice | torch.Tensor:
     return ids
 
 
-def _steps(duration_s: float, dt_s: float, name: str, *, exact: bool) -> int:
-    n = duration_s / dt_s
-    if exact:
-        if abs(n - round(n)) > 1e-6:
-            raise ValueError(f"{name} ({duration_s} s) must be a multiple of the control step ({dt_s} s)")
-        return int(round(n))
-    return int(math.ceil(n - 1e-6))
-
-
 class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
     """N throwing episodes of one robot, stepped together at 50 Hz (see the module docstring)."""
 
@@ -103,17 +94,19 @@ class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
 
         # Timing, all in whole control steps.
         self.control_dt_s = cfg.control_dt_s
-        self.decimation = _steps(cfg.control_dt_s, self.sim.physics_dt_s, "control_dt_s", exact=True)
-        self.max_episode_length = _steps(cfg.episode_length_s, cfg.control_dt_s, "episode_length_s", exact=False)
-        self.release_delay_steps = _steps(cfg.release_delay_s, cfg.control_dt_s, "release_delay_s", exact=True)
+        decimation = cfg.control_dt_s / self.sim.physics_dt_s
+        if abs(decimation - round(decimation)) > 1e-6:
+            raise ValueError(
+                f"control_dt_s ({cfg.control_dt_s} s) must be a multiple of the physics step ({self.sim.physics_dt_s} s)"
+            )
+        self.decimation = int(round(decimation))
         dr = cfg.domain_randomization
-        self.release_delay_jitter_steps = (
-            _steps(dr.release_delay_jitter_s, cfg.control_dt_s, "release_delay_jitter_s", exact=True)
-            if dr.enabled
-            else 0
-        )
-        self.min_release_steps = _steps(cfg.min_release_time_s, cfg.control_dt_s, "min_release_time_s", exact=True)
-        self.zero_actions_after_steps = _steps(cfg.zero_actions_after_s, cfg.control_dt_s, "", exact=False)
+        self.max_episode_length = throw_protocol.steps_at_or_after(cfg.episode_length_s, cfg.control_dt_s)
+        timing = cfg.timing
+        self.release_delay_steps = timing.release_delay_steps
+        self.release_delay_jitter_steps = timing.release_delay_jitter_steps
+        self.min_release_steps = timing.min_release_steps
+        self.zero_actions_after_steps = timing.zero_actions_after_steps
 
         # Action map: one column per driven joint (body joints first in full mode), then release.
         spec = self.robot
@@ -341,7 +334,7 @@ class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
         st.max_joint_overshoot_rad[:] = torch.maximum(st.max_joint_overshoot_rad, overshoot)
         if self.cfg.max_joint_overshoot_rad is not None:
             st.fell |= overshoot > self.cfg.max_joint_overshoot_rad
-        wait_steps = _steps(self.difficulty.stability_wait_s, self.control_dt_s, "", exact=False)
+        wait_steps = throw_protocol.steps_at_or_after(self.difficulty.stability_wait_s, self.control_dt_s)
         finished = st.throw_scored & (st.step - st.release_step >= wait_steps)
         terminated = finished | (st.fell & self.cfg.terminate_on_fall)
         timeout = (st.step >= self.max_episode_length) & ~terminated
