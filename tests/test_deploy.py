@@ -379,7 +379,7 @@ def test_a_policy_that_observes_its_grippers_delay_is_told_the_one_measured(tmp_
 
 def test_each_terms_readings_are_declared_once_and_checked_until_release():
     from throwlab.deploy.contract import KNOWN_TERMS
-    from throwlab.deploy.runtime import OBSERVATION_BUILDERS, TERM_READINGS
+    from throwlab.deploy.readings import OBSERVATION_BUILDERS, TERM_READINGS
     from throwlab.obs_terms import OBSERVATION_TERMS
 
     fields = {f.name for f in dataclasses.fields(RobotState)}

@@ -25,7 +25,7 @@ from throwlab.throw_protocol import ThrowTiming, steps_at_or_after
 FORMAT = "throwlab-deploy-1"
 METADATA_FILE = "metadata.json"
 
-# Observation terms the runtime knows how to build (runtime.OBSERVATION_BUILDERS): every term a
+# Observation terms the runtime knows how to build (readings.OBSERVATION_BUILDERS): every term a
 # policy may observe, from the task's term table.
 KNOWN_TERMS = DEPLOYABLE_TERMS
 
