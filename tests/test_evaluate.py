@@ -375,7 +375,7 @@ def test_joint_overshoot_counts_the_episodes_past_the_deploy_runtimes_margin():
 
 
 def test_error_by_distance_bins_the_range_equally_and_closes_the_last_bin():
-    from throwlab.evaluate import _by_distance
+    from throwlab.evaluate_stats import _by_distance
 
     n = 5
     r = torch.tensor([1.0, 2.9, 3.0, 5.0, 5.0])
@@ -397,7 +397,7 @@ def test_error_by_distance_bins_the_range_equally_and_closes_the_last_bin():
 
 
 def test_error_by_direction_bins_the_azimuth_and_reports_the_side_bias():
-    from throwlab.evaluate import _by_direction
+    from throwlab.evaluate_stats import _by_direction
 
     # φ (rad): 0.1 and 0.7 in bin 0 (0–45°), 2π − 0.1 in the last bin (315–360°), 3.2 in 180–225°;
     # one throw never happened (NaN), its target still counted as an episode.

@@ -3,7 +3,7 @@ randomisation sweep's table."""
 
 from __future__ import annotations
 
-from throwlab.evaluate import _JOINT_MARGIN_RAD, EvalResult
+from throwlab.evaluate_stats import _JOINT_MARGIN_RAD, EvalResult
 
 
 def sweep_markdown(policy_name: str, rows: list[tuple[str, EvalResult]], command: str) -> str:
