@@ -62,7 +62,7 @@ def test_a_geom_without_a_mesh_is_a_one_line_error():
 
 
 def test_clicking_the_ground_aims_above_the_point_in_the_command_frame():
-    from throwlab.view.app import aim_at_ground_point
+    from throwlab.view.take import aim_at_ground_point
 
     # Frame at (1, 0) heading +y (yaw 90°): the point (1, 2) is 2 m straight ahead, φ = 0; at
     # θ̃ = 0.6 the target above it has r = 2 / √(1 − 0.36) = 2.5 m.
@@ -89,7 +89,7 @@ def test_view_options_out_of_range_are_one_line_errors():
 
 
 def test_the_throw_result_reads_as_one_line_of_markdown():
-    from throwlab.view.app import ThrowResult
+    from throwlab.view.take import ThrowResult
 
     res = ThrowResult((0.2, math.pi / 6, 5.0), 0.1844, True, False, 7.58, 69, replay=False)
     assert res.markdown() == (

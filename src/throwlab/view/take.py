@@ -1,4 +1,5 @@
-"""A throw as the viewer keeps it: its frames, the markers of its flight, and a camera framing it.
+"""A throw as the viewer keeps it: its frames, the markers of its flight, a camera framing it, the
+result it shows, and the aim a click on the ground gives.
 
 Every mode of ``throwlab view`` (a live policy throw, a trajectory replay, a recorded evaluation
 episode, a flight log) yields the same :class:`Frame` per control step into a :class:`Take`, so
@@ -164,3 +165,60 @@ def arc_camera(
     right = np.array([heading[0], heading[1], 0.0])  # the camera looks along −view: its right is the throw's way
     pan = panel_share * distance * math.tan(fov_rad / 2) * right
     return mid + distance * view + pan, mid + pan
+
+
+@dataclass(frozen=True)
+class ThrowResult:
+    """One throw shown in the viewer."""
+
+    target: tuple[float, float, float]
+    """(θ̃, φ rad, r m)."""
+    throw_error_m: float
+    """E (m); NaN when the ball was not thrown (a flight log: the logged path's closest approach)."""
+    stable: bool
+    fell: bool
+    release_speed_mps: float
+    frames: int
+    replay: bool
+    """True for a replay (of a trajectory file, a recorded evaluation episode or a flight log)."""
+    failure: str = ""
+    """A recorded episode's failure reason ("" when stable or not recorded)."""
+    detail: str = ""
+    """A further line (a flight log's comparison with its plan)."""
+
+    def markdown(self) -> str:
+        theta, phi, r = self.target
+        what = "Replay" if self.replay else "Throw"
+        err = "not thrown" if math.isnan(self.throw_error_m) else f"E = {self.throw_error_m:.3f} m"
+        balance = "fell" if self.fell else ("stable" if self.stable else "not stable")
+        speed = "" if math.isnan(self.release_speed_mps) else f", release {self.release_speed_mps:.1f} m/s"
+        why = f" ({self.failure.replace('_', ' ')})" if self.failure else ""
+        return (
+            f"**{what}: {err}**, {balance}{why}{speed}  \n"
+            f"target θ̃ {theta:.2f}, φ {math.degrees(phi):.0f}°, r {r:.2f} m ({self.frames} frames)"
+            + (f"  \n{self.detail}" if self.detail else "")
+        )
+
+
+def ground_hit(origin: np.ndarray, direction: np.ndarray) -> np.ndarray | None:
+    """(x, y) where the ray meets the ground plane z = 0 in front of its origin, or None."""
+    if direction[2] >= -1e-9:
+        return None
+    t = -origin[2] / direction[2]
+    return (origin + t * direction)[:2] if t > 0 else None
+
+
+def aim_at_ground_point(
+    point_xy: np.ndarray, origin_xy: np.ndarray, yaw_rad: float, theta_tilde: float, r_range_m: tuple[float, float]
+) -> tuple[float, float]:
+    """(φ rad, r m) of the target above ``point_xy`` at elevation ``theta_tilde``, for a command frame
+    at ``origin_xy`` with heading ``yaw_rad``; r clipped to ``r_range_m``.
+
+    The horizontal distance d of the point gives r = d / √(1 − θ̃²) (the target's horizontal
+    distance is r √(1 − θ̃²)); φ is the point's azimuth from the heading, in [0, 2π).
+    """
+    dx, dy = (np.asarray(point_xy, dtype=np.float64) - np.asarray(origin_xy, dtype=np.float64)).tolist()
+    phi = (math.atan2(dy, dx) - yaw_rad) % (2 * math.pi)
+    horizontal = math.hypot(dx, dy)
+    r = horizontal / math.sqrt(max(1.0 - theta_tilde**2, 1e-6))
+    return phi, float(min(max(r, r_range_m[0]), r_range_m[1]))
