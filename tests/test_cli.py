@@ -89,7 +89,7 @@ def test_bench_train_general_evaluates_on_the_paper_range_and_writes_the_curve(t
 
     run = tmp_path / "g"
     args = ["bench", "train", "--task", "general", "--robot", "humanoid", "--num-envs", "16"]
-    args += ["--max-iterations", "2", "--eval-every", "1", "--run-dir", str(run)]
+    args += ["--max-iterations", "2", "--eval-every", "1", "--eval-episodes", "16", "--run-dir", str(run)]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "bench train --task general: humanoid-general-full, 16 envs, seed 0" in out
@@ -106,6 +106,7 @@ def test_bench_train_general_evaluates_on_the_paper_range_and_writes_the_curve(t
     cfg = json.loads((run / "config.json").read_text())
     # Evaluated on the paper's 1–5 m whatever the curriculum's range, as deployed, stability sampled.
     assert cfg["eval_r_range_m"] == [1.0, 5.0] and cfg["eval_sampled"] and cfg["eval_deployed"]
+    assert cfg["eval_episodes"] == 16
     assert cfg["stop"] == {
         "throw_error_m": 0.9,
         "stability": 0.85,
@@ -124,6 +125,7 @@ def test_bench_train_general_runs_a_given_config_on_past_the_bar(tmp_path, capsy
     the bar and trains on to the end."""
     first = tmp_path / "paper-obs"
     args = ["bench", "train", "--task", "general", "--robot", "humanoid", "--num-envs", "16", "--max-iterations", "1"]
+    args += ["--eval-episodes", "16"]
     assert main(args + ["--eval-every", "1", "--run-dir", str(first), "--no-efficiency-changes"]) == 0
     assert not json.loads((first / "config.json").read_text())["env"]["observe_release_guidance"]
     variant = json.loads((first / "config.json").read_text())
@@ -131,7 +133,8 @@ def test_bench_train_general_runs_a_given_config_on_past_the_bar(tmp_path, capsy
     (tmp_path / "variant.json").write_text(json.dumps(variant))
     again = tmp_path / "again"
     args = ["bench", "train", "--task", "general", "--robot", "humanoid", "--config", str(tmp_path / "variant.json")]
-    args += ["--max-iterations", "2", "--eval-every", "1", "--throw-error", "100", "--stability", "0"]
+    args += ["--max-iterations", "2", "--eval-every", "1", "--eval-episodes", "16", "--throw-error", "100"]
+    args += ["--stability", "0"]
     assert main(args + ["--continue-after-bar", "--seed", "3", "--run-dir", str(again)]) == 0
     out = capsys.readouterr().out
     assert "reached at iteration 1:" in out and "16 envs, seed 3" in out

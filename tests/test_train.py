@@ -147,23 +147,18 @@ def test_cli_train_resume_eval_play_and_errors(tmp_path, capsys):
     assert "resuming" in capsys.readouterr().out
     assert main(["eval", "--policy", str(run / "policy.pt"), "--episodes", "8"]) == 0
     assert "8 episodes" in capsys.readouterr().out
-    video = tmp_path / "throw.mp4"
-    assert (
-        main(["play", "--policy", str(run / "policy.pt"), "--out", str(video), "--width", "160", "--height", "120"])
-        == 0
-    )
-    assert video.stat().st_size > 1000
+    # Two videos of the same throw: slow motion (annotated) writes every frame twice; the caption
+    # (white text on a dark band) is on its frames and not on the bare one's.
     import imageio.v3 as iio
 
-    frames = iio.imread(video)
-    assert frames.shape[0] > 5 and frames.shape[1:] == (120, 160, 3)
-    # Slow motion writes every frame twice; the caption (white text on a dark band) is on the frames.
     slow, bare = tmp_path / "slow.mp4", tmp_path / "bare.mp4"
     common = ["play", "--policy", str(run / "policy.pt"), "--width", "160", "--height", "120"]
-    assert main([*common, "--out", str(slow), "--slow-motion", "2", "--no-annotate"]) == 0
+    assert main([*common, "--out", str(slow), "--slow-motion", "2"]) == 0
     assert main([*common, "--out", str(bare), "--no-annotate"]) == 0
-    bare_frames = iio.imread(bare)
-    assert iio.imread(slow).shape[0] == 2 * bare_frames.shape[0] == 2 * frames.shape[0]
+    assert bare.stat().st_size > 1000
+    frames, bare_frames = iio.imread(slow), iio.imread(bare)
+    assert bare_frames.shape[0] > 5 and bare_frames.shape[1:] == (120, 160, 3)
+    assert frames.shape[0] == 2 * bare_frames.shape[0]
     band = (slice(0, 12), slice(0, 120))
     assert np.abs(frames[0][band].astype(int) - bare_frames[0][band].astype(int)).max() > 100
     assert main([*common, "--out", str(slow), "--slow-motion", "0"]) == 2

@@ -105,6 +105,7 @@ def bench_train_options(opts: BenchTrainOptions) -> str:
             seed=opts.seed,
             run_dir=opts.run_dir,
             eval_every=opts.eval_every or 25,
+            eval_episodes=opts.eval_episodes,
             continue_after_bar=opts.continue_after_bar,
             efficiency_changes=opts.efficiency_changes,
             threads=opts.threads,
@@ -121,6 +122,7 @@ def bench_train_options(opts: BenchTrainOptions) -> str:
             seed=0 if opts.seed is None else opts.seed,
             run_dir=opts.run_dir,
             eval_every=opts.eval_every or 10,
+            eval_episodes=opts.eval_episodes,
             efficiency_changes=opts.efficiency_changes,
         )
     return text

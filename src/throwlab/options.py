@@ -125,6 +125,8 @@ class BenchTrainOptions:
     benchmarks the paper's observations, rewards and discount (docs/efficiency.md)."""
     eval_every: int | None = None
     """Evaluate every N iterations (default: 10; general: 25)."""
+    eval_episodes: int = 256
+    """Held-out targets per evaluation (fewer: a noisier bar, sooner)."""
     num_envs: int | None = None
     """Parallel envs (default: the preset's, 512; with --config, the config's own)."""
     seed: int | None = None
