@@ -744,6 +744,19 @@ def test_a_flight_the_throw_end_cuts_short_goes_on_as_the_drag_free_parabola():
     assert rec.simulated_error_m == pytest.approx(float(np.linalg.norm(pos - target)))  # 0.75 m so far
     scorer.finish()
     assert rec.flight_truncated and rec.simulated_error_m == pytest.approx(0.0, abs=1e-6)
+    # A policy trained with drag is scored with it: the drag-free parabola now misses the target,
+    # by the env's own predicted E under that drag; a flight start beyond the hand's 1 m is not yet one.
+    from throwlab.ballistics import min_distance
+
+    dragged = dataclasses.replace(ThrowEnvCfg(), drag_per_m=0.5)
+    rec = ThrowRecord(target=(0.0, 0.0, 1.0), target_w=target)
+    ThrowScorer(robot, target, rec, scoring=dragged).update(0)  # type: ignore[arg-type]
+    want = float(min_distance(*(torch.from_numpy(v) for v in (pos, vel, target)), drag=0.5, dt=dragged.drag_dt_s))
+    assert rec.throw_error_m == pytest.approx(want, abs=1e-9) and want > 0.01
+    rec = ThrowRecord(target=(0.0, 0.0, 1.0), target_w=target)
+    far = dataclasses.replace(ThrowEnvCfg(), flight_start_distance_m=1.5)
+    ThrowScorer(robot, target, rec, scoring=far).update(0)  # type: ignore[arg-type]
+    assert not rec.thrown
 
 
 def test_replay_reproduces_the_recorded_landing_point(quad_export, tmp_path):

@@ -68,10 +68,15 @@ class ThrowScorer:
         target_w: np.ndarray,
         rec: ThrowRecord,
         *,
-        flight_start_distance_m: float = ThrowEnvCfg.flight_start_distance_m,
+        scoring: ThrowEnvCfg | None = None,
     ) -> None:
+        """``scoring``: the policy's training config, whose flight start (``flight_start_distance_m``)
+        and drag (``drag_per_m``, ``drag_dt_s``) the predicted E uses as the env's does (None: the
+        defaults, a drag-free flight from 25 cm)."""
         self.robot, self.target_w, self.rec = robot, target_w, rec
-        self.flight_start_distance_m = flight_start_distance_m
+        cfg = ThrowEnvCfg if scoring is None else scoring
+        self.flight_start_distance_m = cfg.flight_start_distance_m
+        self.drag_per_m, self.drag_dt_s = cfg.drag_per_m, cfg.drag_dt_s
         self.in_flight = False
         self.landed = False
         self.last_pos: np.ndarray | None = None
@@ -94,7 +99,9 @@ class ThrowScorer:
             if bool(flight_started(pos_t, hand, down, self.flight_start_distance_m)):
                 self.in_flight, self.score_tick = True, tick
                 rec.thrown = True
-                rec.throw_error_m = float(ballistics.min_distance(pos_t, torch.from_numpy(vel), t))
+                rec.throw_error_m = float(
+                    ballistics.min_distance(pos_t, torch.from_numpy(vel), t, drag=self.drag_per_m, dt=self.drag_dt_s)
+                )
                 rec.simulated_error_m = float(np.linalg.norm(pos - self.target_w))
         else:
             chord = ballistics.segment_distance(torch.from_numpy(self.last_pos)[None], pos_t[None], t[None])
@@ -153,9 +160,11 @@ def run_throw(
     until_landed: bool = False,
     allow_actuator_mismatch: bool = False,
     recorder=None,
+    scoring: ThrowEnvCfg | None = None,
 ) -> ThrowRecord:
     """One throw from the home pose at ``target`` (θ̃, φ rad, r m); ``recorder`` (a
-    :class:`throwlab.deploy.flight_log.FlightRecorder`) logs the throw and its every tick.
+    :class:`throwlab.deploy.flight_log.FlightRecorder`) logs the throw and its every tick;
+    ``scoring``: the policy's training config, scored as the env scores it (:class:`ThrowScorer`).
 
     Ends like a training episode (stability wait after the score passed, a fall, the time limit);
     ``until_landed`` keeps going after the wait until the ball lands (for landing points).
@@ -169,7 +178,7 @@ def run_throw(
         recorder.start_throw(controller, target, robot.time_s)
     target_w = target_world_position(robot, target)
     rec = ThrowRecord(target=tuple(float(v) for v in target), target_w=target_w)
-    scorer = ThrowScorer(robot, target_w, rec)
+    scorer = ThrowScorer(robot, target_w, rec, scoring=scoring)
     wait_ticks = contract.steps(wait_s)
     max_ticks = contract.steps(episode_length_s)
     targets: list[np.ndarray] = []
@@ -351,6 +360,7 @@ def sim_to_sim(
                 stability_wait_s=rec.stability_wait_s,
                 allow_actuator_mismatch=allow_actuator_mismatch,
                 recorder=recorder,
+                scoring=policy.env_cfg,
             )
             for cmd in rec.command
         ]
