@@ -6,7 +6,9 @@ joints' targets are saturated.
 1. E at kp x 0.8 / 1.0 / 1.2 with the minimum release time at the policy's own 0.30 s and moved to
    0.34 and 0.38 s (100 held-out targets, seed 10000, mean actions, randomisation on): the policy
    commands its release the first step it may, so moving that step is moving its release.
-2. The share of control steps 0-21 (the wind-up, to the ball's leaving) in which each driven
+2. E at kp x 1.0 / 0.8 with the release threshold raised from the policy's 1 to 2 and 3 (whether
+   the release action rises with the swing, so that a higher threshold would time the release).
+3. The share of control steps 0-21 (the wind-up, to the ball's leaving) in which each driven
    joint's target is clipped to its range (64 targets, nominal robot), and the largest |action|.
 """
 
@@ -32,6 +34,18 @@ for kp in (1.0, 0.8, 1.2):
             f"kp x {kp}: release from {min_release_s:.2f} s -> E {r.mean_throw_error_m:.3f} m, "
             f"{100 * r.stability_rate:.0f} % stable, release commanded at {r.median_release_command_s:.2f} s (median), "
             f"{r.mean_release_speed_mps:.2f} m/s, miss along the throw {r.mean_miss_long_m:+.3f} m",
+            flush=True,
+        )
+
+for kp in (1.0, 0.8):
+    variation = parse_perturbations([f"kp_scale={kp}"]).variation
+    for threshold in (2.0, 3.0):
+        policy = load_policy(path)
+        policy.env_cfg = dataclasses.replace(policy.env_cfg, release_threshold=threshold)
+        r = evaluate_policy(policy, num_episodes=100, seed=10000, target_r_range_m=r_range, robot_variation=variation)
+        print(
+            f"kp x {kp}: release threshold {threshold:g} -> E {r.mean_throw_error_m:.3f} m over {r.throws} throws, "
+            f"{100 * r.stability_rate:.0f} % stable, release commanded at {r.mean_release_command_s:.3f} s (mean)",
             flush=True,
         )
 
