@@ -1,4 +1,4 @@
-"""Every `throwlab …` command in the README's and docs/' code blocks parses and passes its checks
+"""Every `throwlab …` command in the README's, docs/' and results/efficiency/'s code blocks parses and passes its checks
 as written: each is run through ``throwlab.cli.main`` with the work it would start replaced by a
 sentinel (as in the CLI fuzz test), from the repository root. A command whose input is a
 placeholder (``runs/RUN/policy.pt``) or the output of an earlier documented step (``export/``,
@@ -15,7 +15,9 @@ from conftest import Reached
 from throwlab import cli
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+# The README, docs/ and the learning-efficiency studies' record (moved out of docs/, its commands
+# are the presets' as they are now).
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "results" / "efficiency" / "README.md"]
 # Inputs a reader makes first: a placeholder in capitals, or the output of an earlier step.
 PRODUCED = re.compile(r"(^|/)[A-Z][A-Z_]*(/|$)|^(runs|tune|export|eval)/")
 
@@ -30,7 +32,7 @@ def documented_commands() -> list[tuple[str, str]]:
                 for part in line.split("&&"):
                     part = part.split("  #")[0].split(" # ")[0].strip()
                     if part.startswith("throwlab ") and not part.startswith("throwlab: "):
-                        found.append((doc.name, part))
+                        found.append((str(doc.relative_to(ROOT)), part))
     return found
 
 

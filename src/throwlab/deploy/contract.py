@@ -201,10 +201,6 @@ class PolicyContract:
         _numbers("min_release_time_s", [self.min_release_time_s], low=0.0)
         _numbers("release_delay_jitter_s", [self.release_delay_jitter_s], low=0.0, high=self.release_delay_s)
         _numbers("zero_actions_after_s", [self.zero_actions_after_s], low=0.0)
-        try:
-            _ = self.timing  # the throw's timing in whole control steps, checked as the env checks it
-        except ValueError as err:
-            raise ValueError(f"metadata {err}") from None
         _numbers("max_sensor_latency_s", [self.max_sensor_latency_s], low=0.0, high=1.0)
         _numbers("max_actuation_latency_s", [self.max_actuation_latency_s], low=0.0, high=1.0)
         _numbers("privileged_noise_blend", [self.privileged_noise_blend], low=0.0, high=1.0)
@@ -258,11 +254,15 @@ class PolicyContract:
     def _check_meaning(self) -> None:
         """What the numbers say must be so for this robot, or the contract is refused (their bounds:
         :meth:`_check_numbers`): joint limits inside the robot's own, a control period that is a
-        whole number of physics steps, file names that stay in the export directory, a SHA-256 for
-        the ONNX file."""
+        whole number of physics steps, the throw's timing in whole control steps, file names that
+        stay in the export directory, a SHA-256 for the ONNX file."""
         ratio = self.control_dt_s / self.physics_dt_s
         if not (self.physics_dt_s <= self.control_dt_s and abs(ratio - round(ratio)) < 1e-6):
             raise ValueError("metadata control_dt_s must be a whole number of physics_dt_s")
+        try:
+            _ = self.timing  # the throw's timing in whole control steps, checked as the env checks it
+        except ValueError as err:
+            raise ValueError(f"metadata {err}") from None
         from throwlab.robots.mjcf_ranges import joint_ranges
 
         ranges = joint_ranges(self.robot)
