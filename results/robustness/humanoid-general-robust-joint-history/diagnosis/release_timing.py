@@ -8,7 +8,8 @@ joints' targets are saturated.
    commands its release the first step it may, so moving that step is moving its release.
 2. E at kp x 1.0 / 0.8 with the release threshold raised from the policy's 1 to 2 and 3 (whether
    the release action rises with the swing, so that a higher threshold would time the release).
-3. The share of control steps 0-21 (the wind-up, to the ball's leaving) in which each driven
+3. The release action's mean over 32 targets at each control step 0-21, at kp x 1.0 and 0.8.
+4. The share of control steps 0-21 (the wind-up, to the ball's leaving) in which each driven
    joint's target is clipped to its range (64 targets, nominal robot), and the largest |action|.
 """
 
@@ -48,6 +49,23 @@ for kp in (1.0, 0.8):
             f"{100 * r.stability_rate:.0f} % stable, release commanded at {r.mean_release_command_s:.3f} s (mean)",
             flush=True,
         )
+
+for kp in (1.0, 0.8):
+    policy = load_policy(path)
+    variation = parse_perturbations([f"kp_scale={kp}"]).variation
+    env = ThrowEnv(dataclasses.replace(policy.env_cfg, num_envs=32, seed=10000, robot_variation=variation))
+    env.set_difficulty(policy.difficulty)
+    obs = env.reset()
+    policy.reset()
+    release = []
+    for _ in range(22):
+        action = policy(obs)
+        release.append(float(action[:, -1].mean()))
+        obs, _, _, _ = env.step(action)
+    print(
+        f"kp x {kp}: release action by step 0-21 (threshold {policy.env_cfg.release_threshold:g}):",
+        " ".join(f"{v:.1f}" for v in release),
+    )
 
 policy = load_policy(path)
 env = ThrowEnv(dataclasses.replace(policy.env_cfg, num_envs=64, seed=10000))
