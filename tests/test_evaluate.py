@@ -281,8 +281,8 @@ def test_eval_with_another_release_delay_runs_the_hand_with_it(quad, tmp_path, c
     assert main(["eval", "--episodes", "4", "--actions", "mean", "--release-delay", "0.12", "--out", str(out)]) == 0
     assert "hand opens 0.12 s after the command" in capsys.readouterr().out
     data = json.loads((out / "metrics.json").read_text())
-    assert data["mean"]["release_delay_s"] == 0.12 and "--release-delay 0.12" in data["command"]
-    assert main(["eval", "--episodes", "4", "--release-delay", "0.11"]) == 2
+    assert data["mean"]["release_delay_s"] == 0.12 and "--release-delay-s 0.12" in data["command"]
+    assert main(["eval", "--episodes", "4", "--release-delay-s", "0.11"]) == 2
     assert "multiple of the control step" in capsys.readouterr().err
 
 
@@ -311,9 +311,9 @@ def test_a_shipped_policy_is_evaluated_on_the_range_its_name_promises(tmp_path, 
     args = ["eval", "--policy", "humanoid-general-1to5m", "--episodes", "4", "--actions", "mean", "--out", str(out)]
     assert main(args) == 0
     data = json.loads((out / "metrics.json").read_text())
-    assert data["mean"]["target_r_range_m"] == [1.0, 5.0] and "--r-range 1 5" in data["command"]
+    assert data["mean"]["target_r_range_m"] == [1.0, 5.0] and "--r-range-m 1 5" in data["command"]
     assert "the range humanoid-general-1to5m is shipped for" in capsys.readouterr().out
-    assert main([*args, "--r-range", "2", "3"]) == 0
+    assert main([*args, "--r-range-m", "2", "3"]) == 0
     assert json.loads((out / "metrics.json").read_text())["mean"]["target_r_range_m"] == [2.0, 3.0]
     path = str(shipped_path("humanoid-general-1to5m"))
     assert promised_r_range_m(path) is None

@@ -112,7 +112,7 @@ def test_cli_perturb_and_its_errors(tmp_path, capsys):
     for bad, message in [
         (["--perturb", "gains=2"], "NAME one of"),
         (["--perturb", "kp_scale=0.8", "--robustness"], "--robustness runs its own perturbations"),
-        (["--perturb", "release_delay_s=0.12", "--release-delay", "0.08"], "give the hand's delay once"),
+        (["--perturb", "release_delay_s=0.12", "--release-delay-s", "0.08"], "give the hand's delay once"),
         (["--perturb", "kp_scale=0.8", "--randomization-sweep"], "runs on the nominal robot"),
     ]:
         assert main([*args, *bad]) == 2

@@ -293,8 +293,8 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
     # Every override lands in the config, each where it belongs.
     opts = TrainOptions(
         preset="quadruped_arm-general-arm", num_envs=64, max_iterations=30, seed=5, gru=True, eval_every=10,
-        stop_at_error=0.4, actuator_model="gen3-rated", efficiency_changes=False, release_delay_jitter=0.04,
-        observe_release_delay=True, max_joint_overshoot=0.08, observe_joint_history=True,
+        stop_at_error_m=0.4, actuator_model="gen3-rated", efficiency_changes=False, release_delay_jitter_s=0.04,
+        observe_release_delay=True, max_joint_overshoot_rad=0.08, observe_joint_history=True,
     )  # fmt: skip
     cfg = presets.resolve_train_cfg(opts)
     assert (cfg.preset, cfg.env.num_envs, cfg.max_iterations, cfg.env.seed, cfg.ppo.gru) == (
@@ -313,7 +313,7 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
     # A jitter the hand cannot run is refused while the config is built, before a run directory exists.
     for jitter, message in ((0.03, "multiple of the control step"), (0.12, "must not exceed release_delay_s")):
         with pytest.raises(ValueError, match=message):
-            presets.resolve_train_cfg(TrainOptions(release_delay_jitter=jitter))
+            presets.resolve_train_cfg(TrainOptions(release_delay_jitter_s=jitter))
     assert not cfg.env.observe_release_guidance and cfg.ppo.gamma == 0.99
     assert presets.resolve_train_cfg(TrainOptions(quick=True)).max_iterations == 60
     # A config file: its own settings; only --max-iterations (and the explicit overrides) change it.
@@ -326,7 +326,7 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
         env=dataclasses.replace(cfg.env, rewards=cfg.env.resolved_rewards, home_targets="standing"),
     )
     # ... --seed and --num-envs replace its own; the preset-building options are refused.
-    seeded = presets.resolve_train_cfg(TrainOptions(config=str(path), seed=7, num_envs=32, release_delay_jitter=0.0))
+    seeded = presets.resolve_train_cfg(TrainOptions(config=str(path), seed=7, num_envs=32, release_delay_jitter_s=0.0))
     assert (seeded.env.seed, seeded.env.num_envs, seeded.max_iterations) == (7, 32, 30)
     assert seeded.env.domain_randomization.release_delay_jitter_s == 0.0
     # A fade the presets placed over the final 100 iterations moves with --max-iterations (900 → 500:
@@ -341,7 +341,7 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
         shorter = presets.resolve_train_cfg(TrainOptions(config=str(path), max_iterations=500))
         assert (shorter.max_iterations, shorter.curriculum.privileged_fade_start_iteration) == (500, expected)
     path.write_text(json.dumps(cfg.to_dict()))
-    for refused, flag in (({"distance": 3.0}, "--distance"), ({"paper": True}, "--paper")):
+    for refused, flag in (({"distance_m": 3.0}, "--distance-m"), ({"paper": True}, "--paper")):
         with pytest.raises(ValueError, match=f"{flag} build a preset's config"):
             presets.resolve_train_cfg(TrainOptions(config=str(path), **refused))
     # --resume continues a run as it was configured: any other option is refused before anything runs.

@@ -9,9 +9,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import sys  # noqa: E402
 from dataclasses import dataclass, fields  # noqa: E402
-from typing import Literal  # noqa: E402
+from typing import Annotated, Literal  # noqa: E402
 
 import tyro  # noqa: E402
+from tyro.conf import arg  # noqa: E402
 
 from throwlab.cli_bench import BenchDeploy, BenchEnv, BenchGpu, BenchParity, BenchSim, BenchTrain  # noqa: E402
 from throwlab.config_check import check_writable_dir  # noqa: E402
@@ -79,7 +80,7 @@ class Play:
     video: str | None = None
     """Same as --out."""
     seed: int = 0
-    distance: float | None = None
+    distance_m: Annotated[float | None, arg(aliases=("--distance",))] = None
     """Override the target distance (m)."""
     target: str | None = None
     """Override the target: "theta_tilde,phi_rad,r_m", e.g. 0.2,0.5,5 (θ̃ = height / r)."""
@@ -98,14 +99,14 @@ class Play:
         from throwlab.play import open_viewer, record_throw
 
         if self.viewer:
-            open_viewer(self.policy, seed=self.seed, distance_m=self.distance)
+            open_viewer(self.policy, seed=self.seed, distance_m=self.distance_m)
             return
         check_writable_dir(str(Path(self.video or self.out).resolve().parent))
         out = record_throw(
             self.policy,
             self.video or self.out,
             seed=self.seed,
-            distance_m=self.distance,
+            distance_m=self.distance_m,
             target=parse_target(self.target) if self.target else None,
             width=self.width,
             height=self.height,
@@ -254,7 +255,7 @@ class Sim2Sim(ActuatorOptions):
     episodes: int = 50
     seed: int = 10_000
     """Seed of the held-out targets (the same for both)."""
-    release_delay: float | None = None
+    release_delay_s: Annotated[float | None, arg(aliases=("--release-delay",))] = None
     """Both simulated hands open this long (s, whole 20 ms steps) after the release command instead
     of the policy's delay; the deploy runtime still assumes the policy's, as with a real gripper."""
     perturb: tuple[str, ...] = ()
@@ -278,7 +279,7 @@ class Sim2Sim(ActuatorOptions):
             seed=self.seed,
             actuator_model=self.actuator_model,
             allow_actuator_mismatch=self.allow_actuator_mismatch,
-            release_delay_s=self.release_delay,
+            release_delay_s=self.release_delay_s,
             perturb=self.perturb,
             compensate_latency=self.compensate_latency,
             log_path=self.log,

@@ -11,7 +11,9 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
+
+from tyro.conf import arg
 
 from throwlab.config_check import check_writable_dir
 from throwlab.options import ActuatorOptions
@@ -30,7 +32,7 @@ class EvalRunCfg(ActuatorOptions):
     """Evaluate the nominal system (domain randomisation off)."""
     actions: Literal["mean", "sampled", "both"] = "both"
     """The policy's mean actions, actions sampled from its Gaussian (the paper's stability protocol), or both."""
-    r_range: tuple[float, float] | None = None
+    r_range_m: Annotated[tuple[float, float] | None, arg(aliases=("--r-range",))] = None
     """Target distance range (m), e.g. 3 8 (default: a shipped policy's the range its name promises,
     ``…-3to8m`` 3–8 m; a policy file's its final training range)."""
     out: str | None = None
@@ -38,7 +40,7 @@ class EvalRunCfg(ActuatorOptions):
     record_episodes: bool = False
     """With --out: also write every episode's motion as episodes_MODE.npz (about 100 bytes per
     episode and control step), to replay in ``throwlab view --episodes``."""
-    release_delay: float | None = None
+    release_delay_s: Annotated[float | None, arg(aliases=("--release-delay",))] = None
     """Run the hand with exactly this opening delay (s, a whole number of 20 ms control steps; no
     jitter) instead of the policy's own (0.1 s): how much the policy relies on its gripper's timing."""
     randomization_sweep: bool = False
@@ -60,22 +62,22 @@ class EvalRunCfg(ActuatorOptions):
     def command(self) -> str:
         """The ``throwlab eval`` command line that reproduces this evaluation."""
         parts = [f"throwlab eval --policy {self.policy} --episodes {self.episodes} --seed {self.seed}"]
-        parts += [f"--release-delay {self.release_delay:g}"] if self.release_delay is not None else []
+        parts += [f"--release-delay-s {self.release_delay_s:g}"] if self.release_delay_s is not None else []
         parts += ["--perturb " + " ".join(self.perturb)] if self.perturb else []
         parts += ["--compensate-latency"] if self.compensate_latency else []
         if self.robustness:
-            parts += [f"--r-range {self.r_range[0]:g} {self.r_range[1]:g}"] if self.r_range else []
+            parts += [f"--r-range-m {self.r_range_m[0]:g} {self.r_range_m[1]:g}"] if self.r_range_m else []
             parts += (
                 [f"--actuator-model {self.actuator_model} --allow-actuator-mismatch"] if self.actuator_model else []
             )
             return " ".join([*parts, "--robustness"])
         if self.randomization_sweep:
-            parts += [f"--r-range {self.r_range[0]:g} {self.r_range[1]:g}"] if self.r_range else []
+            parts += [f"--r-range-m {self.r_range_m[0]:g} {self.r_range_m[1]:g}"] if self.r_range_m else []
             return " ".join([*parts, "--randomization-sweep"])
         parts += ["--no-randomization"] if self.no_randomization else []
         parts += [f"--actions {self.actions}"]
         parts += ["--record-episodes"] if self.record_episodes else []
-        parts += [f"--r-range {self.r_range[0]:g} {self.r_range[1]:g}"] if self.r_range else []
+        parts += [f"--r-range-m {self.r_range_m[0]:g} {self.r_range_m[1]:g}"] if self.r_range_m else []
         if self.actuator_model:
             parts += [f"--actuator-model {self.actuator_model} --allow-actuator-mismatch"]
         return " ".join(parts)
@@ -92,27 +94,27 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
     if cfg.record_episodes and (cfg.randomization_sweep or cfg.robustness or not cfg.out):
         raise ValueError("--record-episodes writes into --out DIR (and not with --randomization-sweep or --robustness)")
     if cfg.robustness and (
-        cfg.randomization_sweep or cfg.perturb or cfg.release_delay is not None or cfg.no_randomization
+        cfg.randomization_sweep or cfg.perturb or cfg.release_delay_s is not None or cfg.no_randomization
     ):
         raise ValueError(
-            "--robustness runs its own perturbations; drop --randomization-sweep, --perturb, --release-delay and --no-randomization"
+            "--robustness runs its own perturbations; drop --randomization-sweep, --perturb, --release-delay-s and --no-randomization"
         )
     if cfg.randomization_sweep and cfg.perturb:
         raise ValueError("--randomization-sweep runs on the nominal robot; drop --perturb")
     from throwlab.robustness import parse_perturbations
 
     perturbation = parse_perturbations(cfg.perturb)
-    release_delay = perturbation.hand_delay_s(cfg.release_delay)
+    release_delay = perturbation.hand_delay_s(cfg.release_delay_s)
     if cfg.out:
         check_writable_dir(cfg.out)
     from throwlab import evaluate, evaluate_grids, evaluate_markdown
     from throwlab.policies import load_policy, on_actuator_model, promised_r_range_m, with_latency_compensation
 
-    promised = promised_r_range_m(cfg.policy) if cfg.r_range is None else None
+    promised = promised_r_range_m(cfg.policy) if cfg.r_range_m is None else None
     if promised is not None:
-        cfg = dataclasses.replace(cfg, r_range=promised)
+        cfg = dataclasses.replace(cfg, r_range_m=promised)
         log(
-            f"targets r in [{promised[0]:g}, {promised[1]:g}] m, the range {cfg.policy} is shipped for (--r-range to change)"
+            f"targets r in [{promised[0]:g}, {promised[1]:g}] m, the range {cfg.policy} is shipped for (--r-range-m to change)"
         )
 
     policy = on_actuator_model(load_policy(cfg.policy), cfg.actuator_model, allow_mismatch=cfg.allow_actuator_mismatch)
@@ -123,7 +125,7 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
         from throwlab.robustness import robustness_benchmark, robustness_markdown
 
         rows = robustness_benchmark(
-            policy, num_episodes=cfg.episodes, seed=cfg.seed, target_r_range_m=cfg.r_range, log=log
+            policy, num_episodes=cfg.episodes, seed=cfg.seed, target_r_range_m=cfg.r_range_m, log=log
         )
         text = robustness_markdown(cfg.policy, rows, cfg.command())
         log(text.rstrip("\n"))
@@ -140,8 +142,8 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
             policy,
             num_episodes=cfg.episodes,
             seed=cfg.seed,
-            target_r_range_m=cfg.r_range,
-            release_delay_s=cfg.release_delay,
+            target_r_range_m=cfg.r_range_m,
+            release_delay_s=cfg.release_delay_s,
         ):
             log(f"{label}: {result.report()}")
             rows.append((label, result))
@@ -161,7 +163,7 @@ def run_evaluation(cfg: EvalRunCfg, *, log: Callable[[str], None] = print) -> No
             num_episodes=cfg.episodes,
             seed=cfg.seed,
             domain_randomization=not cfg.no_randomization,
-            target_r_range_m=cfg.r_range,
+            target_r_range_m=cfg.r_range_m,
             sample_actions=mode == "sampled",
             record_motion=cfg.record_episodes,
             release_delay_s=release_delay,

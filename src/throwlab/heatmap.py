@@ -12,6 +12,9 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated
+
+from tyro.conf import arg
 
 from throwlab.config_check import check_writable_dir
 
@@ -24,7 +27,7 @@ class HeatmapCfg:
     """The full-body policy: a shipped policy name or a policy.pt path."""
     arm: str
     """The arm-only policy of the same robot."""
-    r: float | None = None
+    r_m: Annotated[float | None, arg(aliases=("--r",))] = None
     """Target distance (m); default: the paper's heat-map radius (5 m humanoid, 8 m quadruped)."""
     bins: tuple[int, int] = (12, 4)
     """Bins in azimuth φ and in θ̃ (the cosine of the polar angle)."""
@@ -39,8 +42,8 @@ def compare_heatmaps(cfg: HeatmapCfg, *, log: Callable[[str], None] = print) -> 
     """Heat maps of the policies ``cfg.full`` and ``cfg.arm`` (one robot's); writes
     ``heatmap-full.json``, ``heatmap-arm.json`` and ``polar_diff.png`` into ``cfg.out`` and returns
     the summary (the share of bins where the full body wins, both mean errors)."""
-    if len(cfg.bins) != 2 or min(cfg.bins) < 1 or cfg.throws < 1 or (cfg.r is not None and not cfg.r > 0):
-        raise ValueError(f"heatmap needs bins and throws >= 1 and r > 0; got {cfg.bins}, {cfg.throws}, {cfg.r}")
+    if len(cfg.bins) != 2 or min(cfg.bins) < 1 or cfg.throws < 1 or (cfg.r_m is not None and not cfg.r_m > 0):
+        raise ValueError(f"heatmap needs bins and throws >= 1 and r > 0; got {cfg.bins}, {cfg.throws}, {cfg.r_m}")
     check_writable_dir(cfg.out)  # before the long work
     import numpy as np
 
@@ -57,7 +60,7 @@ def compare_heatmaps(cfg: HeatmapCfg, *, log: Callable[[str], None] = print) -> 
     for mode, name in (("full", cfg.full), ("arm", cfg.arm)):
         if loaded[mode].env_cfg.body_mode != mode:
             raise ValueError(f"--{mode} needs a {mode}-body policy; {name} is {loaded[mode].env_cfg.body_mode}")
-    r_m = HEATMAP_R_M[robot] if cfg.r is None else cfg.r
+    r_m = HEATMAP_R_M[robot] if cfg.r_m is None else cfg.r_m
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     bins, throws = cfg.bins, cfg.throws

@@ -10,7 +10,9 @@ from :class:`TrainOptions` and :class:`BenchTrainOptions` before anything heavy 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal
+
+from tyro.conf import arg
 
 RobotName = Literal["quadruped_arm", "humanoid"]
 """The registered robots, as a type the CLI parses."""
@@ -22,7 +24,7 @@ class TrainOptions:
 
     preset: str = "quadruped_arm-distance-full"
     """ROBOT-TASK-MODE: quadruped_arm|humanoid - distance|general - full|arm."""
-    distance: float | None = None
+    distance_m: Annotated[float | None, arg(aliases=("--distance",))] = None
     """Distance task: the (maximum) target distance in m (default 4)."""
     num_envs: int | None = None
     """Parallel envs (default 512 on the CPU; 4096 with --paper; with --config, the config's own)."""
@@ -36,7 +38,7 @@ class TrainOptions:
     """GRU actor and critic instead of MLPs."""
     quick: bool = False
     """A short run that still visibly learns (the README's main job): 60 iterations, ~2 min on 2 cores."""
-    stop_at_error: float | None = None
+    stop_at_error_m: Annotated[float | None, arg(aliases=("--stop-at-error",))] = None
     """Stop once the mean throw error <= this (m) with >= 90 % stable episodes at final difficulty."""
     eval_every: int = 0
     """Evaluate the deterministic policy on 256 held-out targets every N iterations (0: never)."""
@@ -49,14 +51,14 @@ class TrainOptions:
     actuator_model: str | None = None
     """The robot's actuator model: paper (default: the paper's Isaac Lab setup) or, for quadruped_arm,
     gen3-rated (the real Kinova Gen3's rated joint speeds). Recorded in the run and its policy."""
-    release_delay_jitter: float | None = None
+    release_delay_jitter_s: Annotated[float | None, arg(aliases=("--release-delay-jitter",))] = None
     """Train for a gripper whose opening time is not exact: the hand opens the policy's delay (0.1 s)
     ± up to this (s, whole 20 ms steps) after the command, drawn per episode (default: off; with
     --config, the config's own). docs/evaluation.md, "The hand's opening time"."""
     observe_release_delay: bool = False
-    """The policy observes its episode's opening delay: with --release-delay-jitter, a policy for any
+    """The policy observes its episode's opening delay: with --release-delay-jitter-s, a policy for any
     gripper in that range, told its own at deployment (with --config: on, or the config's own)."""
-    max_joint_overshoot: float | None = None
+    max_joint_overshoot_rad: Annotated[float | None, arg(aliases=("--max-joint-overshoot",))] = None
     """Count a body or arm joint swung this far (rad) beyond its range as a fall, as the deploy runtime
     holds the home pose past 0.1 rad (default: off; with --config, the config's own). MuJoCo's limits
     are soft; a real arm meets its end stop. docs/environment.md."""
@@ -80,11 +82,11 @@ class TrainOptions:
     """Fine-tune this policy (a shipped name or a policy.pt path) instead of training from scratch:
     its actor starts the run (terms it does not observe, such as --robust's latency, start at zero
     weight), the curriculum held at its end (docs/training.md, "Fine-tuning")."""
-    critic_warmup: int = 50
+    critic_warmup_iterations: Annotated[int, arg(aliases=("--critic-warmup",))] = 50
     """--init-policy: iterations that train the fresh critic alone before the actor moves."""
-    variation_ramp: int = 0
+    variation_ramp_iterations: Annotated[int, arg(aliases=("--variation-ramp",))] = 0
     """With --robust: every env's robot starts at the model and reaches its full draw linearly over this
-    many iterations (after --critic-warmup), a curriculum over the perturbations' ranges (0: the full
+    many iterations (after --critic-warmup-iterations), a curriculum over the perturbations' ranges (0: the full
     draw from the start; docs/robustness.md)."""
     efficiency_changes: bool = True
     """CPU presets: the general task's ballistic guidance and no privileged observation, the humanoid's
@@ -104,7 +106,7 @@ class BenchTrainOptions:
     """--task general: the robot."""
     preset: str = "quadruped_arm-distance-full"
     """--task distance: the preset."""
-    throw_error: float | None = None
+    throw_error_m: Annotated[float | None, arg(aliases=("--throw-error",))] = None
     """Target mean throw error (m) (default: 0.3; general: quadruped 0.55, humanoid 0.90)."""
     stability: float | None = None
     """Target share of stable episodes (default: 0.9; general, sampled actions: quadruped 0.90, humanoid 0.85)."""

@@ -265,7 +265,7 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
         defaults = TrainOptions()
         preset_only = [
             f"--{name.replace('_', '-')}" if name != "efficiency_changes" else "--no-efficiency-changes"
-            for name in ("distance", "paper", "efficiency_changes")
+            for name in ("distance_m", "paper", "efficiency_changes")
             if getattr(opts, name) != getattr(defaults, name)
         ]
         if preset_only:
@@ -279,7 +279,7 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
     else:
         cfg = make_preset(
             opts.preset,
-            distance_m=opts.distance,
+            distance_m=opts.distance_m,
             paper=opts.paper,
             num_envs=opts.num_envs,
             max_iterations=opts.max_iterations,
@@ -292,17 +292,17 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
         cfg = quick(cfg, max_iterations=opts.max_iterations)
     if opts.eval_every:
         cfg = replace(cfg, eval_every=opts.eval_every)
-    if opts.stop_at_error is not None:
-        cfg = replace(cfg, stop=replace(cfg.stop, throw_error_m=opts.stop_at_error))
+    if opts.stop_at_error_m is not None:
+        cfg = replace(cfg, stop=replace(cfg.stop, throw_error_m=opts.stop_at_error_m))
     if opts.actuator_model is not None:
         cfg = replace(cfg, env=replace(cfg.env, actuator_model=opts.actuator_model))
-    if opts.release_delay_jitter is not None:
-        dr = replace(cfg.env.domain_randomization, release_delay_jitter_s=opts.release_delay_jitter)
+    if opts.release_delay_jitter_s is not None:
+        dr = replace(cfg.env.domain_randomization, release_delay_jitter_s=opts.release_delay_jitter_s)
         cfg = replace(cfg, env=replace(cfg.env, domain_randomization=dr))
     if opts.observe_release_delay:
         cfg = replace(cfg, env=replace(cfg.env, observe_release_delay=True))
-    if opts.max_joint_overshoot is not None:
-        cfg = replace(cfg, env=replace(cfg.env, max_joint_overshoot_rad=opts.max_joint_overshoot))
+    if opts.max_joint_overshoot_rad is not None:
+        cfg = replace(cfg, env=replace(cfg.env, max_joint_overshoot_rad=opts.max_joint_overshoot_rad))
     if opts.robust:
         robust = {"observe_latency": True, "observe_action_history": True, "compensate_latency": True}
         cfg = replace(cfg, env=replace(cfg.env, robot_variation=robust_variation(), **robust))
@@ -311,9 +311,9 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
     if opts.teacher:
         cfg = replace(cfg, env=replace(cfg.env, observe_robot_physics=True))
     if opts.init_policy is not None:
-        cfg = replace(cfg, init_policy=opts.init_policy, critic_warmup_iterations=opts.critic_warmup)
-    if opts.variation_ramp:
-        cfg = replace(cfg, variation_ramp_iterations=opts.variation_ramp)
+        cfg = replace(cfg, init_policy=opts.init_policy, critic_warmup_iterations=opts.critic_warmup_iterations)
+    if opts.variation_ramp_iterations:
+        cfg = replace(cfg, variation_ramp_iterations=opts.variation_ramp_iterations)
     if opts.sim is not None or opts.device is not None:
         backend = cfg.env.sim_backend if opts.sim is None else SIM_BACKENDS[opts.sim]
         cfg = replace(cfg, env=replace(cfg.env, sim_backend=backend, sim_device=opts.device))

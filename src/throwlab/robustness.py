@@ -76,12 +76,12 @@ class Perturbation:
     """A per-episode offset (± s, whole control steps) of the policy's delay; None: the policy's own."""
 
     def hand_delay_s(self, release_delay_s: float | None) -> float | None:
-        """The hand's opening delay (s) to run: ``release_delay_s`` (a ``--release-delay``) or this
+        """The hand's opening delay (s) to run: ``release_delay_s`` (a ``--release-delay-s``) or this
         perturbation's, which may not both be given; None: the policy's own."""
         if self.release_delay_s is None:
             return release_delay_s
         if release_delay_s is not None:
-            raise ValueError(f"give the hand's delay once: --release-delay or --perturb {RELEASE_DELAY}=…")
+            raise ValueError(f"give the hand's delay once: --release-delay-s or --perturb {RELEASE_DELAY}=…")
         return self.release_delay_s
 
     def eval_kwargs(self) -> dict[str, Any]:

@@ -31,7 +31,7 @@ def _evaluate(
         policy, num_episodes=episodes, seed=seed, domain_randomization=True, target_r_range_m=r_range
     )
     command = f"throwlab eval --policy {name} --episodes {episodes} --seed {seed}" + (
-        f" --r-range {r_range[0]:g} {r_range[1]:g}" if r_range else ""
+        f" --r-range-m {r_range[0]:g} {r_range[1]:g}" if r_range else ""
     )
     print(f"{name}: {result.report()}")
     return result.to_dict(), command
@@ -83,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--reevaluate", action="store_true", help="re-measure the shipped policy NAME in place")
     parser.add_argument(
+        "--r-range-m",
         "--r-range",
         nargs=2,
         type=float,
@@ -96,7 +97,12 @@ def main(argv: list[str] | None = None) -> int:
         elif args.run_dir is None:
             raise ValueError("give RUN_DIR NAME, or --reevaluate NAME")
         else:
-            ship(args.run_dir, args.name, episodes=args.episodes, r_range=tuple(args.r_range) if args.r_range else None)
+            ship(
+                args.run_dir,
+                args.name,
+                episodes=args.episodes,
+                r_range=tuple(args.r_range_m) if args.r_range_m else None,
+            )
     except (FileNotFoundError, ValueError) as err:
         print(f"ship: error: {err}", file=sys.stderr)
         return 2
