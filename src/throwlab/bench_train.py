@@ -97,7 +97,7 @@ def bench_train_options(opts: BenchTrainOptions) -> str:
         text = bench_train_general(
             opts.robot,
             config=None if opts.config is None else load_config(opts.config),
-            throw_error_m=opts.throw_error,
+            throw_error_m=opts.throw_error_m,
             stability=opts.stability,
             max_minutes=opts.minutes,
             max_iterations=opts.max_iterations,
@@ -115,7 +115,7 @@ def bench_train_options(opts: BenchTrainOptions) -> str:
             raise ValueError("--config applies to --task general (the distance benchmark runs --preset)")
         text = bench_train(
             preset=opts.preset,
-            throw_error_m=0.3 if opts.throw_error is None else opts.throw_error,
+            throw_error_m=0.3 if opts.throw_error_m is None else opts.throw_error_m,
             stability=0.9 if opts.stability is None else opts.stability,
             max_iterations=opts.max_iterations,
             num_envs=opts.num_envs,
