@@ -18,6 +18,26 @@ def test_render_writes_a_png(tmp_path):
     assert image.std() > 5  # not a blank frame
 
 
+def test_offscreen_pictures_use_a_smaller_shadow_map_and_bench_render_compares_both(capsys):
+    from throwlab.render import SHADOW_MAP_PX, offscreen_renderer
+    from throwlab.robots.loader import load_model
+    from throwlab.robots.specs import get_robot_spec
+
+    model = load_model(get_robot_spec("humanoid"))
+    assert model.vis.quality.shadowsize == 4096  # MuJoCo's default: the models do not set it
+    with offscreen_renderer(model, 32, 32):
+        assert model.vis.quality.shadowsize == SHADOW_MAP_PX == 1024
+    model.vis.quality.shadowsize = 512  # a model asking for less keeps it
+    with offscreen_renderer(model, 32, 32):
+        assert model.vis.quality.shadowsize == 512
+    assert main(["bench", "render", "--robot", "humanoid", "--frames", "1", "--width", "64", "--height", "48"]) == 0
+    out = capsys.readouterr().out
+    assert "shadow map 4096² (MuJoCo's default)" in out and "shadow map 1024² (throwlab's)" in out
+    assert "speed-up" in out and "the pictures differ by" in out
+    assert main(["bench", "render", "--frames", "0"]) == 2
+    assert "frames must be >= 1" in capsys.readouterr().err
+
+
 def test_bench_sim_prints_both_rates_and_ratio(capsys):
     assert main(["bench", "sim", "--robot", "humanoid", "--num-envs", "8", "--rounds", "1"]) == 0
     out = capsys.readouterr().out

@@ -14,7 +14,15 @@ from typing import Annotated, Literal  # noqa: E402
 import tyro  # noqa: E402
 from tyro.conf import arg  # noqa: E402
 
-from throwlab.cli_bench import BenchDeploy, BenchEnv, BenchGpu, BenchParity, BenchSim, BenchTrain  # noqa: E402
+from throwlab.cli_bench import (  # noqa: E402
+    BenchDeploy,
+    BenchEnv,
+    BenchGpu,
+    BenchParity,
+    BenchRender,
+    BenchSim,
+    BenchTrain,
+)
 from throwlab.config_check import check_writable_dir  # noqa: E402
 from throwlab.eval_files import EvalRunCfg  # noqa: E402  (light: the work's imports are lazy)
 from throwlab.heatmap import HeatmapCfg  # noqa: E402  (light: the work's imports are lazy)
@@ -449,6 +457,7 @@ COMMANDS: dict[str, type | dict[str, type]] = {
         "deploy": BenchDeploy,
         "parity": BenchParity,
         "gpu": BenchGpu,
+        "render": BenchRender,
     },
     "render": Render,
     "capacity": Capacity,

@@ -146,6 +146,22 @@ class BenchTrain(BenchTrainOptions):
 
 
 @dataclass(kw_only=True)
+class BenchRender:
+    """Offscreen frames (play's videos, render's pictures): MuJoCo's default shadow map vs throwlab's, in one run."""
+
+    robot: RobotName = "quadruped_arm"
+    frames: int = 20
+    """Timed frames of each renderer."""
+    width: int = 640
+    height: int = 480
+
+    def run(self) -> None:
+        from throwlab.render import bench_render
+
+        print(bench_render(self.robot, frames=self.frames, width=self.width, height=self.height))
+
+
+@dataclass(kw_only=True)
 class BenchDeploy:
     """ONNX inference time per step (median, p99) and the 50 Hz runtime loop's jitter, measured in one run."""
 

@@ -111,8 +111,10 @@ class _FrameRenderer:
     def __init__(self, env) -> None:
         import mujoco
 
+        from throwlab.render import offscreen_renderer
+
         self.env = env
-        self.renderer = mujoco.Renderer(env.sim.model, RENDER_SIZE[0], RENDER_SIZE[1])
+        self.renderer = offscreen_renderer(env.sim.model, RENDER_SIZE[0], RENDER_SIZE[1])
         self.data = mujoco.MjData(env.sim.model)
 
     def frame(self, i: int) -> np.ndarray:

@@ -126,7 +126,7 @@ def record_throw(
     """
     import imageio.v2 as imageio
 
-    from throwlab.render import TARGET_RGBA, add_sphere, check_image_size, throw_camera
+    from throwlab.render import TARGET_RGBA, add_sphere, check_image_size, offscreen_renderer, throw_camera
 
     check_image_size(width, height)
     if not (isinstance(slow_motion, int) and 1 <= slow_motion <= 20):
@@ -145,7 +145,7 @@ def record_throw(
     command = tuple(float(v) for v in env.state.command[0])
     frames, trail, released_at = [], [], None
     episode = EpisodeRun(env, policy, extra_steps=int(round(extra_s / env.control_dt_s)))
-    with mujoco.Renderer(model, height, width) as renderer:
+    with offscreen_renderer(model, height, width) as renderer:
         for _ in episode:
             sim.batch.get_data(0, data)
             if bool(env.state.released[0]):

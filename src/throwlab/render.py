@@ -14,6 +14,20 @@ from throwlab.robots.specs import get_robot_spec
 _VIEWS = {"quadruped_arm": (2.4, 0.45, 135.0, -15.0), "humanoid": (1.5, 0.35, 150.0, -10.0)}
 
 
+SHADOW_MAP_PX = 1024
+"""The shadow map's side (pixels) of every offscreen picture. MuJoCo's default, a 4096² depth map
+per light, costs a frame rendered in software (Mesa's llvmpipe, on a machine without a GPU) about a
+third of its time; at 1024² a 640 × 480 frame of a throw differs from the default's by 0.01 of 255
+on average (``throwlab bench render`` measures both)."""
+
+
+def offscreen_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """MuJoCo's offscreen renderer of ``model`` with its shadow map at most :data:`SHADOW_MAP_PX`
+    (a visual setting of the model, read when the renderer is made; the physics is unchanged)."""
+    model.vis.quality.shadowsize = min(int(model.vis.quality.shadowsize), SHADOW_MAP_PX)
+    return mujoco.Renderer(model, height, width)
+
+
 def check_image_size(width: int, height: int) -> None:
     """A one-line error for an image size MuJoCo's offscreen renderer cannot make (before any work)."""
     if not (isinstance(width, int) and isinstance(height, int) and 16 <= width <= 8192 and 16 <= height <= 8192):
@@ -32,7 +46,7 @@ def render_home(robot: str, *, width: int = 640, height: int = 480) -> np.ndarra
     camera = mujoco.MjvCamera()
     camera.lookat[:] = [data.body(spec.base_body).xpos[0], 0.0, look_z]
     camera.distance, camera.azimuth, camera.elevation = distance, azimuth, elevation
-    with mujoco.Renderer(model, height, width) as renderer:
+    with offscreen_renderer(model, height, width) as renderer:
         renderer.update_scene(data, camera)
         return renderer.render()
 
@@ -76,3 +90,51 @@ def save_png(image: np.ndarray, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     iio.imwrite(path, image)
     return path
+
+
+def bench_render(robot: str = "quadruped_arm", *, frames: int = 20, width: int = 640, height: int = 480) -> str:
+    """``throwlab bench render``: ms per offscreen frame of the robot at home with MuJoCo's default
+    shadow map (the model's, 4096²) and with :data:`SHADOW_MAP_PX`, the two renderers alternating
+    frame by frame in one run (median and spread), and how much the pictures differ."""
+    import time
+
+    check_image_size(width, height)
+    if frames < 1:
+        raise ValueError(f"frames must be >= 1, got {frames}")
+    spec = get_robot_spec(robot)
+    default_px = int(load_model(spec).vis.quality.shadowsize)
+    renderers, datas = [], []
+    for shadow_px in (default_px, SHADOW_MAP_PX):
+        model = load_model(spec)
+        model.vis.quality.shadowsize = shadow_px
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+        mujoco.mj_forward(model, data)
+        renderers.append(mujoco.Renderer(model, height, width))
+        datas.append(data)
+    camera = throw_camera(datas[0].body(spec.base_body).xpos, datas[0].body(spec.base_body).xpos + [4.0, 0.0, 0.0])
+    times: list[list[float]] = [[], []]
+    images = []
+    try:
+        for k in range(frames + 1):  # the first frame of each warms its context up, untimed
+            for i, (renderer, data) in enumerate(zip(renderers, datas, strict=True)):
+                start = time.perf_counter()
+                renderer.update_scene(data, camera)
+                image = renderer.render()
+                if k:
+                    times[i].append(time.perf_counter() - start)
+                elif i == len(images):
+                    images.append(image.astype(np.float64))
+    finally:
+        for renderer in renderers:
+            renderer.close()
+    (d_med, d_lo, d_hi), (c_med, c_lo, c_hi) = (np.percentile(np.array(t) * 1e3, [50, 10, 90]) for t in times)
+    diff = float(np.abs(images[0] - images[1]).mean())
+    return "\n".join(
+        [
+            f"bench render: {robot} at home, {width} × {height}, {frames} frames each, alternating",
+            f"  shadow map {default_px}² (MuJoCo's default): {d_med:.1f} ms/frame (p10–p90 {d_lo:.1f}–{d_hi:.1f})",
+            f"  shadow map {SHADOW_MAP_PX}² (throwlab's):       {c_med:.1f} ms/frame (p10–p90 {c_lo:.1f}–{c_hi:.1f})",
+            f"  speed-up {d_med / c_med:.2f} ×; the pictures differ by {diff:.3f} of 255 per channel on average",
+        ]
+    )
