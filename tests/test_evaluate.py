@@ -598,3 +598,25 @@ def test_reproduce_smoke_completes_and_resumes(smoke_reproduction, tmp_path, cap
     assert fourth.count("  training ") == 1 and "  training humanoid-general-arm-s0 " in fourth
     assert fourth.count("not retrained") == 9
     assert "Partial report" not in (out / "REPORT.md").read_text()
+
+
+@pytest.mark.slow
+def test_a_jobs_evaluations_share_one_read_of_its_policy(smoke_reproduction, tmp_path, monkeypatch):
+    """The held-out evaluation and the payload one of a job read its policy.pt once, so the
+    displacement samples their envs draw from are computed once; the results are those of the sweep."""
+    import throwlab.policies as policies
+    from throwlab.reproduce.pipeline import run_job
+    from throwlab.reproduce.plan import SCALES, train_jobs
+
+    out = copy_of(smoke_reproduction[0], tmp_path)
+    job = next(j for j in train_jobs(SCALES["smoke"]) if j.name == "humanoid-distance4-full-s0")
+    names = (f"{job.name}.json", f"payload-{job.name}.json")
+    before = {name: (out / "evals" / name).read_text() for name in names}
+    for name in names:
+        (out / "evals" / name).unlink()
+    reads = []
+    real_load = policies.load_policy
+    monkeypatch.setattr(policies, "load_policy", lambda path: reads.append(path) or real_load(path))
+    assert set(run_job(job, SCALES["smoke"], out, log=lambda _: None, train=False)) == {"eval", "payload"}
+    assert reads == [out / "runs" / job.name / "policy.pt"]
+    assert all((out / "evals" / name).read_text() == before[name] for name in names)

@@ -57,11 +57,26 @@ def _cached(path: Path, compute, *args, **kwargs) -> dict[str, Any]:
     return data
 
 
-def _eval_job(run: Path, scale: Scale, *, r_range=None, payload_kg: float = 0.0) -> dict[str, Any]:
-    from throwlab.evaluate import evaluate_policy
-    from throwlab.policies import load_policy
+class _RunPolicy:
+    """A run's policy, read from its ``policy.pt`` at most once: a job's evaluations (held-out,
+    heat map, payload) share it, and with it the displacement samples an evaluation draws the
+    privileged observation's noise from (a 64-env rollout computed once per policy object)."""
 
-    policy = load_policy(run / "policy.pt")
+    def __init__(self, run: Path) -> None:
+        self.run, self._policy = run, None
+
+    def __call__(self):
+        if self._policy is None:
+            from throwlab.policies import load_policy
+
+            self._policy = load_policy(self.run / "policy.pt")
+        return self._policy
+
+
+def _eval_job(policy_of: _RunPolicy, scale: Scale, *, r_range=None, payload_kg: float = 0.0) -> dict[str, Any]:
+    from throwlab.evaluate import evaluate_policy
+
+    policy = policy_of()
     out = {}
     for mode in ("mean", "sampled"):
         r = evaluate_policy(
@@ -76,13 +91,10 @@ def _eval_job(run: Path, scale: Scale, *, r_range=None, payload_kg: float = 0.0)
     return out
 
 
-def _heatmap_job(run: Path, robot: str, scale: Scale) -> dict[str, Any]:
+def _heatmap_job(policy_of: _RunPolicy, robot: str, scale: Scale) -> dict[str, Any]:
     from throwlab.evaluate_grids import angle_heatmap
-    from throwlab.policies import load_policy
 
-    return angle_heatmap(
-        load_policy(run / "policy.pt"), r_m=HEATMAP_R_M[robot], bins=scale.heatmap_bins, throws=scale.heatmap_throws
-    )
+    return angle_heatmap(policy_of(), r_m=HEATMAP_R_M[robot], bins=scale.heatmap_bins, throws=scale.heatmap_throws)
 
 
 def _capacity_job(robot: str, joints: str, scale: Scale) -> dict[str, Any]:
@@ -178,12 +190,13 @@ def run_job(
     else:
         return None
     r_range = presets.GENERAL_RANGE_M[robot] if job.distance_m is None else None
-    results = {"eval": _cached(paths["eval"], _eval_job, run, scale, r_range=r_range)}
+    policy_of = _RunPolicy(run)
+    results = {"eval": _cached(paths["eval"], _eval_job, policy_of, scale, r_range=r_range)}
     # Right after the run, so that OUT/evals/ holds everything its policy gives when a session stops.
     if "heatmap" in paths and _available(run, paths["heatmap"]):
-        results["heatmap"] = _cached(paths["heatmap"], _heatmap_job, run, robot, scale)
+        results["heatmap"] = _cached(paths["heatmap"], _heatmap_job, policy_of, robot, scale)
     if "payload" in paths and _available(run, paths["payload"]):
-        results["payload"] = _cached(paths["payload"], _eval_job, run, scale, payload_kg=PAYLOAD_KG)
+        results["payload"] = _cached(paths["payload"], _eval_job, policy_of, scale, payload_kg=PAYLOAD_KG)
     return results
 
 
