@@ -17,8 +17,8 @@ _VIEWS = {"quadruped_arm": (2.4, 0.45, 135.0, -15.0), "humanoid": (1.5, 0.35, 15
 SHADOW_MAP_PX = 1024
 """The shadow map's side (pixels) of every offscreen picture. MuJoCo's default, a 4096² depth map
 per light, costs a frame rendered in software (Mesa's llvmpipe, on a machine without a GPU) about a
-third of its time; at 1024² a 640 × 480 frame of a throw differs from the default's by 0.01 of 255
-on average (``throwlab bench render`` measures both)."""
+quarter to a third of its time; at 1024² a 640 × 480 picture differs from the default's by under
+0.03 of 255 per channel on average (``throwlab bench render`` measures both)."""
 
 
 def offscreen_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
@@ -34,9 +34,9 @@ def check_image_size(width: int, height: int) -> None:
         raise ValueError(f"image width and height must be 16-8192 pixels, got {width} × {height}")
 
 
-def render_home(robot: str, *, width: int = 640, height: int = 480) -> np.ndarray:
-    """(height, width, 3) uint8 image of the robot in its home keyframe holding the ball."""
-    check_image_size(width, height)
+def _home_scene(robot: str) -> tuple[mujoco.MjModel, mujoco.MjData, mujoco.MjvCamera]:
+    """A fresh model of the robot, its state in the home keyframe holding the ball, and the camera
+    that frames it (:data:`_VIEWS`)."""
     spec = get_robot_spec(robot)
     model = load_model(spec)
     data = mujoco.MjData(model)
@@ -46,6 +46,13 @@ def render_home(robot: str, *, width: int = 640, height: int = 480) -> np.ndarra
     camera = mujoco.MjvCamera()
     camera.lookat[:] = [data.body(spec.base_body).xpos[0], 0.0, look_z]
     camera.distance, camera.azimuth, camera.elevation = distance, azimuth, elevation
+    return model, data, camera
+
+
+def render_home(robot: str, *, width: int = 640, height: int = 480) -> np.ndarray:
+    """(height, width, 3) uint8 image of the robot in its home keyframe holding the ball."""
+    check_image_size(width, height)
+    model, data, camera = _home_scene(robot)
     with offscreen_renderer(model, height, width) as renderer:
         renderer.update_scene(data, camera)
         return renderer.render()
@@ -93,26 +100,20 @@ def save_png(image: np.ndarray, path: str | Path) -> Path:
 
 
 def bench_render(robot: str = "quadruped_arm", *, frames: int = 20, width: int = 640, height: int = 480) -> str:
-    """``throwlab bench render``: ms per offscreen frame of the robot at home with MuJoCo's default
-    shadow map (the model's, 4096²) and with :data:`SHADOW_MAP_PX`, the two renderers alternating
-    frame by frame in one run (median and spread), and how much the pictures differ."""
+    """``throwlab bench render``: ms per offscreen frame of ``throwlab render``'s picture (the robot
+    at home) with the model's own shadow map (MuJoCo's default, 4096²) and through
+    :func:`offscreen_renderer`, the two renderers alternating frame by frame in one run (median and
+    spread), and how much the pictures differ."""
     import time
 
     check_image_size(width, height)
     if frames < 1:
         raise ValueError(f"frames must be >= 1, got {frames}")
-    spec = get_robot_spec(robot)
-    default_px = int(load_model(spec).vis.quality.shadowsize)
-    renderers, datas = [], []
-    for shadow_px in (default_px, SHADOW_MAP_PX):
-        model = load_model(spec)
-        model.vis.quality.shadowsize = shadow_px
-        data = mujoco.MjData(model)
-        mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
-        mujoco.mj_forward(model, data)
-        renderers.append(mujoco.Renderer(model, height, width))
-        datas.append(data)
-    camera = throw_camera(datas[0].body(spec.base_body).xpos, datas[0].body(spec.base_body).xpos + [4.0, 0.0, 0.0])
+    model, data, camera = _home_scene(robot)
+    capped_model, capped_data, _ = _home_scene(robot)
+    default_px = int(model.vis.quality.shadowsize)
+    renderers = [mujoco.Renderer(model, height, width), offscreen_renderer(capped_model, height, width)]
+    datas = [data, capped_data]
     times: list[list[float]] = [[], []]
     images = []
     try:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -57,23 +59,7 @@ def _cached(path: Path, compute, *args, **kwargs) -> dict[str, Any]:
     return data
 
 
-class _RunPolicy:
-    """A run's policy, read from its ``policy.pt`` at most once: a job's evaluations (held-out,
-    heat map, payload) share it, and with it the displacement samples an evaluation draws the
-    privileged observation's noise from (a 64-env rollout computed once per policy object)."""
-
-    def __init__(self, run: Path) -> None:
-        self.run, self._policy = run, None
-
-    def __call__(self):
-        if self._policy is None:
-            from throwlab.policies import load_policy
-
-            self._policy = load_policy(self.run / "policy.pt")
-        return self._policy
-
-
-def _eval_job(policy_of: _RunPolicy, scale: Scale, *, r_range=None, payload_kg: float = 0.0) -> dict[str, Any]:
+def _eval_job(policy_of: Callable[[], Any], scale: Scale, *, r_range=None, payload_kg: float = 0.0) -> dict[str, Any]:
     from throwlab.evaluate import evaluate_policy
 
     policy = policy_of()
@@ -91,7 +77,7 @@ def _eval_job(policy_of: _RunPolicy, scale: Scale, *, r_range=None, payload_kg: 
     return out
 
 
-def _heatmap_job(policy_of: _RunPolicy, robot: str, scale: Scale) -> dict[str, Any]:
+def _heatmap_job(policy_of: Callable[[], Any], robot: str, scale: Scale) -> dict[str, Any]:
     from throwlab.evaluate_grids import angle_heatmap
 
     return angle_heatmap(policy_of(), r_m=HEATMAP_R_M[robot], bins=scale.heatmap_bins, throws=scale.heatmap_throws)
@@ -190,7 +176,16 @@ def run_job(
     else:
         return None
     r_range = presets.GENERAL_RANGE_M[robot] if job.distance_m is None else None
-    policy_of = _RunPolicy(run)
+
+    # The run's policy, read at most once: its evaluations (held-out, heat map, payload) share it,
+    # and with it the displacement samples an evaluation draws the privileged observation's noise
+    # from (a 64-env rollout computed once per policy object).
+    @functools.cache
+    def policy_of():
+        from throwlab.policies import load_policy
+
+        return load_policy(run / "policy.pt")
+
     results = {"eval": _cached(paths["eval"], _eval_job, policy_of, scale, r_range=r_range)}
     # Right after the run, so that OUT/evals/ holds everything its policy gives when a session stops.
     if "heatmap" in paths and _available(run, paths["heatmap"]):
