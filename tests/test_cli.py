@@ -104,6 +104,7 @@ def test_bench_train_reports_when_the_target_is_not_reached(tmp_path, capsys):
     assert "not reached in 2 iterations" in out and "PPO update:" in out
 
 
+@pytest.mark.slow
 def test_bench_train_general_evaluates_on_the_paper_range_and_writes_the_curve(tmp_path, capsys):
     import csv
 
@@ -139,6 +140,7 @@ def test_bench_train_general_evaluates_on_the_paper_range_and_writes_the_curve(t
     assert cfg["env"]["observe_release_guidance"]  # the preset's efficiency change (docs/efficiency.md)
 
 
+@pytest.mark.slow
 def test_bench_train_general_runs_a_given_config_on_past_the_bar(tmp_path, capsys):
     """--config benchmarks a variant (here the paper's observations, written by a first run, with a
     release threshold every action passes) and --continue-after-bar records the first iteration at

@@ -97,3 +97,21 @@ def test_a_broken_command_is_caught(sentinels, monkeypatch, capsys):
     assert "does not parse" in problem("throwlab eval --polcy quadruped_arm-distance-4m", capsys)
     assert "nosuch" in problem("throwlab eval --policy nosuch-policy", capsys)
     assert problem("throwlab play --policy runs/RUN/policy.pt --out mine.mp4", capsys) is None  # a placeholder
+
+
+def test_ci_runs_the_readmes_install_and_test_command_and_the_slow_tier():
+    """`.ci/run` installs as the README's test command does and runs its checks (the fast tier), then
+    the slow tier the README names: each step of the README's chain after the venv is a line of it."""
+    readme = (ROOT / "README.md").read_text()
+    command = next(
+        line
+        for block in re.findall(r"```bash\n(.*?)```", readme, re.S)
+        for line in block.splitlines()
+        if "pytest" in line
+    )
+    ci_lines = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()]
+    steps = [step.strip() for step in command.split("&&")][2:]  # after `python3 -m venv` and activate
+    assert steps[-1] == 'pytest -q -m "not slow"' and "pytest -q -m slow" in readme
+    for step in steps:
+        assert step in ci_lines, step
+    assert ci_lines.index("pytest -q -m slow") > ci_lines.index(steps[-1])

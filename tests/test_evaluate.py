@@ -49,6 +49,7 @@ def test_miss_components_are_the_predicted_error_split_along_and_across_the_thro
     assert r.std_miss_long_m > 0 and r.std_release_speed_mps > 0
 
 
+@pytest.mark.slow
 def test_randomization_sweep_brackets_the_full_and_the_nominal_evaluation(quad):
     rows = dict(randomization_sweep(quad, num_episodes=6, seed=3))
     # Each term the policy's config randomises (its release-delay jitter is 0: skipped).

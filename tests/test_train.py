@@ -137,6 +137,7 @@ def test_gru_variant_trains_and_its_policy_evaluates(tmp_path):
     assert evaluate_policy(policy, num_episodes=4).episodes == 4
 
 
+@pytest.mark.slow
 def test_cli_train_resume_eval_play_and_errors(tmp_path, capsys):
     run = tmp_path / "cli-run"
     args = ["train", "--num-envs", "16", "--max-iterations", "2", "--run-dir", str(run)]
@@ -349,6 +350,7 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
         presets.launch(TrainOptions(seed=3, gru=True), resume=str(tmp_path / "run"))
 
 
+@pytest.mark.slow
 def test_short_training_run_reduces_the_throw_error(tmp_path):
     cfg = presets.make_preset("quadruped_arm-distance-full", num_envs=128, max_iterations=40, seed=3)
     metrics = tr.train(cfg, tmp_path / "run", quiet=True)

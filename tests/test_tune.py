@@ -99,6 +99,7 @@ def test_objective_and_trial_config_at_hand_computed_points(tmp_path):
     assert loaded.env.rewards == w and loaded.max_iterations == 200 and loaded.env.num_envs == presets.CPU_NUM_ENVS
 
 
+@pytest.mark.slow
 def test_tiny_study_two_workers_resume_and_report(tmp_path, capsys, monkeypatch):
     cfg = tiny(tmp_path)
     result = tune(cfg, log=lambda *_: None)

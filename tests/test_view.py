@@ -485,6 +485,7 @@ def test_a_throw_pauses_steps_scrubs_and_plays_again_and_earlier_throws_stay_dra
         viewer.close()
 
 
+@pytest.mark.slow
 def test_view_log_replays_a_sim_to_sim_flight_beside_the_throw_it_planned(quad_export, tmp_path, capsys):
     """``throwlab view --log``: a nominal sim-to-sim log's every tick drawn as the simulation's truth
     logged it, beside its plan (the same target through the same export on the nominal robot): the
