@@ -34,7 +34,7 @@ HEAVY = {
         "bench_parity",
         "bench_env_warp",
     ],
-    "throwlab.render": ["render_home"],
+    "throwlab.render": ["render_home", "bench_render"],
     "throwlab.heatmap": ["compare_heatmaps"],
     "throwlab.bench_train": ["bench_train", "bench_train_general"],
     "throwlab.bench_gpu": ["bench_gpu"],
