@@ -386,6 +386,7 @@ def test_eta_counts_only_the_iterations_since_a_resume():
     assert tr.eta_s(50.0, 5, 0) == 0.0 and tr.eta_s(0.0, 0, 100) == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("sig", "code"), [("SIGTERM", 143), ("SIGINT", 130), ("SIGKILL", -9)])
 def test_a_stopped_run_keeps_an_exact_checkpoint_and_resumes(tmp_path, sig, code):
     """A real `throwlab train` process is stopped mid-run. SIGTERM/SIGINT: it finishes the iteration
@@ -467,6 +468,38 @@ def test_the_progress_line_says_no_throw_instead_of_a_nan_error():
     every = SimpleNamespace(**{**vars(some), "throws": 256})
     assert _eval_error_text(every) == "err 1.250 ± 0.500 m"
     assert _eval_error_text(some, std=False) == "err 1.250 m over 200 throws"
+
+
+def test_the_iteration_line_says_none_ended_instead_of_zero_stability():
+    """An iteration in which no episode ended has no accuracy or stability (not 0: nothing fell);
+    one with episodes but no scored throw has no error. Both say "—"."""
+    from throwlab.train.records import IterationRecord, iteration_line
+
+    rec = IterationRecord(
+        iteration=6,
+        elapsed_s=125.0,
+        env_steps=93_184,
+        steps_per_s=3_000.0,
+        ppo_share=0.2,
+        throw_error_m=0.5,
+        accuracy=0.75,
+        stability=0.875,
+        episodes=8,
+        falls=1,
+        divergences=0,
+        target_r_max_m=4.0,
+        body_action_scale=1.0,
+        stability_wait_s=2.0,
+        privileged_noise_blend=0.0,
+    )
+    line = iteration_line(rec, 7, 500, 600.0)
+    assert "| err  0.50 m | acc 0.75 | stable 0.88 |" in line and line.startswith("it    7/500 |  3,000 steps/s")
+    assert "2:05 elapsed, ETA 10:00" in line and "robot spread" not in line
+    none_ended = dataclasses.replace(rec, episodes=0, accuracy=0.0, stability=0.0)
+    assert "| acc   —  | stable   —  |" in iteration_line(none_ended, 7, 500, 600.0)
+    unscored = dataclasses.replace(rec, throw_error_m=math.nan)
+    assert "| err   —    | acc 0.75 |" in iteration_line(unscored, 7, 500, 600.0, 0.25)
+    assert iteration_line(unscored, 7, 500, 600.0, 0.25).endswith(" | robot spread 0.25")
 
 
 def test_fine_tuning_starts_from_the_policy_and_holds_the_curriculum_at_its_end(tmp_path):

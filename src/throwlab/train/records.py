@@ -62,6 +62,26 @@ def eval_error_text(result, *, std: bool = True) -> str:
     return text if result.throws == result.episodes else f"{text} over {result.throws} throws"
 
 
+def iteration_line(
+    rec: IterationRecord, done: int, total: int, eta: float, variation_spread: float | None = None
+) -> str:
+    """The progress line of one finished iteration. Accuracy and stability are shares of the
+    episodes that ended in it, the error the mean over its scored throws: where none ended (a
+    fine-tune's envs, reset together, end their episodes in the same iterations) or none was
+    scored, the line says "—", not 0 or nan."""
+    err = f"{rec.throw_error_m:5.2f} m" if math.isfinite(rec.throw_error_m) else "  —   "
+    acc, stable = (f"{rec.accuracy:.2f}", f"{rec.stability:.2f}") if rec.episodes else ("  — ", "  — ")
+    line = (
+        f"it {done:4d}/{total} | {rec.steps_per_s:6,.0f} steps/s | err {err} | acc {acc} | "
+        f"stable {stable} | r≤{rec.target_r_max_m:.1f} m body {rec.body_action_scale:.2f} "
+        f"wait {rec.stability_wait_s:.2f} s | ppo {100 * rec.ppo_share:3.0f}% | "
+        f"{fmt_time(rec.elapsed_s)} elapsed, ETA {fmt_time(eta)}"
+    )
+    if variation_spread is not None:
+        line += f" | robot spread {variation_spread:.2f}"
+    return line
+
+
 def eta_s(elapsed_this_process_s: float, iterations_this_process: int, iterations_left: int) -> float:
     """Seconds left: t_left = (t_process / n_process) · n_left.
 

@@ -27,7 +27,7 @@ from throwlab.train.records import (
     RecordFiles,
     eta_s,
     eval_error_text,
-    fmt_time,
+    iteration_line,
     read_records,
     truncate_csv,
 )
@@ -406,15 +406,8 @@ class Trainer:
             return
         done, total = self.iteration, self.cfg.max_iterations
         eta = eta_s(rec.elapsed_s - self.elapsed_before_s, len(self.history), total - done)
-        err = f"{rec.throw_error_m:5.2f} m" if math.isfinite(rec.throw_error_m) else "  —   "
-        line = (
-            f"it {done:4d}/{total} | {rec.steps_per_s:6,.0f} steps/s | err {err} | acc {rec.accuracy:.2f} | "
-            f"stable {rec.stability:.2f} | r≤{rec.target_r_max_m:.1f} m body {rec.body_action_scale:.2f} "
-            f"wait {rec.stability_wait_s:.2f} s | ppo {100 * rec.ppo_share:3.0f}% | "
-            f"{fmt_time(rec.elapsed_s)} elapsed, ETA {fmt_time(eta)}"
-        )
-        if self.cfg.variation_ramp_iterations:
-            line += f" | robot spread {self.variation_spread(rec.iteration):.2f}"
+        spread = self.variation_spread(rec.iteration) if self.cfg.variation_ramp_iterations else None
+        line = iteration_line(rec, done, total, eta, spread)
         print(line, file=self.out, flush=True)
 
     # --- checkpoints ---
