@@ -33,6 +33,8 @@ SHIPPED = (
     "quadruped_arm-distance-4m-gen3",
     "quadruped_arm-general-1to5m-gen3",
     "quadruped_arm-general-3to8m-robust",
+    "humanoid-distance-4m-robust",
+    "quadruped_arm-distance-4m-robust",
 )
 DEFAULT_SHIPPED = "quadruped_arm-distance-4m"
 
