@@ -148,6 +148,13 @@ def test_reproduce_retires_results_of_another_actuator_model_or_other_home_targe
     run = tmp_path / "runs" / "quadruped_arm-distance14-full-s0"
     run.mkdir(parents=True)
     (run / "config.json").write_text(json.dumps({"env": {"robot": "quadruped_arm", "actuator_model": "gen3-rated"}}))
+    # A job whose files are stale is not done (a sweep on Ray submits it again).
+    from throwlab.reproduce.pipeline import job_done
+    from throwlab.reproduce.plan import SCALES, TrainJob
+
+    job = TrainJob("quadruped_arm-distance25-full-s0", "quadruped_arm-distance-full", 25.0, 0)
+    fresh = TrainJob("quadruped_arm-distance3-full-s0", "quadruped_arm-distance-full", 3.0, 0)
+    assert not job_done(job, SCALES["cpu"], tmp_path) and job_done(fresh, SCALES["cpu"], tmp_path)
     lines = []
     _retire_stale([old_quad, pose_quad, new_quad], run, "quadruped_arm", tmp_path, lines.append)
     _retire_stale([old_hum], None, "humanoid", tmp_path, lines.append)

@@ -49,8 +49,8 @@ def test_reproduce_on_a_local_ray_cluster_finishes_when_a_worker_node_dies(smoke
     out = copy_of(smoke_reproduction[0], tmp_path)
     for job in CLUSTER_JOBS:
         shutil.rmtree(out / "runs" / job)
-        for evals in out.glob(f"evals/*{job}.json"):
-            evals.unlink()
+        for kind in ("", "heatmap-", "payload-"):
+            (out / "evals" / f"{kind}{job}.json").unlink(missing_ok=True)
     for probe in CLUSTER_PROBES:
         (out / "evals" / f"{probe}.json").unlink()
     # A head that runs no task and two one-CPU worker nodes, all on this machine.
@@ -81,12 +81,12 @@ def test_reproduce_on_a_local_ray_cluster_finishes_when_a_worker_node_dies(smoke
     assert any(line.startswith("jobs: 1 done") or line.startswith("jobs: 2 done") for line in progress)
     assert progress[-1].startswith("jobs: 6 done, 0 running, 0 left of 6")
     assert (
-        lines[0].startswith("reproduce --scale smoke --ray ") and "4 training jobs to run (6 done before)" in lines[0]
+        lines[0].startswith("reproduce --scale smoke --ray ") and "4 training jobs to run (16 done before)" in lines[0]
     )
     assert not any(line.startswith("[") and "not retrained" not in line for line in lines)
-    assert sum("not retrained" in line for line in lines) == 10
+    assert sum("not retrained" in line for line in lines) == 20
     assert report.exists() and "Partial report" not in report.read_text()
-    assert "10 of 10 training runs finished" in (out / "STATUS.md").read_text()
+    assert "20 of 20 training runs finished" in (out / "STATUS.md").read_text()
     for job in CLUSTER_JOBS:
         assert json.loads((out / "evals" / f"{job}.json").read_text())["mean"]["episodes"] == 8
         assert (out / "runs" / job / "policy.pt").exists()

@@ -441,27 +441,129 @@ def test_play_target_parsing():
             parse_target(bad)
 
 
-def test_reproduce_cpu_plan_covers_every_configuration_once_short_tables_first():
+def test_reproduce_cpu_plan_covers_every_configuration_once_per_method_throwlabs_first_short_tables_first():
     jobs = train_jobs(SCALES["cpu"])
     names = [j.name for j in jobs]
-    # 2 robots × 4 distances × 2 modes × 2 seeds + 2 robots × general × 2 modes × 2 seeds + 2 ablations × 2 seeds
-    assert len(names) == len(set(names)) == 32 + 8 + 4
-    for robot, distances in (("quadruped_arm", (3, 14, 25, 35)), ("humanoid", (4, 8, 12, 16))):
-        for mode in ("full", "arm"):
-            for seed in (0, 1):
-                assert f"{robot}-general-{mode}-s{seed}" in names
-                for d in distances:
-                    assert f"{robot}-distance{d}-{mode}-s{seed}" in names
-    # Everything the general, stability, heat-map and payload tables need runs before the
-    # ablations and the long distances of the sweep; those get a first seed each before any gets
-    # its second.
-    first_long = names.index("humanoid-general-full-simulated_flight-s0")
-    assert all(not any(f"distance{d}-" in n for d in (14, 25, 35, 8, 12, 16)) for n in names[:first_long])
-    assert all("general" in n or "distance3-" in n or "distance4-" in n for n in names[:first_long])
-    later = names[first_long:]
-    assert len(later) == 2 * (2 + 2 * 3 * 2)
-    assert all(n.endswith("-s0") for n in later[: len(later) // 2])
-    assert all(n.endswith("-s1") for n in later[len(later) // 2 :])
+    # Per method: 2 robots × 4 distances × 2 modes × 3 seeds + 2 robots × general × 2 modes × 3 seeds
+    # + 2 ablations × 3 seeds.
+    assert len(names) == len(set(names)) == 2 * (48 + 12 + 6)
+    for method, pre in (("throwlab", "throwlab-"), ("paper", "")):
+        for robot, distances in (("quadruped_arm", (3, 14, 25, 35)), ("humanoid", (4, 8, 12, 16))):
+            for mode in ("full", "arm"):
+                for seed in (0, 1, 2):
+                    assert f"{pre}{robot}-general-{mode}-s{seed}" in names
+                    for d in distances:
+                        assert f"{pre}{robot}-distance{d}-{mode}-s{seed}" in names
+        assert all(j.method == method for j in jobs if j.name.startswith(pre) == (method == "throwlab"))
+    # throwlab's method runs first, every job of it.
+    assert [j.method for j in jobs] == ["throwlab"] * 66 + ["paper"] * 66
+    for method_jobs in (names[:66], names[66:]):
+        # Everything the general, stability, heat-map and payload tables need runs before the
+        # ablations and the long distances of the sweep; those get a first seed each before any
+        # gets its second.
+        first_long = next(i for i, n in enumerate(method_jobs) if "simulated_flight" in n)
+        assert all("general" in n or "distance3-" in n or "distance4-" in n for n in method_jobs[:first_long])
+        later = method_jobs[first_long:]
+        assert len(later) == 3 * (2 + 2 * 3 * 2)
+        for k, seed in enumerate((0, 1, 2)):
+            assert all(n.endswith(f"-s{seed}") for n in later[k * 14 : (k + 1) * 14])
+
+
+def test_the_two_methods_train_the_papers_table_iii_and_throwlabs_presets():
+    from throwlab import presets
+    from throwlab.reproduce.plan import job_cfg, method_prefix
+
+    scale = SCALES["cpu"]
+    by_name = {j.name: j for j in train_jobs(scale)}
+    paper = job_cfg(by_name["quadruped_arm-distance3-full-s1"], scale)
+    # The paper's Table III and §III-E: std 0.5, desired KL 0.02, value-loss coefficient 0.98, its
+    # observations (no ballistic guidance) and discount 0.99.
+    assert (paper.ppo.init_noise_std, paper.ppo.desired_kl, paper.ppo.value_loss_coef) == (0.5, 0.02, 0.98)
+    assert paper.ppo.final_noise_std is None and paper.ppo.gamma == 0.99
+    assert not paper.env.observe_release_guidance and paper.env.seed == 1
+    # throwlab's: exactly what `throwlab train --preset P --distance-m D --seed S` builds.
+    ours = job_cfg(by_name["throwlab-humanoid-general-full-s2"], scale)
+    assert ours.to_dict() == presets.make_preset("humanoid-general-full", seed=2).to_dict()
+    assert ours.env.observe_release_guidance and ours.ppo.desired_kl == 0.01 and ours.ppo.value_loss_coef == 1.0
+    quad = job_cfg(by_name["throwlab-quadruped_arm-distance14-arm-s0"], scale)
+    assert quad.to_dict() == presets.make_preset("quadruped_arm-distance-arm", distance_m=14.0).to_dict()
+    # At the paper's scale throwlab's method keeps its presets at the paper's envs and iterations.
+    big = job_cfg(by_name["throwlab-humanoid-general-full-s2"], SCALES["paper"])
+    assert (big.env.num_envs, big.max_iterations) == (presets.PAPER_NUM_ENVS, presets.PAPER_ITERATIONS)
+    assert big.env.observe_release_guidance
+    with pytest.raises(ValueError, match="unknown method 'mine'"):
+        method_prefix("mine")
+
+
+def test_a_seeds_95_percent_interval_is_students_t():
+    from throwlab.reproduce.stats import fmt_seeds, interval95
+
+    # 3 seeds 1, 2, 3: mean 2, std 1, t(0.975, 2) = 4.303: 2 ± 4.303 / √3 = 2 ± 2.484.
+    lo, hi = interval95([1.0, 2.0, 3.0])
+    assert lo == pytest.approx(2 - 4.303 / math.sqrt(3)) and hi == pytest.approx(2 + 4.303 / math.sqrt(3))
+    assert fmt_seeds([1.0, 2.0, 3.0], bounds=(-math.inf, math.inf)) == "2.000 ± 1.000 [-0.484, 4.484]"
+    # 2 seeds 0.2, 0.4: std 0.1414, t(0.975, 1) = 12.706: 0.3 ± 1.2706.
+    assert interval95([0.2, 0.4]) == pytest.approx((0.3 - 1.2706, 0.3 + 1.2706), abs=1e-4)
+    assert fmt_seeds([0.25]) == "0.250 (1 seed)" and fmt_seeds([]) == "–"
+    assert fmt_seeds([0.2, float("nan")]) == "0.200 (1 seed)"
+    # Cut to what the quantity can be: an error ≥ 0, a share ≤ 100 %.
+    assert fmt_seeds([0.2, 0.4]) == "0.300 ± 0.141 [0.000, 1.571]"
+    assert fmt_seeds([90.0, 100.0], 1, " %", (0.0, 100.0)) == "95.0 ± 7.1 % [31.5, 100.0]"
+    assert interval95([90.0, 100.0]) == pytest.approx((95 - 63.53, 95 + 63.53), abs=0.01)
+
+
+def test_the_reports_headline_holds_throwlabs_method_to_its_targets(tmp_path):
+    from throwlab.reproduce.report import _headline
+
+    def ev(e, stable):
+        return {"mean": {"mean_throw_error_m": e}, "sampled": {"stability_rate": stable}}
+
+    scale = SCALES["cpu"]
+    evals = {
+        "throwlab-quadruped_arm-distance35-full-s0": ev(0.9, 1.0),
+        "throwlab-quadruped_arm-distance35-full-s1": ev(1.2, 1.0),  # mean 1.05 > 1.0
+        "throwlab-quadruped_arm-general-full-s0": ev(0.25, 0.995),
+        "throwlab-quadruped_arm-general-full-s1": ev(0.27, 0.99),
+        "throwlab-humanoid-general-full-s0": ev(0.15, 0.97),  # accurate, not stable enough
+        "quadruped_arm-distance25-full-s0": ev(0.1, 1.0),  # the paper's method: not in the headline
+    }
+    heat = {
+        "throwlab-humanoid-general-full-s0": {"mean_error_m": [[0.1, 0.1], [0.1, 2.0]]},
+        "throwlab-humanoid-general-arm-s0": {"mean_error_m": [[1.0, 1.0], [1.0, 1.0]]},
+    }
+    text = "\n".join(_headline(scale, evals, heat))
+    assert "quadruped_arm distance 35 m, full body: E ≤ 1 m: 1.050 m, 100.0 % stable over 2 seed(s), **missed**" in text
+    assert "quadruped_arm distance 25 m, full body: E ≤ 0.8 m: – (not finished)" in text
+    assert (
+        "quadruped_arm general, full body: E ≤ 0.3 m, ≥ 99 % stable: 0.260 m, 99.2 % stable over 2 seed(s), **met**"
+        in text
+    )
+    assert (
+        "humanoid general, full body: E ≤ 0.2 m, ≥ 99 % stable: 0.150 m, 97.0 % stable over 1 seed(s), **missed**"
+        in text
+    )
+    assert (
+        "humanoid: full body more accurate than the arm in ≥ 90 % of the bins: 75 % (1 seed pair(s)), **missed**"
+        in text
+    )
+    assert "quadruped_arm: full body more accurate than the arm in ≥ 90 % of the bins: – (not finished)" in text
+
+
+def test_a_runs_evaluation_records_its_training_cost_and_curve(tmp_path):
+    from throwlab.reproduce.pipeline import CURVE_POINTS, training_record
+
+    assert training_record(tmp_path) is None
+    (tmp_path / "metrics.json").write_text(json.dumps({"iterations": 120, "env_steps": 1597440, "minutes": 7.5}))
+    assert training_record(tmp_path) == {"iterations": 120, "env_steps": 1597440, "minutes": 7.5}
+    rows = ["iteration,env_steps,throw_error_m,stability"] + [
+        f"{i},{13312 * (i + 1)},{'nan' if i == 0 else 4.0 - i / 40},{i / 120}" for i in range(120)
+    ]
+    (tmp_path / "progress.csv").write_text("\n".join(rows) + "\n")
+    curve = training_record(tmp_path)["curve"]
+    assert len(curve["env_steps"]) == CURVE_POINTS and curve["env_steps"][0] == 13312.0
+    assert curve["env_steps"][-1] == 13312.0 * 120 and curve["throw_error_m"][-1] == pytest.approx(4.0 - 119 / 40)
+    assert curve["throw_error_m"][0] is None  # an iteration where no episode ended
+    json.dumps(curve, allow_nan=False)
 
 
 def test_heat_map_difference_averages_seed_pairs_and_counts_bins_the_full_body_wins():
@@ -537,10 +639,14 @@ def test_reproduce_smoke_completes_and_resumes(smoke_reproduction, tmp_path, cap
     report = (out / "REPORT.md").read_text()
     for section in ("## Distance task", "## General task", "## Ablations", "## Payload", "figures/distance_error.png"):
         assert section in report
-    assert "- humanoid, r = 5 m: the full body is more accurate at **" in report
-    for fig in ("distance_error.png", "polar_diff_humanoid.png", "polar_diff_quadruped_arm.png"):
+    for method in ("the paper's method", "throwlab's method"):
+        assert f"- humanoid, r = 5 m, {method}: the full body is more accurate at **" in report
+    assert "## Where throwlab's method stands" in report and "learning_curves.png" in report
+    figures = ["distance_error.png", "learning_curves.png"]
+    figures += [f"polar_diff_{robot}_{m}.png" for robot in ("humanoid", "quadruped_arm") for m in ("paper", "throwlab")]
+    for fig in figures:
         assert (out / "figures" / fig).stat().st_size > 1000
-    assert first.count("  training ") == 10
+    assert first.count("  training ") == 20
     # A run's heat map and payload evaluation are written right after it, before the next run trains.
     evals = out / "evals"
 
@@ -553,9 +659,9 @@ def test_reproduce_smoke_completes_and_resumes(smoke_reproduction, tmp_path, cap
     assert first.count("  probing the throwing capacity") == 4
     cap = json.loads((out / "evals" / "capacity-humanoid-full.json").read_text())
     assert f"{cap['best_distance_m']:.1f} m swinging every joint" in report
-    # STATUS.md (written after every run) lists all 10 with the numbers of their evaluation files.
+    # STATUS.md (written after every run) lists all 20 with the numbers of their evaluation files.
     status = (out / "STATUS.md").read_text()
-    assert "10 of 10 training runs finished" in status
+    assert "20 of 20 training runs finished" in status
     e = json.loads((out / "evals" / "quadruped_arm-distance3-full-s0.json").read_text())["mean"]
     assert (
         f"| quadruped_arm-distance3-full-s0 | {e['mean_throw_error_m']:.3f} ± {e['std_throw_error_m']:.3f} m |"
@@ -581,7 +687,7 @@ def test_reproduce_smoke_completes_and_resumes(smoke_reproduction, tmp_path, cap
     third = capsys.readouterr().out
     assert "training" not in third and "resuming" not in third
     partial = (out / "REPORT.md").read_text()
-    assert "Partial report: 9 of 10 training runs have finished" in partial
+    assert "Partial report: 19 of 20 training runs have finished" in partial
     assert "`humanoid-general-arm-s0`" in partial and "## Where and why" in partial
     assert not (out / "evals" / "humanoid-general-arm-s0.json").exists()
     # A clone of results/ has the evaluations but not the runs: the same partial report.
@@ -597,7 +703,7 @@ def test_reproduce_smoke_completes_and_resumes(smoke_reproduction, tmp_path, cap
     assert main(["reproduce", "--scale", "smoke", "--out", str(out)]) == 0
     fourth = capsys.readouterr().out
     assert fourth.count("  training ") == 1 and "  training humanoid-general-arm-s0 " in fourth
-    assert fourth.count("not retrained") == 9
+    assert fourth.count("not retrained") == 19
     assert "Partial report" not in (out / "REPORT.md").read_text()
 
 

@@ -234,7 +234,14 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
         assert cfg.ppo.lam == 0.93 and cfg.ppo.num_mini_batches == 6
         assert "4096" in cfg.notes
         paper = presets.make_preset(name, paper=True).ppo
-        assert (paper.init_noise_std, paper.final_noise_std, paper.desired_kl, paper.gamma) == (0.5, None, 0.01, 0.99)
+        # The paper's §III-E and Table III (desired KL 0.02, value-loss coefficient 0.98).
+        assert (paper.init_noise_std, paper.final_noise_std, paper.desired_kl, paper.gamma) == (0.5, None, 0.02, 0.99)
+        assert paper.value_loss_coef == 0.98 and "Table III" in presets.make_preset(name, paper=True).notes
+        assert presets.make_preset(name, efficiency_changes=False).ppo == dataclasses.replace(
+            paper,
+            num_learning_epochs=3,
+            **(presets.CPU_QUADRUPED_DISTANCE_PPO if name.startswith("quadruped_arm-distance") else {}),
+        )
         # The CPU presets discount less (γ 0.998) and ignore release commands for 0.3 s; the paper's
         # setup and --no-efficiency-changes keep γ 0.99 and release at once.
         quadruped = name.startswith("quadruped_arm")
@@ -250,9 +257,9 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
             off = {"efficiency_changes": False} | ({"cpu_exploration": False} if "distance" in name else {})
             assert presets.make_preset(name, **off).ppo == dataclasses.replace(paper, num_learning_epochs=3)
         else:
-            # The humanoid's keep the paper's std 0.5 and KL 0.01; its distance presets cap the std
-            # down to 0.25 over the run.
-            assert cfg.ppo.init_noise_std == 0.5 and cfg.ppo.desired_kl == 0.01
+            # The humanoid's keep the paper's std 0.5 and rsl_rl's KL 0.01 and value-loss coefficient
+            # 1; its distance presets cap the std down to 0.25 over the run.
+            assert cfg.ppo.init_noise_std == 0.5 and (cfg.ppo.desired_kl, cfg.ppo.value_loss_coef) == (0.01, 1.0)
             assert cfg.ppo.final_noise_std == (None if general else 0.25)
             assert ("Action std capped" in cfg.notes) == (not general)
         # Every CPU preset observes the ballistic guidance; the paper's setup does not.

@@ -191,7 +191,7 @@ class Reproduce:
     """Train every configuration of the paper, evaluate, draw and write REPORT.md (resumable)."""
 
     scale: Literal["smoke", "cpu", "paper"] = "smoke"
-    """smoke: minutes, checks the pipeline; cpu: the committed results/ (hours on 2 cores); paper: GPU scale."""
+    """smoke: minutes, checks the pipeline; cpu: the committed results/ (both methods, 3 seeds: tens of hours on 2 cores); paper: GPU scale."""
     out: str | None = None
     """Output directory (default: results/SCALE)."""
     status: bool = False

@@ -28,6 +28,12 @@ SIM_BACKENDS = {"cpu": "mujoco_cpu", "warp": "mujoco_warp"}
 CPU_NUM_ENVS = 512
 CPU_LEARNING_EPOCHS = 3
 PAPER_NUM_ENVS = 4096
+PAPER_ITERATIONS = 1500
+"""PPO iterations of a run at the paper's scale (its 160 M env steps over 4096 envs × 26 steps)."""
+# The paper's PPO values that are not rsl_rl's defaults (its Table III, the top tuning trial and the
+# mean of the top 10 alike): the paper's method (``efficiency_changes=False`` or ``paper=True``) uses
+# them; the CPU presets keep rsl_rl's where they do not set their own (desired KL 0.01, value loss 1).
+PAPER_TABLE_III_PPO = {"desired_kl": 0.02, "value_loss_coef": 0.98}
 
 
 @dataclass(frozen=True)
@@ -183,8 +189,10 @@ def make_preset(
             f" Stability weight {CPU_HUMANOID_STABILITY_WEIGHT:g} instead of the paper's "
             f"{default_reward_weights(robot).stability:.3f}: its balance collapsed as accuracy rose."
         )
-    iterations = max_iterations if max_iterations is not None else (1500 if paper else 200)
-    ppo = PPOCfg(num_learning_epochs=epochs)
+    iterations = max_iterations if max_iterations is not None else (PAPER_ITERATIONS if paper else 200)
+    ppo = PPOCfg(num_learning_epochs=epochs, **({} if cpu else PAPER_TABLE_III_PPO))
+    if not cpu:
+        notes += " Desired KL 0.02 and value-loss coefficient 0.98: the paper's Table III."
     if not paper and robot == "quadruped_arm" and ((cpu_exploration and task == "distance") or general_cpu):
         ppo = dataclasses.replace(ppo, **CPU_QUADRUPED_DISTANCE_PPO)
         notes += (

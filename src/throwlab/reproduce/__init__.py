@@ -1,5 +1,8 @@
 """``throwlab reproduce``: train every configuration of the paper, evaluate, draw, write ``REPORT.md``.
 
+Every configuration is trained with two methods (:data:`~throwlab.reproduce.plan.METHODS`): the
+paper's (its Tables II–III) and throwlab's (the presets), at the same budget and seeds.
+
 A run is a list of jobs, each with its own directory under ``OUT/runs/`` (training) or file under
 ``OUT/evals/`` (evaluation). A job whose result exists is skipped and a training job with
 checkpoints resumes from its latest one, so a killed reproduction continues where it stopped.
@@ -11,8 +14,8 @@ the quadruped: any made before models were recorded, with its retired 10 / 12 ra
 it is moved to ``OUT/evals/stale/`` or ``OUT/runs/stale/`` and made again.
 
 Scales: ``smoke`` (a few minutes; used by a test; its numbers mean nothing), ``cpu`` (what this
-project runs on a 2-core machine and commits under ``results/``), ``paper`` (the paper's 4096 envs,
-1500 iterations and 5 seeds, for a GPU machine).
+project runs on a 2-core machine and commits under ``results/``; 3 seeds), ``paper`` (the paper's
+4096 envs, 1500 iterations and 5 seeds, for a GPU machine).
 
 The package: :mod:`~throwlab.reproduce.plan` (scales, jobs, the paper's numbers),
 :mod:`~throwlab.reproduce.pipeline` (train, evaluate, cache, status),

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import csv
 import functools
 import json
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -59,11 +61,47 @@ def _cached(path: Path, compute, *args, **kwargs) -> dict[str, Any]:
     return data
 
 
-def _eval_job(policy_of: Callable[[], Any], scale: Scale, *, r_range=None, payload_kg: float = 0.0) -> dict[str, Any]:
+CURVE_POINTS = 50
+"""Iterations of a run's learning curve kept in its evaluation file (evenly spaced, the last included)."""
+
+
+def _finite_or_none(text: str) -> float | None:
+    value = float(text)
+    return value if math.isfinite(value) else None
+
+
+def training_record(run: Path) -> dict[str, Any] | None:
+    """What training ``run`` cost and how it learnt, from its ``metrics.json`` and ``progress.csv``:
+    ``{"iterations", "env_steps", "minutes", "curve"}``, the minutes its training took (summed over
+    its invocations if it was resumed, the evaluations during training excluded), the curve
+    :data:`CURVE_POINTS` iterations of ``env_steps``, ``throw_error_m`` and ``stability`` as the
+    run logged them (at the curriculum's difficulty of the time). None without ``metrics.json``."""
+    try:
+        metrics = json.loads((run / "metrics.json").read_text())
+        record: dict[str, Any] = {key: metrics[key] for key in ("iterations", "env_steps", "minutes")}
+    except (OSError, json.JSONDecodeError, KeyError, TypeError):
+        return None
+    try:
+        with open(run / "progress.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+        keep = sorted({round(i * (len(rows) - 1) / (CURVE_POINTS - 1)) for i in range(CURVE_POINTS)}) if rows else []
+        record["curve"] = {
+            key: [_finite_or_none(rows[i][key]) for i in keep] for key in ("env_steps", "throw_error_m", "stability")
+        }
+    except (OSError, KeyError, ValueError):
+        pass  # the cost without the curve
+    return record
+
+
+def _eval_job(
+    policy_of: Callable[[], Any], scale: Scale, *, r_range=None, payload_kg: float = 0.0, run: Path | None = None
+) -> dict[str, Any]:
     from throwlab.evaluate import evaluate_policy
 
     policy = policy_of()
-    out = {}
+    out: dict[str, Any] = {}
+    if run is not None and (training := training_record(run)) is not None:
+        out["training"] = training
     for mode in ("mean", "sampled"):
         r = evaluate_policy(
             policy,
@@ -148,8 +186,10 @@ def _scale(scale_name: str) -> Scale:
 
 
 def job_done(job: TrainJob, scale: Scale, out: Path) -> bool:
-    """Every evaluation file of ``job`` exists (the pipeline neither trains nor evaluates it again)."""
-    return all(p.exists() for p in _output_paths(job, scale, out / "evals").values())
+    """Every evaluation file of ``job`` exists and none is stale (the pipeline neither trains nor
+    evaluates it again)."""
+    robot = presets.get_preset(job.preset).robot
+    return all(p.exists() and not _is_stale(p, robot) for p in _output_paths(job, scale, out / "evals").values())
 
 
 def run_job(
@@ -186,7 +226,7 @@ def run_job(
 
         return load_policy(run / "policy.pt")
 
-    results = {"eval": _cached(paths["eval"], _eval_job, policy_of, scale, r_range=r_range)}
+    results = {"eval": _cached(paths["eval"], _eval_job, policy_of, scale, r_range=r_range, run=run)}
     # Right after the run, so that OUT/evals/ holds everything its policy gives when a session stops.
     if "heatmap" in paths and _available(run, paths["heatmap"]):
         results["heatmap"] = _cached(paths["heatmap"], _heatmap_job, policy_of, robot, scale)

@@ -13,6 +13,11 @@ from throwlab.robots.specs import UNRECORDED_ACTUATOR_MODEL, UNRECORDED_HOME_TAR
 
 ROBOTS = ("quadruped_arm", "humanoid")
 MODES = ("full", "arm")
+METHODS = ("throwlab", "paper")
+"""The reproduction's two methods, in the order their jobs run. ``paper``: every value of the
+paper's Tables II–III (its PPO exploration, std 0.5 and desired KL 0.02, its observations and
+rewards: :func:`throwlab.presets.make_preset` with ``cpu_exploration`` and ``efficiency_changes``
+off). ``throwlab``: the current presets as ``throwlab train --preset`` builds them."""
 
 # The paper's numbers (Munn et al., Tables "Error for General Policies", "Stability", ablation).
 PAPER_GENERAL_ERROR_M = {
@@ -37,6 +42,17 @@ PAPER_STABILITY_PCT = {
 PAPER_ABLATION_PCT = {"projectile_prediction": (55.2, 84.2), "sparse_stability_reward": (1.0, -3.7)}
 PAPER_FULL_WINS_SHARE = 0.99
 HEATMAP_R_M = {"humanoid": 5.0, "quadruped_arm": 8.0}
+HEADLINE_TARGETS = (
+    {"robot": "quadruped_arm", "what": "distance35", "bar": 1.0},
+    {"robot": "quadruped_arm", "what": "distance25", "bar": 0.8},
+    {"robot": "quadruped_arm", "what": "general", "bar": 0.30, "stable": 0.99},
+    {"robot": "humanoid", "what": "general", "bar": 0.20, "stable": 0.99},
+    {"robot": "quadruped_arm", "what": "full_wins_share", "bar": 0.90},
+    {"robot": "humanoid", "what": "full_wins_share", "bar": 0.90},
+)
+"""What the report's headline holds throwlab's method to (means over seeds): E (m) of the full-body
+policy of a distance or the general task and its stability (sampled actions), or the share of
+heat-map bins where the full body is more accurate than the arm."""
 CAPACITY_JOINTS = ("arm", "full")
 PAYLOAD_KG = 1.25
 
@@ -53,6 +69,7 @@ class Scale:
     heatmap_bins: tuple[int, int]
     """(φ bins, θ̃ bins) of the polar heat map."""
     heatmap_throws: int
+    methods: tuple[str, ...] = METHODS
     paper: bool = False
     tiny_network: bool = False
     """Smoke only: a small network and short rollouts so the whole pipeline runs in minutes."""
@@ -79,7 +96,7 @@ SCALES = {
         name="cpu",
         iterations=None,
         num_envs=None,
-        seeds=(0, 1),
+        seeds=(0, 1, 2),
         distances_m={
             "quadruped_arm": presets.PAPER_DISTANCES_M["quadruped_arm"],
             "humanoid": presets.PAPER_DISTANCES_M["humanoid"],
@@ -114,40 +131,54 @@ class TrainJob:
     variant: str = "default"
     """``default``, ``simulated_flight`` (reward after the real flight) or ``dense_stability`` /
     ``no_stability_reward`` (ablations)."""
+    method: str = "paper"
+    """One of :data:`METHODS`."""
+
+
+def method_prefix(method: str) -> str:
+    """What a job's name starts with for ``method``: nothing for the paper's (the pipeline's names
+    from before it had two methods, so results made then are reused), ``throwlab-`` for throwlab's."""
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; choose one of: {', '.join(METHODS)}")
+    return "" if method == "paper" else f"{method}-"
 
 
 def train_jobs(scale: Scale) -> list[TrainJob]:
     """Every training run of the pipeline, in the order they run.
 
-    Ordered so that a partly finished reproduction already fills whole tables: each robot's
-    shortest distance and the general policies (general table, stability table, heat maps,
-    payload) first, with every seed; then, one seed at a time, the ablations and the longer
-    distances of the sweep, so that every cell has a first seed before any has its second. A
-    finished run is found by its name, so the order can change without losing runs.
+    Method by method (:data:`METHODS`: throwlab's first, so its tables fill first), ordered so
+    that a partly finished reproduction already fills whole tables: each robot's shortest distance
+    and the general policies (general table, stability table, heat maps, payload) first, with every
+    seed; then, one seed at a time, the ablations and the longer distances of the sweep, so that
+    every cell has a first seed before any has its second. A finished run is found by its name, so
+    the order can change without losing runs.
     """
 
-    def distance_jobs(robot: str, d: float, seeds: tuple[int, ...]) -> list[TrainJob]:
+    def distance_jobs(method: str, robot: str, d: float, seeds: tuple[int, ...]) -> list[TrainJob]:
+        pre = method_prefix(method)
         return [
-            TrainJob(f"{robot}-distance{d:g}-{mode}-s{seed}", f"{robot}-distance-{mode}", d, seed)
+            TrainJob(f"{pre}{robot}-distance{d:g}-{mode}-s{seed}", f"{robot}-distance-{mode}", d, seed, method=method)
             for mode in MODES
             for seed in seeds
         ]
 
     jobs = []
-    for robot in ROBOTS:
-        jobs += distance_jobs(robot, scale.distances_m[robot][0], scale.seeds)
-        for mode in MODES:
-            for seed in scale.seeds:
-                jobs.append(TrainJob(f"{robot}-general-{mode}-s{seed}", f"{robot}-general-{mode}", None, seed))
-    for seed in scale.seeds:
-        # Ablations on the general humanoid policy, as the paper's (its default is the general run above).
-        for variant in ("simulated_flight", "no_stability_reward"):
-            jobs.append(
-                TrainJob(f"humanoid-general-full-{variant}-s{seed}", "humanoid-general-full", None, seed, variant)
-            )
+    for method in scale.methods:
+        pre = method_prefix(method)
         for robot in ROBOTS:
-            for d in scale.distances_m[robot][1:]:
-                jobs += distance_jobs(robot, d, (seed,))
+            jobs += distance_jobs(method, robot, scale.distances_m[robot][0], scale.seeds)
+            for mode in MODES:
+                for seed in scale.seeds:
+                    name = f"{pre}{robot}-general-{mode}-s{seed}"
+                    jobs.append(TrainJob(name, f"{robot}-general-{mode}", None, seed, method=method))
+        for seed in scale.seeds:
+            # Ablations on the general humanoid policy, as the paper's (its default is the general run above).
+            for variant in ("simulated_flight", "no_stability_reward"):
+                name = f"{pre}humanoid-general-full-{variant}-s{seed}"
+                jobs.append(TrainJob(name, "humanoid-general-full", None, seed, variant, method))
+            for robot in ROBOTS:
+                for d in scale.distances_m[robot][1:]:
+                    jobs += distance_jobs(method, robot, d, (seed,))
     return jobs
 
 
@@ -178,17 +209,25 @@ def job_cfg(job: TrainJob, scale: Scale, *, sim: str = "cpu") -> tr.TrainCfg:
     """The training config of ``job`` at ``scale``; ``sim`` (cpu or warp) its physics backend."""
     if sim not in presets.SIM_BACKENDS:
         raise ValueError(f"unknown sim {sim!r}; choose one of: {', '.join(presets.SIM_BACKENDS)}")
+    method_prefix(job.method)  # a one-line error for an unknown method
+    paper_method = job.method == "paper"
+    if scale.paper and not paper_method:
+        # The paper's budget (4096 envs, its iterations) with throwlab's presets; ``paper=True``
+        # would also restore the paper's method.
+        envs, iterations = scale.num_envs or presets.PAPER_NUM_ENVS, scale.iterations or presets.PAPER_ITERATIONS
+    else:
+        envs, iterations = scale.num_envs, scale.iterations
     cfg = presets.make_preset(
         job.preset,
         distance_m=job.distance_m,
-        paper=scale.paper,
-        num_envs=scale.num_envs,
-        max_iterations=scale.iterations,
+        paper=scale.paper and paper_method,
+        num_envs=envs,
+        max_iterations=iterations,
         seed=job.seed,
-        # The reproduction keeps the paper's method for every run: its PPO exploration (std 0.5,
-        # KL 0.01) and its observations and rewards (no ballistic guidance, docs/efficiency.md).
-        cpu_exploration=False,
-        efficiency_changes=False,
+        # The paper's method: its PPO exploration (std 0.5, its Table III's KL 0.02) and its
+        # observations and rewards (no ballistic guidance, docs/efficiency.md); throwlab's: the presets.
+        cpu_exploration=not paper_method,
+        efficiency_changes=not paper_method,
     )
     if scale.tiny_network:
         cfg = dataclasses.replace(

@@ -9,7 +9,9 @@ from typing import Any
 from throwlab import presets
 from throwlab import train as tr
 from throwlab.reproduce.plan import (
+    HEADLINE_TARGETS,
     HEATMAP_R_M,
+    METHODS,
     MODES,
     PAPER_ABLATION_PCT,
     PAPER_FULL_WINS_SHARE,
@@ -21,24 +23,95 @@ from throwlab.reproduce.plan import (
     Scale,
     TrainJob,
     job_cfg,
+    method_prefix,
     recorded_actuator_model,
 )
 from throwlab.reproduce.stats import (
+    PERCENT_BOUNDS,
     fmt,
+    fmt_seeds,
     full_beats_arm,
     full_minus_arm,
     full_wins_share,
     mean_std,
     seed_values,
     stable_error,
+    training_minutes,
 )
 from throwlab.robots.specs import get_robot_spec
+
+METHOD_LABEL = {"paper": "the paper's method", "throwlab": "throwlab's method"}
+"""How the report's columns name :data:`~throwlab.reproduce.plan.METHODS`."""
+
+
+def _columns(scale: Scale) -> list[str]:
+    """The methods of ``scale`` in the report's column order: the paper's first, as its numbers."""
+    return [m for m in ("paper", "throwlab") if m in scale.methods]
+
+
+def _percent(values: list[float]) -> list[float]:
+    return [100 * v for v in values]
+
+
+def _minutes(evals, prefixes: list[str], scale: Scale) -> str:
+    """The mean training time of a row's runs (one or more configurations), ``–`` where none recorded it."""
+    values = [m for prefix in prefixes for m in training_minutes(evals, prefix, scale)]
+    return "–" if not values else f"{sum(values) / len(values):.1f}"
+
+
+def _headline(scale: Scale, evals, heat) -> list[str]:
+    """Where throwlab's method stands against the project's targets (:data:`HEADLINE_TARGETS`)."""
+    if "throwlab" not in scale.methods:
+        return []
+    pre = method_prefix("throwlab")
+    lines = ["## Where throwlab's method stands", ""]
+    for target in HEADLINE_TARGETS:
+        robot, what, bar = target["robot"], target["what"], target["bar"]
+        if what == "full_wins_share":
+            diffs = full_minus_arm(scale, heat, "throwlab").get(robot)
+            if diffs is None:
+                lines.append(
+                    f"- {robot}: full body more accurate than the arm in ≥ {100 * bar:.0f} % of the bins: – (not finished)"
+                )
+                continue
+            share = full_wins_share(diffs[0])
+            verdict = "**met**" if share >= bar else "**missed**"
+            lines.append(
+                f"- {robot}: full body more accurate than the arm in ≥ {100 * bar:.0f} % of the bins: "
+                f"{100 * share:.0f} % ({diffs[1]} seed pair(s)), {verdict}"
+            )
+            continue
+        prefix = f"{pre}{robot}-{what}-full"
+        errors = seed_values(evals, prefix, scale, "mean_throw_error_m")
+        stable = seed_values(evals, prefix, scale, "stability_rate", "sampled")
+        label = f"{robot} {what.replace('distance', 'distance ')} m" if what != "general" else f"{robot} general"
+        need = f"E ≤ {bar:g} m" + (f", ≥ {100 * target['stable']:.0f} % stable" if "stable" in target else "")
+        if not errors:
+            lines.append(f"- {label}, full body: {need}: – (not finished)")
+            continue
+        e, st = mean_std(errors)[0], mean_std(stable)[0]
+        ok = e <= bar and ("stable" not in target or st >= target["stable"])
+        measured = "no throw" if e != e else f"{e:.3f} m"
+        lines.append(
+            f"- {label}, full body: {need}: {measured}, {100 * st:.1f} % stable over {len(errors)} seed(s), "
+            + ("**met**" if ok else "**missed**")
+        )
+    lines += [
+        "",
+        "Means over seeds; stability with sampled actions. Where a target is missed, the budget is the first "
+        "reason to look at: every run here has the budget below ([Where and why](#where-and-why-these-numbers-"
+        "differ-from-the-papers)), while the shipped policies (`docs/training.md`) trained 2–9 × longer.",
+        "",
+    ]
+    return lines
 
 
 def report_markdown(
     scale: Scale, evals, heat, payload, capacity, figures, out: Path, *, minutes: float, missing: list[str] = ()
 ) -> str:
     seeds = len(scale.seeds)
+    cols = _columns(scale)
+    pres = {m: method_prefix(m) for m in cols}
     command = f"throwlab reproduce --scale {scale.name} --out {out}"
     lines = [f"# throwlab reproduction of Munn et al. — scale `{scale.name}`", ""]
     if missing:
@@ -59,9 +132,18 @@ def report_markdown(
         + ", ".join(f"{robot} `{get_robot_spec(robot).actuator_model}`" for robot in ROBOTS)
         + " (the paper's simulated drives; see `docs/actuators.md`).",
         "",
+        "Each experiment is trained from scratch with "
+        + " and ".join(f"**{METHOD_LABEL[m]}**" for m in cols)
+        + " at the same budget and seeds: the paper's method is every value of the paper's Tables II–III "
+        "(its PPO exploration, std 0.5, desired KL 0.02, value-loss coefficient 0.98, its observations and "
+        "rewards); throwlab's is the presets `throwlab train --preset` builds (the ballistic guidance observed, "
+        "the wind-up changes, the CPU exploration, `docs/training.md`). Cells read mean ± std over seeds "
+        "[95 % interval of the mean]; training: minutes per run on this machine (one CPU core per run).",
+        "",
     ]
     if scale.name == "smoke":
         lines += ["**Smoke scale: 2 iterations per run — these numbers only show the pipeline works.**", ""]
+    lines += _headline(scale, evals, heat)
     lines += ["## Distance task", "", f"![distance error](figures/{figures['distance_error']})", ""]
     lines += [
         "Release speed: the ball's speed when the gripper lets go (mean over throws and seeds); a drag-free "
@@ -71,108 +153,203 @@ def report_markdown(
         '"Full < arm, per seed": in each seed, whether the full-body policy is more accurate than the arm-only '
         "policy of the same seed (the paper's claim), with both errors.",
         "",
-        "| robot | distance (m) | E full (m) | E arm (m) | full < arm, per seed | release speed full / arm (m/s) "
-        "| stable full (ours) | stable full (paper) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| robot | distance (m) | body | "
+        + " | ".join(f"E, {METHOD_LABEL[m]} (m)" for m in cols)
+        + " | the paper: stable | "
+        + " | ".join(f"stable, {METHOD_LABEL[m]}" for m in cols)
+        + " | full < arm, per seed: "
+        + " / ".join(METHOD_LABEL[m] for m in cols)
+        + " | release speed (m/s): "
+        + " / ".join(METHOD_LABEL[m] for m in cols)
+        + " | training (min): "
+        + " / ".join(METHOD_LABEL[m] for m in cols)
+        + " |",
+        "|" + "---|" * (5 + 2 * len(cols) + 3),
     ]
     for robot in ROBOTS:
         for d in scale.distances_m[robot]:
-            full, arm = f"{robot}-distance{d:g}-full", f"{robot}-distance{d:g}-arm"
-            ef = mean_std(seed_values(evals, full, scale, "mean_throw_error_m"))
-            ea = mean_std(seed_values(evals, arm, scale, "mean_throw_error_m"))
-            vf = mean_std(seed_values(evals, full, scale, "mean_release_speed_mps"))[0]
-            va = mean_std(seed_values(evals, arm, scale, "mean_release_speed_mps"))[0]
-            st = mean_std([100 * v for v in seed_values(evals, full, scale, "stability_rate", "sampled")])
-            paper = PAPER_STABILITY_PCT.get((robot, d))
-            speeds = " / ".join("–" if v != v else f"{v:.1f}" for v in (vf, va))
-            lines.append(
-                f"| {robot} | {d:g} | {fmt(*ef)} | {fmt(*ea)} | {full_beats_arm(evals, full, arm, scale)} | "
-                f"{speeds} | {fmt(*st, digits=1, unit=' %')} | "
-                + (f"{paper[0]} ± {paper[1]} %" if paper else "–")
-                + " |"
-            )
+            for mode in MODES:
+                name = {m: f"{pres[m]}{robot}-distance{d:g}-{mode}" for m in cols}
+                errors = [fmt_seeds(seed_values(evals, name[m], scale, "mean_throw_error_m")) for m in cols]
+                stable = [
+                    fmt_seeds(
+                        _percent(seed_values(evals, name[m], scale, "stability_rate", "sampled")),
+                        1,
+                        " %",
+                        PERCENT_BOUNDS,
+                    )
+                    for m in cols
+                ]
+                speeds = []
+                for m in cols:
+                    v = mean_std(seed_values(evals, name[m], scale, "mean_release_speed_mps"))[0]
+                    speeds.append("–" if v != v else f"{v:.1f}")
+                paper = PAPER_STABILITY_PCT.get((robot, d)) if mode == "full" else None
+                wins = (
+                    " / ".join(
+                        full_beats_arm(evals, name[m], f"{pres[m]}{robot}-distance{d:g}-arm", scale) for m in cols
+                    )
+                    if mode == "full"
+                    else ""
+                )
+                lines.append(
+                    f"| {robot} | {d:g} | {mode} | "
+                    + " | ".join(errors)
+                    + " | "
+                    + (f"{paper[0]} ± {paper[1]} %" if paper else "–")
+                    + " | "
+                    + " | ".join(stable)
+                    + f" | {wins} | {' / '.join(speeds)} | "
+                    + " / ".join(_minutes(evals, [name[m]], scale) for m in cols)
+                    + " |"
+                )
     lines += ["", "## General task", ""]
     lines += [
         '"E stable policies": the mean over the seeds whose policy is stable (≥ 90 % with sampled actions); '
         'the paper\'s "(Stable)" rows. General targets: quadruped 3–8 m, humanoid 1–5 m.',
         "",
-    ]
-    lines += [
-        "| robot | body | E all throws (m) | E stable policies (m) | stable (ours) | paper E (m) | paper stable |",
-        "|---|---|---|---|---|---|---|",
+        "| robot | body | the paper: E (m) | the paper: stable | "
+        + " | ".join(f"E, {METHOD_LABEL[m]} (m)" for m in cols)
+        + " | E stable policies (m): "
+        + " / ".join(METHOD_LABEL[m] for m in cols)
+        + " | "
+        + " | ".join(f"stable, {METHOD_LABEL[m]}" for m in cols)
+        + " | full < arm, per seed: "
+        + " / ".join(METHOD_LABEL[m] for m in cols)
+        + " | training (min): "
+        + " / ".join(METHOD_LABEL[m] for m in cols)
+        + " |",
+        "|" + "---|" * (6 + 2 * len(cols) + 2),
     ]
     for robot in ROBOTS:
         for mode in MODES:
-            prefix = f"{robot}-general-{mode}"
-            e_all = mean_std(seed_values(evals, prefix, scale, "mean_throw_error_m"))
-            e_st = mean_std(stable_error(evals, prefix, scale))
-            st = mean_std([100 * v for v in seed_values(evals, prefix, scale, "stability_rate", "sampled")])
+            name = {m: f"{pres[m]}{robot}-general-{mode}" for m in cols}
             paper = [f"{k[2]}: {v[0]} ± {v[1]}" for k, v in PAPER_GENERAL_ERROR_M.items() if k[:2] == (robot, mode)]
             ps = PAPER_STABILITY_PCT[(robot, "general")] if mode == "full" else None
-            lines.append(
-                f"| {robot} | {mode} | {fmt(*e_all)} | {fmt(*e_st)} | {fmt(*st, digits=1, unit=' %')} | "
-                f"{'; '.join(paper) or 'na'} | " + (f"{ps[0]} ± {ps[1]} %" if ps else "–") + " |"
+            errors = [fmt_seeds(seed_values(evals, name[m], scale, "mean_throw_error_m")) for m in cols]
+            stable_e = [fmt(*mean_std(stable_error(evals, name[m], scale))) for m in cols]
+            stable = [
+                fmt_seeds(
+                    _percent(seed_values(evals, name[m], scale, "stability_rate", "sampled")), 1, " %", PERCENT_BOUNDS
+                )
+                for m in cols
+            ]
+            wins = (
+                " / ".join(full_beats_arm(evals, name[m], f"{pres[m]}{robot}-general-arm", scale) for m in cols)
+                if mode == "full"
+                else ""
             )
+            lines.append(
+                f"| {robot} | {mode} | {'; '.join(paper) or 'na'} | "
+                + (f"{ps[0]} ± {ps[1]} %" if ps else "–")
+                + " | "
+                + " | ".join(errors)
+                + f" | {' / '.join(stable_e)} | "
+                + " | ".join(stable)
+                + f" | {wins} | "
+                + " / ".join(_minutes(evals, [name[m]], scale) for m in cols)
+                + " |"
+            )
+    if "learning_curves" in figures:
+        lines += ["", f"![learning curves](figures/{figures['learning_curves']})"]
     lines += ["", "## Full body − arm only over throwing angles (general policies)", ""]
-    for robot in ROBOTS:
-        key = f"polar_{robot}"
-        if key in figures:
-            lines.append(f"![{robot}](figures/{figures[key]})")
+    for m in cols:
+        for robot in ROBOTS:
+            key = f"polar_{robot}_{m}"
+            if key in figures:
+                lines.append(f"![{robot}, {METHOD_LABEL[m]}](figures/{figures[key]})")
     lines.append("")
     n_phi, n_theta = scale.heatmap_bins
-    for robot, (diff, pairs) in full_minus_arm(scale, heat).items():
-        lines.append(
-            f"- {robot}, r = {HEATMAP_R_M[robot]:g} m: the full body is more accurate at "
-            f"**{100 * full_wins_share(diff):.0f} %** of the {n_phi} × {n_theta} (φ, θ̃) bins "
-            f"({scale.heatmap_throws} throws per bin, mean over {pairs} full/arm seed pair(s)); "
-            f"mean E_full − E_arm {float(diff.mean()):+.3f} m."
-        )
+    for m in cols:
+        for robot, (diff, pairs) in full_minus_arm(scale, heat, m).items():
+            lines.append(
+                f"- {robot}, r = {HEATMAP_R_M[robot]:g} m, {METHOD_LABEL[m]}: the full body is more accurate at "
+                f"**{100 * full_wins_share(diff):.0f} %** of the {n_phi} × {n_theta} (φ, θ̃) bins "
+                f"({scale.heatmap_throws} throws per bin, mean over {pairs} full/arm seed pair(s)); "
+                f"mean E_full − E_arm {float(diff.mean()):+.3f} m."
+            )
     lines.append(f"- The paper: full body more accurate at > {100 * PAPER_FULL_WINS_SHARE:.0f} % of angles.")
     lines += ["", "## Ablations (general humanoid, full body)", ""]
     lines += [
-        "| variant | E (m) | stable | ours: E / stability improvement of the default | paper: accuracy / stability improvement of the default |",
-        "|---|---|---|---|---|",
+        '"Improvement of the default": how much more accurate (relative E) and more stable (points) the default '
+        "is than the variant, as the paper's table gives it.",
+        "",
+        "| variant | "
+        + " | ".join(f"E, {METHOD_LABEL[m]} (m)" for m in cols)
+        + " | "
+        + " | ".join(f"stable, {METHOD_LABEL[m]}" for m in cols)
+        + " | improvement of the default: "
+        + " / ".join(METHOD_LABEL[m] for m in cols)
+        + " | the paper: improvement of the default | training (min): "
+        + " / ".join(METHOD_LABEL[m] for m in cols)
+        + " |",
+        "|" + "---|" * (4 + 2 * len(cols)),
     ]
-    e_def = mean_std(seed_values(evals, "humanoid-general-full", scale, "mean_throw_error_m"))[0]
-    s_def = mean_std(
-        [100 * v for v in seed_values(evals, "humanoid-general-full", scale, "stability_rate", "sampled")]
-    )[0]
+    defaults = {}
+    for m in cols:
+        base = f"{pres[m]}humanoid-general-full"
+        defaults[m] = (
+            mean_std(seed_values(evals, base, scale, "mean_throw_error_m"))[0],
+            mean_std(_percent(seed_values(evals, base, scale, "stability_rate", "sampled")))[0],
+        )
     for variant, label, paper_key in (
         ("", "default (projectile prediction, sparse stability reward)", None),
         ("-simulated_flight", "reward after the simulated flight", "projectile_prediction"),
         ("-no_stability_reward", "no stability reward", "sparse_stability_reward"),
     ):
-        prefix = f"humanoid-general-full{variant}"
-        e = mean_std(seed_values(evals, prefix, scale, "mean_throw_error_m"))
-        st = mean_std([100 * v for v in seed_values(evals, prefix, scale, "stability_rate", "sampled")])
+        name = {m: f"{pres[m]}humanoid-general-full{variant}" for m in cols}
+        errors, stable, gains = [], [], []
+        for m in cols:
+            e = seed_values(evals, name[m], scale, "mean_throw_error_m")
+            st = _percent(seed_values(evals, name[m], scale, "stability_rate", "sampled"))
+            errors.append(fmt_seeds(e))
+            stable.append(fmt_seeds(st, 1, " %", PERCENT_BOUNDS))
+            e_mean, st_mean = mean_std(e)[0], mean_std(st)[0]
+            e_def, s_def = defaults[m]
+            if paper_key and e_mean == e_mean and e_def == e_def and e_mean > 0:
+                gains.append(f"{100 * (e_mean - e_def) / e_mean:+.1f} % / {s_def - st_mean:+.1f} pp")
+            else:
+                gains.append("–")
         p = PAPER_ABLATION_PCT.get(paper_key) if paper_key else None
-        ours = "–"
-        if paper_key and e[0] == e[0] and e_def == e_def and e[0] > 0:
-            ours = f"{100 * (e[0] - e_def) / e[0]:+.1f} % / {s_def - st[0]:+.1f} pp"
         lines.append(
-            f"| {label} | {fmt(*e)} | {fmt(*st, digits=1, unit=' %')} | {ours} | "
+            f"| {label} | "
+            + " | ".join(errors)
+            + " | "
+            + " | ".join(stable)
+            + f" | {' / '.join(gains)} | "
             + (f"+{p[0]} % / {p[1]:+} %" if p else "–")
+            + " | "
+            + " / ".join(_minutes(evals, [name[m]], scale) for m in cols)
             + " |"
         )
+    d0 = scale.distances_m["humanoid"][0]
     lines += [
         "",
-        f"## Payload: humanoid distance {scale.distances_m['humanoid'][0]:g} m, full body, +{PAYLOAD_KG} kg on the torso",
+        f"## Payload: humanoid distance {d0:g} m, full body, +{PAYLOAD_KG} kg on the torso",
         "",
+        "| | "
+        + " | ".join(f"E, {METHOD_LABEL[m]} (m)" for m in cols)
+        + " | "
+        + " | ".join(f"stable, {METHOD_LABEL[m]}" for m in cols)
+        + " |",
+        "|" + "---|" * (1 + 2 * len(cols)),
     ]
-    lines += ["| | E (m) | stable |", "|---|---|---|"]
-    d0 = scale.distances_m["humanoid"][0]
-    base = f"humanoid-distance{d0:g}-full"
-    e0 = mean_std(seed_values(evals, base, scale, "mean_throw_error_m"))
-    s0 = mean_std([100 * v for v in seed_values(evals, base, scale, "stability_rate", "sampled")])
-    pe = mean_std(
-        [payload[f"{base}-s{s}"]["mean"]["mean_throw_error_m"] for s in scale.seeds if f"{base}-s{s}" in payload]
-    )
-    ps = mean_std(
-        [100 * payload[f"{base}-s{s}"]["sampled"]["stability_rate"] for s in scale.seeds if f"{base}-s{s}" in payload]
-    )
-    lines.append(f"| no payload | {fmt(*e0)} | {fmt(*s0, digits=1, unit=' %')} |")
-    lines.append(f"| +{PAYLOAD_KG} kg | {fmt(*pe)} | {fmt(*ps, digits=1, unit=' %')} |")
-    dr_mass = job_cfg(TrainJob(base, "humanoid-distance-full", d0, 0), scale).env.domain_randomization.base_mass_kg
+    rows = {"no payload": ([], []), f"+{PAYLOAD_KG} kg": ([], [])}
+    for m in cols:
+        base = f"{pres[m]}humanoid-distance{d0:g}-full"
+        rows["no payload"][0].append(fmt_seeds(seed_values(evals, base, scale, "mean_throw_error_m")))
+        rows["no payload"][1].append(
+            fmt_seeds(_percent(seed_values(evals, base, scale, "stability_rate", "sampled")), 1, " %", PERCENT_BOUNDS)
+        )
+        with_payload = [payload[f"{base}-s{s}"] for s in scale.seeds if f"{base}-s{s}" in payload]
+        rows[f"+{PAYLOAD_KG} kg"][0].append(fmt_seeds([p["mean"]["mean_throw_error_m"] for p in with_payload]))
+        rows[f"+{PAYLOAD_KG} kg"][1].append(
+            fmt_seeds([100 * p["sampled"]["stability_rate"] for p in with_payload], 1, " %", PERCENT_BOUNDS)
+        )
+    for label, (errors, stable) in rows.items():
+        lines.append(f"| {label} | " + " | ".join(errors) + " | " + " | ".join(stable) + " |")
+    base_job = TrainJob("x", "humanoid-distance-full", d0, 0)
+    dr_mass = job_cfg(base_job, scale).env.domain_randomization.base_mass_kg
     lines += [
         "",
         "The paper tested the payload on the real humanoid only, without numbers: with it the robot "
@@ -200,6 +377,8 @@ def _against_stale(evals, capacity, out: Path) -> list[str]:
         kind, _, rest = (
             name.partition("-") if name.startswith(("capacity-", "heatmap-", "payload-")) else ("", "", name)
         )
+        for method in METHODS:
+            rest = rest.removeprefix(method_prefix(method))
         robot = rest.split("-")[0]
         if robot not in ROBOTS or kind in ("heatmap", "payload"):
             continue  # heat maps and payload evaluations are compared in their own sections
@@ -308,6 +487,13 @@ def _differences(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) 
         "simulated ones (the quadruped's arm torque-limited at 39 / 9 N·m with no speed cap, as Isaac Lab's "
         "implicit actuator; DC motors elsewhere); where they differ is in `docs/actuators.md`.",
         _capacity_line(scale, capacity),
+        "- **Methods.** The paper's method here departs from the paper's setup only in the budget above and in "
+        "the robots and simulator below. throwlab's method departs from the paper's where `docs/training.md` "
+        '("The CPU presets go beyond the paper") says, each change with the study that measured it: the ballistic '
+        "guidance observed, the general task without the privileged displacement, the discount and minimum "
+        "release time of the wind-up, the quadruped's exploration (std 0.8 capped to 0.25, KL 0.02) and the "
+        "humanoid's stability weight. Evaluation files without a `training` record were made before the "
+        "pipeline had two methods: see `results/cpu/README.md` for how they were trained.",
         "- **Simulator.** MuJoCo (CPU, `mujoco.batch`) instead of Isaac Lab / PhysX; the contact and gripper "
         "release models differ.",
         "- **Seeds.** ± is the std over seeds as in the paper, but over fewer seeds it is a rough estimate.",

@@ -6,7 +6,11 @@ import math
 
 import numpy as np
 
-from throwlab.reproduce.plan import ROBOTS, Scale
+from throwlab.reproduce.plan import ROBOTS, Scale, method_prefix
+
+T_975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228)
+"""Student's t 0.975 quantile for 1–10 degrees of freedom (any t table); beyond, the normal's 1.96
+stands in (within 7 % of t from 11 degrees of freedom on)."""
 
 
 def mean_std(values: list[float]) -> tuple[float, float]:
@@ -15,6 +19,31 @@ def mean_std(values: list[float]) -> tuple[float, float]:
     if v.size == 0:
         return math.nan, math.nan
     return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else math.nan
+
+
+def interval95(values: list[float], bounds: tuple[float, float] = (-math.inf, math.inf)) -> tuple[float, float]:
+    """The 95 % confidence interval of the mean over seeds, mean ± t₀.₉₇₅(n − 1) · std / √n, cut to
+    ``bounds`` (what the quantity can be: an error ≥ 0, a share within 0–100 %); NaN, NaN with
+    fewer than two finite values."""
+    v = [x for x in values if x == x]
+    mean, std = mean_std(v)
+    if len(v) < 2:
+        return math.nan, math.nan
+    half = (T_975[len(v) - 2] if len(v) - 1 <= len(T_975) else 1.96) * std / math.sqrt(len(v))
+    return max(bounds[0], mean - half), min(bounds[1], mean + half)
+
+
+ERROR_BOUNDS = (0.0, math.inf)
+PERCENT_BOUNDS = (0.0, 100.0)
+
+
+def fmt_seeds(values: list[float], digits: int = 3, unit: str = "", bounds: tuple[float, float] = ERROR_BOUNDS) -> str:
+    """``mean ± std [lo, hi]`` over seeds with the 95 % interval of the mean within ``bounds``
+    (``–`` without a value, ``mean (1 seed)`` with one)."""
+    mean, std = mean_std(values)
+    text = fmt(mean, std, digits, unit)
+    lo, hi = interval95(values, bounds)
+    return text if lo != lo else f"{text} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
 def fmt(mean: float, std: float, digits: int = 3, unit: str = "") -> str:
@@ -40,14 +69,15 @@ def stable_error(evals, prefix, scale) -> list[float]:
     return out
 
 
-def full_minus_arm(scale: Scale, heat: dict[str, dict]) -> dict[str, tuple[np.ndarray, int]]:
-    """Per robot: E_full − E_arm (m) per (φ, θ̃) bin, averaged over the seeds that have both heat
-    maps, and how many seeds that is; robots without such a pair are left out."""
+def full_minus_arm(scale: Scale, heat: dict[str, dict], method: str = "paper") -> dict[str, tuple[np.ndarray, int]]:
+    """Per robot: E_full − E_arm (m) per (φ, θ̃) bin of ``method``'s general policies, averaged over
+    the seeds that have both heat maps, and how many seeds that is; robots without such a pair are left out."""
     out = {}
+    pre = method_prefix(method)
     for robot in ROBOTS:
         diffs = []
         for s in scale.seeds:
-            f, a = heat.get(f"{robot}-general-full-s{s}"), heat.get(f"{robot}-general-arm-s{s}")
+            f, a = heat.get(f"{pre}{robot}-general-full-s{s}"), heat.get(f"{pre}{robot}-general-arm-s{s}")
             if f and a:
                 diffs.append(np.array(f["mean_error_m"]) - np.array(a["mean_error_m"]))
         if diffs:
@@ -67,5 +97,18 @@ def full_beats_arm(evals, full: str, arm: str, scale: Scale) -> str:
         f, a = evals.get(f"{full}-s{s}"), evals.get(f"{arm}-s{s}")
         if f and a:
             ef, ea = f["mean"]["mean_throw_error_m"], a["mean"]["mean_throw_error_m"]
+            if ef != ef or ea != ea:
+                parts.append(f"s{s} – (a policy that never threw)")
+                continue
             parts.append(f"s{s} {'yes' if ef < ea else 'no'} ({ef:.2f} {'<' if ef < ea else '≥'} {ea:.2f})")
     return "; ".join(parts) or "–"
+
+
+def training_minutes(evals, prefix: str, scale: Scale) -> list[float]:
+    """Per seed whose evaluation records it: the run's training time (min)."""
+    out = []
+    for s in scale.seeds:
+        training = evals.get(f"{prefix}-s{s}", {}).get("training")
+        if isinstance(training, dict) and isinstance(training.get("minutes"), (int, float)):
+            out.append(float(training["minutes"]))
+    return out
