@@ -727,3 +727,49 @@ def test_a_jobs_evaluations_share_one_read_of_its_policy(smoke_reproduction, tmp
     assert set(run_job(job, SCALES["smoke"], out, log=lambda _: None, train=False)) == {"eval", "payload"}
     assert reads == [out / "runs" / job.name / "policy.pt"]
     assert all((out / "evals" / name).read_text() == before[name] for name in names)
+
+
+def test_a_study_run_that_is_a_job_gives_it_its_evaluation_only_in_the_pipelines_protocol(tmp_path):
+    from throwlab.reproduce.plan import job_cfg
+    from throwlab.reproduce.reuse import find_reusable, reuse_study_runs
+
+    scale = SCALES["smoke"]
+    jobs = {j.name: j for j in train_jobs(scale)}
+    job = jobs["throwlab-humanoid-distance4-arm-s0"]
+    study = tmp_path / "results" / "a-study"
+
+    def study_run(name, cfg_dict, command, **changes):
+        run = study / name
+        (run / "eval-8").mkdir(parents=True)
+        (run / "config.json").write_text(json.dumps(cfg_dict | {"notes": "prose differs, and does not count"}))
+        (run / "metrics.json").write_text(json.dumps({"iterations": 2, "env_steps": 256, "minutes": 0.1}))
+        part = {"episodes": 8, "seed": 10000, "domain_randomization": True, "target_r_range_m": [4.0, 4.0]}
+        part |= {"mean_throw_error_m": 0.5} | changes
+        evaluation = {"command": command, "mean": part | {"sample_actions": False}}
+        evaluation["sampled"] = part | {"sample_actions": True}
+        (run / "eval-8" / "metrics.json").write_text(json.dumps(evaluation))
+        return run
+
+    same = job_cfg(job, scale).to_dict()
+    cmd = "throwlab eval --policy runs/x/policy.pt --episodes 8 --seed 10000 --actions both"
+    other_seed = job_cfg(jobs["throwlab-humanoid-distance4-arm-s0"], scale).to_dict()
+    other_seed["env"] = other_seed["env"] | {"seed": 7}
+    study_run("other-seed", other_seed, cmd)  # another config: not the job
+    study_run("perturbed", same, cmd + " --perturb kp_scale=0.8")  # not the protocol
+    study_run("fewer-targets", same, cmd, episodes=4)  # not the protocol
+    good = study_run("good", same, cmd)
+    found = find_reusable(list(jobs.values()), scale, [tmp_path / "results"])
+    assert found == {job.name: (good, good / "eval-8" / "metrics.json")}
+    # The payload job needs its policy: never taken from a study run, even if its config matched.
+    payload_job = jobs["throwlab-humanoid-distance4-full-s0"]
+    study_run("payload", job_cfg(payload_job, scale).to_dict(), cmd)
+    assert payload_job.name not in find_reusable(list(jobs.values()), scale, [tmp_path / "results"])
+    out = tmp_path / "out"
+    lines = []
+    assert reuse_study_runs(list(jobs.values()), scale, out, [tmp_path / "results"], log=lines.append) == [job.name]
+    written = json.loads((out / "evals" / f"{job.name}.json").read_text())
+    assert written["mean"]["mean_throw_error_m"] == 0.5 and written["sampled"]["sample_actions"] is True
+    assert written["training"] == {"iterations": 2, "env_steps": 256, "minutes": 0.1}
+    assert written["reused_from"] == str(good) and "its evaluation reused" in lines[0]
+    # An evaluation that exists is never replaced.
+    assert reuse_study_runs(list(jobs.values()), scale, out, [tmp_path / "results"]) == []

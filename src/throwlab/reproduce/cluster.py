@@ -17,8 +17,17 @@ import sys
 import time
 from pathlib import Path
 
-from throwlab.reproduce.pipeline import _scale, job_done, reproduce, run_capacity, run_job, write_status
+from throwlab.reproduce.pipeline import (
+    STUDY_ROOTS,
+    _scale,
+    job_done,
+    reproduce,
+    run_capacity,
+    run_job,
+    write_status,
+)
 from throwlab.reproduce.plan import CAPACITY_JOINTS, ROBOTS, train_jobs
+from throwlab.reproduce.reuse import reuse_study_runs
 
 MAX_RETRIES = 3
 """Attempts after the first of a task whose worker process or node died."""
@@ -87,6 +96,7 @@ def reproduce_on_ray(
         resources = {"num_cpus": cpus_per_job, "num_gpus": 1 if sim == "warp" else 0}
         train_task = ray.remote(max_retries=MAX_RETRIES, **resources)(_train_task)
         capacity_task = ray.remote(max_retries=MAX_RETRIES, num_cpus=cpus_per_job)(_capacity_task)
+        reuse_study_runs(train_jobs(scale), scale, out, list(STUDY_ROOTS), log=log)
         jobs = [job for job in train_jobs(scale) if not job_done(job, scale, out)]
         log(
             f"reproduce --scale {scale.name} --ray {address}: {len(jobs)} training jobs to run "

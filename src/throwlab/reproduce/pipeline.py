@@ -244,19 +244,37 @@ def run_capacity(robot: str, joints: str, scale: Scale, out: Path, *, log=print)
     return _cached(path, _capacity_job, robot, joints, scale)
 
 
-def reproduce(scale_name: str, out_dir: str | Path, *, log=print, train: bool = True, sim: str = "cpu") -> Path:
+STUDY_ROOTS = (Path("results"),)
+"""Where the pipeline looks for study runs that are its jobs (:mod:`throwlab.reproduce.reuse`):
+the project's ``results/``, relative to where it runs."""
+
+
+def reproduce(
+    scale_name: str,
+    out_dir: str | Path,
+    *,
+    log=print,
+    train: bool = True,
+    sim: str = "cpu",
+    study_roots: tuple[Path, ...] = STUDY_ROOTS,
+) -> Path:
     """Run (or continue) the whole pipeline at ``scale_name``; returns the report's path.
 
     ``train=False`` trains nothing: the runs that have finished are evaluated (or their cached
     evaluations read, which is all a clone of ``results/`` has) and a partial ``REPORT.md`` is
     written from them, saying which are missing. ``sim``: the physics of new runs (cpu or warp).
+    A job that a committed study run under ``study_roots`` already is gets that run's evaluation
+    (:func:`throwlab.reproduce.reuse.reuse_study_runs`) and is not trained.
     """
+    from throwlab.reproduce.reuse import reuse_study_runs
+
     scale = _scale(scale_name)
     out = Path(out_dir)
     _, _, fig_dir = _dirs(out)
     runs_dir = out / "runs"
     t0 = time.perf_counter()
     jobs = train_jobs(scale)
+    reuse_study_runs(jobs, scale, out, list(study_roots), log=log)
     if train:
         log(f"reproduce --scale {scale.name}: {len(jobs)} training runs -> {out}")
     else:
