@@ -1,4 +1,4 @@
-"""Every `throwlab …` command in the README's, docs/' and results/efficiency/'s code blocks parses and passes its checks
+"""Every `throwlab …` command in the README's, docs/' and results/studies/efficiency/'s code blocks parses and passes its checks
 as written: each is run through ``throwlab.cli.main`` with the work it would start replaced by a
 sentinel (as in the CLI fuzz test), from the repository root. A command whose input is a
 placeholder (``runs/RUN/policy.pt``) or the output of an earlier documented step (``export/``,
@@ -17,7 +17,7 @@ from throwlab import cli
 ROOT = Path(__file__).resolve().parents[1]
 # The README, docs/ and the learning-efficiency studies' record (moved out of docs/, its commands
 # are the presets' as they are now).
-DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "results" / "efficiency" / "README.md"]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "results" / "studies" / "efficiency" / "README.md"]
 # Inputs a reader makes first: a placeholder in capitals, or the output of an earlier step.
 PRODUCED = re.compile(r"(^|/)[A-Z][A-Z_]*(/|$)|^(runs|tune|export|eval)/")
 

@@ -87,7 +87,7 @@ CPU_OBSERVE_RELEASE_GUIDANCE = True
 # final fade; the bar met earlier, two seeds each: docs/efficiency.md); the distance presets keep it.
 CPU_GENERAL_OBSERVE_DISPLACEMENT = False
 # The humanoid's CPU presets weigh stability 0.5, not 0.05: its balance collapsed as accuracy rose
-# (results/humanoid-general-600).
+# (results/studies/humanoid-general-600).
 CPU_HUMANOID_STABILITY_WEIGHT = 0.5
 # The wind-up changes (every CPU preset): γ = 0.998, not 0.99 (the paper's taxes every step of the
 # wind-up and taught a release at the first step) ...
@@ -95,12 +95,12 @@ CPU_WINDUP_GAMMA = 0.998
 # ... and release commands ignored for the first 0.3 s, in the deploy contract too (docs/efficiency.md).
 CPU_WINDUP_MIN_RELEASE_TIME_S = 0.3
 # The humanoid's distance presets cap the action std down to 0.25 over the run: the mean action
-# otherwise threw faster than the sampled ones it trained with (results/humanoid-distance-windup).
+# otherwise threw faster than the sampled ones it trained with (results/studies/humanoid-distance-windup).
 CPU_HUMANOID_DISTANCE_PPO = {"final_noise_std": 0.25}
 
 # --robust keeps a quarter of the envs at the model, observes the actions still in flight and
 # compensates the latencies: the three together kept the most nominal accuracy over the full ranges
-# (results/robustness/humanoid-general-ramp-factors/, docs/robustness.md).
+# (results/studies/robustness/humanoid-general-ramp-factors/, docs/robustness.md).
 ROBUST_NOMINAL_SHARE = 0.25
 
 
