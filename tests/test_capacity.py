@@ -99,3 +99,45 @@ def test_the_cli_options_have_the_config_defaults():
     cfg = {f.name: f.default for f in dataclasses.fields(CapacityCfg)}
     cli = {f.name: f.default for f in dataclasses.fields(Capacity) if f.name in cfg}
     assert len(cli) == 9 and all(cli[name] == cfg[name] for name in cli)
+
+
+def test_the_probe_swings_on_the_robot_it_is_given():
+    from throwlab.tasks.throw.cfg import RobotVariationCfg
+
+    slippery = RobotVariationCfg(friction_scale=(0.4, 0.4))
+    cfg = CapacityCfg(robot="quadruped_arm", samples=16, iterations=1, robot_variation=slippery)
+    swinger, model = _Swinger(cfg), _Swinger(dataclasses.replace(cfg, robot_variation=RobotVariationCfg()))
+    m = model.sim.model
+    floor = m.geom("floor").id
+    for i in (0, 15):  # every swing's world has the floor at 0.4 × its friction
+        assert swinger.sim.batch.get_model(i).geom_friction[floor, 0] == pytest.approx(0.4 * m.geom_friction[floor, 0])
+    assert model.sim.batch.get_model(0).geom_friction[floor, 0] == m.geom_friction[floor, 0]
+    # The same swings on the slippery floor: some that stand on the model's floor slip and fall.
+    p = torch.rand(16, 18, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    on_model, on_ice = model.score(p)[0], swinger.score(p)[0]
+    assert not torch.equal(on_model, on_ice)
+    # The CLI takes the robot as `throwlab eval --perturb` does; what an open-loop swing cannot feel
+    # is a one-line error.
+    with pytest.raises(ValueError, match="open loop: obs_latency_s"):
+        CapacityCfg(robot_variation=RobotVariationCfg(obs_latency_s=(0.02, 0.02)))
+    assert main(["capacity", "--samples", "8", "--iterations", "1", "--perturb", "release_delay_s=0.12"]) == 2
+
+
+def test_the_cli_probes_a_perturbed_robot(tmp_path, capsys):
+    out = tmp_path / "cap.json"
+    args = ["capacity", "--samples", "8", "--iterations", "1", "--perturb", "friction_scale=0.4", "--out", str(out)]
+    assert main(args) == 0
+    assert "(arm joints, paper actuators, friction_scale 0.4)" in capsys.readouterr().out
+    assert json.loads(out.read_text())["config"]["robot_variation"]["friction_scale"] == [0.4, 0.4]
+
+
+def test_a_robot_off_its_height_range_is_not_standing():
+    """The env's fall test: a base outside the robot's height range is a fall even with only its
+    feet (or nothing) touching the floor. A swing that launches the robot scores nothing."""
+    p = torch.rand(16, 18, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    cfg = CapacityCfg(robot="quadruped_arm", samples=16, iterations=1)
+    spec = get_robot_spec("quadruped_arm")
+    assert (_Swinger(cfg, spec).score(p)[0] > 0).sum() >= 2
+    # The standing quadruped's base is at 0.54 m: out of a (0.0, 0.3) m range from the start.
+    low = dataclasses.replace(spec, base_height_range_m=(0.0, 0.3))
+    assert (_Swinger(cfg, low).score(p)[0] == 0).all()

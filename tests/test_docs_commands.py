@@ -17,7 +17,11 @@ from throwlab import cli
 ROOT = Path(__file__).resolve().parents[1]
 # The README, docs/ and the learning-efficiency studies' record (moved out of docs/, its commands
 # are the presets' as they are now).
-DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "results" / "studies" / "efficiency" / "README.md"]
+DOCS = [
+    ROOT / "README.md",
+    *sorted((ROOT / "docs").glob("*.md")),
+    ROOT / "results" / "studies" / "efficiency" / "README.md",
+]
 # Inputs a reader makes first: a placeholder in capitals, or the output of an earlier step.
 PRODUCED = re.compile(r"(^|/)[A-Z][A-Z_]*(/|$)|^(runs|tune|export|eval)/")
 

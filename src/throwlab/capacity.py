@@ -8,7 +8,8 @@ The swing: from the rest pose (home, settled) the probed joints are driven to a 
 ``windup_s``; then each probed joint's target jumps to its swing pose after its own delay (0 to
 ``max_delay_s``), and the swing runs for ``swing_s``. Every other joint holds home, the ball stays
 in the hand (the hold constraint is never released). At every control step, while the robot has
-not fallen (no floor contact other than a foot), the ball's state gives the distance a drag-free
+not fallen (the env's fall test: no floor contact other than a foot, the base within the
+robot's height range — from the wind-up on), the ball's state gives the distance a drag-free
 release there would reach on the ground (:func:`throwlab.ballistics.landing_distance`, from the
 ground point below the base at the start, where the task's targets are measured from). The score
 of a swing is its best such distance, or 0 if the robot falls before ``settle_s`` after the swing
@@ -33,6 +34,9 @@ import torch
 from throwlab import ballistics
 from throwlab.robots.specs import RobotSpec, get_robot_spec
 from throwlab.sim import make_simulator
+from throwlab.tasks.throw.cfg import RobotVariationCfg
+from throwlab.tasks.throw.rewards import fallen
+from throwlab.tasks.throw.variation import PHYSICS_CFG_FIELDS, draw, physics_is_nominal
 
 CONTROL_DECIMATION = 4
 """Physics steps per control step of the swing (the task's 50 Hz control at 200 Hz physics)."""
@@ -74,10 +78,25 @@ class CapacityCfg:
     """Seed of the CEM sampler."""
     home_targets: str | None = None
     """How the home pose is held (``pose`` | ``standing``; None: the robot's default)."""
+    robot_variation: RobotVariationCfg = field(default_factory=RobotVariationCfg)
+    """The robot probed, if not the model: its physics (gains, torque limits, friction, masses, CoM,
+    ball) drawn per swing from these ranges, as the env draws them (``throwlab capacity --perturb``).
+    Latencies and sensor errors do not apply: the swing is open loop and senses nothing."""
 
     def __post_init__(self) -> None:
         # A one-line error naming the robots, models or home targets.
         get_robot_spec(self.robot, self.actuator_model, self.home_targets)
+        nominal = RobotVariationCfg()
+        sensing = [
+            f.name
+            for f in dataclasses.fields(RobotVariationCfg)
+            if f.name not in PHYSICS_CFG_FIELDS and getattr(self.robot_variation, f.name) != getattr(nominal, f.name)
+        ]
+        if sensing:
+            raise ValueError(
+                f"the swing probe is open loop: {', '.join(sensing)} change(s) nothing it does; perturb the physics "
+                f"only ({', '.join(PHYSICS_CFG_FIELDS)})"
+            )
         if self.joints not in ("arm", "full"):
             raise ValueError(f"joints must be 'arm' or 'full', got {self.joints!r}")
         if self.samples < 8 or self.iterations < 1:
@@ -118,9 +137,20 @@ class CapacityResult:
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
+    def _perturbed(self) -> str:
+        """``, friction_scale 0.4`` for each physics field the probed robot departs in, or nothing."""
+        variation = self.config.get("robot_variation", {})
+        changed = [
+            f"{name} {':'.join(f'{float(x):g}' for x in dict.fromkeys(variation[name]))}"
+            for name in PHYSICS_CFG_FIELDS
+            if name in variation and tuple(variation[name]) != tuple(getattr(RobotVariationCfg(), name))
+        ]
+        return "".join(f", {c}" for c in changed)
+
     def summary(self) -> str:
         return (
-            f"{self.robot} ({self.joints} joints, {self.actuator_model} actuators): an open-loop full-effort swing reaches "
+            f"{self.robot} ({self.joints} joints, {self.actuator_model} actuators{self._perturbed()}): an open-loop "
+            "full-effort swing reaches "
             f"{self.best_distance_m:.2f} m on the ground (ball at {self.speed_at_best_mps:.2f} m/s; fastest "
             f"{self.max_speed_mps:.2f} m/s) — {self.samples} × {self.iterations} CEM swings, {self.minutes:.1f} min"
         )
@@ -140,6 +170,9 @@ class _Swinger:
         self.spec = spec or get_robot_spec(cfg.robot, cfg.actuator_model, cfg.home_targets)
         self.idx = probed_joints(self.spec, cfg.joints)
         self.sim = make_simulator("mujoco_cpu", self.spec, cfg.samples)
+        if not physics_is_nominal(cfg.robot_variation):
+            drawn = draw(cfg.robot_variation, cfg.samples, self.sim.num_actuators, self.sim.physics_dt_s, cfg.seed)
+            self.sim.set_physics(torch.arange(cfg.samples), drawn.physics)
         limits = self.sim.joint_pos_limits[self.idx].to(torch.float64)
         self.lo, self.hi = limits[:, 0], limits[:, 1]
         self.home = self.sim.home_joint_pos.to(torch.float64)  # the PD targets that hold the robot up
@@ -172,25 +205,31 @@ class _Swinger:
         targets = self.home.repeat(n, 1)
         targets[:, self.idx] = windup
         sim.set_joint_targets(targets)
+        upright = torch.ones(n, dtype=torch.bool)
+
+        def standing(diverged: torch.Tensor) -> torch.Tensor:
+            # The env's fall test: no non-foot link on the floor and the base within the robot's
+            # height range (a robot the swing has thrown off the floor is not standing).
+            s = sim.state
+            return ~fallen(s.nonfoot_contact, s.base_pos_w[:, 2], self.spec.base_height_range_m) & ~diverged
+
         for _ in range(round(self.cfg.windup_s / self.control_dt_s)):
-            sim.step(CONTROL_DECIMATION)
+            upright &= standing(sim.step(CONTROL_DECIMATION))
         best_m = torch.zeros(n, dtype=torch.float64)
         best_speed = torch.zeros(n, dtype=torch.float64)
-        upright = torch.ones(n, dtype=torch.bool)
         for step in range(round(self.cfg.swing_s / self.control_dt_s)):
             targets[:, self.idx] = torch.where(step * self.control_dt_s >= delay, swing, windup)
             sim.set_joint_targets(targets)
             diverged = sim.step(CONTROL_DECIMATION)
             s = sim.state
-            upright &= ~s.nonfoot_contact & ~diverged & (s.ball_held > 0.5)
+            upright &= standing(diverged) & (s.ball_held > 0.5)
             pos, vel = s.ball_pos_w.to(torch.float64), s.ball_lin_vel_w.to(torch.float64)
             dist = torch.nan_to_num(ballistics.landing_distance(pos, vel, origin_xy), nan=0.0)
             speed = torch.nan_to_num(vel.norm(dim=-1), nan=0.0)
             best_m = torch.where(upright, torch.maximum(best_m, dist), best_m)
             best_speed = torch.where(upright, torch.maximum(best_speed, speed), best_speed)
         for _ in range(round(self.cfg.settle_s / self.control_dt_s)):
-            diverged = sim.step(CONTROL_DECIMATION)
-            upright &= ~sim.state.nonfoot_contact & ~diverged
+            upright &= standing(sim.step(CONTROL_DECIMATION))
         return torch.where(upright, best_m, 0.0), torch.where(upright, best_speed, 0.0)
 
 

@@ -391,7 +391,8 @@ class Capacity:
     """Instead: can the model stand at all, holding its home pose with no policy for 3 s, on the robot
     --perturb describes (e.g. friction_scale=0.5; docs/robustness.md)."""
     perturb: tuple[str, ...] = ()
-    """With --stance: NAME=VALUE items as ``throwlab eval --perturb`` takes them."""
+    """The robot probed, if not the model: NAME=VALUE items as ``throwlab eval --perturb`` takes
+    them (the swing probe: physics only, e.g. friction_scale=0.4 kp_scale=0.8)."""
     home_targets: Literal["pose", "standing"] | None = None
     """How the home pose is held: pose (its joint angles are the PD targets) or standing (targets
     that hold it with vertical foot forces); default: the robot's (quadruped standing, humanoid pose)."""
@@ -400,8 +401,6 @@ class Capacity:
         import json
         from pathlib import Path
 
-        if self.perturb and not self.stance:
-            raise ValueError("--perturb goes with --stance (the swing probe runs the nominal model)")
         if self.stance:
             from throwlab.robustness import stance_test
 
@@ -415,6 +414,11 @@ class Capacity:
             print(result.report())
             return
         from throwlab.capacity import CapacityCfg, probe
+        from throwlab.robustness import parse_perturbations
+
+        perturbation = parse_perturbations(self.perturb)
+        if perturbation.release_delay_s is not None:
+            raise ValueError("the swing probe keeps the ball in the hand: release_delay_s changes nothing it does")
 
         if self.out:
             check_writable_dir(str(Path(self.out).resolve().parent))
@@ -428,6 +432,7 @@ class Capacity:
             body_amplitude_rad=self.body_amplitude_rad,
             seed=self.seed,
             home_targets=self.home_targets,
+            robot_variation=perturbation.variation,
         )
         result = probe(cfg, out=sys.stdout)
         print(result.summary())
