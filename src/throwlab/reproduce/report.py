@@ -53,10 +53,52 @@ def _percent(values: list[float]) -> list[float]:
     return [100 * v for v in values]
 
 
-def _minutes(evals, prefixes: list[str], scale: Scale) -> str:
-    """The mean training time of a row's runs (one or more configurations), ``–`` where none recorded it."""
-    values = [m for prefix in prefixes for m in training_minutes(evals, prefix, scale)]
-    return "–" if not values else f"{sum(values) / len(values):.1f}"
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    """A Markdown table: the header, its separator (one column per header cell), the rows."""
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header), *("| " + " | ".join(r) + " |" for r in rows)]
+
+
+def _each(label: str, cols: list[str], unit: str = "") -> list[str]:
+    """One header cell per method: ``E, the paper's method (m)``."""
+    return [f"{label}, {METHOD_LABEL[m]}{unit}" for m in cols]
+
+
+def _both(label: str, cols: list[str]) -> str:
+    """One header cell for a cell that gives every method: ``label: the paper's method / throwlab's method``."""
+    return f"{label}: " + " / ".join(METHOD_LABEL[m] for m in cols)
+
+
+def _errors(evals, name: dict[str, str], scale: Scale, cols: list[str]) -> list[str]:
+    """Per method: E over its seeds of the configuration ``name[method]``."""
+    return [fmt_seeds(seed_values(evals, name[m], scale, "mean_throw_error_m")) for m in cols]
+
+
+def _stables(evals, name: dict[str, str], scale: Scale, cols: list[str]) -> list[str]:
+    """Per method: the share of stable throws (sampled actions) over its seeds."""
+    return [
+        fmt_seeds(_percent(seed_values(evals, name[m], scale, "stability_rate", "sampled")), 1, " %", PERCENT_BOUNDS)
+        for m in cols
+    ]
+
+
+def _wins(evals, full: dict[str, str], arm: dict[str, str], scale: Scale, cols: list[str]) -> str:
+    """Every method's "full < arm, per seed", one after the other."""
+    return " / ".join(full_beats_arm(evals, full[m], arm[m], scale) for m in cols)
+
+
+def _speeds(evals, name: dict[str, str], scale: Scale, cols: list[str]) -> str:
+    """Every method's mean release speed (m/s) over its seeds."""
+    means = [mean_std(seed_values(evals, name[m], scale, "mean_release_speed_mps"))[0] for m in cols]
+    return " / ".join("–" if v != v else f"{v:.1f}" for v in means)
+
+
+def _minutes(evals, name: dict[str, str], scale: Scale, cols: list[str]) -> str:
+    """Every method's mean training time per run (min), ``–`` where none recorded it."""
+    cells = []
+    for m in cols:
+        values = training_minutes(evals, name[m], scale)
+        cells.append("–" if not values else f"{sum(values) / len(values):.1f}")
+    return " / ".join(cells)
 
 
 def _headline(scale: Scale, evals, heat) -> list[str]:
@@ -153,103 +195,48 @@ def report_markdown(
         '"Full < arm, per seed": in each seed, whether the full-body policy is more accurate than the arm-only '
         "policy of the same seed (the paper's claim), with both errors.",
         "",
-        "| robot | distance (m) | body | "
-        + " | ".join(f"E, {METHOD_LABEL[m]} (m)" for m in cols)
-        + " | the paper: stable | "
-        + " | ".join(f"stable, {METHOD_LABEL[m]}" for m in cols)
-        + " | full < arm, per seed: "
-        + " / ".join(METHOD_LABEL[m] for m in cols)
-        + " | release speed (m/s): "
-        + " / ".join(METHOD_LABEL[m] for m in cols)
-        + " | training (min): "
-        + " / ".join(METHOD_LABEL[m] for m in cols)
-        + " |",
-        "|" + "---|" * (5 + 2 * len(cols) + 3),
     ]
+    rows = []
     for robot in ROBOTS:
         for d in scale.distances_m[robot]:
             for mode in MODES:
                 name = {m: f"{pres[m]}{robot}-distance{d:g}-{mode}" for m in cols}
-                errors = [fmt_seeds(seed_values(evals, name[m], scale, "mean_throw_error_m")) for m in cols]
-                stable = [
-                    fmt_seeds(
-                        _percent(seed_values(evals, name[m], scale, "stability_rate", "sampled")),
-                        1,
-                        " %",
-                        PERCENT_BOUNDS,
-                    )
-                    for m in cols
-                ]
-                speeds = []
-                for m in cols:
-                    v = mean_std(seed_values(evals, name[m], scale, "mean_release_speed_mps"))[0]
-                    speeds.append("–" if v != v else f"{v:.1f}")
                 paper = PAPER_STABILITY_PCT.get((robot, d)) if mode == "full" else None
-                wins = (
-                    " / ".join(
-                        full_beats_arm(evals, name[m], f"{pres[m]}{robot}-distance{d:g}-arm", scale) for m in cols
-                    )
-                    if mode == "full"
-                    else ""
+                arm = {m: f"{pres[m]}{robot}-distance{d:g}-arm" for m in cols}
+                rows.append(
+                    [robot, f"{d:g}", mode, *_errors(evals, name, scale, cols)]
+                    + [f"{paper[0]} ± {paper[1]} %" if paper else "–", *_stables(evals, name, scale, cols)]
+                    + [
+                        _wins(evals, name, arm, scale, cols) if mode == "full" else "",
+                        _speeds(evals, name, scale, cols),
+                    ]
+                    + [_minutes(evals, name, scale, cols)]
                 )
-                lines.append(
-                    f"| {robot} | {d:g} | {mode} | "
-                    + " | ".join(errors)
-                    + " | "
-                    + (f"{paper[0]} ± {paper[1]} %" if paper else "–")
-                    + " | "
-                    + " | ".join(stable)
-                    + f" | {wins} | {' / '.join(speeds)} | "
-                    + " / ".join(_minutes(evals, [name[m]], scale) for m in cols)
-                    + " |"
-                )
+    header = ["robot", "distance (m)", "body", *_each("E", cols, " (m)"), "the paper: stable", *_each("stable", cols)]
+    header += [_both("full < arm, per seed", cols), _both("release speed (m/s)", cols), _both("training (min)", cols)]
+    lines += _table(header, rows)
     lines += ["", "## General task", ""]
     lines += [
         '"E stable policies": the mean over the seeds whose policy is stable (≥ 90 % with sampled actions); '
         'the paper\'s "(Stable)" rows. General targets: quadruped 3–8 m, humanoid 1–5 m.',
         "",
-        "| robot | body | the paper: E (m) | the paper: stable | "
-        + " | ".join(f"E, {METHOD_LABEL[m]} (m)" for m in cols)
-        + " | E stable policies (m): "
-        + " / ".join(METHOD_LABEL[m] for m in cols)
-        + " | "
-        + " | ".join(f"stable, {METHOD_LABEL[m]}" for m in cols)
-        + " | full < arm, per seed: "
-        + " / ".join(METHOD_LABEL[m] for m in cols)
-        + " | training (min): "
-        + " / ".join(METHOD_LABEL[m] for m in cols)
-        + " |",
-        "|" + "---|" * (6 + 2 * len(cols) + 2),
     ]
+    rows = []
     for robot in ROBOTS:
         for mode in MODES:
             name = {m: f"{pres[m]}{robot}-general-{mode}" for m in cols}
+            arm = {m: f"{pres[m]}{robot}-general-arm" for m in cols}
             paper = [f"{k[2]}: {v[0]} ± {v[1]}" for k, v in PAPER_GENERAL_ERROR_M.items() if k[:2] == (robot, mode)]
             ps = PAPER_STABILITY_PCT[(robot, "general")] if mode == "full" else None
-            errors = [fmt_seeds(seed_values(evals, name[m], scale, "mean_throw_error_m")) for m in cols]
-            stable_e = [fmt(*mean_std(stable_error(evals, name[m], scale))) for m in cols]
-            stable = [
-                fmt_seeds(
-                    _percent(seed_values(evals, name[m], scale, "stability_rate", "sampled")), 1, " %", PERCENT_BOUNDS
-                )
-                for m in cols
-            ]
-            wins = (
-                " / ".join(full_beats_arm(evals, name[m], f"{pres[m]}{robot}-general-arm", scale) for m in cols)
-                if mode == "full"
-                else ""
+            stable_e = " / ".join(fmt(*mean_std(stable_error(evals, name[m], scale))) for m in cols)
+            rows.append(
+                [robot, mode, "; ".join(paper) or "na", f"{ps[0]} ± {ps[1]} %" if ps else "–"]
+                + [*_errors(evals, name, scale, cols), stable_e, *_stables(evals, name, scale, cols)]
+                + [_wins(evals, name, arm, scale, cols) if mode == "full" else "", _minutes(evals, name, scale, cols)]
             )
-            lines.append(
-                f"| {robot} | {mode} | {'; '.join(paper) or 'na'} | "
-                + (f"{ps[0]} ± {ps[1]} %" if ps else "–")
-                + " | "
-                + " | ".join(errors)
-                + f" | {' / '.join(stable_e)} | "
-                + " | ".join(stable)
-                + f" | {wins} | "
-                + " / ".join(_minutes(evals, [name[m]], scale) for m in cols)
-                + " |"
-            )
+    header = ["robot", "body", "the paper: E (m)", "the paper: stable", *_each("E", cols, " (m)")]
+    header += [_both("E stable policies (m)", cols), *_each("stable", cols), _both("full < arm, per seed", cols)]
+    lines += _table([*header, _both("training (min)", cols)], rows)
     if "learning_curves" in figures:
         lines += ["", f"![learning curves](figures/{figures['learning_curves']})"]
     lines += ["", "## Full body − arm only over throwing angles (general policies)", ""]
@@ -274,16 +261,6 @@ def report_markdown(
         '"Improvement of the default": how much more accurate (relative E) and more stable (points) the default '
         "is than the variant, as the paper's table gives it.",
         "",
-        "| variant | "
-        + " | ".join(f"E, {METHOD_LABEL[m]} (m)" for m in cols)
-        + " | "
-        + " | ".join(f"stable, {METHOD_LABEL[m]}" for m in cols)
-        + " | improvement of the default: "
-        + " / ".join(METHOD_LABEL[m] for m in cols)
-        + " | the paper: improvement of the default | training (min): "
-        + " / ".join(METHOD_LABEL[m] for m in cols)
-        + " |",
-        "|" + "---|" * (4 + 2 * len(cols)),
     ]
     defaults = {}
     for m in cols:
@@ -292,62 +269,43 @@ def report_markdown(
             mean_std(seed_values(evals, base, scale, "mean_throw_error_m"))[0],
             mean_std(_percent(seed_values(evals, base, scale, "stability_rate", "sampled")))[0],
         )
+    rows = []
     for variant, label, paper_key in (
         ("", "default (projectile prediction, sparse stability reward)", None),
         ("-simulated_flight", "reward after the simulated flight", "projectile_prediction"),
         ("-no_stability_reward", "no stability reward", "sparse_stability_reward"),
     ):
         name = {m: f"{pres[m]}humanoid-general-full{variant}" for m in cols}
-        errors, stable, gains = [], [], []
+        gains = []
         for m in cols:
-            e = seed_values(evals, name[m], scale, "mean_throw_error_m")
-            st = _percent(seed_values(evals, name[m], scale, "stability_rate", "sampled"))
-            errors.append(fmt_seeds(e))
-            stable.append(fmt_seeds(st, 1, " %", PERCENT_BOUNDS))
-            e_mean, st_mean = mean_std(e)[0], mean_std(st)[0]
+            e_mean = mean_std(seed_values(evals, name[m], scale, "mean_throw_error_m"))[0]
+            st_mean = mean_std(_percent(seed_values(evals, name[m], scale, "stability_rate", "sampled")))[0]
             e_def, s_def = defaults[m]
             if paper_key and e_mean == e_mean and e_def == e_def and e_mean > 0:
                 gains.append(f"{100 * (e_mean - e_def) / e_mean:+.1f} % / {s_def - st_mean:+.1f} pp")
             else:
                 gains.append("–")
         p = PAPER_ABLATION_PCT.get(paper_key) if paper_key else None
-        lines.append(
-            f"| {label} | "
-            + " | ".join(errors)
-            + " | "
-            + " | ".join(stable)
-            + f" | {' / '.join(gains)} | "
-            + (f"+{p[0]} % / {p[1]:+} %" if p else "–")
-            + " | "
-            + " / ".join(_minutes(evals, [name[m]], scale) for m in cols)
-            + " |"
+        rows.append(
+            [label, *_errors(evals, name, scale, cols), *_stables(evals, name, scale, cols), " / ".join(gains)]
+            + [f"+{p[0]} % / {p[1]:+} %" if p else "–", _minutes(evals, name, scale, cols)]
         )
+    header = ["variant", *_each("E", cols, " (m)"), *_each("stable", cols), _both("improvement of the default", cols)]
+    lines += _table([*header, "the paper: improvement of the default", _both("training (min)", cols)], rows)
     d0 = scale.distances_m["humanoid"][0]
-    lines += [
-        "",
-        f"## Payload: humanoid distance {d0:g} m, full body, +{PAYLOAD_KG} kg on the torso",
-        "",
-        "| | "
-        + " | ".join(f"E, {METHOD_LABEL[m]} (m)" for m in cols)
-        + " | "
-        + " | ".join(f"stable, {METHOD_LABEL[m]}" for m in cols)
-        + " |",
-        "|" + "---|" * (1 + 2 * len(cols)),
+    lines += ["", f"## Payload: humanoid distance {d0:g} m, full body, +{PAYLOAD_KG} kg on the torso", ""]
+    base = {m: f"{pres[m]}humanoid-distance{d0:g}-full" for m in cols}
+    with_payload = {m: [payload[f"{base[m]}-s{s}"] for s in scale.seeds if f"{base[m]}-s{s}" in payload] for m in cols}
+    rows = [
+        ["no payload", *_errors(evals, base, scale, cols), *_stables(evals, base, scale, cols)],
+        [f"+{PAYLOAD_KG} kg"]
+        + [fmt_seeds([p["mean"]["mean_throw_error_m"] for p in with_payload[m]]) for m in cols]
+        + [
+            fmt_seeds([100 * p["sampled"]["stability_rate"] for p in with_payload[m]], 1, " %", PERCENT_BOUNDS)
+            for m in cols
+        ],
     ]
-    rows = {"no payload": ([], []), f"+{PAYLOAD_KG} kg": ([], [])}
-    for m in cols:
-        base = f"{pres[m]}humanoid-distance{d0:g}-full"
-        rows["no payload"][0].append(fmt_seeds(seed_values(evals, base, scale, "mean_throw_error_m")))
-        rows["no payload"][1].append(
-            fmt_seeds(_percent(seed_values(evals, base, scale, "stability_rate", "sampled")), 1, " %", PERCENT_BOUNDS)
-        )
-        with_payload = [payload[f"{base}-s{s}"] for s in scale.seeds if f"{base}-s{s}" in payload]
-        rows[f"+{PAYLOAD_KG} kg"][0].append(fmt_seeds([p["mean"]["mean_throw_error_m"] for p in with_payload]))
-        rows[f"+{PAYLOAD_KG} kg"][1].append(
-            fmt_seeds([100 * p["sampled"]["stability_rate"] for p in with_payload], 1, " %", PERCENT_BOUNDS)
-        )
-    for label, (errors, stable) in rows.items():
-        lines.append(f"| {label} | " + " | ".join(errors) + " | " + " | ".join(stable) + " |")
+    lines += _table(["", *_each("E", cols, " (m)"), *_each("stable", cols)], rows)
     base_job = TrainJob("x", "humanoid-distance-full", d0, 0)
     dr_mass = job_cfg(base_job, scale).env.domain_randomization.base_mass_kg
     lines += [
