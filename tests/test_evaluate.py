@@ -759,7 +759,9 @@ def test_a_study_run_that_is_a_job_gives_it_its_evaluation_only_in_the_pipelines
     study_run("fewer-targets", same, cmd, episodes=4)  # not the protocol
     good = study_run("good", same, cmd)
     found = find_reusable(list(jobs.values()), scale, [tmp_path / "results"])
-    assert found == {job.name: (good, good / "eval-8" / "metrics.json")}
+    assert set(found) == {job.name} and found[job.name][:2] == (good, good / "eval-8" / "metrics.json")
+    evaluation = json.loads((good / "eval-8" / "metrics.json").read_text())
+    assert found[job.name][2] == {"mean": evaluation["mean"], "sampled": evaluation["sampled"]}
     # The payload job needs its policy: never taken from a study run, even if its config matched.
     payload_job = jobs["throwlab-humanoid-distance4-full-s0"]
     study_run("payload", job_cfg(payload_job, scale).to_dict(), cmd)

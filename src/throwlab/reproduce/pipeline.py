@@ -54,11 +54,16 @@ def _cached(path: Path, compute, *args, **kwargs) -> dict[str, Any]:
     if path.exists():
         return json.loads(path.read_text())
     data = compute(*args, **kwargs)
+    write_json(path, data)
+    return data
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    """``data`` as JSON at ``path``, written atomically (a stopped pipeline leaves no half file)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(data, indent=1))
     tmp.replace(path)
-    return data
 
 
 CURVE_POINTS = 50

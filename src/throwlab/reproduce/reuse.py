@@ -77,14 +77,15 @@ def protocol_evaluation(path: Path, job: TrainJob, scale: Scale) -> dict[str, An
 
 
 def find_reusable(jobs: list[TrainJob], scale: Scale, roots: list[Path]) -> dict[str, tuple[Path, Path]]:
-    """Job name -> (study run directory, evaluation file) for each of ``jobs`` that needs only its
-    held-out evaluation and has a run under ``roots`` that is it (module docstring)."""
+    """Job name -> (study run directory, evaluation file, its ``{"mean", "sampled"}``) for each of
+    ``jobs`` that needs only its held-out evaluation and has a run under ``roots`` that is it
+    (module docstring)."""
     wanted = {
         job.name: (job, _comparable(job_cfg(job, scale).to_dict()))
         for job in jobs
         if set(_output_paths(job, scale, Path())) == {"eval"}
     }
-    found: dict[str, tuple[Path, Path]] = {}
+    found: dict[str, tuple[Path, Path, dict[str, Any]]] = {}
     for root in roots:
         for config in sorted(root.glob("**/config.json")):
             if any(part == "runs" for part in config.relative_to(root).parts):
@@ -97,8 +98,8 @@ def find_reusable(jobs: list[TrainJob], scale: Scale, roots: list[Path]) -> dict
                 if name in found or cfg != job_dict:
                     continue
                 for evaluation in sorted(config.parent.glob("*/metrics.json")):
-                    if protocol_evaluation(evaluation, job, scale) is not None:
-                        found[name] = (config.parent, evaluation)
+                    if (data := protocol_evaluation(evaluation, job, scale)) is not None:
+                        found[name] = (config.parent, evaluation, data)
                         break
     return found
 
@@ -107,24 +108,17 @@ def reuse_study_runs(jobs: list[TrainJob], scale: Scale, out: Path, roots: list[
     """Write ``OUT/evals/JOB.json`` for each job without one that a study run under ``roots`` is
     (:func:`find_reusable`): its evaluation, the run's ``training`` record and ``reused_from`` (the
     run's directory). Returns the jobs given their evaluation so."""
-    from throwlab.reproduce.pipeline import training_record
+    from throwlab.reproduce.pipeline import training_record, write_json
 
     evals_dir = out / "evals"
     missing = [job for job in jobs if not (evals_dir / f"{job.name}.json").exists()]
     roots = [r for r in roots if r.is_dir()]
-    by_name = {job.name: job for job in missing}
     reused = []
-    for name, (run, evaluation) in find_reusable(missing, scale, roots).items():
-        data = protocol_evaluation(evaluation, by_name[name], scale)
-        assert data is not None  # find_reusable checked it
+    for name, (run, _, data) in find_reusable(missing, scale, roots).items():
         if (training := training_record(run)) is not None:
             data["training"] = training
         data["reused_from"] = str(run)
-        path = evals_dir / f"{name}.json"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(data, indent=1))
-        tmp.replace(path)
+        write_json(evals_dir / f"{name}.json", data)
         log(f"  {name}: the study run {run} is this job (same config, evaluated as here): its evaluation reused")
         reused.append(name)
     return reused
