@@ -86,6 +86,8 @@ def find_reusable(jobs: list[TrainJob], scale: Scale, roots: list[Path]) -> dict
         if set(_output_paths(job, scale, Path())) == {"eval"}
     }
     found: dict[str, tuple[Path, Path, dict[str, Any]]] = {}
+    if not wanted:
+        return found  # nothing to look for (every job evaluated): no config read
     for root in roots:
         for config in sorted(root.glob("**/config.json")):
             if any(part == "runs" for part in config.relative_to(root).parts):
