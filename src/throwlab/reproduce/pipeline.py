@@ -224,12 +224,16 @@ def run_job(
 
     # The run's policy, read at most once: its evaluations (held-out, heat map, payload) share it,
     # and with it the displacement samples an evaluation draws the privileged observation's noise
-    # from (a 64-env rollout computed once per policy object).
+    # from (a rollout of the scale's displacement_rollout_envs, computed once per policy object).
     @functools.cache
     def policy_of():
+        from throwlab.evaluate import displacement_distribution
         from throwlab.policies import load_policy
 
-        return load_policy(run / "policy.pt")
+        policy = load_policy(run / "policy.pt")
+        if policy.difficulty.privileged_noise_blend > 0:
+            displacement_distribution(policy, num_envs=scale.displacement_rollout_envs)
+        return policy
 
     results = {"eval": _cached(paths["eval"], _eval_job, policy_of, scale, r_range=r_range, run=run)}
     # Right after the run, so that OUT/evals/ holds everything its policy gives when a session stops.

@@ -76,6 +76,9 @@ class Scale:
     capacity_samples: int = 256
     capacity_iterations: int = 30
     """CEM budget of the throwing-capacity probe (:mod:`throwlab.capacity`), per robot and joint set."""
+    displacement_rollout_envs: int = 64
+    """Envs of the rollout a policy's evaluations draw the privileged displacement observation's
+    noise from (:func:`throwlab.evaluate.displacement_distribution`; 64 as in ``throwlab eval``)."""
 
 
 SCALES = {
@@ -91,6 +94,7 @@ SCALES = {
         tiny_network=True,
         capacity_samples=8,
         capacity_iterations=1,
+        displacement_rollout_envs=8,
     ),
     "cpu": Scale(
         name="cpu",
