@@ -151,7 +151,7 @@ def test_bench_train_general_runs_a_given_config_on_past_the_bar(tmp_path, capsy
     assert main(args + ["--eval-every", "1", "--run-dir", str(first), "--no-efficiency-changes"]) == 0
     assert not json.loads((first / "config.json").read_text())["env"]["observe_release_guidance"]
     variant = json.loads((first / "config.json").read_text())
-    variant["env"]["release_threshold"] = -1.0  # every episode throws at once, even with the mean actions
+    variant["env"]["timing"]["release_threshold"] = -1.0  # every episode throws at once, even with the mean actions
     (tmp_path / "variant.json").write_text(json.dumps(variant))
     again = tmp_path / "again"
     args = ["bench", "train", "--task", "general", "--robot", "humanoid", "--config", str(tmp_path / "variant.json")]

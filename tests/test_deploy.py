@@ -22,6 +22,7 @@ from throwlab.policies import Policy, build_actor, load_policy
 from throwlab.sim2sim.mujoco_robot import MujocoRobot
 from throwlab.sim2sim.replay import Trajectory, record_trajectory, replay_in_sim
 from throwlab.tasks.throw import DomainRandomizationCfg, ThrowEnv, ThrowEnvCfg
+from throwlab.throw_protocol import ThrowTiming
 from throwlab.train import PPOCfg
 
 # --- export -----------------------------------------------------------------------------------
@@ -72,13 +73,18 @@ def test_gru_policy_exports_with_its_recurrent_state(tmp_path):
     assert np.abs(onnx(o) - a1).max() <= 1e-6
 
 
+def _with_timing(contract: PolicyContract, **changes) -> PolicyContract:
+    """``contract`` with these fields of its timing record changed."""
+    return dataclasses.replace(contract, timing=dataclasses.replace(contract.timing, **changes))
+
+
 def test_metadata_describes_the_contract(quad_export):
     out, _ = quad_export
     c = load_contract(out)
     env = ThrowEnv(dataclasses.replace(load_policy("quadruped_arm-distance-4m").env_cfg, num_envs=1))
-    assert c.robot == "quadruped_arm" and c.control_dt_s == 0.02 and c.release_delay_s == 0.1
+    assert c.robot == "quadruped_arm" and c.control_dt_s == 0.02 and c.timing.release_delay_s == 0.1
     guidance = c.term("release_velocity_error")
-    assert c.min_release_time_s == 0.3 and guidance.stop - guidance.start == 3
+    assert c.timing.min_release_time_s == 0.3 and guidance.stop - guidance.start == 3
     assert c.joint_names == env.robot.actuated_joints and len(c.kp_nm_per_rad) == len(c.joint_names)
     assert c.action_joints == env.action_joint_names and c.num_actions == env.num_actions
     assert [t.name for t in c.observation_terms] == [t.name for t in env.layouts["policy"].terms]
@@ -87,7 +93,7 @@ def test_metadata_describes_the_contract(quad_export):
     assert min(c.displacement_samples_m) >= 0.0 and max(c.displacement_samples_m) > 1.0
     assert c.trained_difficulty.stability_wait_s == 2.0
     # the runtime's timing record is the one the env was trained with
-    assert c.timing == load_policy("quadruped_arm-distance-4m").env_cfg.timing
+    assert c.timing == load_policy("quadruped_arm-distance-4m").env_cfg.run_timing
 
 
 def test_malformed_metadata_is_a_clear_error(quad_export, tmp_path):
@@ -104,7 +110,14 @@ def test_malformed_metadata_is_a_clear_error(quad_export, tmp_path):
         ({"observation_dim": data["observation_dim"] - 1}, f"cover {data['observation_dim']} entries"),
         ({"extra": 1}, "unknown keys: extra"),
         ({"foot_names": None}, "foot_names must be a list of strings, got None"),
-        ({"release_delay_s": 0.11}, "metadata release_delay_s \\(0.11 s\\) must be a multiple of the control step"),
+        (
+            {"timing": {**data["timing"], "release_delay_s": 0.11}},
+            "metadata timing: release_delay_s \\(0.11 s\\) must be a multiple of the control step",
+        ),
+        ({"timing": {**data["timing"], "release_delay": 0.1}}, "unknown metadata timing keys: release_delay"),
+        ({"timing": {"control_dt_s": 0.02}}, "metadata timing lacks release_threshold, release_delay_s"),
+        ({"timing": 0.02}, "metadata timing must be an object, got 0.02"),
+        ({"release_delay_s": 0.1}, "gives the throw's timing twice: in timing and as release_delay_s"),
     ):
         (tmp_path / "metadata.json").write_text(json.dumps({**data, **change}))
         with pytest.raises(ValueError, match=match):
@@ -140,7 +153,7 @@ def test_runtime_reproduces_the_env_step_for_step(quad_export):
     out, _ = quad_export
     # Releases from the first step on both sides (the policy's 0.3 s minimum has its own test below);
     # the env observes what the policy does, the ballistic guidance included.
-    contract = dataclasses.replace(load_contract(out), min_release_time_s=0.0)
+    contract = _with_timing(load_contract(out), min_release_time_s=0.0)
     steps = 40
     gen = np.random.default_rng(0)
     actions = gen.normal(0.0, 0.6, (steps, contract.num_actions)).astype(np.float32).astype(np.float64)
@@ -152,8 +165,8 @@ def test_runtime_reproduces_the_env_step_for_step(quad_export):
         domain_randomization=DomainRandomizationCfg(enabled=False),
         stability_wait_s=2.0,
         seed=5,
-        min_release_time_s=0.0,
     )
+    cfg = dataclasses.replace(cfg, timing=dataclasses.replace(cfg.timing, min_release_time_s=0.0))
     assert cfg.observe_release_guidance
     env = ThrowEnv(cfg)
     env.set_difficulty(body_action_scale=1.0, target_r_range_m=(4.0, 4.0))
@@ -184,7 +197,7 @@ def test_runtime_reproduces_the_env_step_for_step(quad_export):
 
 def test_runtime_ignores_release_commands_before_the_minimum_release_time(quad_export):
     out, _ = quad_export
-    contract = dataclasses.replace(load_contract(out), min_release_time_s=0.1)
+    contract = _with_timing(load_contract(out), min_release_time_s=0.1)
     actions = np.zeros((12, contract.num_actions))
     actions[[2, 6], -1] = 2.0  # tick 2: before the 5 ticks, ignored; tick 6 commands it
     controller = ThrowController(contract, _Scripted(actions))
@@ -197,7 +210,7 @@ def test_runtime_ignores_release_commands_before_the_minimum_release_time(quad_e
         robot.advance(contract.control_dt_s)
     assert released_at == [6] and controller.release_cmd_tick == 6 and controller.release_tick == 11
     with pytest.raises(ValueError, match="min_release_time_s"):
-        dataclasses.replace(contract, min_release_time_s=-0.1)
+        _with_timing(contract, min_release_time_s=-0.1)
 
 
 @pytest.mark.parametrize(("delay_s", "leaves_at_step"), [(None, 7), (0.14, 9), (0.06, 5)])
@@ -335,11 +348,11 @@ def test_a_policy_that_observes_its_grippers_delay_is_told_the_one_measured(tmp_
     cfg = ThrowEnvCfg(
         num_envs=1,
         seed=8,
-        domain_randomization=DomainRandomizationCfg(release_delay_jitter_s=0.02),
+        timing=ThrowTiming(release_delay_jitter_s=0.02),
         observe_release_delay=True,
     )
     _, contract = _export_untrained(cfg, tmp_path / "observes", torch_seed=3)
-    assert contract.release_delay_jitter_s == pytest.approx(0.02)
+    assert contract.timing.release_delay_jitter_s == pytest.approx(0.02)
     assert contract.release_delay_range_s == pytest.approx((0.08, 0.12))
     term = contract.term("release_delay")
     actions = np.zeros((25, contract.num_actions))
@@ -367,13 +380,18 @@ def test_a_policy_that_observes_its_grippers_delay_is_told_the_one_measured(tmp_
     assert contract.observes_release_delay and not other.observes_release_delay
     assert other.release_delay_range_s == (0.1, 0.1)
     assert ThrowController(other, _Scripted(actions), release_delay_s=0.14).delay_ticks == 7
+    # An export written before the timing was one record held it flat, and before the range was
+    # recorded had no jitter (nor a minimum release time): it loads with neither.
     data = json.loads((quad_export[0] / "metadata.json").read_text())
-    del data["release_delay_jitter_s"]
-    (tmp_path / "metadata.json").write_text(json.dumps(data))
-    assert load_contract(tmp_path).release_delay_jitter_s == 0.0
-    data["release_delay_jitter_s"] = 0.2
-    (tmp_path / "metadata.json").write_text(json.dumps(data))
-    with pytest.raises(ValueError, match="release_delay_jitter_s must be <= 0.1"):
+    timing = data.pop("timing")
+    old = {**data, **{k: v for k, v in timing.items() if k not in ("release_delay_jitter_s", "min_release_time_s")}}
+    (tmp_path / "metadata.json").write_text(json.dumps(old))
+    assert load_contract(tmp_path).timing == ThrowTiming(
+        **{**timing, "release_delay_jitter_s": 0.0, "min_release_time_s": 0.0}
+    )
+    assert load_contract(tmp_path).timing.zero_actions_after_s == timing["zero_actions_after_s"]
+    (tmp_path / "metadata.json").write_text(json.dumps({**old, "release_delay_jitter_s": 0.2}))
+    with pytest.raises(ValueError, match="release_delay_jitter_s \\(0.2 s\\) must not exceed release_delay_s"):
         load_contract(tmp_path)
 
 
@@ -865,9 +883,10 @@ def test_onnx_wrapper_calls_either_rsl_rl_signature():
     [
         ("home_joint_pos_rad", "nan0", "home_joint_pos_rad must be finite"),
         ("home_joint_pos_rad", "far0", "home_joint_pos_rad of LF_HAA .* outside its range"),
-        ("release_threshold", float("nan"), "release_threshold must be finite"),
-        ("release_threshold", "high", "release_threshold must be a number"),
-        ("control_dt_s", 0.0, "control_dt_s must be >= 0.002"),
+        ("timing.release_threshold", float("nan"), "release_threshold must be finite"),
+        ("timing.release_threshold", "high", "release_threshold must be a number"),
+        ("timing.control_dt_s", 0.0, "control_dt_s must be > 0"),
+        ("timing.control_dt_s", 0.001, "control_dt_s must be >= 0.002"),
         ("kp_nm_per_rad", "neg0", "kp_nm_per_rad must be > 0"),
         ("privileged_noise_blend", 1.5, "privileged_noise_blend must be <= 1"),
         ("displacement_samples_m", [float("inf")], "displacement_samples_m must be finite"),
@@ -887,6 +906,8 @@ def test_a_contract_with_a_bad_number_is_refused_at_load(quad_export, tmp_path, 
         data[key][0] = data[key][0][::-1]
     elif value == "speed0":
         data[key]["LF_HAA"]["no_load_speed_rad_s"] = 0.0
+    elif key.startswith("timing."):
+        data["timing"][key.removeprefix("timing.")] = value
     else:
         data[key] = value
     (tmp_path / "metadata.json").write_text(json.dumps(data))  # NaN and Infinity as JSON allows

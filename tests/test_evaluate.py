@@ -55,7 +55,7 @@ def test_randomization_sweep_brackets_the_full_and_the_nominal_evaluation(quad):
     # Each term the policy's config randomises (its release-delay jitter is 0: skipped).
     dr = quad.env_cfg.domain_randomization
     terms = [f.name for f in dataclasses.fields(DomainRandomizationCfg) if f.name != "enabled" and getattr(dr, f.name)]
-    assert "release_delay_jitter_s" not in terms and "throwing_arm_init_rad" in terms
+    assert quad.env_cfg.timing.release_delay_jitter_s == 0 and "throwing_arm_init_rad" in terms
     assert list(rows) == ["all terms", *terms, "none"]
     full = evaluate_policy(quad, num_episodes=6, seed=3)
     nominal = evaluate_policy(quad, num_episodes=6, seed=3, domain_randomization=False)
@@ -71,6 +71,15 @@ def test_randomization_sweep_brackets_the_full_and_the_nominal_evaluation(quad):
     assert rows["throwing_arm_init_rad"].std_throw_error_m > 2 * rows["none"].std_throw_error_m
     md = sweep_markdown("p", list(rows.items()), "cmd")
     assert md.count("\n| ") == len(rows) + 1 and "| throwing_arm_init_rad |" in md
+    # A policy trained with the hand's jitter: the jitter (its timing's) is a term of the sweep,
+    # on in its own row and with every term, off in the others and in none.
+    timing = dataclasses.replace(quad.env_cfg.timing, release_delay_jitter_s=0.04)
+    jittered = dataclasses.replace(quad, env_cfg=dataclasses.replace(quad.env_cfg, timing=timing))
+    jittered.displacement_samples = quad.displacement_samples
+    rows = dict(randomization_sweep(jittered, num_episodes=2, seed=3))
+    assert list(rows) == ["all terms", *terms, "release_delay_jitter_s", "none"]
+    on = {label: r.release_delay_jitter_s for label, r in rows.items()}
+    assert on == {label: 0.04 if label in ("all terms", "release_delay_jitter_s") else 0.0 for label in rows}
 
 
 def test_sampled_actions_are_seeded_and_differ_from_the_mean(quad):
@@ -264,8 +273,8 @@ def test_eval_with_another_release_delay_runs_the_hand_with_it(quad, tmp_path, c
     assert torch.equal(own.command, late.command) and torch.equal(own.release_command_s, late.release_command_s)
     assert not torch.equal(own.throw_error_m, late.throw_error_m)
     # Exactly that delay: a policy trained with the delay's jitter is evaluated without it.
-    dr = dataclasses.replace(quad.env_cfg.domain_randomization, release_delay_jitter_s=0.04)
-    jittered = dataclasses.replace(quad, env_cfg=dataclasses.replace(quad.env_cfg, domain_randomization=dr))
+    timing = dataclasses.replace(quad.env_cfg.timing, release_delay_jitter_s=0.04)
+    jittered = dataclasses.replace(quad, env_cfg=dataclasses.replace(quad.env_cfg, timing=timing))
     # (The displacement observation's noise comes from the policy's own recorded distribution, which
     # a policy trained with the jitter records under it: the same samples here, to compare the throws.)
     jittered.displacement_samples = quad.displacement_samples

@@ -67,9 +67,16 @@ def test_the_contract_is_checked_for_what_it_means(export):
     case("action_scale_rad must be > 0", action_scale_rad=lambda v: [-v[0], *v[1:]])
     case("kp_nm_per_rad must be > 0", kp_nm_per_rad=lambda v: [0.0, *v[1:]])
     case("exceed the robot's", joint_pos_limits_rad=lambda v: [[-1e30, 1e30], *v[1:]])
-    case("control_dt_s must be <= 0.1", control_dt_s=lambda v: 3600.0)
-    case("control_dt_s must be >= 0.002", control_dt_s=lambda v: 1e-300)
-    case("whole number of physics_dt_s", control_dt_s=lambda v: 0.021)
+    case("control_dt_s must be at most 60 s", timing=lambda v: {**v, "control_dt_s": 3600.0})
+    # 0.2 s steps with a hand and a release gate in whole ones: a period the runtime does not run.
+    slow = {"control_dt_s": 0.2, "release_delay_s": 0.2, "release_delay_jitter_s": 0.0, "min_release_time_s": 0.4}
+    case("control_dt_s must be <= 0.1", timing=lambda v: {**v, **slow})
+    case("control_dt_s must be >= 0.002", timing=lambda v: {**v, "control_dt_s": 1e-300})
+    case(
+        "release_delay_s \\(0.1 s\\) must be a multiple of the control step",
+        timing=lambda v: {**v, "control_dt_s": 0.021},
+    )
+    case("whole number of physics_dt_s", timing=lambda v: {**v, "control_dt_s": 0.0125})
     case("onnx_file must be a file name in the export directory", onnx_file=lambda v: "../elsewhere.onnx")
     case("onnx_sha256 must be", onnx_sha256=lambda v: "")
     case("robot 'spot' is not one of", robot=lambda v: "spot")

@@ -20,6 +20,7 @@ from throwlab.tasks.throw.rewards import (
     roll_reward,
     throw_reward,
 )
+from throwlab.throw_protocol import ThrowTiming
 
 NO_DR = DomainRandomizationCfg(enabled=False)
 
@@ -60,7 +61,7 @@ def test_ball_held_until_exactly_release_delay_after_command():
 
 
 def test_release_commands_before_the_minimum_release_time_are_ignored():
-    env = make_env(num_envs=2, min_release_time_s=0.1)
+    env = make_env(num_envs=2, timing=ThrowTiming(min_release_time_s=0.1))
     assert env.min_release_steps == 5
     # Env 0 commands the release at step 2 only (ignored, never released); env 1 at steps 2 and 5.
     for k in range(12):
@@ -71,17 +72,18 @@ def test_release_commands_before_the_minimum_release_time_are_ignored():
     assert env.state.release_cmd_step.tolist() == [-1, 5]
     assert env.state.released.tolist() == [False, True] and int(env.state.release_step[1]) == 10
     with pytest.raises(ValueError, match="min_release_time_s"):
-        make_env(min_release_time_s=0.03)
+        make_env(timing=ThrowTiming(min_release_time_s=0.03))
 
 
 def test_release_delay_jitter_offsets_each_episodes_opening_by_whole_steps():
     # Only the jitter on (±2 steps around 5): every other draw of the randomisation is zero.
     zero = {f.name: 0.0 for f in dataclasses.fields(DomainRandomizationCfg) if f.name != "enabled"}
-    jitter = DomainRandomizationCfg(**{**zero, "release_delay_jitter_s": 0.04})
-    env = make_env(num_envs=64, domain_randomization=jitter, task="general", target_r_range_m=(1.0, 5.0))
-    fixed = make_env(
-        num_envs=64, domain_randomization=DomainRandomizationCfg(**zero), task="general", target_r_range_m=(1.0, 5.0)
+    jitter = DomainRandomizationCfg(**zero)
+    jittered = ThrowTiming(release_delay_jitter_s=0.04)
+    env = make_env(
+        num_envs=64, domain_randomization=jitter, timing=jittered, task="general", target_r_range_m=(1.0, 5.0)
     )
+    fixed = make_env(num_envs=64, domain_randomization=jitter, task="general", target_r_range_m=(1.0, 5.0))
     delays = env.state.release_delay_steps
     assert set(delays.tolist()) == {3, 4, 5, 6, 7}
     assert fixed.state.release_delay_steps.tolist() == [5] * 64
@@ -95,8 +97,9 @@ def test_release_delay_jitter_offsets_each_episodes_opening_by_whole_steps():
     assert st.release_cmd_step.tolist() == [1] * 64
     assert torch.equal(st.release_step, 1 + delays)
     # Off with the randomisation (evaluation of the nominal system).
-    nominal = make_env(domain_randomization=dataclasses.replace(jitter, enabled=False))
+    nominal = make_env(domain_randomization=dataclasses.replace(jitter, enabled=False), timing=jittered)
     assert nominal.state.release_delay_steps.tolist() == [5] * 4
+    assert env.timing == jittered and nominal.timing == ThrowTiming()
 
 
 def test_a_policy_that_observes_the_release_delay_sees_its_episodes_own():
@@ -104,8 +107,9 @@ def test_a_policy_that_observes_the_release_delay_sees_its_episodes_own():
     delay steps times 0.02 s: 0.06 ... 0.14), the same after a reset; the critic sees it too; without
     the switch neither group has it (the layouts stay as they were)."""
     zero = {f.name: 0.0 for f in dataclasses.fields(DomainRandomizationCfg) if f.name != "enabled"}
-    jitter = DomainRandomizationCfg(**{**zero, "release_delay_jitter_s": 0.04})
-    env = make_env(num_envs=64, domain_randomization=jitter, observe_release_delay=True)
+    jitter = DomainRandomizationCfg(**zero)
+    jittered = ThrowTiming(release_delay_jitter_s=0.04)
+    env = make_env(num_envs=64, domain_randomization=jitter, timing=jittered, observe_release_delay=True)
     pol, critic = env.layouts["policy"], env.layouts["critic"]
     assert pol.term("release_delay").stop - pol.term("release_delay").start == 1
     col = pol.term("release_delay").start
@@ -118,7 +122,7 @@ def test_a_policy_that_observes_the_release_delay_sees_its_episodes_own():
     torch.testing.assert_close(
         env.get_observations()["policy"][:, col], env.state.release_delay_steps.to(torch.float32) * 0.02
     )
-    without = make_env(num_envs=4, domain_randomization=jitter)
+    without = make_env(num_envs=4, domain_randomization=jitter, timing=jittered)
     for layout in without.layouts.values():
         assert "release_delay" not in [t.name for t in layout.terms]
     assert without.layouts["policy"].dim == pol.dim - 1
@@ -127,7 +131,7 @@ def test_a_policy_that_observes_the_release_delay_sees_its_episodes_own():
 @pytest.mark.parametrize(("jitter_s", "message"), [(0.03, "multiple of the control step"), (0.12, "must not exceed")])
 def test_release_delay_jitter_is_whole_steps_and_no_longer_than_the_delay(jitter_s, message):
     with pytest.raises(ValueError, match=message):
-        make_env(domain_randomization=DomainRandomizationCfg(release_delay_jitter_s=jitter_s))
+        make_env(timing=ThrowTiming(release_delay_jitter_s=jitter_s))
 
 
 def test_release_below_threshold_never_releases():
@@ -547,7 +551,7 @@ def test_invalid_config_fails_at_construction(overrides, message):
 
 def test_release_delay_must_be_whole_control_steps():
     with pytest.raises(ValueError, match="multiple of the control step"):
-        make_env(release_delay_s=0.03)
+        make_env(timing=ThrowTiming(release_delay_s=0.03))
 
 
 def test_config_round_trips_through_json():
@@ -565,6 +569,28 @@ def test_config_round_trips_through_json():
     assert ThrowEnvCfg.from_dict(quad).robot_spec.home_targets == "pose"
     with pytest.raises(ValueError, match="unknown ThrowEnvCfg keys: nmu_envs"):
         ThrowEnvCfg.from_dict({**data, "nmu_envs": 3})
+
+
+def test_a_config_written_with_the_timing_flat_reads_into_its_one_record():
+    """Files written before the timing was one record (every shipped policy's, every run's
+    config.json until then) held its fields flat, the jitter in the randomisation: read unchanged."""
+    timing = ThrowTiming(release_delay_jitter_s=0.04, min_release_time_s=0.3, zero_actions_after_s=0.3)
+    cfg = ThrowEnvCfg(timing=timing)
+    data = cfg.to_dict()
+    assert data["timing"] == timing.to_dict() and "release_delay_jitter_s" not in data["domain_randomization"]
+    flat = {key: value for key, value in data.items() if key != "timing"}
+    flat |= {key: value for key, value in timing.to_dict().items() if key != "release_delay_jitter_s"}
+    flat["domain_randomization"] = {**data["domain_randomization"], "release_delay_jitter_s": 0.04}
+    assert ThrowEnvCfg.from_dict(flat) == ThrowEnvCfg.from_dict(data)
+    assert ThrowEnvCfg.from_dict(flat).timing == timing
+    with pytest.raises(ValueError, match="gives the throw's timing twice: in env.timing and as min_release_time_s"):
+        ThrowEnvCfg.from_dict({**data, "min_release_time_s": 0.3})
+    with pytest.raises(ValueError, match="env.timing: min_release_time_s"):
+        ThrowEnvCfg.from_dict({**flat, "min_release_time_s": 0.31})
+    # What an env runs, and an export records: the jitter only with the randomisation on.
+    assert cfg.run_timing == timing and ThrowEnvCfg(timing=timing, domain_randomization=NO_DR).run_timing == (
+        timing.without_jitter()
+    )
 
 
 def test_rsl_rl_runner_collects_and_updates():

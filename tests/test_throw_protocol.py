@@ -92,3 +92,26 @@ def test_the_timing_record_counts_whole_control_steps_and_refuses_what_is_betwee
     ):
         with pytest.raises(ValueError, match=message):
             tp.ThrowTiming(**{**base, **change})
+    with pytest.raises(ValueError, match="at most 60 s"):
+        tp.ThrowTiming(**{**base, "zero_actions_after_s": 61.0})
+
+
+def test_the_timing_record_reads_back_what_it_writes_and_names_what_is_wrong():
+    t = tp.ThrowTiming(release_delay_jitter_s=0.02, min_release_time_s=0.3)
+    assert tp.ThrowTiming.from_dict(t.to_dict()) == t and list(t.to_dict()) == list(tp.TIMING_KEYS)
+    # Keys left out take the defaults: the paper's 50 Hz, threshold 1, 0.1 s hand, zeroed after 0.25 s.
+    assert tp.ThrowTiming.from_dict({"min_release_time_s": 0.3}) == tp.ThrowTiming(min_release_time_s=0.3)
+    assert vars(tp.ThrowTiming()) == {
+        "control_dt_s": 0.02, "release_threshold": 1.0, "release_delay_s": 0.1, "release_delay_jitter_s": 0.0,
+        "min_release_time_s": 0.0, "zero_actions_after_s": 0.25,
+    }  # fmt: skip
+    assert t.without_jitter() == tp.ThrowTiming(min_release_time_s=0.3)
+    for data, message in (
+        ([], "env.timing must be an object, got list"),
+        ({"release_dealy_s": 0.1}, "unknown env.timing keys: release_dealy_s"),
+        ({"release_delay_s": "0.1"}, "env.timing.release_delay_s must be a number"),
+        ({"release_delay_s": True}, "env.timing.release_delay_s must be a number"),
+        ({"release_delay_s": 0.13}, r"env.timing: release_delay_s \(0.13 s\) must be a multiple"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            tp.ThrowTiming.from_dict(data, "env.timing")

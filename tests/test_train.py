@@ -247,9 +247,9 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
         quadruped = name.startswith("quadruped_arm")
         general = "-general-" in name
         assert cfg.ppo.gamma == 0.998 and "Discount γ = 0.998" in cfg.notes
-        assert cfg.env.min_release_time_s == 0.3
+        assert cfg.env.timing.min_release_time_s == 0.3
         for original in (presets.make_preset(name, paper=True), presets.make_preset(name, efficiency_changes=False)):
-            assert original.ppo.gamma == 0.99 and original.env.min_release_time_s == 0.0
+            assert original.ppo.gamma == 0.99 and original.env.timing.min_release_time_s == 0.0
         # The CPU quadruped presets explore more (and say so); the humanoid's keep the paper's.
         if quadruped:
             assert (cfg.ppo.init_noise_std, cfg.ppo.final_noise_std, cfg.ppo.desired_kl) == (0.8, 0.25, 0.02)
@@ -313,7 +313,7 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
         True,
     )
     assert (cfg.eval_every, cfg.stop.throw_error_m, cfg.env.actuator_model) == (10, 0.4, "gen3-rated")
-    assert cfg.env.domain_randomization.release_delay_jitter_s == 0.04 and cfg.env.observe_release_delay
+    assert cfg.env.timing.release_delay_jitter_s == 0.04 and cfg.env.observe_release_delay
     assert cfg.env.max_joint_overshoot_rad == 0.08 and cfg.env.observe_joint_history
     default = presets.resolve_train_cfg(TrainOptions()).env
     assert not default.observe_release_delay and default.max_joint_overshoot_rad is None
@@ -336,7 +336,7 @@ def test_presets_are_a_typed_registry_and_options_resolve_to_one_config(tmp_path
     # ... --seed and --num-envs replace its own; the preset-building options are refused.
     seeded = presets.resolve_train_cfg(TrainOptions(config=str(path), seed=7, num_envs=32, release_delay_jitter_s=0.0))
     assert (seeded.env.seed, seeded.env.num_envs, seeded.max_iterations) == (7, 32, 30)
-    assert seeded.env.domain_randomization.release_delay_jitter_s == 0.0
+    assert seeded.env.timing.release_delay_jitter_s == 0.0
     # A fade the presets placed over the final 100 iterations moves with --max-iterations (900 → 500:
     # from iteration 800 to 400); one the config placed elsewhere stays.
     long = presets.make_preset("quadruped_arm-distance-full", distance_m=25.0, max_iterations=900)

@@ -94,17 +94,17 @@ def evaluate_episodes(
     if num_episodes < 1:
         raise ValueError("num_episodes must be >= 1")
     base = policy.env_cfg
-    dr = dataclasses.replace(base.domain_randomization, enabled=domain_randomization)
+    timing = base.timing
     if release_delay_jitter_s is not None:
-        dr = dataclasses.replace(dr, release_delay_jitter_s=release_delay_jitter_s)
+        timing = dataclasses.replace(timing, release_delay_jitter_s=release_delay_jitter_s)
     if release_delay_s is not None:
-        dr = dataclasses.replace(dr, release_delay_jitter_s=0.0)
+        timing = dataclasses.replace(timing, release_delay_s=release_delay_s, release_delay_jitter_s=0.0)
     cfg: ThrowEnvCfg = dataclasses.replace(
         base,
         num_envs=num_episodes,
         seed=seed,
-        domain_randomization=dr,
-        release_delay_s=base.release_delay_s if release_delay_s is None else release_delay_s,
+        domain_randomization=dataclasses.replace(base.domain_randomization, enabled=domain_randomization),
+        timing=timing,
         robot_variation=robot_variation or RobotVariationCfg(),
     )
     env = ThrowEnv(cfg)
@@ -198,7 +198,7 @@ def evaluate_episodes(
         miss_m=torch.where(torch.isnan(error)[:, None], math.nan, miss),
         release_command_s=release_cmd_s,
         motion=recorder.motion() if recorder is not None else None,
-        release_delay_s=cfg.release_delay_s,
+        release_delay_s=env.timing.release_delay_s,
         release_delay_jitter_s=env.release_delay_jitter_steps * env.control_dt_s,
         max_joint_overshoot_rad=overshoot,
         unthrown_miss_m=unthrown,

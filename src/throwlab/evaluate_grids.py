@@ -47,6 +47,10 @@ def angle_heatmap(
     }
 
 
+JITTER = "release_delay_jitter_s"
+"""The randomisation sweep's name for the jitter of the hand's opening delay (``ThrowTiming``'s field)."""
+
+
 def randomization_sweep(
     policy: Policy,
     *,
@@ -57,14 +61,19 @@ def randomization_sweep(
 ) -> list[tuple[str, EvalResult]]:
     """Where a policy's error comes from: mean-action evaluations with every randomisation term of
     the policy's config on, then each term alone (the terms the config leaves at 0 skipped), then
-    none (the same target seed every time)."""
-    dr = policy.env_cfg.domain_randomization
+    none (the same target seed every time). The jitter of the hand's opening delay, drawn with the
+    randomisation, is one of its terms (``release_delay_jitter_s``, from the config's timing)."""
+    dr, timing = policy.env_cfg.domain_randomization, policy.env_cfg.timing
     terms = [f.name for f in dataclasses.fields(dr) if f.name != "enabled" and getattr(dr, f.name) != 0]
-    cases = [("all terms", {})] + [(name, {o: 0.0 for o in terms if o != name}) for name in terms]
-    cases.append(("none", {o: 0.0 for o in terms}))
+    terms += [JITTER] if timing.release_delay_jitter_s else []
     out = []
-    for label, zeroed in cases:
-        cfg = dataclasses.replace(policy.env_cfg, domain_randomization=dataclasses.replace(dr, enabled=True, **zeroed))
+    for label, kept in [("all terms", terms), *((name, [name]) for name in terms), ("none", [])]:
+        zeroed = {o: 0.0 for o in terms if o not in kept and o != JITTER}
+        cfg = dataclasses.replace(
+            policy.env_cfg,
+            domain_randomization=dataclasses.replace(dr, enabled=True, **zeroed),
+            timing=timing if JITTER in kept else timing.without_jitter(),
+        )
         r = evaluate_policy(
             dataclasses.replace(policy, env_cfg=cfg),
             num_episodes=num_episodes,

@@ -211,7 +211,7 @@ def make_preset(
         ppo = dataclasses.replace(ppo, gamma=CPU_WINDUP_GAMMA)
         env = dataclasses.replace(
             env,
-            min_release_time_s=CPU_WINDUP_MIN_RELEASE_TIME_S,
+            timing=dataclasses.replace(env.timing, min_release_time_s=CPU_WINDUP_MIN_RELEASE_TIME_S),
             observe_release_guidance=CPU_OBSERVE_RELEASE_GUIDANCE,
         )
         notes += (
@@ -305,8 +305,8 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
     if opts.actuator_model is not None:
         cfg = replace(cfg, env=replace(cfg.env, actuator_model=opts.actuator_model))
     if opts.release_delay_jitter_s is not None:
-        dr = replace(cfg.env.domain_randomization, release_delay_jitter_s=opts.release_delay_jitter_s)
-        cfg = replace(cfg, env=replace(cfg.env, domain_randomization=dr))
+        timing = replace(cfg.env.timing, release_delay_jitter_s=opts.release_delay_jitter_s)
+        cfg = replace(cfg, env=replace(cfg.env, timing=timing))
     if opts.observe_release_delay:
         cfg = replace(cfg, env=replace(cfg.env, observe_release_delay=True))
     if opts.max_joint_overshoot_rad is not None:

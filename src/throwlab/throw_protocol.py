@@ -11,10 +11,14 @@ standard through ``array_api_compat``), so the runtime still runs without torch.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from array_api_compat import array_namespace
+
+from throwlab.config_check import name_list
 
 _STEP_SLACK = 1e-6
 """How far (in control steps) a duration may sit from a whole number of steps and count as one."""
@@ -38,40 +42,89 @@ def steps_at_or_after(duration_s: float, control_dt_s: float) -> int:
     return int(math.ceil(duration_s / control_dt_s - _STEP_SLACK))
 
 
+MAX_TIMING_S = 60.0
+"""The longest of the timing's durations (s): a control period and a hand's delay are fractions of
+a second, a release gate or the zeroing of actions seconds at most."""
+
+TIMING_KEYS = (
+    "control_dt_s",
+    "release_threshold",
+    "release_delay_s",
+    "release_delay_jitter_s",
+    "min_release_time_s",
+    "zero_actions_after_s",
+)
+"""The fields of :class:`ThrowTiming`, as files written before it was one record hold them: flat in
+the env config (the jitter in its ``domain_randomization``) and in an export's ``metadata.json``."""
+
+
 @dataclass(frozen=True)
 class ThrowTiming:
-    """The throw's timing, the one record the env (``ThrowEnvCfg.timing``) and the deploy runtime
-    (``PolicyContract.timing``) read it from: checked here once, in whole control steps."""
+    """The throw's timing: one record, a field of the env's config (``ThrowEnvCfg.timing``) and of
+    the deploy contract (``PolicyContract.timing``), checked here once, in whole control steps."""
 
-    control_dt_s: float
-    """The control period (s): one policy step, one tick of the runtime."""
-    release_threshold: float
-    """The release is commanded the first step the last action exceeds this."""
-    release_delay_s: float
-    """The ball leaves the hand this long (s) after the release command: the hand's opening."""
-    release_delay_jitter_s: float
-    """Training draws each episode's opening delay over ``release_delay_s`` ± this (s)."""
-    min_release_time_s: float
-    """A release command counts only from this long (s) after the throw's start."""
-    zero_actions_after_s: float
-    """Actions are zeroed (the targets return home) from the first step this long (s) after the
-    ball left the hand."""
+    control_dt_s: float = 0.02
+    """The control period (s): one policy step, one tick of the runtime (50 Hz; a multiple of the
+    model's 5 ms physics step)."""
+    release_threshold: float = 1.0
+    """The release is commanded the first step the release action exceeds this."""
+    release_delay_s: float = 0.1
+    """The ball leaves the hand this long (s) after the release command: the real hand's opening."""
+    release_delay_jitter_s: float = 0.0
+    """Offset of the opening delay per episode (s), drawn with the domain randomisation only: a whole
+    number of control steps, uniform over [−·, +·], so a policy cannot rely on one exact opening time
+    (beyond the paper: 0). At most ``release_delay_s``. In a deploy contract: the jitter the policy
+    was trained over (0 if its training ran without randomisation)."""
+    min_release_time_s: float = 0.0
+    """A release command counts only from this long (s) after the throw's start; earlier ones are
+    ignored, so the throw has at least this long to wind up (0: the paper's, from the first step).
+    A whole number of control steps."""
+    zero_actions_after_s: float = 0.25
+    """Actions are zeroed (the targets return home) this long (s) after the ball left the hand,
+    from the first control step at or after it."""
 
     def __post_init__(self) -> None:
         for name, value in vars(self).items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"timing {name} must be a number, got {value!r}"[:120])
             if not math.isfinite(value):
-                raise ValueError(f"{name} must be finite, got {value}")
+                raise ValueError(f"timing {name} must be finite, got {value}")
             if name != "release_threshold" and value < 0:
-                raise ValueError(f"{name} must be >= 0, got {value:g}")
+                raise ValueError(f"timing {name} must be >= 0, got {value:g}")
+            if name != "release_threshold" and value > MAX_TIMING_S:
+                raise ValueError(f"timing {name} must be at most {MAX_TIMING_S:g} s, got {value:g}")
         if not self.control_dt_s > 0:
-            raise ValueError(f"control_dt_s must be > 0, got {self.control_dt_s:g}")
+            raise ValueError(f"timing control_dt_s must be > 0, got {self.control_dt_s:g}")
         if self.release_delay_jitter_s > self.release_delay_s + 1e-9:
             raise ValueError(
-                f"release_delay_jitter_s ({self.release_delay_jitter_s:g} s) must not exceed release_delay_s "
+                f"timing release_delay_jitter_s ({self.release_delay_jitter_s:g} s) must not exceed release_delay_s "
                 f"({self.release_delay_s:g} s): the ball cannot leave the hand before the command"
             )
         for name in ("release_delay_s", "release_delay_jitter_s", "min_release_time_s"):
             whole_steps(getattr(self, name), self.control_dt_s, name)
+
+    def to_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Any, where: str = "timing") -> ThrowTiming:
+        """Inverse of :meth:`to_dict` (missing keys: the defaults), or a one-line error naming ``where``."""
+        if not isinstance(data, dict):
+            raise ValueError(f"{where} must be an object, got {type(data).__name__}")
+        unknown = sorted(set(data) - set(TIMING_KEYS), key=str)
+        if unknown:
+            raise ValueError(f"unknown {where} keys: {name_list(unknown)}")
+        for key, value in data.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{where}.{key} must be a number, got {value!r}"[:120])
+        try:
+            return cls(**{k: float(v) for k, v in data.items()})
+        except ValueError as err:
+            raise ValueError(f"{where}: {str(err).removeprefix('timing ')}") from None
+
+    def without_jitter(self) -> ThrowTiming:
+        """This timing with the opening delay exact (what an env without randomisation runs)."""
+        return dataclasses.replace(self, release_delay_jitter_s=0.0)
 
     @property
     def release_delay_steps(self) -> int:

@@ -20,7 +20,7 @@ from throwlab.curriculum import Difficulty
 from throwlab.obs_layout import ObsTerm
 from throwlab.obs_terms import DEPLOYABLE_TERMS, TERMS, term_sizes
 from throwlab.robots.specs import HOME_TARGETS
-from throwlab.throw_protocol import ThrowTiming, steps_at_or_after
+from throwlab.throw_protocol import TIMING_KEYS, ThrowTiming, steps_at_or_after
 
 FORMAT = "throwlab-deploy-1"
 METADATA_FILE = "metadata.json"
@@ -58,7 +58,11 @@ class PolicyContract:
     dc_motors: dict[str, dict[str, float | None]]
     """Per joint: stall_torque_nm, continuous_torque_nm, no_load_speed_rad_s (Isaac Lab DCMotor);
     no_load_speed_rad_s null: a torque-limited drive, τ = clip(τ_pd, ±continuous_torque_nm), no speed cap."""
-    control_dt_s: float
+    timing: ThrowTiming
+    """The throw's timing the policy was trained with (the env's, ``ThrowEnv.timing``): the control
+    period, the release threshold, the hand's opening delay and the jitter it was trained over, the
+    minimum release time, when actions are zeroed. Exports that predate the record held its fields
+    flat; they are read into it."""
     physics_dt_s: float
 
     # Actions: target_j = home_j + scale_j · a_j for the driven joints; the last column is release.
@@ -68,12 +72,6 @@ class PolicyContract:
     hand_joints: tuple[str, ...]
     hand_open_pos_rad: tuple[float, ...]
     """Hand joint targets once the release is commanded (closed: their home)."""
-    release_threshold: float
-    """The release is commanded the first step the last action exceeds this."""
-    release_delay_s: float
-    """The ball leaves the hand this long after the command (the hand's opening time)."""
-    zero_actions_after_s: float
-    """Actions are zeroed (targets return home) this long after the ball left the hand."""
 
     # Observations.
     foot_names: tuple[str, ...]
@@ -102,13 +100,6 @@ class PolicyContract:
     """Fingerprint of the exported weights (:func:`throwlab.export.policy_fingerprint`)."""
     onnx_sha256: str
     """SHA-256 of ``onnx_file``'s bytes: the runtime loads no other file under this contract."""
-    min_release_time_s: float = 0.0
-    """A release command counts only from this long after the throw's start (earlier ones are
-    ignored, as in training; 0 in exports that predate it)."""
-    release_delay_jitter_s: float = 0.0
-    """The policy was trained over opening delays ``release_delay_s`` ± this (whole control steps;
-    0 in exports that predate it). A policy that observes ``release_delay`` can be told any delay in
-    that range (:class:`throwlab.deploy.runtime.ThrowController`'s ``release_delay_s``)."""
     max_sensor_latency_s: float = 0.0
     """The longest sensor latency (s) the policy was trained with (its robot variation's; 0: exact
     readings, and in exports that predate it). The runtime holds the pose on a reading older than
@@ -148,8 +139,6 @@ class PolicyContract:
             raise ValueError(f"metadata action/hand joints not among joint_names: {missing}")
         if len(self.hand_open_pos_rad) != len(self.hand_joints):
             raise ValueError("metadata hand_open_pos_rad must have one entry per hand joint")
-        if not (self.control_dt_s > 0 and math.isfinite(self.control_dt_s)):
-            raise ValueError(f"metadata control_dt_s must be > 0, got {self.control_dt_s}")
         # Each term's size from the task's table (throwlab.obs_terms), robot-sized ones from the contract.
         sizes = term_sizes(joints=n, actions=self.num_actions, feet=len(self.foot_names))
         stop = 0
@@ -194,13 +183,10 @@ class PolicyContract:
             k = self.joint_names.index(j) if j in self.joint_names else -1
             if k >= 0 and not lo[k] <= q <= hi[k]:
                 raise ValueError(f"metadata hand_open_pos_rad of {j} ({q}) lies outside its range")
-        _numbers("control_dt_s", [self.control_dt_s], low=0.002, high=0.1)
+        if not isinstance(self.timing, ThrowTiming):
+            raise ValueError(f"metadata timing must be a timing record, got {type(self.timing).__name__}")
+        _numbers("timing.control_dt_s", [self.timing.control_dt_s], low=0.002, high=0.1)
         _numbers("physics_dt_s", [self.physics_dt_s], low=0.0, strict=True)
-        _numbers("release_threshold", [self.release_threshold])
-        _numbers("release_delay_s", [self.release_delay_s], low=0.0)
-        _numbers("min_release_time_s", [self.min_release_time_s], low=0.0)
-        _numbers("release_delay_jitter_s", [self.release_delay_jitter_s], low=0.0, high=self.release_delay_s)
-        _numbers("zero_actions_after_s", [self.zero_actions_after_s], low=0.0)
         _numbers("max_sensor_latency_s", [self.max_sensor_latency_s], low=0.0, high=1.0)
         _numbers("max_actuation_latency_s", [self.max_actuation_latency_s], low=0.0, high=1.0)
         _numbers("privileged_noise_blend", [self.privileged_noise_blend], low=0.0, high=1.0)
@@ -258,11 +244,7 @@ class PolicyContract:
         stay in the export directory, a SHA-256 for the ONNX file."""
         ratio = self.control_dt_s / self.physics_dt_s
         if not (self.physics_dt_s <= self.control_dt_s and abs(ratio - round(ratio)) < 1e-6):
-            raise ValueError("metadata control_dt_s must be a whole number of physics_dt_s")
-        try:
-            _ = self.timing  # the throw's timing in whole control steps, checked as the env checks it
-        except ValueError as err:
-            raise ValueError(f"metadata {err}") from None
+            raise ValueError("metadata timing.control_dt_s must be a whole number of physics_dt_s")
         from throwlab.robots.mjcf_ranges import joint_ranges
 
         ranges = joint_ranges(self.robot)
@@ -319,21 +301,15 @@ class PolicyContract:
         return any(t.name == "release_delay" for t in self.observation_terms)
 
     @property
-    def release_delay_range_s(self) -> tuple[float, float]:
-        """(shortest, longest) opening delay (s) the policy was trained with."""
-        return self.release_delay_s - self.release_delay_jitter_s, self.release_delay_s + self.release_delay_jitter_s
+    def control_dt_s(self) -> float:
+        """The control period (s), ``timing.control_dt_s``."""
+        return self.timing.control_dt_s
 
     @property
-    def timing(self) -> ThrowTiming:
-        """The throw's timing record, the one the env was trained with (``ThrowEnvCfg.timing``)."""
-        return ThrowTiming(
-            control_dt_s=self.control_dt_s,
-            release_threshold=self.release_threshold,
-            release_delay_s=self.release_delay_s,
-            release_delay_jitter_s=self.release_delay_jitter_s,
-            min_release_time_s=self.min_release_time_s,
-            zero_actions_after_s=self.zero_actions_after_s,
-        )
+    def release_delay_range_s(self) -> tuple[float, float]:
+        """(shortest, longest) opening delay (s) the policy was trained with."""
+        t = self.timing
+        return t.release_delay_s - t.release_delay_jitter_s, t.release_delay_s + t.release_delay_jitter_s
 
     def steps(self, duration_s: float) -> int:
         """A duration in control steps: the first step at or after it
@@ -351,6 +327,7 @@ class PolicyContract:
             raise ValueError(
                 f"not a throwlab deploy metadata file (format {short_repr(data.get('format'))}, expected {FORMAT!r})"
             )
+        data = _timing_as_one_record(data)
         known = {f.name for f in fields(cls)}
         # Fields with a default were added later: an export that predates them has the default.
         required = {f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING}
@@ -365,6 +342,10 @@ class PolicyContract:
             if f.name in data and not check(data[f.name]):
                 raise ValueError(f"metadata {f.name} must be {words}, got {short_repr(data[f.name])}")
         d = dict(data)
+        lacking = [key for key in TIMING_KEYS if key not in d["timing"]]
+        if lacking:
+            raise ValueError(f"metadata timing lacks {', '.join(lacking)}")
+        d["timing"] = ThrowTiming.from_dict(d["timing"], "metadata timing")
         try:
             d["trained_difficulty"] = Difficulty.from_dict(d["trained_difficulty"])
         except ValueError as err:
@@ -402,6 +383,19 @@ class PolicyContract:
         return path
 
 
+def _timing_as_one_record(data: dict[str, Any]) -> dict[str, Any]:
+    """Metadata with the throw's timing in ``timing``: an export that predates the record has its
+    fields flat (``min_release_time_s`` and ``release_delay_jitter_s`` 0 where it predates them too);
+    they move there unchanged. Both spellings at once are an error."""
+    flat = {key: data[key] for key in TIMING_KEYS if key in data}
+    if not flat:
+        return data
+    if "timing" in data:
+        raise ValueError(f"metadata gives the throw's timing twice: in timing and as {', '.join(sorted(flat))}")
+    rest = {key: value for key, value in data.items() if key not in flat}
+    return {**rest, "timing": {"min_release_time_s": 0.0, "release_delay_jitter_s": 0.0, **flat}}
+
+
 def _is_number(v: Any) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, bool)
 
@@ -431,6 +425,7 @@ _JSON_TYPES: dict[str, tuple[str, Any]] = {
         lambda v: isinstance(v, dict) and all(isinstance(x, dict) for x in v.values()),
     ),
     "Difficulty": ("an object", lambda v: isinstance(v, dict)),
+    "ThrowTiming": ("an object", lambda v: isinstance(v, dict)),
 }
 
 

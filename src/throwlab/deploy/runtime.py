@@ -124,7 +124,7 @@ def _duration_s(value: object, name: str, kind: str) -> float:
 def check_release_delay(contract: PolicyContract, release_delay_s: float | None) -> float:
     """The gripper's opening delay (s) to run ``contract``'s policy with, or a one-line error."""
     if release_delay_s is None:
-        return contract.release_delay_s
+        return contract.timing.release_delay_s
     delay = _duration_s(release_delay_s, "release_delay_s", "delay")
     throw_protocol.whole_steps(delay, contract.control_dt_s, "release_delay_s")
     lo, hi = contract.release_delay_range_s
@@ -357,7 +357,7 @@ class ThrowController:
             action = np.zeros_like(action)
         release = bool(
             throw_protocol.release_commanded(
-                action[-1], self.contract.release_threshold, self.release_cmd_tick, k, self.min_release_ticks
+                action[-1], self.contract.timing.release_threshold, self.release_cmd_tick, k, self.min_release_ticks
             )
         )
         if release:

@@ -29,6 +29,7 @@ from throwlab.tasks.throw import variation as robot_variation
 from throwlab.tasks.throw.cfg import RobotVariationCfg
 from throwlab.tasks.throw.observations import foot_pitch_w_rad, projected_gravity_b
 from throwlab.tasks.throw.rewards import fallen
+from throwlab.throw_protocol import ThrowTiming
 
 
 class MujocoRobot:
@@ -40,7 +41,7 @@ class MujocoRobot:
         *,
         actuator_model: str | None = None,
         home_targets: str | None = None,
-        release_delay_s: float = 0.1,
+        release_delay_s: float = ThrowTiming.release_delay_s,
         backend: str = "mujoco_cpu",
         variation: RobotVariationCfg | None = None,
         seed: int = 0,
@@ -87,7 +88,7 @@ class MujocoRobot:
         check_actuator_model(
             contract.actuator_model, simulated, what="the exported policy", allow_mismatch=allow_actuator_mismatch
         )
-        delay = contract.release_delay_s if release_delay_s is None else release_delay_s
+        delay = contract.timing.release_delay_s if release_delay_s is None else release_delay_s
         if not delay >= 0:
             raise ValueError(f"the hand's release delay must be >= 0 s, got {delay}")
         robot = cls(

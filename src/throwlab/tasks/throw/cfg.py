@@ -15,7 +15,7 @@ from typing import Any, Literal
 from throwlab.config_check import check_r_range, check_unit_interval, check_wait, coerce_fields, name_list, section
 from throwlab.robots.specs import ROBOTS, UNRECORDED_ACTUATOR_MODEL, UNRECORDED_HOME_TARGETS, RobotSpec, get_robot_spec
 from throwlab.sim import BACKENDS
-from throwlab.throw_protocol import ThrowTiming
+from throwlab.throw_protocol import TIMING_KEYS, ThrowTiming
 
 Task = Literal["distance", "general"]
 BodyMode = Literal["full", "arm"]
@@ -77,11 +77,6 @@ class DomainRandomizationCfg:
     """Observation noise on joint velocities, U(±·) (rad/s)."""
     base_mass_kg: float = 0.5
     """Base mass offset per env, drawn once when the env is built, U(±·) (kg)."""
-    release_delay_jitter_s: float = 0.0
-    """Offset of the hand's opening delay (``ThrowEnvCfg.release_delay_s``) per episode (s): a whole
-    number of control steps drawn uniformly from [−·, +·], so a policy cannot rely on one exact
-    opening time (beyond the paper, whose Table II has none: 0). A whole number of control steps,
-    at most ``release_delay_s``."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -221,8 +216,11 @@ class ThrowEnvCfg:
     phi_range_rad: tuple[float, float] = (0.0, 2 * math.pi)
     """General task: range of the azimuth φ (rad), 0 straight ahead, towards +y (left)."""
 
-    control_dt_s: float = 0.02
-    """Policy period (s): 50 Hz; a multiple of the model's physics step (5 ms)."""
+    timing: ThrowTiming = field(default_factory=ThrowTiming)
+    """The throw's timing (:class:`throwlab.throw_protocol.ThrowTiming`): the control period, the
+    release threshold, the hand's opening delay and its jitter (drawn with the domain randomisation
+    only), the minimum release time, when actions are zeroed. The deploy contract carries the same
+    record."""
     episode_length_s: float = 5.0
     """Time limit (s). An episode ends earlier once the throw is scored and the stability wait has
     passed, or when the robot falls."""
@@ -230,17 +228,6 @@ class ThrowEnvCfg:
     """Joint-target offset (rad) from home per unit of an arm action."""
     action_scale_body_rad: float = 0.25
     """Joint-target offset (rad) from home per unit of a body action (before the body-action scale)."""
-    release_threshold: float = 1.0
-    """The release action commands the release when it exceeds this value."""
-    release_delay_s: float = 0.1
-    """The ball leaves the hand this long (s) after the release command (the real hand's opening)."""
-    min_release_time_s: float = 0.0
-    """A release command counts only from this time (s) after the episode's start; earlier ones are
-    ignored, so the throw has at least this long to wind up (0: the paper's, from the first step).
-    A whole number of control steps."""
-    zero_actions_after_s: float = 0.25
-    """Actions are zeroed (targets return to home) this long (s) after the ball leaves the hand; takes
-    effect at the first 50 Hz step at or after it."""
     flight_start_distance_m: float = 0.25
     """The flight (and the throw's score) starts once the ball is this far (m) from the hand."""
     throw_eval: ThrowEval = "predicted"
@@ -348,18 +335,15 @@ class ThrowEnvCfg:
     the model itself by default."""
 
     @property
-    def timing(self) -> ThrowTiming:
-        """The throw's timing record (:class:`throwlab.throw_protocol.ThrowTiming`), the one an export's
-        contract carries: the opening delay's jitter is the domain randomisation's where it is enabled."""
-        dr = self.domain_randomization
-        return ThrowTiming(
-            control_dt_s=self.control_dt_s,
-            release_threshold=self.release_threshold,
-            release_delay_s=self.release_delay_s,
-            release_delay_jitter_s=dr.release_delay_jitter_s if dr.enabled else 0.0,
-            min_release_time_s=self.min_release_time_s,
-            zero_actions_after_s=self.zero_actions_after_s,
-        )
+    def control_dt_s(self) -> float:
+        """The control period (s), ``timing.control_dt_s``."""
+        return self.timing.control_dt_s
+
+    @property
+    def run_timing(self) -> ThrowTiming:
+        """The timing an env of this config runs (and an export's contract records): ``timing``, its
+        opening delay's jitter only where the domain randomisation is on."""
+        return self.timing if self.domain_randomization.enabled else self.timing.without_jitter()
 
     def __post_init__(self) -> None:
         if self.robot not in ROBOTS:
@@ -383,31 +367,17 @@ class ThrowEnvCfg:
         lo, hi = self.phi_range_rad
         if not (0.0 <= lo <= hi <= 2 * math.pi + 1e-9):
             raise ValueError(f"phi_range_rad must lie in [0, 2π] with low <= high, got {self.phi_range_rad}")
-        positive = ("control_dt_s", "episode_length_s", "action_scale_arm_rad", "action_scale_body_rad", "drag_dt_s")
+        if not isinstance(self.timing, ThrowTiming):
+            raise ValueError(f"timing must be a ThrowTiming, got {type(self.timing).__name__}")
+        positive = ("episode_length_s", "action_scale_arm_rad", "action_scale_body_rad", "drag_dt_s")
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        for name in (
-            "release_delay_s",
-            "min_release_time_s",
-            "zero_actions_after_s",
-            "flight_start_distance_m",
-            "drag_per_m",
-        ):
+        for name in ("flight_start_distance_m", "drag_per_m"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in (
-            "control_dt_s",
-            "episode_length_s",
-            "release_delay_s",
-            "min_release_time_s",
-            "zero_actions_after_s",
-        ):
-            if not getattr(self, name) <= MAX_DURATION_S:
-                raise ValueError(f"{name} must be at most {MAX_DURATION_S:g} s, got {getattr(self, name):g}")
-        # The throw's timing, checked once in whole control steps (ThrowTiming), with the jitter a
-        # disabled randomisation would draw once enabled.
-        dataclasses.replace(self.timing, release_delay_jitter_s=self.domain_randomization.release_delay_jitter_s)
+        if not self.episode_length_s <= MAX_DURATION_S:
+            raise ValueError(f"episode_length_s must be at most {MAX_DURATION_S:g} s, got {self.episode_length_s:g}")
         check_unit_interval("body_action_scale", self.body_action_scale)
         check_unit_interval("privileged_noise_blend", self.privileged_noise_blend)
         check_wait(self.stability_wait_s)
@@ -450,7 +420,7 @@ class ThrowEnvCfg:
         """Inverse of :meth:`to_dict`; unknown keys are an error (a typo must not pass silently)."""
         if not isinstance(data, dict):
             raise ValueError(f"an env config must be a JSON object, got {type(data).__name__}")
-        data = dict(data)
+        data = _timing_as_one_record(dict(data))
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - known, key=str)
         if unknown:
@@ -459,6 +429,7 @@ class ThrowEnvCfg:
             data["actuator_model"] = unrecorded_actuator_model(str(data.get("robot", "quadruped_arm")))
         data.setdefault("home_targets", UNRECORDED_HOME_TARGETS)
         data = coerce_fields(cls, data, "env.")
+        data["timing"] = ThrowTiming.from_dict(data.get("timing", {}), "env.timing")
         for key, sub in (
             ("rewards", RewardWeights),
             ("domain_randomization", DomainRandomizationCfg),
@@ -471,6 +442,25 @@ class ThrowEnvCfg:
                     raise ValueError(f"unknown env.{key} keys: {name_list(unknown)}")
                 data[key] = sub(**coerce_fields(sub, part, f"env.{key}."))
         return cls(**data)
+
+
+def _timing_as_one_record(data: dict[str, Any]) -> dict[str, Any]:
+    """An env config's dict with the throw's timing in ``timing``: a file written before it was one
+    record has its fields flat (the opening delay's jitter in ``domain_randomization``); they move
+    there unchanged. Both spellings at once are an error."""
+    flat = {key: data.pop(key) for key in TIMING_KEYS if key in data}
+    dr = data.get("domain_randomization")
+    if isinstance(dr, dict) and "release_delay_jitter_s" in dr:
+        dr = dict(dr)
+        flat["release_delay_jitter_s"] = dr.pop("release_delay_jitter_s")
+        data["domain_randomization"] = dr
+    if flat:
+        if "timing" in data:
+            raise ValueError(
+                f"env config gives the throw's timing twice: in env.timing and as {name_list(sorted(flat))}"
+            )
+        data["timing"] = flat
+    return data
 
 
 def unrecorded_actuator_model(robot: str) -> str:

@@ -8,7 +8,7 @@ One 50 Hz step:
    250 ms after the ball left the hand every action is zeroed, so the targets return to home. The
    hand's fingers open when the release is commanded.
 2. The ball leaves the hand exactly ``release_delay_s`` (100 ms) after the command, offset per
-   episode by whole control steps when the randomisation's ``release_delay_jitter_s`` is on: the
+   episode by whole control steps when the randomisation is on and ``release_delay_jitter_s`` is set: the
    hold constraint is switched off before the physics steps of the control step that begins then.
 3. Physics: ``decimation`` steps with the DC motors in the loop (the simulator).
 4. Throw score: once the ball is 25 cm from the hand (or reaches the ground first), E is
@@ -102,7 +102,8 @@ class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
         self.decimation = int(round(decimation))
         dr = cfg.domain_randomization
         self.max_episode_length = throw_protocol.steps_at_or_after(cfg.episode_length_s, cfg.control_dt_s)
-        timing = cfg.timing
+        self.timing = timing = cfg.run_timing
+        """The timing this env runs (its jitter only with the randomisation on): what an export records."""
         self.release_delay_steps = timing.release_delay_steps
         self.release_delay_jitter_steps = timing.release_delay_jitter_steps
         self.min_release_steps = timing.min_release_steps
@@ -300,7 +301,7 @@ class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
             st.action_history[:] = torch.cat((st.action, st.action_history[:, : -self.num_actions]), dim=1)
         st.action[:] = action
         commanded = throw_protocol.release_commanded(
-            action[:, -1], self.cfg.release_threshold, st.release_cmd_step, st.step, self.min_release_steps
+            action[:, -1], self.timing.release_threshold, st.release_cmd_step, st.step, self.min_release_steps
         )
         st.release_cmd_step[:] = torch.where(commanded, st.step, st.release_cmd_step)
 
