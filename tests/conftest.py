@@ -38,6 +38,7 @@ HEAVY = {
     "throwlab.heatmap": ["compare_heatmaps"],
     "throwlab.bench_train": ["bench_train", "bench_train_general"],
     "throwlab.bench_gpu": ["bench_gpu"],
+    "throwlab.bench_instructions": ["bench_instructions"],
 }
 
 

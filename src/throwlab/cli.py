@@ -18,6 +18,7 @@ from throwlab.cli_bench import (  # noqa: E402
     BenchDeploy,
     BenchEnv,
     BenchGpu,
+    BenchInstructions,
     BenchParity,
     BenchRender,
     BenchSim,
@@ -458,6 +459,7 @@ COMMANDS: dict[str, type | dict[str, type]] = {
     "bench": {
         "sim": BenchSim,
         "env": BenchEnv,
+        "instructions": BenchInstructions,
         "train": BenchTrain,
         "deploy": BenchDeploy,
         "parity": BenchParity,

@@ -1,5 +1,6 @@
 """``throwlab bench``'s commands: each parses its options and calls one benchmark of
-:mod:`throwlab.bench`, :mod:`throwlab.bench_train` or :mod:`throwlab.bench_gpu` (imported lazily)."""
+:mod:`throwlab.bench`, :mod:`throwlab.bench_train`, :mod:`throwlab.bench_gpu` or
+:mod:`throwlab.bench_instructions` (imported lazily)."""
 
 from __future__ import annotations
 
@@ -102,6 +103,42 @@ class BenchEnv:
             steps_per_round=self.steps_per_round,
             torch_threads=self.torch_threads,
             preset=self.preset,
+        )
+        print(result.report())
+
+
+@dataclass(kw_only=True)
+class BenchInstructions:
+    """ThrowEnv.step vs raw mujoco.batch counted in CPU instructions (Valgrind's callgrind): the
+    time-free figure beside bench env's, valid on a busy machine. Six counted runs: ~25 min at 1024 envs."""
+
+    robot: RobotName = "quadruped_arm"
+    """Robot to simulate (its default env config)."""
+    num_envs: int = 1024
+    """Number of parallel envs."""
+    steps: int = 8
+    """Counted control steps: each side runs twice, the difference of the two counts over these steps."""
+    valgrind: str = "valgrind"
+    """The Valgrind executable."""
+    keep: str | None = None
+    """Keep the six callgrind profiles in this directory (for callgrind_annotate)."""
+
+    def run(self) -> None:
+        from pathlib import Path
+
+        from throwlab.bench_instructions import bench_instructions
+        from throwlab.config_check import check_writable_dir
+
+        keep = None if self.keep is None else Path(self.keep)
+        if keep is not None:
+            check_writable_dir(keep)
+        result = bench_instructions(
+            self.robot,
+            self.num_envs,
+            steps=self.steps,
+            valgrind=self.valgrind,
+            keep_dir=keep,
+            log=lambda s: print(s, flush=True),
         )
         print(result.report())
 
