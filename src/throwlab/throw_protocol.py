@@ -58,6 +58,20 @@ TIMING_KEYS = (
 the env config (the jitter in its ``domain_randomization``) and in an export's ``metadata.json``."""
 
 
+def timing_as_one_record(data: dict[str, Any], what: str, timing_key: str, **flat_defaults: float) -> dict[str, Any]:
+    """A file's dict with the throw's timing in ``data["timing"]``: a file written before it was one
+    record holds the fields flat (:data:`TIMING_KEYS` at the top level); they move there unchanged,
+    over ``flat_defaults`` (the fields such a file may predate). Both spellings at once are a
+    one-line error naming ``what`` (the file) and ``timing_key`` (the record's name in it)."""
+    flat = {key: data[key] for key in TIMING_KEYS if key in data}
+    if not flat:
+        return data
+    if "timing" in data:
+        raise ValueError(f"{what} gives the throw's timing twice: in {timing_key} and as {name_list(sorted(flat))}")
+    rest = {key: value for key, value in data.items() if key not in flat}
+    return {**rest, "timing": {**flat_defaults, **flat}}
+
+
 @dataclass(frozen=True)
 class ThrowTiming:
     """The throw's timing: one record, a field of the env's config (``ThrowEnvCfg.timing``) and of

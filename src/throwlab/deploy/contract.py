@@ -20,7 +20,7 @@ from throwlab.curriculum import Difficulty
 from throwlab.obs_layout import ObsTerm
 from throwlab.obs_terms import DEPLOYABLE_TERMS, TERMS, term_sizes
 from throwlab.robots.specs import HOME_TARGETS
-from throwlab.throw_protocol import TIMING_KEYS, ThrowTiming, steps_at_or_after
+from throwlab.throw_protocol import TIMING_KEYS, ThrowTiming, steps_at_or_after, timing_as_one_record
 
 FORMAT = "throwlab-deploy-1"
 METADATA_FILE = "metadata.json"
@@ -327,7 +327,9 @@ class PolicyContract:
             raise ValueError(
                 f"not a throwlab deploy metadata file (format {short_repr(data.get('format'))}, expected {FORMAT!r})"
             )
-        data = _timing_as_one_record(data)
+        # An export that predates the timing record holds its fields flat (and, older still, neither
+        # the minimum release time nor the jitter: 0 then).
+        data = timing_as_one_record(data, "metadata", "timing", min_release_time_s=0.0, release_delay_jitter_s=0.0)
         known = {f.name for f in fields(cls)}
         # Fields with a default were added later: an export that predates them has the default.
         required = {f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING}
@@ -381,19 +383,6 @@ class PolicyContract:
         tmp.write_text(json.dumps(self.to_dict(), indent=1, ensure_ascii=False))
         tmp.replace(path)
         return path
-
-
-def _timing_as_one_record(data: dict[str, Any]) -> dict[str, Any]:
-    """Metadata with the throw's timing in ``timing``: an export that predates the record has its
-    fields flat (``min_release_time_s`` and ``release_delay_jitter_s`` 0 where it predates them too);
-    they move there unchanged. Both spellings at once are an error."""
-    flat = {key: data[key] for key in TIMING_KEYS if key in data}
-    if not flat:
-        return data
-    if "timing" in data:
-        raise ValueError(f"metadata gives the throw's timing twice: in timing and as {', '.join(sorted(flat))}")
-    rest = {key: value for key, value in data.items() if key not in flat}
-    return {**rest, "timing": {"min_release_time_s": 0.0, "release_delay_jitter_s": 0.0, **flat}}
 
 
 def _is_number(v: Any) -> bool:

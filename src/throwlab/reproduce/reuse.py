@@ -76,7 +76,9 @@ def protocol_evaluation(path: Path, job: TrainJob, scale: Scale) -> dict[str, An
     return {"mean": mean, "sampled": sampled}
 
 
-def find_reusable(jobs: list[TrainJob], scale: Scale, roots: list[Path]) -> dict[str, tuple[Path, Path]]:
+def find_reusable(
+    jobs: list[TrainJob], scale: Scale, roots: list[Path]
+) -> dict[str, tuple[Path, Path, dict[str, Any]]]:
     """Job name -> (study run directory, evaluation file, its ``{"mean", "sampled"}``) for each of
     ``jobs`` that needs only its held-out evaluation and has a run under ``roots`` that is it
     (module docstring)."""

@@ -15,7 +15,7 @@ from typing import Any, Literal
 from throwlab.config_check import check_r_range, check_unit_interval, check_wait, coerce_fields, name_list, section
 from throwlab.robots.specs import ROBOTS, UNRECORDED_ACTUATOR_MODEL, UNRECORDED_HOME_TARGETS, RobotSpec, get_robot_spec
 from throwlab.sim import BACKENDS
-from throwlab.throw_protocol import TIMING_KEYS, ThrowTiming
+from throwlab.throw_protocol import ThrowTiming, timing_as_one_record
 
 Task = Literal["distance", "general"]
 BodyMode = Literal["full", "arm"]
@@ -445,22 +445,14 @@ class ThrowEnvCfg:
 
 
 def _timing_as_one_record(data: dict[str, Any]) -> dict[str, Any]:
-    """An env config's dict with the throw's timing in ``timing``: a file written before it was one
-    record has its fields flat (the opening delay's jitter in ``domain_randomization``); they move
-    there unchanged. Both spellings at once are an error."""
-    flat = {key: data.pop(key) for key in TIMING_KEYS if key in data}
+    """An env config's dict with the throw's timing in ``timing``
+    (:func:`throwlab.throw_protocol.timing_as_one_record`): a file written before it was one record
+    has its fields flat, the opening delay's jitter in ``domain_randomization``."""
     dr = data.get("domain_randomization")
     if isinstance(dr, dict) and "release_delay_jitter_s" in dr:
         dr = dict(dr)
-        flat["release_delay_jitter_s"] = dr.pop("release_delay_jitter_s")
-        data["domain_randomization"] = dr
-    if flat:
-        if "timing" in data:
-            raise ValueError(
-                f"env config gives the throw's timing twice: in env.timing and as {name_list(sorted(flat))}"
-            )
-        data["timing"] = flat
-    return data
+        data = {**data, "release_delay_jitter_s": dr.pop("release_delay_jitter_s"), "domain_randomization": dr}
+    return timing_as_one_record(data, "env config", "env.timing")
 
 
 def unrecorded_actuator_model(robot: str) -> str:
