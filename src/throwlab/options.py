@@ -82,6 +82,12 @@ class TrainOptions:
     """Fine-tune this policy (a shipped name or a policy.pt path) instead of training from scratch:
     its actor starts the run (terms it does not observe, such as --robust's latency, start at zero
     weight), the curriculum held at its end (docs/training.md, "Fine-tuning")."""
+    distill_from: str | None = None
+    """Distil this teacher (a policy.pt trained with --teacher) into a student that observes what a
+    robot gives it, with rsl_rl's Distillation instead of PPO: the student trains on the teacher's
+    own env without the privileged term, starts from the teacher's weights, and ships like any
+    policy (docs/robustness.md, "Distilling a teacher"). --num-envs, --seed, --max-iterations,
+    --eval-every and --config (for its schedule) apply; the options that change the env do not."""
     critic_warmup_iterations: Annotated[int, arg(aliases=("--critic-warmup",))] = 50
     """--init-policy: iterations that train the fresh critic alone before the actor moves."""
     variation_ramp_iterations: Annotated[int, arg(aliases=("--variation-ramp",))] = 0

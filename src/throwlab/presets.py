@@ -269,6 +269,8 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
     ``paper``, ``efficiency_changes``: refused with it); ``max_iterations``, ``seed`` and
     ``num_envs``, when given, replace its own."""
     replace = dataclasses.replace
+    if opts.distill_from is not None:
+        return _distillation_cfg(opts)
     if opts.config is not None:
         defaults = TrainOptions()
         preset_only = [
@@ -328,6 +330,58 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
     return cfg
 
 
+DISTILL_OPTIONS = ("distill_from", "num_envs", "max_iterations", "seed", "eval_every", "stop_at_error_m", "config")
+"""The ``throwlab train`` options a distillation takes (``sim`` and ``device`` too); the others change the
+env or the network, which are the teacher's."""
+
+
+def _distillation_cfg(opts: TrainOptions) -> TrainCfg:
+    """``--distill-from TEACHER``: a student of the teacher's env without its privileged terms (the
+    teacher's robot, observations, randomisation and robot variation), with the teacher's preset's
+    schedule (or ``--config``'s), ``--num-envs`` and ``--seed`` replacing the teacher's."""
+    from throwlab.policies import load_policy
+
+    defaults = TrainOptions()
+    changed = [
+        f"--{f.name.replace('_', '-')}" if f.name != "efficiency_changes" else "--no-efficiency-changes"
+        for f in dataclasses.fields(TrainOptions)
+        if f.name not in (*DISTILL_OPTIONS, "sim", "device", "critic_warmup_iterations")
+        and getattr(opts, f.name) != getattr(defaults, f.name)
+    ]
+    if changed:
+        raise ValueError(
+            f"--distill-from trains the student on its teacher's env and network: drop {', '.join(changed)}"
+        )
+    teacher = load_policy(opts.distill_from)
+    if opts.config is not None:
+        cfg = config_with_overrides(load_config(opts.config), max_iterations=opts.max_iterations)
+    else:
+        preset = teacher.meta.get("preset")
+        if not isinstance(preset, str):
+            raise ValueError(f"{opts.distill_from} names no preset: give the schedule with --config")
+        cfg = make_preset(preset, max_iterations=opts.max_iterations)
+    seed = cfg.env.seed if opts.seed is None else opts.seed
+    num_envs = teacher.env_cfg.num_envs if opts.num_envs is None else opts.num_envs
+    env = dataclasses.replace(teacher.env_cfg, observe_robot_physics=False, seed=seed, num_envs=num_envs)
+    if opts.sim is not None or opts.device is not None:
+        backend = env.sim_backend if opts.sim is None else SIM_BACKENDS[opts.sim]
+        env = dataclasses.replace(env, sim_backend=backend, sim_device=opts.device)
+    cfg = dataclasses.replace(
+        cfg,
+        env=env,
+        init_policy=None,
+        critic_warmup_iterations=0,
+        distill_from=str(opts.distill_from),
+        variation_ramp_iterations=0,
+        notes=f"{cfg.notes} Distilled from {opts.distill_from} (its env without the privileged terms).".strip(),
+    )
+    if opts.eval_every:
+        cfg = dataclasses.replace(cfg, eval_every=opts.eval_every)
+    if opts.stop_at_error_m is not None:
+        cfg = dataclasses.replace(cfg, stop=dataclasses.replace(cfg.stop, throw_error_m=opts.stop_at_error_m))
+    return cfg
+
+
 def launch(
     opts: TrainOptions,
     *,
@@ -359,8 +413,9 @@ def launch(
         return tr.resume(resume, max_iterations=opts.max_iterations, out=out)
     cfg = resolve_train_cfg(opts)
     directory = tr.prepare_run_dir(run_dir, overwrite=overwrite) if run_dir else tr.new_run_dir(runs_dir, cfg.preset)
+    what = f"distilling {cfg.distill_from} into a student of" if cfg.distill_from else "training"
     print(
-        f"training {cfg.preset} ({cfg.env.resolved_actuator_model} actuators): {cfg.env.num_envs} envs, "
+        f"{what} {cfg.preset} ({cfg.env.resolved_actuator_model} actuators): {cfg.env.num_envs} envs, "
         f"{cfg.max_iterations} iterations -> {directory}",
         file=out,
     )

@@ -73,15 +73,24 @@ class Policy:
         self.actor.reset(None if dones is None else dones.bool())
 
 
+def runner_actor_cfg(runner) -> tuple[dict[str, Any], dict[str, list[str]]]:
+    """(the actor's rsl_rl config, its observation groups as a policy file names them) of an rsl_rl
+    runner: PPO's actor, or a distillation's student (a policy file calls it the actor)."""
+    if "student" in runner.cfg:
+        return runner.cfg["student"], {"actor": list(runner.cfg["obs_groups"]["student"])}
+    return runner.cfg["actor"], runner.cfg["obs_groups"]
+
+
 def save_policy(path: str | Path, runner, env, difficulty: Difficulty, meta: dict[str, Any]) -> Path:
-    """Write the runner's actor as a policy file (atomically)."""
+    """Write the runner's actor (a distillation's student) as a policy file (atomically)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     actor = runner.alg.get_policy()
+    actor_cfg, obs_groups = runner_actor_cfg(runner)
     data = {
         "format": FORMAT,
-        "actor_cfg": runner.cfg["actor"],
-        "obs_groups": runner.cfg["obs_groups"],
+        "actor_cfg": actor_cfg,
+        "obs_groups": obs_groups,
         "num_actions": env.num_actions,
         "actor_state_dict": {k: v.detach().cpu().clone() for k, v in actor.state_dict().items()},
         "env_cfg": env.cfg.to_dict(),
@@ -305,13 +314,15 @@ def build_actor(
     return actor
 
 
-def transfer_actor(source: Policy, actor: torch.nn.Module, env) -> None:
+def transfer_actor(source: Policy, actor: torch.nn.Module, env, *, drop: tuple[str, ...] = ()) -> None:
     """Start ``actor`` (a fresh rsl_rl MLP actor of ``env``'s policy group) from ``source``'s weights,
     in place: each observation term ``source`` observes is matched by name, a term it lacks gets
     zero weights (the actor computes what ``source`` computes) and its normaliser the statistics of
     ``env``'s current observations; the action distribution's std is kept; a policy made for other
     home targets is re-zeroed to ``env``'s (:func:`_rehome`). A one-line error for a
-    policy of another robot, action set, network shape, or one that observes a term ``env`` lacks."""
+    policy of another robot, action set, network shape, or one that observes a term ``env`` lacks
+    but those in ``drop`` (a distillation's student drops the teacher's privileged terms: their
+    weights go, which is the source with those inputs at its normaliser's means)."""
     cfg = source.env_cfg
     if cfg.robot != env.cfg.robot or cfg.body_mode != env.cfg.body_mode:
         raise ValueError(
@@ -332,7 +343,7 @@ def transfer_actor(source: Policy, actor: torch.nn.Module, env) -> None:
     old_layout = source.observation_layouts["policy"]
     old_terms = {t["name"]: t for t in old_layout["terms"]}
     new_layout = env.layouts["policy"]
-    lacking = sorted(set(old_terms) - {t.name for t in new_layout.terms})
+    lacking = sorted(set(old_terms) - {t.name for t in new_layout.terms} - set(drop))
     if lacking:
         raise ValueError(f"the policy observes {', '.join(lacking)}, which this run does not: fine-tune needs them")
     obs = env.get_observations()["policy"].to(torch.float32)

@@ -13,7 +13,15 @@ iteration loop around rsl_rl's runner) and :mod:`~throwlab.train.run` (run direc
 resume).
 """
 
-from throwlab.train.cfg import CHECKPOINT_GLOB, PPOCfg, StopCfg, TrainCfg, distributed_rank_cfg, load_config
+from throwlab.train.cfg import (
+    CHECKPOINT_GLOB,
+    DistillCfg,
+    PPOCfg,
+    StopCfg,
+    TrainCfg,
+    distributed_rank_cfg,
+    load_config,
+)
 from throwlab.train.records import EvalRecord, IterationRecord, eta_s
 from throwlab.train.run import new_run_dir, prepare_run_dir, resume, summary, train
 from throwlab.train.trainer import (
@@ -26,6 +34,7 @@ from throwlab.train.trainer import (
 
 __all__ = [
     "CHECKPOINT_GLOB",
+    "DistillCfg",
     "FINE_TUNE_START_LEARNING_RATE",
     "EvalRecord",
     "Interrupted",

@@ -113,6 +113,60 @@ class PPOCfg:
 
 
 @dataclass(frozen=True, kw_only=True)
+class DistillCfg:
+    """rsl_rl ``Distillation`` settings (``TrainCfg.distill_from``): the student's actions drive the
+    rollout (DAgger: sampled from its Gaussian, the teacher's std), the teacher labels each state
+    with its mean action, and the student's mean regresses onto the labels."""
+
+    num_learning_epochs: int = 5
+    """Passes over each rollout."""
+    gradient_length: int | None = None
+    """Rollout steps (each every env's) whose summed losses make one gradient step; it must divide
+    ``num_learning_epochs`` × the rollout length. None: half the rollout where its length is even
+    (26 steps: 13, two gradient steps a pass), else the whole rollout."""
+    learning_rate: float = 5e-4
+    """Adam's learning rate (rsl_rl's default 1e-3 halved: the student starts at the teacher's weights)."""
+    max_grad_norm: float = 1.0
+    loss_type: str = "mse"
+    """mse or huber (rsl_rl's two)."""
+
+    def __post_init__(self) -> None:
+        if self.num_learning_epochs < 1 or (self.gradient_length is not None and self.gradient_length < 1):
+            raise ValueError("distill.num_learning_epochs and distill.gradient_length must be >= 1")
+        for name in ("learning_rate", "max_grad_norm"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"distill.{name} must be > 0, got {getattr(self, name)}")
+        if self.loss_type not in ("mse", "huber"):
+            raise ValueError(f"distill.loss_type must be 'mse' or 'huber' (rsl_rl's), got {self.loss_type!r}")
+
+    def resolved_gradient_length(self, rollout_steps: int) -> int:
+        """:attr:`gradient_length` for a rollout of ``rollout_steps`` steps."""
+        if self.gradient_length is not None:
+            return self.gradient_length
+        return rollout_steps // 2 if rollout_steps % 2 == 0 else rollout_steps
+
+    def to_rsl_rl(self, ppo: PPOCfg, *, student: dict[str, Any], teacher: dict[str, Any], save_interval: int) -> dict:
+        """The train config dict of rsl_rl 5.x's ``DistillationRunner``: the student observes the
+        ``policy`` group, the teacher the ``teacher`` group (the policy group and its privileged terms)."""
+        return {
+            "num_steps_per_env": ppo.num_steps_per_env,
+            "save_interval": save_interval,
+            "obs_groups": {"student": ["policy"], "teacher": ["teacher"]},
+            "algorithm": {
+                "class_name": "Distillation",
+                "num_learning_epochs": self.num_learning_epochs,
+                "gradient_length": self.resolved_gradient_length(ppo.num_steps_per_env),
+                "learning_rate": self.learning_rate,
+                "max_grad_norm": self.max_grad_norm,
+                "loss_type": self.loss_type,
+                "optimizer": "adam",
+            },
+            "student": student,
+            "teacher": teacher,
+        }
+
+
+@dataclass(frozen=True, kw_only=True)
 class StopCfg:
     """Optional early stop when the run first meets a target (used by ``throwlab bench train``)."""
 
@@ -187,6 +241,14 @@ class TrainCfg:
     the fine-tune's first actor updates follow a value function of the policy, not a random one.
     With the adaptive schedule, the first actor update starts at its lowest learning rate (1e-5)
     and the schedule raises it as the KL allows (a trained actor's first update at 1e-3 overshoots)."""
+    distill_from: str | None = None
+    """Distil: train a student (this run's policy, observing what a robot can give it) to act as this
+    teacher does (a ``policy.pt`` trained with ``env.observe_robot_physics``), with rsl_rl's
+    ``Distillation`` instead of PPO. The student observes the teacher's terms but the privileged ones,
+    starts from the teacher's weights (the privileged inputs held at their normaliser's means), and
+    the curriculum is held at its end. None: PPO."""
+    distill: DistillCfg = field(default_factory=DistillCfg)
+    """With ``distill_from``: the distillation's settings."""
     variation_ramp_iterations: int = 0
     """A range curriculum for the robot variation (``env.robot_variation``, e.g. ``--robust``): every
     env's robot starts at its model and moves linearly to its full draw over this many iterations
@@ -205,6 +267,20 @@ class TrainCfg:
             raise ValueError("rollout_torch_threads must be >= 1 and update_torch_threads >= 0")
         if self.critic_warmup_iterations < 0 or (self.critic_warmup_iterations and not self.init_policy):
             raise ValueError("critic_warmup_iterations must be >= 0, and > 0 only with init_policy (a fine-tune)")
+        if self.distill_from is not None:
+            if self.init_policy:
+                raise ValueError("distill_from starts the student from its teacher: drop init_policy")
+            if self.env.observe_robot_physics:
+                raise ValueError(
+                    "a student (distill_from) observes what a robot gives it: env.observe_robot_physics must be off"
+                )
+            steps = self.distill.num_learning_epochs * self.ppo.num_steps_per_env
+            length = self.distill.resolved_gradient_length(self.ppo.num_steps_per_env)
+            if steps % length:
+                raise ValueError(
+                    f"distill.gradient_length ({length}) must divide distill.num_learning_epochs "
+                    f"x ppo.num_steps_per_env ({steps})"
+                )
         if self.variation_ramp_iterations < 0:
             raise ValueError(f"variation_ramp_iterations must be >= 0, got {self.variation_ramp_iterations}")
         if self.variation_ramp_iterations and self.env.robot_variation.is_nominal:
@@ -219,6 +295,11 @@ class TrainCfg:
             raise ValueError("stop.every_target counts held-out targets: it needs eval_every > 0")
         if self.eval_r_range_m is not None:
             check_r_range(self.eval_r_range_m)
+
+    @property
+    def continues_policy(self) -> bool:
+        """The run starts from a trained policy (a fine-tune or a distillation): its curriculum is held at its end."""
+        return bool(self.init_policy or self.distill_from)
 
     def to_dict(self) -> dict[str, Any]:
         data = dataclasses.asdict(self)
@@ -236,7 +317,12 @@ class TrainCfg:
             raise ValueError(f"unknown TrainCfg keys: {name_list(unknown)}")
         data = coerce_fields(cls, data)
         data["env"] = ThrowEnvCfg.from_dict(section(data, "env", ""))
-        for key, sub in (("ppo", PPOCfg), ("curriculum", cur.CurriculumCfg), ("stop", StopCfg)):
+        for key, sub in (
+            ("ppo", PPOCfg),
+            ("curriculum", cur.CurriculumCfg),
+            ("stop", StopCfg),
+            ("distill", DistillCfg),
+        ):
             part = section(data, key, "")
             unknown = sorted(set(part) - {f.name for f in dataclasses.fields(sub)}, key=str)
             if unknown:

@@ -18,8 +18,10 @@ from rsl_rl.env import VecEnv
 
 from throwlab import curriculum as cur
 from throwlab.cpus import usable_cpus
+from throwlab.obs_terms import PRIVILEGED_TERMS
 from throwlab.tasks.throw import ThrowEnv
 from throwlab.train.cfg import CHECKPOINT_GLOB, TrainCfg, distributed_rank_cfg
+from throwlab.train.distill import load_teacher
 from throwlab.train.lock import RunLock
 from throwlab.train.records import (
     EvalRecord,
@@ -59,12 +61,24 @@ def _atomic_write_text(path: Path, text: str) -> None:
 class _IterationEnv(VecEnv):
     """Delegates to a ThrowEnv and calls back at iteration boundaries (rsl_rl sees a plain VecEnv)."""
 
-    def __init__(self, env: ThrowEnv, steps_per_iteration: int, on_start, on_rollout_end) -> None:
+    def __init__(
+        self, env: ThrowEnv, steps_per_iteration: int, on_start, on_rollout_end, *, teacher_group: bool = False
+    ) -> None:
+        """``teacher_group``: the observations also hold ``teacher``, the policy group followed by the
+        privileged terms (:meth:`ThrowEnv.privileged_observations`), what a distillation's teacher observes."""
         self.env = env
         self.num_envs, self.num_actions = env.num_envs, env.num_actions
         self.max_episode_length, self.device, self.cfg = env.max_episode_length, env.device, env.cfg
         self._steps, self._k = steps_per_iteration, 0
         self._on_start, self._on_rollout_end = on_start, on_rollout_end
+        self._teacher_group = teacher_group
+
+    def _with_teacher(self, obs):
+        if not self._teacher_group:
+            return obs
+        out = obs.copy()  # the env's own TensorDict stays as it is
+        out["teacher"] = torch.cat([obs["policy"], self.env.privileged_observations()], dim=1)
+        return out
 
     @property
     def episode_length_buf(self) -> torch.Tensor:
@@ -75,17 +89,17 @@ class _IterationEnv(VecEnv):
         self.env.episode_length_buf = value
 
     def get_observations(self):
-        return self.env.get_observations()
+        return self._with_teacher(self.env.get_observations())
 
     def step(self, actions: torch.Tensor):
         if self._k == 0:
             self._on_start()
-        out = self.env.step(actions)
+        obs, rewards, dones, extras = self.env.step(actions)
         self._k += 1
         if self._k == self._steps:
             self._k = 0
             self._on_rollout_end()
-        return out
+        return self._with_teacher(obs), rewards, dones, extras
 
 
 class Trainer:
@@ -102,7 +116,7 @@ class Trainer:
     ) -> None:
         """``on_iteration(record)`` is called after each iteration's book-keeping; a true return value
         stops the run there (saved, metrics ``stopped_early``), e.g. a pruned tuning trial."""
-        from rsl_rl.runners import OnPolicyRunner
+        from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 
         cfg, self.rank, self.world_size = distributed_rank_cfg(cfg, os.environ)
         if self.rank > 0:  # torchrun: rank 0 owns the run directory and the terminal
@@ -113,12 +127,12 @@ class Trainer:
         # One writer per run directory, from before its first file is written until close().
         self.lock = RunLock(self.run_dir).acquire()
         try:
-            self._build(cfg, out=out, quiet=quiet, OnPolicyRunner=OnPolicyRunner)
+            self._build(cfg, out=out, quiet=quiet, Runner=DistillationRunner if cfg.distill_from else OnPolicyRunner)
         except BaseException:
             self.lock.release()
             raise
 
-    def _build(self, cfg: TrainCfg, *, out, quiet: bool, OnPolicyRunner) -> None:  # noqa: N803 (a class)
+    def _build(self, cfg: TrainCfg, *, out, quiet: bool, Runner) -> None:  # noqa: N803 (a class)
         self.ckpt_dir = self.run_dir / "checkpoints"
         self.ckpt_dir.mkdir(parents=True, exist_ok=True)
         self.out = out or sys.stdout
@@ -129,20 +143,33 @@ class Trainer:
         # rsl_rl draws network initialisation and action noise from torch's global generator.
         torch.manual_seed(cfg.env.seed)
         self.env = ThrowEnv(cfg.env)
-        self.cur_state = cur.final_state(cfg.curriculum) if cfg.init_policy else cur.initial_state(cfg.curriculum)
+        self.cur_state = cur.final_state(cfg.curriculum) if cfg.continues_policy else cur.initial_state(cfg.curriculum)
         self._apply_curriculum()
-        self.wrapped = _IterationEnv(self.env, cfg.ppo.num_steps_per_env, self._iteration_start, self._rollout_end)
+        teacher = load_teacher(cfg.distill_from, self.env) if cfg.distill_from else None
+        self.wrapped = _IterationEnv(
+            self.env,
+            cfg.ppo.num_steps_per_env,
+            self._iteration_start,
+            self._rollout_end,
+            teacher_group=teacher is not None,
+        )
         # rsl_rl's save_interval is never reached by it: throwlab saves (atomically, with infos).
         train_cfg = cfg.ppo.to_rsl_rl(save_interval=10**9)
+        if teacher is not None:
+            train_cfg = cfg.distill.to_rsl_rl(
+                cfg.ppo, student=train_cfg["actor"], teacher=teacher.actor_cfg, save_interval=10**9
+            )
         with contextlib.redirect_stdout(self._rsl_log):
-            self.runner = OnPolicyRunner(
+            self.runner = Runner(
                 self.wrapped, train_cfg, log_dir=str(self.run_dir / "tensorboard"), device=str(self.env.device)
             )
-        if cfg.init_policy:
+        if cfg.init_policy or teacher is not None:
             from throwlab.policies import load_policy, transfer_actor
 
-            policy = load_policy(cfg.init_policy)
-            transfer_actor(policy, self.runner.alg.get_policy(), self.env)
+            source = teacher if teacher is not None else load_policy(cfg.init_policy)
+            transfer_actor(source, self.runner.alg.get_policy(), self.env, drop=PRIVILEGED_TERMS if teacher else ())
+        if teacher is not None:
+            self.runner.alg.load({"actor_state_dict": teacher.actor.state_dict()}, {"teacher": True}, strict=True)
         self.iteration = 0  # the next iteration to run
         self._freeze_actor_in_warmup()
         self._apply_variation_spread()
@@ -265,7 +292,7 @@ class Trainer:
         # Curriculum for the next iteration (a fine-tuned run stays at its end).
         self.cur_state = (
             self.cur_state
-            if cfg.init_policy
+            if cfg.continues_policy
             else cur.update(
                 self.cur_state,
                 cfg.curriculum,
@@ -345,7 +372,7 @@ class Trainer:
         randomisation on, at the current difficulty (its range replaced by ``eval_r_range_m``, its
         privileged-observation blend by 1 with ``eval_deployed``)."""
         from throwlab.evaluate import evaluate_policy
-        from throwlab.policies import Policy, build_actor
+        from throwlab.policies import Policy, build_actor, runner_actor_cfg
 
         t0 = time.perf_counter()
         self._threads(self.cfg.rollout_torch_threads)
@@ -360,9 +387,7 @@ class Trainer:
         # A fresh copy: a recurrent actor's memory belongs to the training rollout.
         layouts = self.env.observation_layouts()
         weights = {k: v.detach().clone() for k, v in self.runner.alg.get_policy().state_dict().items()}
-        actor = build_actor(
-            self.runner.cfg["actor"], self.runner.cfg["obs_groups"], layouts, self.env.num_actions, weights
-        )
+        actor = build_actor(*runner_actor_cfg(self.runner), layouts, self.env.num_actions, weights)
         policy = Policy(actor, self.cfg.env, knobs, layouts, {})
         result = evaluate_policy(policy, num_episodes=self.cfg.eval_episodes, seed=self.cfg.eval_seed)
         sampled = (

@@ -40,7 +40,9 @@ from throwlab import throw_protocol
 from throwlab.curriculum import Difficulty
 from throwlab.latency import release_hold_steps
 from throwlab.obs_terms import (
+    PRIVILEGED_TERMS,
     SWITCHES,
+    TERMS,
     critic_terms,
     policy_terms,
     term_sizes,
@@ -446,6 +448,14 @@ class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
         """Episode statistics since the last call, and start new sums."""
         stats, self.stats = self.stats, EpisodeStats()
         return stats
+
+    def privileged_observations(self) -> torch.Tensor:
+        """(N, P) float32: the privileged terms (:data:`~throwlab.obs_terms.PRIVILEGED_TERMS`, in the
+        table's order) × their scale, as a teacher (``observe_robot_physics``) observes them after its
+        policy group's other terms; on an env that observes none, what a teacher of its robot would
+        see beyond this env's policy group (distillation's ``teacher`` group). Noise-free, current."""
+        values = self._term_values()
+        return torch.cat([values[name]() * TERMS[name].scale for name in PRIVILEGED_TERMS], dim=1).to(torch.float32)
 
     def observation_layouts(self) -> dict[str, dict]:
         """Every group's layout (term name → slice, scale, noise, unit), JSON-ready."""
