@@ -784,3 +784,25 @@ def test_a_study_run_that_is_a_job_gives_it_its_evaluation_only_in_the_pipelines
     assert written["reused_from"] == str(good) and "its evaluation reused" in lines[0]
     # An evaluation that exists is never replaced.
     assert reuse_study_runs(list(jobs.values()), scale, out, [tmp_path / "results"]) == []
+
+
+def test_190_of_200_stable_is_95_percent_and_meets_a_95_percent_bar():
+    """Rates are counts over episodes: 190 of 200 stable is 0.95 exactly (a float32 mean gives
+    0.9499999881, which failed the robustness benchmark's ≥ 95 % bar), and such a row is survived."""
+    from throwlab.robustness import SINGLE_LIMITS, RobustnessRow
+
+    n = 200
+    rec = _records(
+        torch.tensor([[0.5, 0.0, 4.0]] * n),
+        throw_error_m=[0.2] * n,
+        release_speed_mps=[6.0] * n,
+        miss_m=[[0.0, 0.0, 0.0]] * n,
+        target_r_range_m=(4.0, 4.0),
+    )
+    fell = torch.arange(n) < 10
+    rec = dataclasses.replace(rec, stable=~fell, fell=fell, release_command_s=torch.full((n,), 0.5))
+    result = summarize_episodes(rec, domain_randomization=True, seed=0, sample_actions=False, actuator_model="")
+    assert result.stability_rate == 0.95 and result.fall_rate == 0.05
+    assert RobustnessRow("kp_scale=0.8", "gains", result, 1.0, SINGLE_LIMITS).survived is True
+    one_more = dataclasses.replace(result, stability_rate=189 / 200)
+    assert RobustnessRow("kp_scale=0.8", "gains", one_more, 1.0, SINGLE_LIMITS).survived is False

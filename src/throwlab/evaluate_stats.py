@@ -292,8 +292,10 @@ def summarize_episodes(
         mean_throw_error_m=mean,
         std_throw_error_m=std,
         median_throw_error_m=median,
-        stability_rate=float(rec.stable.float().mean()),
-        fall_rate=float(rec.fell.float().mean()),
+        # Counts over episodes in float64: 190 of 200 is 0.95 exactly (a float32 mean is 0.9499999881,
+        # which a "≥ 95 % stable" bar would fail).
+        stability_rate=int(rec.stable.sum()) / rec.stable.numel(),
+        fall_rate=int(rec.fell.sum()) / rec.fell.numel(),
         mean_release_speed_mps=_stats(rec.release_speed_mps)[0],
         target_r_range_m=rec.target_r_range_m,
         stability_wait_s=rec.stability_wait_s,

@@ -8,9 +8,12 @@ CSV, and the torch thread count of each phase (one thread while the env steps, a
 updates; see ``throwlab bench env``). rsl_rl's own per-iteration console report goes to
 ``rsl_rl.log`` in the run directory.
 
+A distillation (``TrainCfg.distill_from``) runs rsl_rl's ``DistillationRunner`` (unmodified) in the
+same loop: a student regressed onto a teacher's actions on the states it reaches itself.
+
 The package: :mod:`~throwlab.train.cfg` (the typed config), :mod:`~throwlab.train.trainer` (the
-iteration loop around rsl_rl's runner) and :mod:`~throwlab.train.run` (run directories, train,
-resume).
+iteration loop around rsl_rl's runner), :mod:`~throwlab.train.distill` (a distillation's teacher)
+and :mod:`~throwlab.train.run` (run directories, train, resume).
 """
 
 from throwlab.train.cfg import (
