@@ -330,9 +330,20 @@ def resolve_train_cfg(opts: TrainOptions) -> TrainCfg:
     return cfg
 
 
-DISTILL_OPTIONS = ("distill_from", "num_envs", "max_iterations", "seed", "eval_every", "stop_at_error_m", "config")
-"""The ``throwlab train`` options a distillation takes (``sim`` and ``device`` too); the others change the
-env or the network, which are the teacher's."""
+DISTILL_OPTIONS = (
+    "distill_from",
+    "num_envs",
+    "max_iterations",
+    "seed",
+    "eval_every",
+    "stop_at_error_m",
+    "config",
+    "sim",
+    "device",
+    "critic_warmup_iterations",  # no critic: ignored
+)
+"""The ``throwlab train`` options a distillation takes; the others change the env or the network,
+which are the teacher's."""
 
 
 def _distillation_cfg(opts: TrainOptions) -> TrainCfg:
@@ -345,8 +356,7 @@ def _distillation_cfg(opts: TrainOptions) -> TrainCfg:
     changed = [
         f"--{f.name.replace('_', '-')}" if f.name != "efficiency_changes" else "--no-efficiency-changes"
         for f in dataclasses.fields(TrainOptions)
-        if f.name not in (*DISTILL_OPTIONS, "sim", "device", "critic_warmup_iterations")
-        and getattr(opts, f.name) != getattr(defaults, f.name)
+        if f.name not in DISTILL_OPTIONS and getattr(opts, f.name) != getattr(defaults, f.name)
     ]
     if changed:
         raise ValueError(
