@@ -165,6 +165,33 @@ def test_reproduce_retires_results_of_another_actuator_model_or_other_home_targe
     assert len(lines) == 3 and all("actuators 'paper', home targets 'standing'" in line for line in lines)
 
 
+def test_reproduce_retires_results_trained_for_another_budget(tmp_path):
+    from throwlab.reproduce.pipeline import _retire_stale, job_done
+    from throwlab.reproduce.plan import SCALES, TrainJob
+
+    evals, model = tmp_path / "evals", {"actuator_model": "paper", "home_targets": "standing"}
+    evals.mkdir()
+    # The quadruped's 35 m job trains 500 iterations at the cpu scale; its 3 m job 200.
+    long = TrainJob(
+        "throwlab-quadruped_arm-distance35-full-s0", "quadruped_arm-distance-full", 35.0, 0, method="throwlab"
+    )
+    short = TrainJob(
+        "throwlab-quadruped_arm-distance3-full-s0", "quadruped_arm-distance-full", 3.0, 0, method="throwlab"
+    )
+    for job in (long, short):
+        (evals / f"{job.name}.json").write_text(json.dumps({"training": {"iterations": 200}, "mean": model}))
+    run = tmp_path / "runs" / long.name
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps({"env": {"robot": "quadruped_arm", **model}, "max_iterations": 200}))
+    assert not job_done(long, SCALES["cpu"], tmp_path) and job_done(short, SCALES["cpu"], tmp_path)
+    lines = []
+    _retire_stale([evals / f"{long.name}.json"], run, "quadruped_arm", tmp_path, lines.append, 500)
+    _retire_stale([evals / f"{short.name}.json"], None, "quadruped_arm", tmp_path, lines.append, 200)
+    assert (evals / "stale" / f"{long.name}.json").exists() and (tmp_path / "runs" / "stale" / long.name).is_dir()
+    assert (evals / f"{short.name}.json").exists() and not run.exists()
+    assert len(lines) == 2 and all("was trained 200 iterations, the job's budget is 500" in line for line in lines)
+
+
 def test_the_report_lists_each_result_against_the_one_it_replaced(tmp_path):
     from throwlab.reproduce.report import _against_stale
 

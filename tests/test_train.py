@@ -279,6 +279,18 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
     assert presets.make_preset("humanoid-general-full").curriculum.final_range_m == (1.0, 5.0)
     assert presets.make_preset("quadruped_arm-general-full").curriculum.final_range_m == (1.0, 8.0)
     assert presets.make_preset("quadruped_arm-distance-full", distance_m=25.0).env.target_r_range_m == (25.0, 25.0)
+    # The quadruped's throws of 20 m or more train 500 iterations on the CPU, with either method
+    # (the privileged fade over their last 100); shorter ones and the humanoid's 200; the paper's scale 1500.
+    for mode in ("full", "arm"):
+        for d, paper_method in ((25.0, False), (35.0, True)):
+            long = presets.make_preset(
+                f"quadruped_arm-distance-{mode}", distance_m=d, efficiency_changes=not paper_method
+            )
+            assert (long.max_iterations, long.curriculum.privileged_fade_start_iteration) == (500, 400)
+        assert presets.make_preset(f"quadruped_arm-distance-{mode}", distance_m=14.0).max_iterations == 200
+        assert presets.make_preset(f"humanoid-distance-{mode}", distance_m=16.0).max_iterations == 200
+    assert presets.make_preset("quadruped_arm-general-full").max_iterations == 200
+    assert presets.make_preset("quadruped_arm-distance-full", distance_m=35.0, paper=True).max_iterations == 1500
     assert presets.make_preset("humanoid-distance-full", distance_m=16.0).env.target_r_range_m == (4.0, 4.0)
     assert presets.make_preset("quadruped_arm-distance-full", paper=True).env.num_envs == 4096
     cfg = presets.make_preset("humanoid-general-arm")

@@ -29,7 +29,7 @@ class TrainOptions:
     num_envs: int | None = None
     """Parallel envs (default 512 on the CPU; 4096 with --paper; with --config, the config's own)."""
     max_iterations: int | None = None
-    """PPO iterations (default 200; 1500 with --paper)."""
+    """PPO iterations (default 200, the quadruped's throws of 20 m or more 500; 1500 with --paper)."""
     seed: int | None = None
     """Seed of the env, the networks and the targets (default 0; with --config, the config's own)."""
     paper: bool = False

@@ -30,6 +30,14 @@ CPU_LEARNING_EPOCHS = 3
 PAPER_NUM_ENVS = 4096
 PAPER_ITERATIONS = 1500
 """PPO iterations of a run at the paper's scale (its 160 M env steps over 4096 envs × 26 steps)."""
+CPU_ITERATIONS = 200
+"""PPO iterations of a CPU preset's run (512 envs: 1/60 of the paper's env steps), but for ..."""
+CPU_LONG_THROW_M = 20.0
+CPU_LONG_THROW_ITERATIONS = 500
+"""... the quadruped's distance task at :data:`CPU_LONG_THROW_M` or more, which trains this many: in
+200 iterations its 25 and 35 m throws missed by 3.4–12 m, in 500 by 0.73 and 0.93 m
+(results/studies/distance-windup). The experiment's budget, whatever the method, so that the
+paper's and throwlab's are compared at the same one (``throwlab reproduce``)."""
 # The paper's PPO values that are not rsl_rl's defaults (its Table III, the top tuning trial and the
 # mean of the top 10 alike): the paper's method (``efficiency_changes=False`` or ``paper=True``) uses
 # them; the CPU presets keep rsl_rl's where they do not set their own (desired KL 0.01, value loss 1).
@@ -113,6 +121,16 @@ def robust_variation() -> RobotVariationCfg:
     return dataclasses.replace(combined_perturbation().variation, nominal_share=ROBUST_NOMINAL_SHARE)
 
 
+def default_iterations(robot: str, task: str, distance_m: float | None, paper: bool = False) -> int:
+    """The PPO iterations a run of ``robot``'s ``task`` (to ``distance_m``, default 4 m) trains by
+    default: :data:`PAPER_ITERATIONS` at the paper's scale; on the CPU :data:`CPU_ITERATIONS`, or
+    :data:`CPU_LONG_THROW_ITERATIONS` for the quadruped's throws of :data:`CPU_LONG_THROW_M` or more."""
+    if paper:
+        return PAPER_ITERATIONS
+    long_throw = robot == "quadruped_arm" and task == "distance" and (distance_m or 4.0) >= CPU_LONG_THROW_M
+    return CPU_LONG_THROW_ITERATIONS if long_throw else CPU_ITERATIONS
+
+
 def make_preset(
     name: str = "quadruped_arm-distance-full",
     *,
@@ -189,7 +207,7 @@ def make_preset(
             f" Stability weight {CPU_HUMANOID_STABILITY_WEIGHT:g} instead of the paper's "
             f"{default_reward_weights(robot).stability:.3f}: its balance collapsed as accuracy rose."
         )
-    iterations = max_iterations if max_iterations is not None else (PAPER_ITERATIONS if paper else 200)
+    iterations = max_iterations if max_iterations is not None else default_iterations(robot, task, distance_m, paper)
     ppo = PPOCfg(num_learning_epochs=epochs, **({} if cpu else PAPER_TABLE_III_PPO))
     if not cpu:
         notes += " Desired KL 0.02 and value-loss coefficient 0.98: the paper's Table III."

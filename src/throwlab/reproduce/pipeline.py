@@ -133,38 +133,51 @@ def _capacity_job(robot: str, joints: str, scale: Scale) -> dict[str, Any]:
     return probe(cfg).to_dict()
 
 
-def _is_stale(path: Path, robot: str) -> bool:
-    """``path`` exists but was made with another robot model than the robot's default: another
-    actuator model or other home targets (unreadable: not stale, the reader reports it)."""
+def _stale_reason(path: Path, robot: str, iterations: int | None = None) -> str | None:
+    """Why ``path`` (an evaluation file or a run's ``config.json``) is not the job's, or None: made
+    with another robot model than the robot's default (another actuator model or other home
+    targets), or, given the job's budget ``iterations``, trained for another number of PPO
+    iterations (an evaluation's ``training`` record, a run's ``max_iterations``; a file that
+    records none is taken as the job's). Missing or unreadable: None (the reader reports it)."""
     if not path.exists():
-        return False
+        return None
     spec = get_robot_spec(robot)
     try:
         data = json.loads(path.read_text())
-        return (recorded_actuator_model(data, robot), recorded_home_targets(data)) != (
-            spec.actuator_model,
-            spec.home_targets,
-        )
+        model = (recorded_actuator_model(data, robot), recorded_home_targets(data))
+        trained = data.get("max_iterations", (data.get("training") or {}).get("iterations"))
     except (OSError, json.JSONDecodeError, AttributeError):
-        return False
+        return None
+    if model != (spec.actuator_model, spec.home_targets):
+        return (
+            f"was made with another robot model than actuators {spec.actuator_model!r}, "
+            f"home targets {spec.home_targets!r}"
+        )
+    if iterations is not None and isinstance(trained, int) and trained != iterations:
+        return f"was trained {trained} iterations, the job's budget is {iterations}"
+    return None
 
 
-def _retire_stale(paths: list[Path], run: Path | None, robot: str, out: Path, log) -> None:
-    """Move outputs (and the run) made with another actuator model or home targets than the
-    robot's defaults to ``OUT/evals/stale/`` and ``OUT/runs/stale/``, so the pipeline makes them again."""
-    spec = get_robot_spec(robot)
-    moves = [(p, out / "evals" / "stale" / p.name) for p in paths if _is_stale(p, robot)]
-    if run is not None and _is_stale(run / "config.json", robot):
-        moves.append((run, out / "runs" / "stale" / run.name))
-    for src, dest in moves:
+def _is_stale(path: Path, robot: str, iterations: int | None = None) -> bool:
+    return _stale_reason(path, robot, iterations) is not None
+
+
+def _retire_stale(
+    paths: list[Path], run: Path | None, robot: str, out: Path, log, iterations: int | None = None
+) -> None:
+    """Move outputs (and the run) that are not the job's (:func:`_stale_reason`) to
+    ``OUT/evals/stale/`` and ``OUT/runs/stale/``, so the pipeline makes them again."""
+    candidates = [(p, out / "evals" / "stale" / p.name, p) for p in paths]
+    if run is not None:
+        candidates.append((run, out / "runs" / "stale" / run.name, run / "config.json"))
+    for src, dest, record in candidates:
+        if (reason := _stale_reason(record, robot, iterations)) is None:
+            continue
         dest.parent.mkdir(parents=True, exist_ok=True)
         if dest.exists():
             dest = dest.with_name(f"{dest.stem}-{int(time.time())}{dest.suffix}")
         src.replace(dest)
-        log(
-            f"  {src} was made with another robot model than actuators {spec.actuator_model!r}, home targets "
-            f"{spec.home_targets!r}: moved to {dest}"
-        )
+        log(f"  {src} {reason}: moved to {dest}")
 
 
 def _finished(run: Path) -> bool:
@@ -193,8 +206,10 @@ def _scale(scale_name: str) -> Scale:
 def job_done(job: TrainJob, scale: Scale, out: Path) -> bool:
     """Every evaluation file of ``job`` exists and none is stale (the pipeline neither trains nor
     evaluates it again)."""
-    robot = presets.get_preset(job.preset).robot
-    return all(p.exists() and not _is_stale(p, robot) for p in _output_paths(job, scale, out / "evals").values())
+    robot, budget = presets.get_preset(job.preset).robot, job_cfg(job, scale).max_iterations
+    return all(
+        p.exists() and not _is_stale(p, robot, budget) for p in _output_paths(job, scale, out / "evals").values()
+    )
 
 
 def run_job(
@@ -206,11 +221,11 @@ def run_job(
     of this report (not finished with ``train=False``, or made with another actuator model)."""
     runs_dir, evals_dir, _ = _dirs(out)
     paths = _output_paths(job, scale, evals_dir)
-    robot = presets.get_preset(job.preset).robot
+    robot, budget = presets.get_preset(job.preset).robot, job_cfg(job, scale).max_iterations
     if train:
-        _retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log)
-    elif any(_is_stale(p, robot) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
-        return None  # made with another robot model: missing from this report
+        _retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log, budget)
+    elif any(_is_stale(p, robot, budget) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
+        return None  # made with another robot model or budget: missing from this report
     if train and not all(p.exists() for p in paths.values()):
         log(f"{label}{job.name}")
         run = _run_training(job, scale, runs_dir, log, sim=sim)
@@ -331,7 +346,7 @@ def status_markdown(scale_name: str, out_dir: str | Path) -> str:
     for job in jobs:
         path = out / "evals" / f"{job.name}.json"
         robot = presets.get_preset(job.preset).robot
-        if not path.exists() or _is_stale(path, robot):
+        if not path.exists() or _is_stale(path, robot, job_cfg(job, scale).max_iterations):
             continue
         try:
             e = json.loads(path.read_text())

@@ -427,6 +427,13 @@ def _differences(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) 
         return cfg.max_iterations * cfg.env.num_envs * cfg.ppo.num_steps_per_env
 
     ratio = samples(paper) / samples(ours)
+    longest = job_cfg(TrainJob("x", "quadruped_arm-distance-full", max(scale.distances_m["quadruped_arm"]), 0), scale)
+    long_throws = (
+        f" The quadruped's throws of {presets.CPU_LONG_THROW_M:g} m or more: {longest.max_iterations} iterations, "
+        f"{samples(longest) / 1e6:.2f} M env steps, with both methods (in 200 they were not learnt)."
+        if longest.max_iterations != ours.max_iterations
+        else ""
+    )
     lines = [
         "## Where and why these numbers differ from the paper's",
         "",
@@ -437,7 +444,7 @@ def _differences(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) 
         f"iteration (the paper's {paper.ppo.num_learning_epochs}); {len(SCALES['paper'].seeds)} seeds in the "
         f"paper, {len(scale.seeds)} here. The adaptive curriculum ramps every unfinished run to its final difficulty over the "
         "last 100 iterations, so a run that had too few iterations to learn a long throw ends at the target "
-        "distance (or the widest range) with the error of a throw it never mastered.",
+        "distance (or the widest range) with the error of a throw it never mastered." + long_throws,
         "- **Robots.** The quadruped is ANYmal C (MuJoCo Menagerie) with the Kinova Gen3 6-DoF arm's public "
         "kinematics, inertias and efforts and a modelled three-finger gripper; the humanoid is a documented "
         'plausible model of the unpublished 12-DoF "Chuck" (see `src/throwlab/robots/`). Neither is the paper\'s '
