@@ -131,7 +131,7 @@ def test_export_records_the_model_and_deploy_refuses_another(tmp_path):
 
 
 def test_reproduce_retires_results_of_another_actuator_model_or_other_home_targets(tmp_path):
-    from throwlab.reproduce.pipeline import _retire_stale
+    from throwlab.reproduce.pipeline import retire_stale
 
     evals = tmp_path / "evals"
     evals.mkdir()
@@ -156,8 +156,8 @@ def test_reproduce_retires_results_of_another_actuator_model_or_other_home_targe
     fresh = TrainJob("quadruped_arm-distance3-full-s0", "quadruped_arm-distance-full", 3.0, 0)
     assert not job_done(job, SCALES["cpu"], tmp_path) and job_done(fresh, SCALES["cpu"], tmp_path)
     lines = []
-    _retire_stale([old_quad, pose_quad, new_quad], run, "quadruped_arm", tmp_path, lines.append)
-    _retire_stale([old_hum], None, "humanoid", tmp_path, lines.append)
+    retire_stale([old_quad, pose_quad, new_quad], run, "quadruped_arm", tmp_path, lines.append)
+    retire_stale([old_hum], None, "humanoid", tmp_path, lines.append)
     for retired in (old_quad, pose_quad):
         assert not retired.exists() and (evals / "stale" / retired.name).exists()
     assert not run.exists() and (tmp_path / "runs" / "stale" / run.name / "config.json").exists()
@@ -166,7 +166,7 @@ def test_reproduce_retires_results_of_another_actuator_model_or_other_home_targe
 
 
 def test_reproduce_retires_results_trained_for_another_budget(tmp_path):
-    from throwlab.reproduce.pipeline import _retire_stale, job_done
+    from throwlab.reproduce.pipeline import job_done, retire_stale
     from throwlab.reproduce.plan import SCALES, TrainJob
 
     evals, model = tmp_path / "evals", {"actuator_model": "paper", "home_targets": "standing"}
@@ -185,8 +185,8 @@ def test_reproduce_retires_results_trained_for_another_budget(tmp_path):
     (run / "config.json").write_text(json.dumps({"env": {"robot": "quadruped_arm", **model}, "max_iterations": 200}))
     assert not job_done(long, SCALES["cpu"], tmp_path) and job_done(short, SCALES["cpu"], tmp_path)
     lines = []
-    _retire_stale([evals / f"{long.name}.json"], run, "quadruped_arm", tmp_path, lines.append, 500)
-    _retire_stale([evals / f"{short.name}.json"], None, "quadruped_arm", tmp_path, lines.append, 200)
+    retire_stale([evals / f"{long.name}.json"], run, "quadruped_arm", tmp_path, lines.append, 500)
+    retire_stale([evals / f"{short.name}.json"], None, "quadruped_arm", tmp_path, lines.append, 200)
     assert (evals / "stale" / f"{long.name}.json").exists() and (tmp_path / "runs" / "stale" / long.name).is_dir()
     assert (evals / f"{short.name}.json").exists() and not run.exists()
     assert len(lines) == 2 and all("was trained 200 iterations, the job's budget is 500" in line for line in lines)

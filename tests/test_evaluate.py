@@ -782,8 +782,14 @@ def test_a_study_run_that_is_a_job_gives_it_its_evaluation_only_in_the_pipelines
     assert written["mean"]["mean_throw_error_m"] == 0.5 and written["sampled"]["sample_actions"] is True
     assert written["training"] == {"iterations": 2, "env_steps": 256, "minutes": 0.1}
     assert written["reused_from"] == str(good) and "its evaluation reused" in lines[0]
-    # An evaluation that exists is never replaced.
+    # An evaluation that exists is never replaced ...
     assert reuse_study_runs(list(jobs.values()), scale, out, [tmp_path / "results"]) == []
+    # ... unless it is stale (trained for another budget than the job's): then it is retired, and replaced.
+    stale = {"training": {"iterations": 1}, "mean": {"mean_throw_error_m": 9.0}}
+    (out / "evals" / f"{job.name}.json").write_text(json.dumps(stale))
+    assert reuse_study_runs(list(jobs.values()), scale, out, [tmp_path / "results"], log=lines.append) == [job.name]
+    assert json.loads((out / "evals" / "stale" / f"{job.name}.json").read_text()) == stale
+    assert json.loads((out / "evals" / f"{job.name}.json").read_text())["reused_from"] == str(good)
 
 
 def test_190_of_200_stable_is_95_percent_and_meets_a_95_percent_bar():

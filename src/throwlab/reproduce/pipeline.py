@@ -162,7 +162,7 @@ def _is_stale(path: Path, robot: str, iterations: int | None = None) -> bool:
     return _stale_reason(path, robot, iterations) is not None
 
 
-def _retire_stale(
+def retire_stale(
     paths: list[Path], run: Path | None, robot: str, out: Path, log, iterations: int | None = None
 ) -> None:
     """Move outputs (and the run) that are not the job's (:func:`_stale_reason`) to
@@ -223,7 +223,7 @@ def run_job(
     paths = _output_paths(job, scale, evals_dir)
     robot, budget = presets.get_preset(job.preset).robot, job_cfg(job, scale).max_iterations
     if train:
-        _retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log, budget)
+        retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log, budget)
     elif any(_is_stale(p, robot, budget) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
         return None  # made with another robot model or budget: missing from this report
     if train and not all(p.exists() for p in paths.values()):
@@ -262,7 +262,7 @@ def run_job(
 def run_capacity(robot: str, joints: str, scale: Scale, out: Path, *, log=print) -> dict[str, Any]:
     """The throwing-capacity probe of ``robot`` with ``joints`` (cached in ``OUT/evals/``)."""
     path = out / "evals" / f"capacity-{robot}-{joints}.json"
-    _retire_stale([path], None, robot, out, log)
+    retire_stale([path], None, robot, out, log)
     if not path.exists():
         log(f"  probing the throwing capacity of {robot} ({joints} joints; no policy involved)")
     return _cached(path, _capacity_job, robot, joints, scale)

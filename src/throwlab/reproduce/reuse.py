@@ -109,16 +109,21 @@ def find_reusable(
 
 
 def reuse_study_runs(jobs: list[TrainJob], scale: Scale, out: Path, roots: list[Path], *, log=print) -> list[str]:
-    """Write ``OUT/evals/JOB.json`` for each job without one that a study run under ``roots`` is
-    (:func:`find_reusable`): its evaluation, the run's ``training`` record and ``reused_from`` (the
-    run's directory). Returns the jobs given their evaluation so."""
-    from throwlab.reproduce.pipeline import training_record, write_json
+    """Write ``OUT/evals/JOB.json`` for each job without a current one (none, or a stale one, which
+    is retired) that a study run under ``roots`` is (:func:`find_reusable`): its evaluation, the
+    run's ``training`` record and ``reused_from`` (the run's directory). Returns the jobs given
+    their evaluation so."""
+    from throwlab.reproduce.pipeline import job_done, retire_stale, training_record, write_json
 
     evals_dir = out / "evals"
-    missing = [job for job in jobs if not (evals_dir / f"{job.name}.json").exists()]
+    # A job whose evaluation is stale (another robot model or budget) is missing too: its file retired first.
+    missing = {job.name: job for job in jobs if not job_done(job, scale, out)}
     roots = [r for r in roots if r.is_dir()]
     reused = []
-    for name, (run, _, data) in find_reusable(missing, scale, roots).items():
+    for name, (run, _, data) in find_reusable(list(missing.values()), scale, roots).items():
+        job = missing[name]
+        robot = presets.get_preset(job.preset).robot
+        retire_stale([evals_dir / f"{name}.json"], None, robot, out, log, job_cfg(job, scale).max_iterations)
         if (training := training_record(run)) is not None:
             data["training"] = training
         data["reused_from"] = str(run)
