@@ -821,3 +821,30 @@ def test_every_observed_term_is_its_value_times_its_layout_scale(monkeypatch):
         torch.testing.assert_close(obs[group][:, vel.start : vel.stop], (0.5 * s.base_lin_vel_b).float())
         torch.testing.assert_close(obs[group][:, qd.start : qd.stop], (0.1 * s.joint_vel).float())
     assert float(s.base_lin_vel_b.abs().max()) > 1e-3
+
+
+def test_staggered_episodes_end_at_their_drawn_steps_and_the_next_ones_run_their_length():
+    """No release (zero actions): every episode times out at the episode length, so envs reset
+    together end together; staggered, each env's current episode times out at the step drawn for
+    it (uniform in 1..length, the clock unmoved) and the next one runs the full length again."""
+    env = make_env(num_envs=6, episode_length_s=0.2, seed=5)  # 10 control steps
+    length = env.max_episode_length
+    assert length == 10
+
+    def ends(env) -> list[list[int]]:
+        """Each env's episode ends (the step counted from now) over two episode lengths."""
+        out: list[list[int]] = [[] for _ in range(env.num_envs)]
+        for k in range(1, 2 * length + 1):
+            _, _, dones, extras = env.step(torch.zeros(env.num_envs, env.num_actions))
+            assert bool(extras["time_outs"][dones.bool()].all())
+            for i in dones.nonzero().flatten().tolist():
+                out[i].append(k)
+        return out
+
+    assert ends(env) == [[length, 2 * length]] * 6
+    env.reset()
+    cut = torch.randint(1, length + 1, (6,), generator=torch.Generator().manual_seed(9)).tolist()
+    env.stagger_episodes(torch.Generator().manual_seed(9))
+    assert env.state.step.tolist() == [0] * 6 and env.state.cut_at_step.tolist() == cut
+    assert len(set(cut)) > 1
+    assert ends(env) == [[c, c + length] for c in cut]

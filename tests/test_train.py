@@ -51,10 +51,16 @@ def test_run_directory_has_config_logs_checkpoints_metrics_and_policy(tmp_path):
     assert not list(run.rglob("*.tmp"))  # atomic writes leave nothing behind
 
 
-def test_resume_restores_iteration_curriculum_optimizer_and_rngs(tmp_path):
+def test_resume_restores_iteration_curriculum_optimizer_and_rngs(tmp_path, monkeypatch):
+    from throwlab.tasks.throw import ThrowEnv
+
+    staggered = []
+    real_stagger = ThrowEnv.stagger_episodes
+    monkeypatch.setattr(ThrowEnv, "stagger_episodes", lambda env, g: staggered.append(1) or real_stagger(env, g))
     run = tmp_path / "run"
     cfg = tiny(2)
     tr.train(cfg, run, quiet=True)
+    assert staggered == []  # a run from its start keeps its episodes as they start
     saved = torch.load(tr.latest_checkpoint(run), weights_only=False)
     trainer = tr.Trainer(dataclasses.replace(cfg, max_iterations=4), run, quiet=True)
     try:
@@ -73,6 +79,7 @@ def test_resume_restores_iteration_curriculum_optimizer_and_rngs(tmp_path):
     finally:
         trainer.close()
     assert metrics["iterations"] == 4
+    assert staggered == [1]  # a resumed one starts at its difficulty of the time: its episodes are staggered
     rows = list(csv.DictReader(open(run / "progress.csv")))
     assert [int(r["iteration"]) for r in rows] == [0, 1, 2, 3]
     assert (run / "checkpoints" / "model_00003.pt").exists()

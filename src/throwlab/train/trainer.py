@@ -528,6 +528,9 @@ class Trainer:
         stopped_early = False
         self._t_run_start = time.perf_counter()
         if remaining > 0:
+            if self.iteration > 0 or self.cfg.continues_policy:
+                # At the final difficulty from the start: episodes reset together would end together.
+                self.env.stagger_episodes(torch.Generator().manual_seed(self.cfg.env.seed + self.iteration))
             try:
                 with self._signals_stop_at_boundary(), contextlib.redirect_stdout(self._rsl_log):
                     self.runner.learn(num_learning_iterations=remaining)

@@ -340,7 +340,8 @@ class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
         wait_steps = throw_protocol.steps_at_or_after(self.difficulty.stability_wait_s, self.control_dt_s)
         finished = st.throw_scored & (st.step - st.release_step >= wait_steps)
         terminated = finished | (st.fell & self.cfg.terminate_on_fall)
-        timeout = (st.step >= self.max_episode_length) & ~terminated
+        cut = (st.cut_at_step > 0) & (st.step >= st.cut_at_step)
+        timeout = ((st.step >= self.max_episode_length) | cut) & ~terminated
         reward = self._reward(
             RewardInputs(
                 throw_error_m=st.throw_error_m,
@@ -366,6 +367,20 @@ class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
             self._reset_envs(dones.nonzero().squeeze(1))
         self._obs = self._compute_observations()
         return self._obs, reward, dones.to(torch.long), extras
+
+    def stagger_episodes(self, generator: torch.Generator) -> None:
+        """Cut every env's current episode short: it times out at a step drawn uniformly from 1 to
+        the episode length (later episodes run their full length), so that envs that started
+        together end apart. rsl_rl's ``init_at_random_ep_len`` does this by moving the episode's
+        clock, which here the policy observes and the throw's timing counts; this keeps the clock.
+
+        For a run that starts at its final difficulty (a resume, a fine-tune, a distillation):
+        there every episode of a distance task lasts the same number of steps, so envs reset
+        together stay together, and each rollout then sees one phase of the throw in every env
+        (a 35 m run resumed so went from 10 to 30 m off)."""
+        n = self.num_envs
+        cut = torch.randint(1, self.max_episode_length + 1, (n,), generator=generator)
+        self.state.cut_at_step[:] = cut.to(self.state.cut_at_step)
 
     # --- curriculum interface ----------------------------------------------------------------
 

@@ -31,6 +31,9 @@ class ThrowState:
     """(N,) heading ψ₀ (rad) of the base at the reset: the command frame's x axis, in the world."""
     step: torch.Tensor
     """(N,) long: control steps since reset (rsl_rl's ``episode_length_buf``)."""
+    cut_at_step: torch.Tensor
+    """(N,) long: the step at which this episode times out early (0: none, the episode length
+    applies; :meth:`ThrowEnv.stagger_episodes`)."""
     action: torch.Tensor
     """(N, num_actions) the policy's last action, as received (unclipped)."""
     action_history: torch.Tensor
@@ -88,6 +91,7 @@ class ThrowState:
             target_pos_w=f(3),
             command_yaw_rad=f(),
             step=i(),
+            cut_at_step=i(),
             action=f(num_actions),
             action_history=f(ACTION_HISTORY_STEPS * num_actions),
             joint_history=f(JOINT_HISTORY_STEPS * 2 * num_joints),
