@@ -375,9 +375,10 @@ class ThrowEnv(RobotSignals, ThrowScoring, VecEnv):
         clock, which here the policy observes and the throw's timing counts; this keeps the clock.
 
         For a run that starts at its final difficulty (a resume, a fine-tune, a distillation):
-        there every episode of a distance task lasts the same number of steps, so envs reset
-        together stay together, and each rollout then sees one phase of the throw in every env
-        (a 35 m run resumed so went from 10 to 30 m off)."""
+        where every env releases at the same step (a distance task, the release pinned at the
+        minimum release time, no jitter in the hand's delay) every episode lasts the same number of
+        steps, so envs reset together stay together, and each rollout then sees one phase of the
+        throw in every env (a 35 m run resumed so went from 10 to 30 m off)."""
         n = self.num_envs
         cut = torch.randint(1, self.max_episode_length + 1, (n,), generator=generator)
         self.state.cut_at_step[:] = cut.to(self.state.cut_at_step)
