@@ -156,8 +156,9 @@ def test_reproduce_retires_results_of_another_actuator_model_or_other_home_targe
     fresh = TrainJob("quadruped_arm-distance3-full-s0", "quadruped_arm-distance-full", 3.0, 0)
     assert not job_done(job, SCALES["cpu"], tmp_path) and job_done(fresh, SCALES["cpu"], tmp_path)
     lines = []
-    retire_stale([old_quad, pose_quad, new_quad], run, "quadruped_arm", tmp_path, lines.append)
-    retire_stale([old_hum], None, "humanoid", tmp_path, lines.append)
+    retire_stale([old_quad], run, "quadruped_arm", tmp_path, lines.append)  # the run's job
+    for path, robot in ((pose_quad, "quadruped_arm"), (new_quad, "quadruped_arm"), (old_hum, "humanoid")):
+        retire_stale([path], None, robot, tmp_path, lines.append)
     for retired in (old_quad, pose_quad):
         assert not retired.exists() and (evals / "stale" / retired.name).exists()
     assert not run.exists() and (tmp_path / "runs" / "stale" / run.name / "config.json").exists()
@@ -190,6 +191,52 @@ def test_reproduce_retires_results_trained_for_another_budget(tmp_path):
     assert (evals / "stale" / f"{long.name}.json").exists() and (tmp_path / "runs" / "stale" / long.name).is_dir()
     assert (evals / f"{short.name}.json").exists() and not run.exists()
     assert len(lines) == 2 and all("was trained 200 iterations, the job's budget is 500" in line for line in lines)
+
+
+def test_reproduce_retires_results_trained_with_another_config_and_keeps_other_threads_or_physics(tmp_path):
+    """A job's presets changed since its run (the humanoid's general range and KL, 2026-12-25): its
+    evaluation, heat map and run are retired together; threads, the physics' device and prose are
+    not what a run learns, and a config from before a field was added reads with its default."""
+    import dataclasses
+
+    from throwlab.reproduce.pipeline import job_done, retire_stale, training_record
+    from throwlab.reproduce.plan import SCALES, TrainJob, job_cfg, learning_config
+
+    scale, model = SCALES["cpu"], {"actuator_model": "paper", "home_targets": "pose"}  # the humanoid's
+    evals = tmp_path / "evals"
+    evals.mkdir()
+    job = TrainJob("throwlab-humanoid-general-full-s0", "humanoid-general-full", None, 0, method="throwlab")
+    cfg = job_cfg(job, scale)
+    old = dataclasses.replace(
+        cfg,
+        ppo=dataclasses.replace(cfg.ppo, desired_kl=0.01),
+        curriculum=dataclasses.replace(cfg.curriculum, start_range_m=(1.0, 3.0)),
+    ).to_dict()
+    other_machine = dataclasses.replace(
+        cfg, env=dataclasses.replace(cfg.env, num_threads=1, sim_backend="mujoco_warp"), notes="other prose"
+    ).to_dict()
+    before_a_field = cfg.to_dict()
+    del before_a_field["variation_ramp_iterations"]  # its default is what the job has
+    paths = {"eval": evals / f"{job.name}.json", "heatmap": evals / f"heatmap-{job.name}.json"}
+    paths["heatmap"].write_text(json.dumps({"mean_error_m": [[1.0]], **model}))  # records no config
+    for recorded in (other_machine, before_a_field, None):
+        training = {"iterations": 200} | ({"config": recorded} if recorded is not None else {})
+        paths["eval"].write_text(json.dumps({"training": training, "mean": model}))
+        assert job_done(job, scale, tmp_path)  # the job's (none recorded: taken as the job's)
+    paths["eval"].write_text(json.dumps({"training": {"iterations": 200, "config": old}, "mean": model}))
+    assert not job_done(job, scale, tmp_path)
+    run = tmp_path / "runs" / job.name
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps(old))
+    (run / "metrics.json").write_text(json.dumps({"iterations": 200, "env_steps": 2662400, "minutes": 14.4}))
+    assert training_record(run)["config"] == json.loads(json.dumps(old))  # what an evaluation of it records
+    lines = []
+    retire_stale(list(paths.values()), run, "humanoid", tmp_path, lines.append, 200, learning_config(cfg))
+    for path in paths.values():
+        assert not path.exists() and (evals / "stale" / path.name).exists()
+    assert not run.exists() and (tmp_path / "runs" / "stale" / run.name / "config.json").exists()
+    assert len(lines) == 3
+    assert all("was trained with another config than the job's (differs in curriculum, ppo)" in x for x in lines)
 
 
 def test_the_report_lists_each_result_against_the_one_it_replaced(tmp_path):

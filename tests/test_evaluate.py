@@ -493,7 +493,8 @@ def test_the_two_methods_train_the_papers_table_iii_and_throwlabs_presets():
     # throwlab's: exactly what `throwlab train --preset P --distance-m D --seed S` builds.
     ours = job_cfg(by_name["throwlab-humanoid-general-full-s2"], scale)
     assert ours.to_dict() == presets.make_preset("humanoid-general-full", seed=2).to_dict()
-    assert ours.env.observe_release_guidance and ours.ppo.desired_kl == 0.01 and ours.ppo.value_loss_coef == 1.0
+    assert ours.env.observe_release_guidance and ours.ppo.value_loss_coef == 1.0
+    assert ours.curriculum.start_range_m == (1.0, 5.0)
     quad = job_cfg(by_name["throwlab-quadruped_arm-distance14-arm-s0"], scale)
     assert quad.to_dict() == presets.make_preset("quadruped_arm-distance-arm", distance_m=14.0).to_dict()
     # At the paper's scale throwlab's method keeps its presets at the paper's envs and iterations.
@@ -780,7 +781,9 @@ def test_a_study_run_that_is_a_job_gives_it_its_evaluation_only_in_the_pipelines
     assert reuse_study_runs(list(jobs.values()), scale, out, [tmp_path / "results"], log=lines.append) == [job.name]
     written = json.loads((out / "evals" / f"{job.name}.json").read_text())
     assert written["mean"]["mean_throw_error_m"] == 0.5 and written["sampled"]["sample_actions"] is True
-    assert written["training"] == {"iterations": 2, "env_steps": 256, "minutes": 0.1}
+    # Its training record keeps the study run's config: what tells a later pipeline the presets changed.
+    config = json.loads((good / "config.json").read_text())
+    assert written["training"] == {"iterations": 2, "env_steps": 256, "minutes": 0.1, "config": config}
     assert written["reused_from"] == str(good) and "its evaluation reused" in lines[0]
     # An evaluation that exists is never replaced ...
     assert reuse_study_runs(list(jobs.values()), scale, out, [tmp_path / "results"]) == []

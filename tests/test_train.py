@@ -264,11 +264,25 @@ def test_presets_cover_the_paper_and_say_where_they_differ():
             off = {"efficiency_changes": False} | ({"cpu_exploration": False} if "distance" in name else {})
             assert presets.make_preset(name, **off).ppo == dataclasses.replace(paper, num_learning_epochs=3)
         else:
-            # The humanoid's keep the paper's std 0.5 and rsl_rl's KL 0.01 and value-loss coefficient
-            # 1; its distance presets cap the std down to 0.25 over the run.
-            assert cfg.ppo.init_noise_std == 0.5 and (cfg.ppo.desired_kl, cfg.ppo.value_loss_coef) == (0.01, 1.0)
+            # The humanoid's keep the paper's std 0.5 and rsl_rl's value-loss coefficient 1; its
+            # distance presets keep rsl_rl's KL 0.01 and cap the std down to 0.25 over the run, its
+            # general ones take the paper's KL 0.02.
+            assert cfg.ppo.init_noise_std == 0.5 and cfg.ppo.value_loss_coef == 1.0
+            assert cfg.ppo.desired_kl == (0.02 if general else 0.01) and ("Desired KL 0.02" in cfg.notes) == general
             assert cfg.ppo.final_noise_std == (None if general else 0.25)
             assert ("Action std capped" in cfg.notes) == (not general)
+        # The humanoid's CPU general presets sample the whole range [1, 5] m from the first
+        # iteration; the quadruped's and the paper's method widen [1, 3] m to it.
+        if general:
+            whole = not quadruped
+            start = presets.make_preset(name).curriculum.start_range_m
+            assert start == ((1.0, 5.0) if whole else (1.0, 3.0)) and cfg.env.target_r_range_m == start
+            assert ("The whole range [1, 5] m" in cfg.notes) == whole
+            for original in (
+                presets.make_preset(name, paper=True),
+                presets.make_preset(name, efficiency_changes=False),
+            ):
+                assert original.curriculum.start_range_m == original.env.target_r_range_m == (1.0, 3.0)
         # Every CPU preset observes the ballistic guidance; the paper's setup does not.
         assert cfg.env.observe_release_guidance and "Ballistic guidance" in cfg.notes
         assert not presets.make_preset(name, paper=True).env.observe_release_guidance

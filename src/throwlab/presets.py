@@ -105,6 +105,13 @@ CPU_WINDUP_MIN_RELEASE_TIME_S = 0.3
 # The humanoid's distance presets cap the action std down to 0.25 over the run: the mean action
 # otherwise threw faster than the sampled ones it trained with (results/studies/humanoid-distance-windup).
 CPU_HUMANOID_DISTANCE_PPO = {"final_noise_std": 0.25}
+# The humanoid's general presets sample the whole distance range from the first iteration (the paper
+# widens [1, 3] m to it as the policy succeeds, which held this robot at 3 m for its first 150
+# iterations) and take the paper's desired KL 0.02 (its Table III) instead of rsl_rl's 0.01: the bar
+# at iteration 175 in 2 of 2 seeds against 325 (results/studies/efficiency, "The humanoid's range
+# and step size").
+CPU_GENERAL_WHOLE_RANGE_ROBOTS = ("humanoid",)
+CPU_HUMANOID_GENERAL_PPO = {"desired_kl": 0.02}
 
 # --robust keeps a quarter of the envs at the model, observes the actions still in flight and
 # compensates the latencies: the three together kept the most nominal accuracy over the full ranges
@@ -151,7 +158,8 @@ def make_preset(
     (CPU presets, not ``paper``): :data:`CPU_OBSERVE_RELEASE_GUIDANCE`; for the general task
     :data:`CPU_GENERAL_OBSERVE_DISPLACEMENT` and the quadruped's :data:`CPU_QUADRUPED_DISTANCE_PPO`;
     the humanoid's :data:`CPU_HUMANOID_STABILITY_WEIGHT`, and for its distance task
-    :data:`CPU_HUMANOID_DISTANCE_PPO`; the wind-up changes :data:`CPU_WINDUP_GAMMA` and
+    :data:`CPU_HUMANOID_DISTANCE_PPO`, for its general task :data:`CPU_GENERAL_WHOLE_RANGE_ROBOTS` and
+    :data:`CPU_HUMANOID_GENERAL_PPO`; the wind-up changes :data:`CPU_WINDUP_GAMMA` and
     :data:`CPU_WINDUP_MIN_RELEASE_TIME_S`. ``actuator_model``: the robot's (None: its default, ``paper``)."""
     preset = get_preset(name)
     robot, task, mode = preset.robot, preset.task, preset.mode
@@ -164,6 +172,8 @@ def make_preset(
         "iteration; 3 at ~28 %); `--paper` restores 4096 envs and 5 epochs. PPO update with all CPU "
         "threads, env stepping with one."
     )
+    cpu = efficiency_changes and not paper
+    general_cpu = cpu and task == "general"
     if task == "distance":
         r_max = 4.0 if distance_m is None else float(distance_m)
         if robot == "quadruped_arm":
@@ -179,8 +189,13 @@ def make_preset(
             raise ValueError("distance_m applies to the distance task only")
         lo, hi = GENERAL_RANGE_M[robot]
         # The paper widens the sampled range from [1, 3] m to [1, max]; evaluation uses [lo, hi].
-        cc = cur.CurriculumCfg(kind="general", start_range_m=(1.0, 3.0), final_range_m=(1.0, hi))
-        env_range = (1.0, 3.0)
+        start = (1.0, hi) if general_cpu and robot in CPU_GENERAL_WHOLE_RANGE_ROBOTS else (1.0, 3.0)
+        cc = cur.CurriculumCfg(kind="general", start_range_m=start, final_range_m=(1.0, hi))
+        env_range = start
+        if start[1] == hi:
+            notes += (
+                f" The whole range [1, {hi:g}] m sampled from the first iteration (the paper widens [1, 3] m to it)."
+            )
     state = cur.initial_state(cc)
     env = ThrowEnvCfg(
         robot=robot,
@@ -193,8 +208,6 @@ def make_preset(
         body_action_scale=state.body_action_scale if mode == "full" else 0.0,
         stability_wait_s=state.stability_wait_s,
     )
-    cpu = efficiency_changes and not paper
-    general_cpu = cpu and task == "general"
     if general_cpu:
         env = dataclasses.replace(env, observe_displacement=CPU_GENERAL_OBSERVE_DISPLACEMENT)
         notes += (
@@ -218,6 +231,12 @@ def make_preset(
             "and desired KL 0.02 (the paper's tuned value, its Table III) instead of std 0.5 and KL 0.01 "
             "(measured on the default run: held-out 0.26 m at final difficulty at iteration 139, vs not "
             "reached in 200 iterations); `--paper` restores the paper's."
+        )
+    if general_cpu and robot == "humanoid":
+        ppo = dataclasses.replace(ppo, **CPU_HUMANOID_GENERAL_PPO)
+        notes += (
+            f" Desired KL {CPU_HUMANOID_GENERAL_PPO['desired_kl']:g} (the paper's Table III) instead of rsl_rl's 0.01: "
+            "larger steps, the bar in about half the iterations."
         )
     if cpu and robot == "humanoid" and task == "distance":
         ppo = dataclasses.replace(ppo, **CPU_HUMANOID_DISTANCE_PPO)

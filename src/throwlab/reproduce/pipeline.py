@@ -24,8 +24,10 @@ from throwlab.reproduce.plan import (
     TrainJob,
     _output_paths,
     job_cfg,
+    learning_config,
     recorded_actuator_model,
     recorded_home_targets,
+    recorded_learning_config,
     train_jobs,
 )
 from throwlab.reproduce.report import report_markdown
@@ -77,15 +79,20 @@ def _finite_or_none(text: str) -> float | None:
 
 def training_record(run: Path) -> dict[str, Any] | None:
     """What training ``run`` cost and how it learnt, from its ``metrics.json`` and ``progress.csv``:
-    ``{"iterations", "env_steps", "minutes", "curve"}``, the minutes its training took (summed over
+    ``{"iterations", "env_steps", "minutes", "curve", "config"}``, the minutes its training took (summed over
     its invocations if it was resumed, the evaluations during training excluded), the curve
     :data:`CURVE_POINTS` iterations of ``env_steps``, ``throw_error_m`` and ``stability`` as the
-    run logged them (at the curriculum's difficulty of the time). None without ``metrics.json``."""
+    run logged them (at the curriculum's difficulty of the time), and the run's ``config.json`` (what
+    tells a later pipeline whether the job's presets have changed since). None without ``metrics.json``."""
     try:
         metrics = json.loads((run / "metrics.json").read_text())
         record: dict[str, Any] = {key: metrics[key] for key in ("iterations", "env_steps", "minutes")}
     except (OSError, json.JSONDecodeError, KeyError, TypeError):
         return None
+    try:
+        record["config"] = json.loads((run / "config.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        pass  # the cost without the config
     try:
         with open(run / "progress.csv", newline="") as f:
             rows = list(csv.DictReader(f))
@@ -133,12 +140,16 @@ def _capacity_job(robot: str, joints: str, scale: Scale) -> dict[str, Any]:
     return probe(cfg).to_dict()
 
 
-def _stale_reason(path: Path, robot: str, iterations: int | None = None) -> str | None:
+def _stale_reason(
+    path: Path, robot: str, iterations: int | None = None, config: dict[str, Any] | None = None
+) -> str | None:
     """Why ``path`` (an evaluation file or a run's ``config.json``) is not the job's, or None: made
     with another robot model than the robot's default (another actuator model or other home
-    targets), or, given the job's budget ``iterations``, trained for another number of PPO
-    iterations (an evaluation's ``training`` record, a run's ``max_iterations``; a file that
-    records none is taken as the job's). Missing or unreadable: None (the reader reports it)."""
+    targets); given the job's budget ``iterations``, trained for another number of PPO iterations
+    (an evaluation's ``training`` record, a run's ``max_iterations``); given the job's
+    :func:`~throwlab.reproduce.plan.learning_config` ``config``, trained with another one (the
+    presets changed since). A file that records no budget or config is taken as the job's.
+    Missing or unreadable: None (the reader reports it)."""
     if not path.exists():
         return None
     spec = get_robot_spec(robot)
@@ -155,23 +166,39 @@ def _stale_reason(path: Path, robot: str, iterations: int | None = None) -> str 
         )
     if iterations is not None and isinstance(trained, int) and trained != iterations:
         return f"was trained {trained} iterations, the job's budget is {iterations}"
+    if config is not None and (recorded := recorded_learning_config(data)) is not None and recorded != config:
+        changed = sorted(key for key in config if recorded.get(key) != config.get(key))
+        return f"was trained with another config than the job's (differs in {', '.join(changed)})"
     return None
 
 
-def _is_stale(path: Path, robot: str, iterations: int | None = None) -> bool:
-    return _stale_reason(path, robot, iterations) is not None
+def _is_stale(path: Path, robot: str, iterations: int | None = None, config: dict[str, Any] | None = None) -> bool:
+    return _stale_reason(path, robot, iterations, config) is not None
 
 
 def retire_stale(
-    paths: list[Path], run: Path | None, robot: str, out: Path, log, iterations: int | None = None
+    paths: list[Path],
+    run: Path | None,
+    robot: str,
+    out: Path,
+    log,
+    iterations: int | None = None,
+    config: dict[str, Any] | None = None,
 ) -> None:
     """Move outputs (and the run) that are not the job's (:func:`_stale_reason`) to
-    ``OUT/evals/stale/`` and ``OUT/runs/stale/``, so the pipeline makes them again."""
-    candidates = [(p, out / "evals" / "stale" / p.name, p) for p in paths]
-    if run is not None:
-        candidates.append((run, out / "runs" / "stale" / run.name, run / "config.json"))
-    for src, dest, record in candidates:
-        if (reason := _stale_reason(record, robot, iterations)) is None:
+    ``OUT/evals/stale/`` and ``OUT/runs/stale/``, so the pipeline makes them again. The outputs
+    come from one policy, so one stale output retires them all, and a stale run its outputs too."""
+    run_reason = _stale_reason(run / "config.json", robot, iterations, config) if run is not None else None
+    reason = run_reason or next(
+        (r for p in paths if (r := _stale_reason(p, robot, iterations, config)) is not None), None
+    )
+    if reason is None:
+        return
+    moves = [(p, out / "evals" / "stale" / p.name) for p in paths]
+    if run_reason is not None:
+        moves.append((run, out / "runs" / "stale" / run.name))
+    for src, dest in moves:
+        if not src.exists():
             continue
         dest.parent.mkdir(parents=True, exist_ok=True)
         if dest.exists():
@@ -206,9 +233,10 @@ def _scale(scale_name: str) -> Scale:
 def job_done(job: TrainJob, scale: Scale, out: Path) -> bool:
     """Every evaluation file of ``job`` exists and none is stale (the pipeline neither trains nor
     evaluates it again)."""
-    robot, budget = presets.get_preset(job.preset).robot, job_cfg(job, scale).max_iterations
+    robot, cfg = presets.get_preset(job.preset).robot, job_cfg(job, scale)
     return all(
-        p.exists() and not _is_stale(p, robot, budget) for p in _output_paths(job, scale, out / "evals").values()
+        p.exists() and not _is_stale(p, robot, cfg.max_iterations, learning_config(cfg))
+        for p in _output_paths(job, scale, out / "evals").values()
     )
 
 
@@ -221,11 +249,12 @@ def run_job(
     of this report (not finished with ``train=False``, or made with another actuator model)."""
     runs_dir, evals_dir, _ = _dirs(out)
     paths = _output_paths(job, scale, evals_dir)
-    robot, budget = presets.get_preset(job.preset).robot, job_cfg(job, scale).max_iterations
+    robot, cfg = presets.get_preset(job.preset).robot, job_cfg(job, scale)
+    budget, config = cfg.max_iterations, learning_config(cfg)
     if train:
-        retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log, budget)
-    elif any(_is_stale(p, robot, budget) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
-        return None  # made with another robot model or budget: missing from this report
+        retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log, budget, config)
+    elif any(_is_stale(p, robot, budget, config) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
+        return None  # made with another robot model, budget or config: missing from this report
     if train and not all(p.exists() for p in paths.values()):
         log(f"{label}{job.name}")
         run = _run_training(job, scale, runs_dir, log, sim=sim)

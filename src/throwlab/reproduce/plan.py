@@ -264,3 +264,30 @@ def recorded_actuator_model(data: dict[str, Any], robot: str) -> str | None:
     """The actuator model a file was made with; a file from before models were recorded has the
     robot's unrecorded model (None for the quadruped's retired arm)."""
     return _recorded(data, "actuator_model") or UNRECORDED_ACTUATOR_MODEL[robot]
+
+
+EXECUTION_ONLY_KEYS = ("notes", "save_every", "rollout_torch_threads", "update_torch_threads")
+"""A training config's keys that do not change what a run learns: prose, checkpoint cadence, threads."""
+EXECUTION_ONLY_ENV_KEYS = ("num_threads", "sim_backend", "sim_device")
+"""... and its env's: threads, and where the physics runs (a job may train on ``--sim warp``)."""
+
+
+def learning_config(cfg: tr.TrainCfg) -> dict[str, Any]:
+    """``cfg`` as a dict without what does not change what a run learns (:data:`EXECUTION_ONLY_KEYS`,
+    :data:`EXECUTION_ONLY_ENV_KEYS`): two runs are the same job exactly when these are equal."""
+    data = {key: value for key, value in cfg.to_dict().items() if key not in EXECUTION_ONLY_KEYS}
+    data["env"] = {key: value for key, value in data["env"].items() if key not in EXECUTION_ONLY_ENV_KEYS}
+    return data
+
+
+def recorded_learning_config(data: dict[str, Any]) -> dict[str, Any] | None:
+    """The :func:`learning_config` a file records, read with the current code (fields added since
+    take their defaults): a run's ``config.json`` is one, an evaluation keeps its run's in its
+    ``training`` record. None where none is recorded or it no longer reads as a config."""
+    recorded = data if "ppo" in data and "env" in data else (data.get("training") or {}).get("config")
+    if not isinstance(recorded, dict):
+        return None
+    try:
+        return learning_config(tr.TrainCfg.from_dict(recorded))
+    except (ValueError, TypeError, KeyError, AttributeError):
+        return None

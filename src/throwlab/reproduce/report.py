@@ -456,8 +456,9 @@ def _differences(scale: Scale, capacity: dict[tuple[str, str], dict[str, Any]]) 
         "the robots and simulator below. throwlab's method departs from the paper's where `docs/training.md` "
         '("The CPU presets go beyond the paper") says, each change with the study that measured it: the ballistic '
         "guidance observed, the general task without the privileged displacement, the discount and minimum "
-        "release time of the wind-up, the quadruped's exploration (std 0.8 capped to 0.25, KL 0.02) and the "
-        "humanoid's stability weight. Evaluation files without a `training` record were made before the "
+        "release time of the wind-up, the quadruped's exploration (std 0.8 capped to 0.25, KL 0.02), the "
+        "humanoid's stability weight, and its general task's whole range [1, 5] m from the first iteration "
+        "with KL 0.02. Evaluation files without a `training` record were made before the "
         "pipeline had two methods: see `results/cpu/README.md` for how they were trained.",
         "- **Simulator.** MuJoCo (CPU, `mujoco.batch`) instead of Isaac Lab / PhysX; the contact and gripper "
         "release models differ.",

@@ -7,7 +7,8 @@ A study directory (``results/STUDY/RUN/``) keeps a run's ``config.json``, ``metr
 only output is its held-out evaluation can be taken from such a run when
 
 - the run's config, read with the current code (:func:`throwlab.train.load_config`, which fills
-  fields added since with their defaults), equals the job's field for field, its ``notes`` (prose)
+  fields added since with their defaults), equals the job's field for field, what does not change
+  what a run learns (prose, threads, the physics' device: :func:`~throwlab.reproduce.plan.learning_config`)
   aside; and
 - one of its evaluations is the pipeline's protocol: mean and sampled actions, ``eval_episodes``
   targets, seed 10000, domain randomisation on, the job's target range, and a ``throwlab eval``
@@ -24,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from throwlab import presets
-from throwlab.reproduce.plan import Scale, TrainJob, _output_paths, job_cfg
+from throwlab.reproduce.plan import Scale, TrainJob, _output_paths, job_cfg, learning_config
 from throwlab.train import load_config
 
 NOT_THE_PROTOCOL = (
@@ -40,10 +41,6 @@ NOT_THE_PROTOCOL = (
     "--commands",
 )
 """``throwlab eval`` options after which an evaluation is not the pipeline's."""
-
-
-def _comparable(cfg_dict: dict[str, Any]) -> dict[str, Any]:
-    return {key: value for key, value in cfg_dict.items() if key != "notes"}
 
 
 def _job_range(job: TrainJob) -> list[float]:
@@ -83,7 +80,7 @@ def find_reusable(
     ``jobs`` that needs only its held-out evaluation and has a run under ``roots`` that is it
     (module docstring)."""
     wanted = {
-        job.name: (job, _comparable(job_cfg(job, scale).to_dict()))
+        job.name: (job, learning_config(job_cfg(job, scale)))
         for job in jobs
         if set(_output_paths(job, scale, Path())) == {"eval"}
     }
@@ -95,7 +92,7 @@ def find_reusable(
             if any(part == "runs" for part in config.relative_to(root).parts):
                 continue  # a pipeline's own runs (OUT/runs/JOB/), evaluated into its OUT/evals/
             try:
-                cfg = _comparable(load_config(config).to_dict())
+                cfg = learning_config(load_config(config))
             except ValueError:
                 continue  # not a training config (or one this code cannot read): not a job
             for name, (job, job_dict) in wanted.items():
@@ -123,7 +120,8 @@ def reuse_study_runs(jobs: list[TrainJob], scale: Scale, out: Path, roots: list[
     for name, (run, _, data) in find_reusable(list(missing.values()), scale, roots).items():
         job = missing[name]
         robot = presets.get_preset(job.preset).robot
-        retire_stale([evals_dir / f"{name}.json"], None, robot, out, log, job_cfg(job, scale).max_iterations)
+        cfg = job_cfg(job, scale)
+        retire_stale([evals_dir / f"{name}.json"], None, robot, out, log, cfg.max_iterations, learning_config(cfg))
         if (training := training_record(run)) is not None:
             data["training"] = training
         data["reused_from"] = str(run)
