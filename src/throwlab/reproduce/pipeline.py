@@ -375,7 +375,8 @@ def status_markdown(scale_name: str, out_dir: str | Path) -> str:
     for job in jobs:
         path = out / "evals" / f"{job.name}.json"
         robot = presets.get_preset(job.preset).robot
-        if not path.exists() or _is_stale(path, robot, job_cfg(job, scale).max_iterations):
+        cfg = job_cfg(job, scale)
+        if not path.exists() or _is_stale(path, robot, cfg.max_iterations, learning_config(cfg)):
             continue
         try:
             e = json.loads(path.read_text())
