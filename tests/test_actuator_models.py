@@ -263,3 +263,16 @@ def test_the_report_lists_each_result_against_the_one_it_replaced(tmp_path):
     )
     assert "| capacity-quadruped_arm-arm (probe reach) | retired (10 / 12 rad/s arm) | 9.7 → **36.7** m |" in text
     assert "heatmap" not in text
+    # A result retired by the pipeline records why, and the report says it.
+    from throwlab.reproduce.pipeline import retire_stale
+
+    evals_dir = tmp_path / "evals"
+    over_budget = evals_dir / "quadruped_arm-distance35-full-s0.json"
+    model = {"actuator_model": "paper", "home_targets": "standing"}
+    over_budget.write_text(json.dumps({"training": {"iterations": 200}, "mean": model | old_eval["mean"]}))
+    retire_stale([over_budget], None, "quadruped_arm", tmp_path, lambda _: None, 500)
+    retired = json.loads((stale / over_budget.name).read_text())
+    assert retired["retired_because"] == "was trained 200 iterations, the job's budget is 500"
+    evals[over_budget.stem] = evals["quadruped_arm-distance14-full-s0"]
+    text = "\n".join(_against_stale(evals, capacity, tmp_path))
+    assert "| quadruped_arm-distance35-full-s0 | was trained 200 iterations, the job's budget is 500 | 9.437 →" in text

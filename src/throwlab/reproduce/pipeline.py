@@ -18,6 +18,7 @@ from throwlab.reproduce.plan import (
     CAPACITY_JOINTS,
     HEATMAP_R_M,
     PAYLOAD_KG,
+    RETIRED_BECAUSE,
     ROBOTS,
     SCALES,
     Scale,
@@ -204,7 +205,20 @@ def retire_stale(
         if dest.exists():
             dest = dest.with_name(f"{dest.stem}-{int(time.time())}{dest.suffix}")
         src.replace(dest)
+        if dest.suffix == ".json":
+            record_retirement(dest, reason)
         log(f"  {src} {reason}: moved to {dest}")
+
+
+def record_retirement(path: Path, reason: str) -> None:
+    """Write ``reason`` into the retired result at ``path`` (under :data:`RETIRED_BECAUSE`); a file
+    that does not read as a JSON object is left as it is."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return
+    if isinstance(data, dict):
+        write_json(path, data | {RETIRED_BECAUSE: reason})
 
 
 def _finished(run: Path) -> bool:

@@ -266,6 +266,9 @@ def recorded_actuator_model(data: dict[str, Any], robot: str) -> str | None:
     return _recorded(data, "actuator_model") or UNRECORDED_ACTUATOR_MODEL[robot]
 
 
+RETIRED_BECAUSE = "retired_because"
+"""The key under which a retired result (``OUT/evals/stale/``) records why it was replaced (the report's last section)."""
+
 EXECUTION_ONLY_KEYS = ("notes", "save_every", "rollout_torch_threads", "update_torch_threads")
 """A training config's keys that do not change what a run learns: prose, checkpoint cadence, threads."""
 EXECUTION_ONLY_ENV_KEYS = ("num_threads", "sim_backend", "sim_device")

@@ -18,6 +18,7 @@ from throwlab.reproduce.plan import (
     PAPER_GENERAL_ERROR_M,
     PAPER_STABILITY_PCT,
     PAYLOAD_KG,
+    RETIRED_BECAUSE,
     ROBOTS,
     SCALES,
     Scale,
@@ -322,8 +323,9 @@ def report_markdown(
 
 
 def _against_stale(evals, capacity, out: Path) -> list[str]:
-    """The report's last section: each result against the one it replaced (``OUT/evals/stale/``,
-    made with another actuator model), for the runs and probes that have been made again."""
+    """The report's last section: each result against the one it replaced (``OUT/evals/stale/``:
+    why, as the retired file records it, else the actuator model it was made with), for the runs
+    and probes that have been made again."""
     stale_dir = out / "evals" / "stale"
     rows = []
     for path in sorted(stale_dir.glob("*.json")) if stale_dir.is_dir() else []:
@@ -340,7 +342,7 @@ def _against_stale(evals, capacity, out: Path) -> list[str]:
         robot = rest.split("-")[0]
         if robot not in ROBOTS or kind in ("heatmap", "payload"):
             continue  # heat maps and payload evaluations are compared in their own sections
-        was = recorded_actuator_model(old, robot) or "retired (10 / 12 rad/s arm)"
+        was = old.get(RETIRED_BECAUSE) or recorded_actuator_model(old, robot) or "retired (10 / 12 rad/s arm)"
         if name in evals and "mean" in old:
             new, old = evals[name]["mean"], old["mean"]
             rows.append(
@@ -360,10 +362,11 @@ def _against_stale(evals, capacity, out: Path) -> list[str]:
     return [
         "## Against the results these replace",
         "",
-        "Each result made again with the current actuator models, against the one it replaced (kept in "
-        "`evals/stale/`): held-out E with mean actions (capacity probes: their reach), and the release speed.",
+        "Each result made again, against the one it replaced (kept in `evals/stale/`) and why it was replaced "
+        "(another actuator model, budget or config, or the reason recorded when it was retired): held-out E "
+        "with mean actions (capacity probes: their reach), and the release speed.",
         "",
-        "| run | replaced model | E (m) | release speed |",
+        "| run | replaced: why (or its model) | E (m) | release speed |",
         "|---|---|---|---|",
         *rows,
         "",
