@@ -791,7 +791,8 @@ def test_a_study_run_that_is_a_job_gives_it_its_evaluation_only_in_the_pipelines
     stale = {"training": {"iterations": 1}, "mean": {"mean_throw_error_m": 9.0}}
     (out / "evals" / f"{job.name}.json").write_text(json.dumps(stale))
     assert reuse_study_runs(list(jobs.values()), scale, out, [tmp_path / "results"], log=lines.append) == [job.name]
-    assert json.loads((out / "evals" / "stale" / f"{job.name}.json").read_text()) == stale
+    retired = stale | {"retired_because": "was trained 1 iterations, the job's budget is 2"}
+    assert json.loads((out / "evals" / "stale" / f"{job.name}.json").read_text()) == retired
     assert json.loads((out / "evals" / f"{job.name}.json").read_text())["reused_from"] == str(good)
 
 
