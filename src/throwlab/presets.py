@@ -189,10 +189,11 @@ def make_preset(
             raise ValueError("distance_m applies to the distance task only")
         lo, hi = GENERAL_RANGE_M[robot]
         # The paper widens the sampled range from [1, 3] m to [1, max]; evaluation uses [lo, hi].
-        start = (1.0, hi) if general_cpu and robot in CPU_GENERAL_WHOLE_RANGE_ROBOTS else (1.0, 3.0)
+        whole_range = general_cpu and robot in CPU_GENERAL_WHOLE_RANGE_ROBOTS
+        start = (1.0, hi) if whole_range else (1.0, 3.0)
         cc = cur.CurriculumCfg(kind="general", start_range_m=start, final_range_m=(1.0, hi))
         env_range = start
-        if start[1] == hi:
+        if whole_range:
             notes += (
                 f" The whole range [1, {hi:g}] m sampled from the first iteration (the paper widens [1, 3] m to it)."
             )

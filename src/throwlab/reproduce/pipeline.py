@@ -244,14 +244,18 @@ def _scale(scale_name: str) -> Scale:
     return SCALES[scale_name]
 
 
+def job_expectation(job: TrainJob, scale: Scale) -> tuple[str, int, dict[str, Any]]:
+    """What ``job``'s results must have been made with (:func:`_stale_reason`'s arguments): its
+    robot, its budget of PPO iterations and its :func:`~throwlab.reproduce.plan.learning_config`."""
+    cfg = job_cfg(job, scale)
+    return presets.get_preset(job.preset).robot, cfg.max_iterations, learning_config(cfg)
+
+
 def job_done(job: TrainJob, scale: Scale, out: Path) -> bool:
     """Every evaluation file of ``job`` exists and none is stale (the pipeline neither trains nor
     evaluates it again)."""
-    robot, cfg = presets.get_preset(job.preset).robot, job_cfg(job, scale)
-    return all(
-        p.exists() and not _is_stale(p, robot, cfg.max_iterations, learning_config(cfg))
-        for p in _output_paths(job, scale, out / "evals").values()
-    )
+    expected = job_expectation(job, scale)
+    return all(p.exists() and not _is_stale(p, *expected) for p in _output_paths(job, scale, out / "evals").values())
 
 
 def run_job(
@@ -263,8 +267,7 @@ def run_job(
     of this report (not finished with ``train=False``, or made with another actuator model)."""
     runs_dir, evals_dir, _ = _dirs(out)
     paths = _output_paths(job, scale, evals_dir)
-    robot, cfg = presets.get_preset(job.preset).robot, job_cfg(job, scale)
-    budget, config = cfg.max_iterations, learning_config(cfg)
+    robot, budget, config = job_expectation(job, scale)
     if train:
         retire_stale(list(paths.values()), runs_dir / job.name, robot, out, log, budget, config)
     elif any(_is_stale(p, robot, budget, config) for p in [*paths.values(), runs_dir / job.name / "config.json"]):
@@ -388,9 +391,7 @@ def status_markdown(scale_name: str, out_dir: str | Path) -> str:
     rows = []
     for job in jobs:
         path = out / "evals" / f"{job.name}.json"
-        robot = presets.get_preset(job.preset).robot
-        cfg = job_cfg(job, scale)
-        if not path.exists() or _is_stale(path, robot, cfg.max_iterations, learning_config(cfg)):
+        if not path.exists() or _is_stale(path, *job_expectation(job, scale)):
             continue
         try:
             e = json.loads(path.read_text())

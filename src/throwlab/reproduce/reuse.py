@@ -110,7 +110,7 @@ def reuse_study_runs(jobs: list[TrainJob], scale: Scale, out: Path, roots: list[
     is retired) that a study run under ``roots`` is (:func:`find_reusable`): its evaluation, the
     run's ``training`` record and ``reused_from`` (the run's directory). Returns the jobs given
     their evaluation so."""
-    from throwlab.reproduce.pipeline import job_done, retire_stale, training_record, write_json
+    from throwlab.reproduce.pipeline import job_done, job_expectation, retire_stale, training_record, write_json
 
     evals_dir = out / "evals"
     # A job whose evaluation is stale (another robot model or budget) is missing too: its file retired first.
@@ -118,10 +118,8 @@ def reuse_study_runs(jobs: list[TrainJob], scale: Scale, out: Path, roots: list[
     roots = [r for r in roots if r.is_dir()]
     reused = []
     for name, (run, _, data) in find_reusable(list(missing.values()), scale, roots).items():
-        job = missing[name]
-        robot = presets.get_preset(job.preset).robot
-        cfg = job_cfg(job, scale)
-        retire_stale([evals_dir / f"{name}.json"], None, robot, out, log, cfg.max_iterations, learning_config(cfg))
+        robot, budget, config = job_expectation(missing[name], scale)
+        retire_stale([evals_dir / f"{name}.json"], None, robot, out, log, budget, config)
         if (training := training_record(run)) is not None:
             data["training"] = training
         data["reused_from"] = str(run)
